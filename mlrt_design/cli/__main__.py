@@ -1,0 +1,5 @@
+import sys
+
+from mlrt_design.cli import main
+
+sys.exit(main())

@@ -1,0 +1,146 @@
+"""The toolkit's single configuration: frozen, validated, SI units, TOML in and out.
+
+>>> from mlrt_design.config import Config, load_config
+>>> cfg = Config()                       # the embedded defaults (BRIEF §6)
+>>> cfg = load_config("my_table.toml")   # only the keys you change
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, get_type_hints
+
+import tomli_w
+
+from mlrt_design._validate import fail
+from mlrt_design.config._io import from_dict, to_dict
+from mlrt_design.config.control import CheckLimits, IlcSettings, ObserverSettings, PidSettings
+from mlrt_design.config.machine import (
+    COIL_PITCH,
+    COILS_PER_PHASE,
+    N_PHASES,
+    PHASE_PITCH,
+    Actuation,
+    CoilSet,
+    MagnetRing,
+    MassProperties,
+    Quadrature,
+    WorkingRange,
+)
+from mlrt_design.config.simulation import SimulationSettings
+from mlrt_design.errors import ConfigError
+
+__all__ = [
+    "Config",
+    "load_config",
+    "MagnetRing",
+    "CoilSet",
+    "MassProperties",
+    "Actuation",
+    "Quadrature",
+    "WorkingRange",
+    "PidSettings",
+    "ObserverSettings",
+    "IlcSettings",
+    "CheckLimits",
+    "SimulationSettings",
+    "N_PHASES",
+    "COILS_PER_PHASE",
+    "COIL_PITCH",
+    "PHASE_PITCH",
+]
+
+
+@dataclass(frozen=True)
+class Config:
+    """Every parameter of the toolkit; each section is its own frozen dataclass."""
+
+    magnets: MagnetRing = field(default_factory=MagnetRing)
+    coils: CoilSet = field(default_factory=CoilSet)
+    mass: MassProperties = field(default_factory=MassProperties)
+    actuation: Actuation = field(default_factory=Actuation)
+    quadrature: Quadrature = field(default_factory=Quadrature)
+    working_range: WorkingRange = field(default_factory=WorkingRange)
+    pid: PidSettings = field(default_factory=PidSettings)
+    observer: ObserverSettings = field(default_factory=ObserverSettings)
+    ilc: IlcSettings = field(default_factory=IlcSettings)
+    checks: CheckLimits = field(default_factory=CheckLimits)
+    simulation: SimulationSettings = field(default_factory=SimulationSettings)
+
+    def __post_init__(self):
+        for name, section_type in get_type_hints(Config).items():
+            if not isinstance(getattr(self, name), section_type):
+                fail(name, f"a {section_type.__name__} section", getattr(self, name))
+        p = self.magnets.pole_pairs
+        if p % N_PHASES not in (2, 6):
+            fail(
+                "magnets.pole_pairs",
+                "≡ 2 or 6 (mod 8)",
+                p,
+                "with 8 equally spaced phases the phases' force patterns are linearly "
+                "dependent at every γ otherwise, so Γ cannot reach rank 6",
+            )
+        if self.coils.r_inner < self.magnets.r_inner - self.magnets.height or self.coils.r_outer > (
+            self.magnets.r_outer + self.magnets.height
+        ):
+            fail(
+                "coils.r_inner/r_outer",
+                "under the magnet ring (within one magnet height of its radii)",
+                (self.coils.r_inner, self.coils.r_outer),
+            )
+
+    # -- TOML in and out ---------------------------------------------------------
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Config:
+        """Build from a nested dict (a parsed TOML document); missing keys keep defaults."""
+        return from_dict(cls, data)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Nested dict of every parameter (SI units)."""
+        return to_dict(self)
+
+    def to_toml(self) -> str:
+        """The full configuration as a TOML document."""
+        header = (
+            "# mlrt-design configuration. SI units: m, rad, s, kg, A, T, Hz where named *_hz.\n"
+            "# Every key is optional in a file you load; missing keys take these defaults.\n\n"
+        )
+        return header + tomli_w.dumps(self.to_dict())
+
+    def replace(self, **sections: Any) -> Config:
+        """A copy with whole sections or `section={"key": value}` updates replaced."""
+        data = self.to_dict()
+        for name, update in sections.items():
+            if name not in data:
+                raise ConfigError(f"unknown section `{name}`; allowed: " + ", ".join(data))
+            if dataclasses.is_dataclass(update):
+                data[name] = to_dict(update)
+            else:
+                data[name].update(update)
+        return Config.from_dict(data)
+
+    def digest(self) -> str:
+        """SHA-256 of the canonical JSON of every parameter (traces a report to its config)."""
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def load_config(path: str | Path | None = None) -> Config:
+    """Load a TOML configuration file; `None` gives the embedded defaults."""
+    if path is None:
+        return Config()
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"`--config` must be a readable TOML file; got {str(path)!r} ({exc.strerror})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"`--config` must be valid TOML; {path}: {exc}") from None
+    return Config.from_dict(data)

@@ -1,0 +1,103 @@
+"""Generic conversion between nested frozen dataclasses and TOML-shaped dicts.
+
+The section dataclasses declare their fields with type hints (float, int, bool, str,
+`Literal[...]`, tuples of those, nested dataclasses); this module converts a parsed
+TOML table into them, naming the dotted key of anything it rejects, and back.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from typing import Any, Literal, get_args, get_origin, get_type_hints
+
+from mlrt_design._validate import fail
+from mlrt_design.errors import ConfigError
+
+
+def from_dict(cls: type, data: Any, prefix: str = "") -> Any:
+    """Build dataclass `cls` from a TOML table `data`; missing keys keep defaults."""
+    where = prefix or "configuration"
+    if not isinstance(data, dict):
+        fail(where, "a table", data)
+    hints = get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls) if f.init]
+    unknown = sorted(set(data) - set(names))
+    if unknown:
+        key = f"{prefix}.{unknown[0]}" if prefix else unknown[0]
+        raise ConfigError(
+            f"unknown key `{key}`; allowed keys{' in [' + prefix + ']' if prefix else ''}: "
+            + ", ".join(names)
+        )
+    kwargs = {}
+    for name in names:
+        if name in data:
+            key = f"{prefix}.{name}" if prefix else name
+            kwargs[name] = _convert(hints[name], data[name], key)
+    return cls(**kwargs)
+
+
+def _convert(hint: Any, value: Any, key: str) -> Any:
+    origin = get_origin(hint)
+    if dataclasses.is_dataclass(hint):
+        return from_dict(hint, value, key)
+    if origin is Literal:
+        allowed = get_args(hint)
+        if value not in allowed:
+            fail(key, "one of " + ", ".join(repr(a) for a in allowed), value)
+        return value
+    if origin in (typing.Union, types.UnionType):
+        options = [a for a in get_args(hint) if a is not type(None)]
+        errors = []
+        for option in options:
+            try:
+                return _convert(option, value, key)
+            except ConfigError as exc:
+                errors.append(exc)
+        raise errors[0]
+    if origin is tuple:
+        args = get_args(hint)
+        if not isinstance(value, (list, tuple)):
+            fail(key, "an array", value)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(args[0], v, f"{key}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(args):
+            fail(key, f"an array of {len(args)} values", value)
+        return tuple(_convert(a, v, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+    if hint is bool:
+        if not isinstance(value, bool):
+            fail(key, "true or false", value)
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            fail(key, "an integer", value)
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            fail(key, "a number", value)
+        if not math.isfinite(value):
+            fail(key, "a finite number", value)
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            fail(key, "a string", value)
+        return value
+    raise TypeError(f"unsupported configuration type {hint!r} for `{key}`")
+
+
+def to_dict(obj: Any) -> dict:
+    """Dataclass → nested dict of TOML-representable values (tuples become lists)."""
+    out = {}
+    for f in dataclasses.fields(obj):
+        if not f.init:
+            continue
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            out[f.name] = to_dict(value)
+        elif isinstance(value, tuple):
+            out[f.name] = list(value)
+        else:
+            out[f.name] = value
+    return out

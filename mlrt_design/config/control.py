@@ -1,0 +1,91 @@
+"""Controller parameters shared by M1–M4 (publication Sect. 3) and the design-check limits."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from mlrt_design import _validate as v
+
+Discretization = Literal["zoh", "tustin", "forward-euler", "backward-euler"]
+IlcFiltering = Literal["zero-phase", "causal"]
+
+
+@dataclass(frozen=True)
+class PidSettings:
+    """PID tuning targets, identical for every axis (gains scale with the axis's θ)."""
+
+    crossover_hz: float = 21.0
+    """gain-crossover target [Hz] (publication: 21 Hz, from a 15 ms response time)"""
+    phase_margin_deg: float = 68.5
+    """phase-margin target [deg] (publication: 68.5°)"""
+    discretization: Discretization = "zoh"
+    """controller discretisation: zoh (publication), tustin, forward-euler, backward-euler"""
+    tune_for: Literal["continuous", "sampled"] = "continuous"
+    """which loop meets the targets exactly: the continuous one (publication) or the sampled one"""
+
+    def __post_init__(self):
+        v.positive("pid.crossover_hz", self.crossover_hz)
+        v.in_range("pid.phase_margin_deg", self.phase_margin_deg, 0.0, 90.0, closed=False)
+
+
+@dataclass(frozen=True)
+class ObserverSettings:
+    """Nonlinear disturbance observer, DC term (Eq. 9–16)."""
+
+    sigma: float = 1000.0
+    """observer gain σ = L [rad/s]: estimate bandwidth for a constant disturbance"""
+    lowpass_hz: float = 0.0
+    """optional first-order low-pass on the estimate D̂ [Hz]; 0 = off"""
+    velocity_filter_hz: float = 200.0
+    """bandwidth of the filtered-derivative velocity estimate x̂2 from the position [Hz]"""
+
+    def __post_init__(self):
+        v.positive("observer.sigma", self.sigma)
+        v.non_negative("observer.lowpass_hz", self.lowpass_hz)
+        v.positive("observer.velocity_filter_hz", self.velocity_filter_hz)
+
+
+@dataclass(frozen=True)
+class IlcSettings:
+    """Iterative learning control, ILC term (Eq. 18)."""
+
+    q_cutoff_hz: float = 60.0
+    """cut-off of the second-order low-pass Q [Hz]"""
+    q_damping: float = 0.707
+    """damping ratio of Q [-]"""
+    k_p: float = 0.05
+    """proportional learning gain k_ip [-]"""
+    k_d: float = 0.001
+    """derivative learning gain k_id [s]"""
+    filtering: IlcFiltering = "zero-phase"
+    """how Q and G_ILC act on a stored trial: zero-phase (forward–backward) or causal"""
+    trial_period: float = 2.0
+    """duration of one trial of the repeated trajectory [s]"""
+    plant_range: float = 0.3
+    """relative ±range of θ over which convergence is checked for robustness [-]"""
+
+    def __post_init__(self):
+        v.positive("ilc.q_cutoff_hz", self.q_cutoff_hz)
+        v.positive("ilc.q_damping", self.q_damping)
+        v.finite("ilc.k_p", self.k_p)
+        v.finite("ilc.k_d", self.k_d)
+        v.positive("ilc.trial_period", self.trial_period)
+        v.in_range("ilc.plant_range", self.plant_range, 0.0, 1.0, closed=False)
+
+
+@dataclass(frozen=True)
+class CheckLimits:
+    """Limits the design checks compare against."""
+
+    phase_margin_tolerance_deg: float = 1.0
+    """allowed |phase margin − target| of the tuned (continuous or sampled) loop [deg]"""
+    ilc_norm_max: float = 1.0
+    """ILC convergence requires ‖Q(1 − N_r·G_ILC)‖∞ below this [-]"""
+    condition_number_max: float = 100.0
+    """largest acceptable condition number of Γ over the working range [-]"""
+
+    def __post_init__(self):
+        v.positive("checks.phase_margin_tolerance_deg", self.phase_margin_tolerance_deg)
+        v.positive("checks.ilc_norm_max", self.ilc_norm_max)
+        v.positive("checks.condition_number_max", self.condition_number_max)
