@@ -1,6 +1,7 @@
 """Configuration: defaults of BRIEF §6, TOML round trip, clear errors naming the key."""
 
 import math
+import re
 
 import pytest
 
@@ -55,7 +56,7 @@ def test_partial_file_keeps_defaults(tmp_path):
     ],
 )
 def test_bad_values_name_the_key(data, key):
-    with pytest.raises(ConfigError, match=rf"`{key}`"):
+    with pytest.raises(ConfigError, match=re.escape(f"`{key}`")):
         Config.from_dict(data)
 
 

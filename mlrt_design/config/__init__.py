@@ -138,7 +138,9 @@ def load_config(path: str | Path | None = None) -> Config:
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ConfigError(f"`--config` must be a readable TOML file; got {str(path)!r} ({exc.strerror})") from None
+        raise ConfigError(
+            f"`--config` must be a readable TOML file; got {str(path)!r} ({exc.strerror})"
+        ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
