@@ -1,0 +1,15 @@
+"""Shared test setup: a non-interactive matplotlib backend, the default configuration."""
+
+import os
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import pytest  # noqa: E402
+
+from mlrt_design.config import Config  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def default_config() -> Config:
+    """The embedded default configuration (BRIEF §6)."""
+    return Config()
