@@ -1,10 +1,138 @@
-"""Time-domain validation settings: the true plant's mismatch, noise, scenarios (BRIEF §4–5)."""
+"""Time-domain validation settings: the true plant's mismatch, noise, scenarios (BRIEF §4–5).
+
+The "true" table of a validation run differs from the design model in the ways listed
+here. Every default is a physical assumption stated in its docstring, not a value tuned
+to make a result come out; set a magnitude to 0 to switch that mismatch off.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 from mlrt_design import _validate as v
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """Laser displacement sensors and the median filter in front of the controller."""
+
+    position: float = 0.5e-6
+    """white noise on x, y, z, 1σ [m]: a laser triangulation sensor read at 1 kHz without
+    averaging (e.g. 0.05 µm repeatability averaged, ~0.5 µm single-shot, assumed)"""
+    angle: float = 5.0e-6
+    """white noise on α, β, γ, 1σ [rad]: the position noise of two sensors ~0.1 m apart
+    (0.5 µm·√2 / 0.14 m ≈ 5 µrad, assumed)"""
+    median_window: int = 3
+    """samples in the running median filter on every raw measurement (odd; 1 = off) [-]"""
+
+    def __post_init__(self):
+        v.non_negative("simulation.noise.position", self.position)
+        v.non_negative("simulation.noise.angle", self.angle)
+        v.positive_int("simulation.noise.median_window", self.median_window)
+        if self.median_window % 2 == 0 or self.median_window > 9:
+            v.fail("simulation.noise.median_window", "an odd integer from 1 to 9", self.median_window)
+
+
+@dataclass(frozen=True)
+class PlantMismatch:
+    """How the true table's force map and mass properties differ from the design model.
+
+    The force-map errors are drawn once per configuration (one physical table, the same
+    in every run) from `config.simulation.seed`; they make the realised wrench
+    Γ_true(p)·I differ from the one the allocation Γ_model(p)⁺ assumes, as a
+    position-dependent ripple that repeats every trial.
+    """
+
+    remanence: float = 0.01
+    """per-segment relative error of the remanence B_r, 1σ [-] (sintered NdFeB magnets of
+    one grade vary by about ±1–2 % in B_r, assumed)"""
+    polarization_angle: float = math.radians(1.0)
+    """per-segment error of the polarisation direction, 1σ [rad] (magnetisation direction
+    tolerance of about ±2–3°, taken as 3σ, assumed)"""
+    turns: float = 0.5
+    """per-coil error of the effective number of turns, 1σ [turns] (hand- or machine-wound
+    coils of 100 turns, ±1 turn, assumed)"""
+    mass: float = 0.0
+    """relative error of the mover mass the controller assumes [-] (the table can be weighed
+    to better than 0.1 %, so 0 by default)"""
+    inertia: float = 0.03
+    """relative error of the three moments of inertia the controller assumes [-] (inertias
+    come from a CAD estimate that misses screws, cables and glue, assumed +3 %)"""
+
+    def __post_init__(self):
+        v.in_range("simulation.mismatch.remanence", self.remanence, 0.0, 0.2)
+        v.in_range("simulation.mismatch.polarization_angle", self.polarization_angle, 0.0, 0.2)
+        v.in_range("simulation.mismatch.turns", self.turns, 0.0, 10.0)
+        v.in_range("simulation.mismatch.mass", self.mass, -0.5, 0.5)
+        v.in_range("simulation.mismatch.inertia", self.inertia, -0.5, 0.5)
+
+
+@dataclass(frozen=True)
+class StepDisturbance:
+    """Scenario 2 (publication Sect. 4): a step force on z or torque on γ."""
+
+    force: float = 1.5
+    """step force on z in Track1 [N] (publication: 1.5 N)"""
+    torque: float = 1.45
+    """step torque on γ in Track2 [N·m] (publication: 1450 N·mm)"""
+    start: float = 5.0
+    """time the step is applied [s]"""
+    end: float = 6.0
+    """time the step is removed [s]"""
+
+    def __post_init__(self):
+        v.finite("simulation.step.force", self.force)
+        v.finite("simulation.step.torque", self.torque)
+        v.non_negative("simulation.step.start", self.start)
+        if not self.end > self.start:
+            v.fail("simulation.step.end", f"> simulation.step.start = {self.start}", self.end)
+
+
+@dataclass(frozen=True)
+class Polyfoam:
+    """Scenario 4 (assumed model): a foam block fixed above the table presses on it.
+
+    Contact force on the table, along −z, when the table's top is above the foam's
+    lower face (δ = z − contact_height > 0): max(0, k·δ + c·δ̇) + f_r(t), where f_r is
+    seeded Gaussian noise low-pass filtered (2nd-order Butterworth) to `random_bandwidth_hz`
+    and scaled to `random_rms`; no force without contact.
+    """
+
+    contact_height: float = 2.3e-3
+    """air gap z at which the table touches the foam [m]; below the Track1 stroke
+    (2.5–3.5 mm) so the block is always pressed, 0.2–1.2 mm deep (assumed)"""
+    stiffness: float = 2000.0
+    """contact stiffness k [N/m]: soft polyurethane foam, E ≈ 50 kPa, 20 × 20 mm pad, 10 mm
+    thick (k = E·A/t, assumed)"""
+    damping: float = 100.0
+    """contact damping c [N·s/m]: loss factor ≈ 0.15 at the 0.5 Hz stroke (c = η·k/ω, assumed)"""
+    random_rms: float = 0.5
+    """RMS of the random contact force f_r [N] (the brief: of the order of 1 N; peaks ≈ 1.5 N)"""
+    random_bandwidth_hz: float = 5.0
+    """bandwidth of f_r [Hz] (slow creep and stick–slip of the foam, assumed)"""
+
+    def __post_init__(self):
+        v.finite("simulation.polyfoam.contact_height", self.contact_height)
+        v.non_negative("simulation.polyfoam.stiffness", self.stiffness)
+        v.non_negative("simulation.polyfoam.damping", self.damping)
+        v.non_negative("simulation.polyfoam.random_rms", self.random_rms)
+        v.in_range("simulation.polyfoam.random_bandwidth_hz", self.random_bandwidth_hz, 1e-3, 100.0)
+
+
+@dataclass(frozen=True)
+class DivergenceBounds:
+    """A run ends as diverged when a tracking error leaves these bounds (or is not finite)."""
+
+    translation: float = 1.0e-3
+    """largest |x_d − x| on x, y, z before a run is declared diverged [m] (the working range
+    is ±0.5 mm in z around the nominal 3 mm gap; 1 mm is far outside any tracking error)"""
+    rotation: float = 0.05
+    """largest |error| on α, β, γ [rad] (half the γ working range)"""
+
+    def __post_init__(self):
+        v.positive("simulation.divergence.translation", self.translation)
+        v.positive("simulation.divergence.rotation", self.rotation)
 
 
 @dataclass(frozen=True)
@@ -14,8 +142,35 @@ class SimulationSettings:
     seed: int = 20220611
     """seed of every random element of a run (noise, mismatch, foam force) [-]"""
     n_trials: int = 12
-    """trials of the repeated trajectory per run (12 × 2 s = 24 s) [-]"""
+    """trials of the repeated Track1/Track2 trajectory per run (12 × 2 s = 24 s) [-]"""
+    circle_trials: int = 12
+    """trials of the circle per run (12 × 0.4 s = 4.8 s; indices over the last) [-]"""
+    rk4_substeps: int = 2
+    """classical Runge–Kutta steps per controller sample for the true plant [-]"""
+    gravity_feedforward: bool = True
+    """the allocation adds the weight m·g (model mass) to the commanded F_z, so the PID's
+    integrator does not hold the table [-]"""
+    noise: SensorNoise = field(default_factory=SensorNoise)
+    mismatch: PlantMismatch = field(default_factory=PlantMismatch)
+    step: StepDisturbance = field(default_factory=StepDisturbance)
+    polyfoam: Polyfoam = field(default_factory=Polyfoam)
+    divergence: DivergenceBounds = field(default_factory=DivergenceBounds)
 
     def __post_init__(self):
         v.positive_int("simulation.seed", self.seed, minimum=0)
         v.positive_int("simulation.n_trials", self.n_trials)
+        v.positive_int("simulation.circle_trials", self.circle_trials)
+        v.positive_int("simulation.rk4_substeps", self.rk4_substeps)
+        if self.rk4_substeps > 64:
+            v.fail("simulation.rk4_substeps", "<= 64", self.rk4_substeps)
+        if not isinstance(self.gravity_feedforward, bool):
+            v.fail("simulation.gravity_feedforward", "true or false", self.gravity_feedforward)
+        for name, kind in (
+            ("noise", SensorNoise),
+            ("mismatch", PlantMismatch),
+            ("step", StepDisturbance),
+            ("polyfoam", Polyfoam),
+            ("divergence", DivergenceBounds),
+        ):
+            if not isinstance(getattr(self, name), kind):
+                v.fail(f"simulation.{name}", f"a {kind.__name__} table", getattr(self, name))
