@@ -23,10 +23,29 @@ class PidSettings:
     """controller discretisation: zoh (publication), tustin, forward-euler, backward-euler"""
     tune_for: Literal["continuous", "sampled"] = "continuous"
     """which loop meets the targets exactly: the continuous one (publication) or the sampled one"""
+    filter_ratio: float = 10.0
+    """derivative-filter pole 1/tf over the crossover frequency [-] (tuning rule: one decade)"""
+    max_sensitivity: float = 1.4
+    """bound on the sensitivity peak Ms under which ki is maximised [-] (MIGO, Åström–Hägglund)"""
+    max_complementary_sensitivity: float = 1.4
+    """bound on the complementary-sensitivity peak Mt under which ki is maximised [-]"""
 
     def __post_init__(self):
         v.positive("pid.crossover_hz", self.crossover_hz)
         v.in_range("pid.phase_margin_deg", self.phase_margin_deg, 0.0, 90.0, closed=False)
+        v.one_of(
+            "pid.discretization", self.discretization, ("zoh", "tustin", "forward-euler", "backward-euler")
+        )
+        v.one_of("pid.tune_for", self.tune_for, ("continuous", "sampled"))
+        v.positive("pid.filter_ratio", self.filter_ratio)
+        v.in_range("pid.max_sensitivity", self.max_sensitivity, 1.0, float("inf"), closed=False)
+        v.in_range(
+            "pid.max_complementary_sensitivity",
+            self.max_complementary_sensitivity,
+            1.0,
+            float("inf"),
+            closed=False,
+        )
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,140 @@
+"""Iterative learning control (Eq. 18–25): Q filter, G_ILC, the trial update and its lifted form.
+
+Trial update (Eq. 18): u_k = Q·(u_{k−1} + G_ILC·e_{k−1}) on the N = round(trial_period·f_s)
+samples of a stored trial.
+
+- Q: the second-order low-pass ω_q²/(s² + 2ζω_q s + ω_q²) (config.ilc.q_cutoff_hz, q_damping),
+  discretised by Tustin with prewarping at ω_q (cut-off kept exactly; |Q_d| ≤ 1 for ζ ≥ 1/√2).
+- G_ILC = k_ip + k_id·s with s a difference: central (e[n+1] − e[n−1])/(2T) for "zero-phase",
+  backward (e[n] − e[n−1])/T for "causal".
+- filtering "zero-phase": Q applied forward then backward (magnitude |Q_d|², phase 0);
+  "causal": Q_d applied once.
+- Edge handling (both modes): the stored trial is treated as one period of a periodic signal
+  (consecutive trials of a periodic reference), so every filter acts by circular convolution,
+  i.e. in its periodic steady state. For "zero-phase" this equals scipy's `filtfilt` on an
+  infinite periodic tiling of the trial (tested), for "causal" the samples "before" the trial
+  start are those of its end, which in consecutive running are the samples just before it.
+  Unlike zero-state or reflected edges, this neither attenuates the learned signal near the
+  trial ends nor amplifies it (every bin gain is |Q_d(e^{jωT})|^{1 or 2} ≤ 1).
+The operator is computed exactly in the DFT domain. The lifted check uses this same function.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import control as ct
+import numpy as np
+
+from mlrt_design.config import Config
+from mlrt_design.errors import MlrtInputError
+
+__all__ = [
+    "trial_samples",
+    "q_filter",
+    "q_filter_discrete",
+    "q_response",
+    "g_ilc_response",
+    "ilc_update",
+]
+
+
+def trial_samples(config: Config) -> int:
+    """N, the samples of one trial: round(config.ilc.trial_period · sample_rate)."""
+    return int(round(config.ilc.trial_period * config.actuation.sample_rate))
+
+
+def q_filter(config: Config) -> ct.TransferFunction:
+    """Continuous Q(s) = ω_q²/(s² + 2ζω_q s + ω_q²), ω_q = 2π·config.ilc.q_cutoff_hz."""
+    wq = 2.0 * np.pi * config.ilc.q_cutoff_hz
+    return ct.tf([wq**2], [1.0, 2.0 * config.ilc.q_damping * wq, wq**2], name="Q")
+
+
+def _q_discrete_coeffs(q_cutoff_hz: float, q_damping: float, sample_time: float):
+    """(num, den) of the Tustin-prewarped Q_d(z) in powers of z⁻¹."""
+    wq = 2.0 * np.pi * q_cutoff_hz
+    k = wq / np.tan(wq * sample_time / 2.0)  # prewarped 2/T
+    a0 = k**2 + 2.0 * q_damping * wq * k + wq**2
+    num = np.array([wq**2, 2.0 * wq**2, wq**2]) / a0
+    den = np.array([a0, 2.0 * (wq**2 - k**2), k**2 - 2.0 * q_damping * wq * k + wq**2]) / a0
+    return num, den
+
+
+def q_filter_discrete(config: Config) -> ct.TransferFunction:
+    """Q_d(z): Q(s) by Tustin prewarped at the cut-off, dt = T."""
+    ts = config.actuation.sample_time
+    num, den = _q_discrete_coeffs(config.ilc.q_cutoff_hz, config.ilc.q_damping, ts)
+    return ct.tf(num, den, ts, name="Q_d")
+
+
+def _q_resp(ilc, sample_time: float, f: np.ndarray, sampled: bool) -> np.ndarray:
+    w = 2.0 * np.pi * f
+    if sampled:
+        num, den = _q_discrete_coeffs(ilc.q_cutoff_hz, ilc.q_damping, sample_time)
+        zi = np.exp(-1j * w * sample_time)  # z⁻¹
+        q = (num[0] + num[1] * zi + num[2] * zi**2) / (den[0] + den[1] * zi + den[2] * zi**2)
+    else:
+        wq = 2.0 * np.pi * ilc.q_cutoff_hz
+        s = 1j * w
+        q = wq**2 / (s**2 + 2.0 * ilc.q_damping * wq * s + wq**2)
+    return np.abs(q) ** 2 + 0j if ilc.filtering == "zero-phase" else q
+
+
+def _g_resp(ilc, sample_time: float, f: np.ndarray, sampled: bool) -> np.ndarray:
+    w = 2.0 * np.pi * f
+    if not sampled:
+        return ilc.k_p + ilc.k_d * 1j * w
+    if ilc.filtering == "zero-phase":
+        deriv = 1j * np.sin(w * sample_time) / sample_time
+    else:
+        deriv = (1.0 - np.exp(-1j * w * sample_time)) / sample_time
+    return ilc.k_p + ilc.k_d * deriv + 0j
+
+
+def q_response(config: Config, frequencies_hz, *, sampled: bool = True) -> np.ndarray:
+    """Effective Q of the configured filtering at `frequencies_hz` [Hz] (complex, shape of input).
+
+    zero-phase: |Q|²; causal: Q. Sampled: Q_d(e^{jωT}); continuous: Q(jω).
+    """
+    f = np.asarray(frequencies_hz, dtype=float)
+    return _q_resp(config.ilc, config.actuation.sample_time, f, sampled)
+
+
+def g_ilc_response(config: Config, frequencies_hz, *, sampled: bool = True) -> np.ndarray:
+    """G_ILC = k_ip + k_id·s at `frequencies_hz` [Hz]; sampled: s → the configured difference."""
+    f = np.asarray(frequencies_hz, dtype=float)
+    return _g_resp(config.ilc, config.actuation.sample_time, f, sampled)
+
+
+@functools.lru_cache(maxsize=16)
+def _bins(ilc_settings, sample_time: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(Q, G_ILC) responses at the rfft bins of an n-sample trial."""
+    f = np.fft.rfftfreq(n, d=sample_time)
+    return _q_resp(ilc_settings, sample_time, f, True), _g_resp(ilc_settings, sample_time, f, True)
+
+
+def ilc_update(u_prev: np.ndarray, e_prev: np.ndarray, config: Config) -> np.ndarray:
+    """One trial update of Eq. 18: u_k = Q·(u_{k−1} + G_ILC·e_{k−1}).
+
+    u_prev: ILC signal of the previous trial (added to the PID loop's reference) [m or rad],
+    e_prev: tracking error x_d − x of the previous trial [m or rad]; both of shape (N,) or
+    (N, m) (m trials or signals along axis 1, operated on independently), N = trial_samples,
+    sampled at config.actuation.sample_rate. Filtering and edge handling: module docstring.
+    Returns u_k, same shape.
+    """
+    u = np.asarray(u_prev, dtype=float)
+    e = np.asarray(e_prev, dtype=float)
+    n = trial_samples(config)
+    if u.shape != e.shape or u.ndim not in (1, 2) or u.shape[0] != n:
+        raise MlrtInputError(
+            f"`u_prev` and `e_prev` must have the same shape (N,) or (N, m) with N = {n} "
+            f"(one trial of {config.ilc.trial_period} s at {config.actuation.sample_rate} Hz); "
+            f"got {u.shape} and {e.shape}"
+        )
+    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(e))):
+        raise MlrtInputError("`u_prev` and `e_prev` must be finite")
+    q, g = _bins(config.ilc, config.actuation.sample_time, n)
+    if u.ndim == 2:
+        q, g = q[:, None], g[:, None]
+    spec = q * (np.fft.rfft(u, axis=0) + g * np.fft.rfft(e, axis=0))
+    return np.fft.irfft(spec, n=n, axis=0)

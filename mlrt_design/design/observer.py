@@ -1,0 +1,123 @@
+"""Nonlinear disturbance observer, DC term (Eq. 9–16): continuous model and discrete realisation.
+
+With L = σ and p(x1, x2) = σ·x2 (Eq. 15) the observer
+
+    D̂ = r0 + σ·x̂2,      ṙ0 = −σ·r0 − σ·(σ·x̂2 + u/θ)
+
+gives dD̂/dt = σ·(D − D̂) (for x̂2 = x2): D̂ follows D through a first-order lag of bandwidth σ
+[rad/s]. Eliminating r0, D̂ = σ/(s + σ)·(s·x̂2 − u/θ), the classic DOB with a first-order Q.
+The compensation is u_d = θ·D̂ (Eq. 16), optionally low-passed, D̂_f = D̂·ω_l/(s + ω_l); the net
+input is u = u_PID − u_d (Eq. 17).
+
+Velocity estimate x̂2 (x2 is not measured): a first-order-filtered backward difference of the
+(median-filtered) position, bandwidth f_v = config.observer.velocity_filter_hz,
+
+    x̂2[k] = a_v·x̂2[k−1] + (1 − a_v)·(y[k] − y[k−1])/T,     a_v = exp(−2π f_v T),
+
+unit gain for a ramp (its continuous counterpart is s/(s/ω_v + 1)).
+
+Discretisation of the rest ("ZOH-exact"): the states r0 (and the low-pass state) are advanced
+exactly over each sample with x̂2[k] and u[k] held constant over [kT, (k+1)T) — exact for u,
+which the amplifiers hold, and the natural hold for x̂2, known only at the samples.
+The output u_d[k] has direct feedthrough from y[k] (through x̂2[k]) but none from u[k] (u
+enters only the integrated states), so there is no algebraic loop.
+"""
+
+from __future__ import annotations
+
+import control as ct
+import numpy as np
+
+from mlrt_design.config import Config
+from mlrt_design.dynamics import axis_inertia
+
+__all__ = ["continuous_observer", "discrete_observer", "velocity_estimator"]
+
+
+def _core_matrices(sigma: float, theta: float, lowpass_hz: float):
+    """Continuous (A, B, C, D) of the r0 (+ low-pass) part: inputs [x̂2, u], output u_d [N or N·m]."""
+    if lowpass_hz > 0:
+        wl = 2.0 * np.pi * lowpass_hz
+        # states: r0, D̂_f
+        a = np.array([[-sigma, 0.0], [wl, -wl]])
+        b = np.array([[-(sigma**2), -sigma / theta], [wl * sigma, 0.0]])
+        c = np.array([[0.0, theta]])
+        d = np.array([[0.0, 0.0]])
+    else:
+        a = np.array([[-sigma]])
+        b = np.array([[-(sigma**2), -sigma / theta]])
+        c = np.array([[theta]])
+        d = np.array([[theta * sigma, 0.0]])
+    return a, b, c, d
+
+
+def velocity_estimator(config: Config) -> ct.StateSpace:
+    """Discrete filtered backward difference y → x̂2 [m/s or rad/s] (see module docstring); dt = T.
+
+    States: y[k−1] and x̂2[k−1].
+    """
+    ts = config.actuation.sample_time
+    av = float(np.exp(-2.0 * np.pi * config.observer.velocity_filter_hz * ts))
+    cv = (1.0 - av) / ts
+    a = np.array([[0.0, 0.0], [-cv, av]])
+    b = np.array([[1.0], [cv]])
+    c = np.array([[-cv, av]])
+    d = np.array([[cv]])
+    return ct.ss(a, b, c, d, ts, inputs="y", outputs="v", states=["y_prev", "v_prev"], name="velocity")
+
+
+def discrete_observer(config: Config, axis: str) -> ct.StateSpace:
+    """The DC term of `axis` as a discrete system (dt = T = 1/config.actuation.sample_rate).
+
+    Inputs [y (median-filtered position) [m or rad], u (net control applied to the plant in
+    this sample, u_PID − u_d before saturation) [N or N·m]]; output u_d = θ·D̂ [N or N·m].
+    Velocity estimate: filtered backward difference; r0 and the optional low-pass on D̂:
+    ZOH-exact with x̂2 and u held over the sample (module docstring). No feedthrough from u.
+    Eq. 9–16.
+    """
+    theta = float(axis_inertia(config, axis))
+    obs = config.observer
+    ts = config.actuation.sample_time
+    a, b, c, d = _core_matrices(obs.sigma, theta, obs.lowpass_hz)
+    core = ct.sample_system(ct.ss(a, b, c, d), ts, "zoh")
+    vel = velocity_estimator(config)
+    # series: x̂2 = vel(y); core inputs [x̂2, u]
+    av, bv, cv, dv = vel.A, vel.B, vel.C, vel.D
+    ac, bc, cc, dc = core.A, core.B, core.C, core.D
+    bc_v, bc_u = bc[:, :1], bc[:, 1:]
+    dc_v, dc_u = dc[:, :1], dc[:, 1:]
+    nv, nc = av.shape[0], ac.shape[0]
+    a_full = np.block([[av, np.zeros((nv, nc))], [bc_v @ cv, ac]])
+    b_full = np.block([[bv, np.zeros((nv, 1))], [bc_v @ dv, bc_u]])
+    c_full = np.hstack([dc_v @ cv, cc])
+    d_full = np.hstack([dc_v @ dv, dc_u])
+    states = ["y_prev", "v_prev", "r0"] + (["D_f"] if nc == 2 else [])
+    return ct.ss(
+        a_full,
+        b_full,
+        c_full,
+        d_full,
+        ts,
+        inputs=["y", "u"],
+        outputs="u_d",
+        states=states,
+        name=f"dob_{axis}",
+    )
+
+
+def continuous_observer(config: Config, axis: str) -> ct.StateSpace:
+    """The continuous DC term of `axis`: inputs [y, u], output u_d, velocity from s/(s/ω_v + 1)·y."""
+    theta = float(axis_inertia(config, axis))
+    obs = config.observer
+    a, b, c, d = _core_matrices(obs.sigma, theta, obs.lowpass_hz)
+    wv = 2.0 * np.pi * obs.velocity_filter_hz
+    # velocity filter: state q, q' = −ω_v q + ω_v y, x̂2 = ω_v (y − q)
+    av, bv, cv, dv = np.array([[-wv]]), np.array([[wv]]), np.array([[-wv]]), np.array([[wv]])
+    b_v, b_u = b[:, :1], b[:, 1:]
+    d_v, d_u = d[:, :1], d[:, 1:]
+    nc = a.shape[0]
+    a_full = np.block([[av, np.zeros((1, nc))], [b_v @ cv, a]])
+    b_full = np.block([[bv, np.zeros((1, 1))], [b_v @ dv, b_u]])
+    c_full = np.hstack([d_v @ cv, c])
+    d_full = np.hstack([d_v @ dv, d_u])
+    return ct.ss(a_full, b_full, c_full, d_full, inputs=["y", "u"], outputs="u_d", name=f"dob_{axis}_c")
