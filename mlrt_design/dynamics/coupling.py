@@ -1,0 +1,289 @@
+"""How good the SISO assumption θ·s² per axis (Eq. 7–8) is over the working range.
+
+Every measure is evaluated at each pose of the working-range grid (config.working_range,
+`grid_points` per coordinate, corners included), for three allocation set-ups (see
+`mlrt_design.dynamics.decoupling`): "fixed" (Γ⁺ at p₀), "tracking" (Γ⁺ at the pose
+estimate p ± δ, stator-frame torque commands) and "tracking_mover_torques" (the same with
+the commanded torques rotated by R(p̂)).
+
+The interaction measure is the Perron–Frobenius root
+    ρ_PF(G) = ρ(|G − diag G| · |diag G|⁻¹)
+of a square plant matrix G (elementwise moduli). It is unchanged by any scaling of the
+inputs and outputs (the units of the six axes), and it bounds the spectral radius of the
+relative interaction matrix E = (G − G̃)·G̃⁻¹, G̃ = diag G (ρ(M) ≤ ρ(|M|), Horn & Johnson,
+Matrix Analysis, Thm 8.1.18). Decentralised control with identical SISO loops of
+complementary sensitivity t(s) (the design here: one normalised loop for every axis) is
+stable if each loop is stable on its diagonal element and ρ(E·t) < 1 at all frequencies
+(Skogestad & Postlethwaite, Multivariable Feedback Control, 2nd ed., §10.6), which holds
+when ρ_PF(G(jω))·|t(jω)| < 1. ρ_PF < 1 is the generalised diagonal dominance of the
+inverse-Nyquist-array method; ρ_PF ≪ 1 means the axes may be designed one by one.
+
+Measures per set-up (the maximum over the grid, and over ±δ):
+- allocation: ρ_PF and max |H_ii − 1| of H = Γ(p)·Γ_a⁺(p̂), the map from allocated to
+  produced wrench (ideal: I);
+- stiffness: κ_i = K_ii / (θ_i·ω_c²), K the effective stiffness of the loop with the
+  allocation (K = ∂(Γ(p)·I_hold)/∂p for the fixed scheme). A diagonal plant
+  1/(θ s² − K_ii) has |G_ii(jω_c)·θ·ω_c²| = 1/|1 + κ_i|, so κ is the SISO gain error at the
+  crossover ω_c = 2π·pid.crossover_hz that the stiffness causes;
+- plant: ρ_PF of the linearised decoupled plant's frequency response at ω_c and its
+  maximum over ω ∈ [ω_c/10, 10·ω_c], and the SISO gain error max |G_ii(jω_c)·θ_i·(jω_c)² − 1|.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from itertools import product
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from mlrt_design import _validate as v
+from mlrt_design.config import Config
+from mlrt_design.dynamics.decoupling import _decoupled_functions
+from mlrt_design.dynamics.equilibrium import (
+    _pose_array,
+    inertia_matrix,
+    magnetic_stiffness,
+    weight_wrench,
+)
+from mlrt_design.dynamics.rigid_body import RotationModel, resolve_wrench_matrix
+
+__all__ = [
+    "SchemeCoupling",
+    "CouplingResult",
+    "perron_interaction",
+    "working_range_grid",
+    "default_pose_error",
+    "coupling_analysis",
+]
+
+#: (name, scheme, torque_frame) of the allocation set-ups compared.
+_SETUPS: tuple[tuple[str, str, str], ...] = (
+    ("fixed", "fixed", "stator"),
+    ("tracking", "tracking", "stator"),
+    ("tracking_mover_torques", "tracking", "mover"),
+)
+#: Peak speed of each axis in the experiments of BRIEF §4 [m/s, rad/s]: circle
+#: 0.6 mm·5π rad/s (x, y), Track1 0.5 mm·π rad/s (z), Track2 0.1 rad·π rad/s (γ); α, β
+#: are only regulated.
+_PEAK_SPEEDS = np.array(
+    [0.6e-3 * 5 * math.pi, 0.6e-3 * 5 * math.pi, 0.5e-3 * math.pi, 0.0, 0.0, 0.1 * math.pi]
+)
+
+
+def perron_interaction(matrix: Any) -> np.ndarray:
+    """ρ_PF = ρ(|G − diag G|·|diag G|⁻¹) of (..., n, n) matrices [-]; see the module docstring."""
+    g = np.abs(np.asarray(matrix))
+    diag = np.diagonal(g, axis1=-2, axis2=-1)
+    off = g * (1.0 - np.eye(g.shape[-1]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scaled = off / diag[..., None, :]
+    if not np.all(np.isfinite(scaled)):
+        return np.full(g.shape[:-2], np.inf) if g.ndim > 2 else np.array(np.inf)
+    return np.max(np.abs(np.linalg.eigvals(scaled)), axis=-1)
+
+
+def working_range_grid(config: Config, grid_points: int | None = None) -> np.ndarray:
+    """Poses (n⁶, 6) [m, rad] of the full factorial grid over config.working_range."""
+    wr = config.working_range
+    n = wr.grid_points if grid_points is None else grid_points
+    v.positive_int("grid_points", n, minimum=2)
+    axes = [
+        np.linspace(-wr.xy_max, wr.xy_max, n),
+        np.linspace(-wr.xy_max, wr.xy_max, n),
+        np.linspace(wr.gap_min, wr.gap_max, n),
+        np.linspace(-wr.tilt_max, wr.tilt_max, n),
+        np.linspace(-wr.tilt_max, wr.tilt_max, n),
+        np.linspace(-wr.turn_max, wr.turn_max, n),
+    ]
+    return np.array(list(product(*axes)))
+
+
+def default_pose_error(config: Config) -> np.ndarray:
+    """δ (6,) [m, rad]: a worst-case error of the pose the allocation uses.
+
+    The motion during one sample at the experiments' peak speeds (allocating with the
+    previous sample's pose), T_s·(9.42 mm/s, 9.42 mm/s, 1.57 mm/s, 0, 0, 0.314 rad/s), plus
+    three standard deviations of the sensor noise (config.simulation.noise).
+    """
+    noise = config.simulation.noise
+    sigma = np.array([noise.position] * 3 + [noise.angle] * 3)
+    return _PEAK_SPEEDS * config.actuation.sample_time + 3.0 * sigma
+
+
+@dataclass(frozen=True, eq=False)
+class SchemeCoupling:
+    """Coupling measures of one allocation set-up, worst case over the grid (and ±δ)."""
+
+    name: str
+    allocation_interaction: float
+    """max ρ_PF(H) [-]"""
+    allocation_gain_error: float
+    """max |H_ii − 1| [-]"""
+    stiffness_ratio: np.ndarray
+    """(6,) max over the grid of |K_ii| / (θ_i·ω_c²) [-]"""
+    plant_interaction_crossover: float
+    """max ρ_PF(G(jω_c)) [-]"""
+    plant_interaction_band: float
+    """max ρ_PF(G(jω)) over ω ∈ [ω_c/10, 10·ω_c] [-]"""
+    siso_gain_error: np.ndarray
+    """(6,) max |G_ii(jω_c)·θ_i·(jω_c)² − 1| per axis [-]"""
+    hold_current_max: float
+    """largest |I| of the currents that hold the weight at a grid pose [A]"""
+    worst_pose: np.ndarray
+    """pose (6,) [m, rad] of plant_interaction_crossover"""
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe numbers."""
+        return {
+            "name": self.name,
+            "allocation_interaction": float(self.allocation_interaction),
+            "allocation_gain_error": float(self.allocation_gain_error),
+            "stiffness_ratio": self.stiffness_ratio.tolist(),
+            "plant_interaction_crossover": float(self.plant_interaction_crossover),
+            "plant_interaction_band": float(self.plant_interaction_band),
+            "siso_gain_error": self.siso_gain_error.tolist(),
+            "hold_current_max": float(self.hold_current_max),
+            "worst_pose": self.worst_pose.tolist(),
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class CouplingResult:
+    """How far the allocated plant is from six independent θ·s² axes (see module docstring)."""
+
+    crossover_hz: float
+    """ω_c / 2π [Hz]"""
+    complementary_sensitivity_crossover: float
+    """|t(jω_c)| = 1 / (2·sin(PM/2)) of the SISO loop at its crossover [-]"""
+    pose_error: np.ndarray
+    """δ (6,) used by the tracking set-ups [m, rad]"""
+    n_poses: int
+    """grid poses evaluated"""
+    stiffness: np.ndarray
+    """(6, 6) magnetic stiffness K = ∂(Γ(p)·I₀)/∂p at the nominal equilibrium [N/m, N/rad, N·m/m, N·m/rad]"""
+    stiffness_ratio: np.ndarray
+    """(6,) K_ii / (θ_i·ω_c²) at the nominal equilibrium (signed; < 0 restores) [-]"""
+    schemes: dict[str, SchemeCoupling] = field(default_factory=dict)
+
+    def decentralized_margin(self, scheme: str = "tracking") -> float:
+        """1 − ρ_PF(G(jω_c))·|t(jω_c)| of `scheme`: > 0 where the PF sufficient condition holds at ω_c."""
+        v.one_of("scheme", scheme, tuple(self.schemes))
+        return (
+            1.0 - self.schemes[scheme].plant_interaction_crossover * self.complementary_sensitivity_crossover
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe numbers."""
+        return {
+            "crossover_hz": float(self.crossover_hz),
+            "complementary_sensitivity_crossover": float(self.complementary_sensitivity_crossover),
+            "pose_error": self.pose_error.tolist(),
+            "n_poses": int(self.n_poses),
+            "stiffness": self.stiffness.tolist(),
+            "stiffness_ratio": self.stiffness_ratio.tolist(),
+            "schemes": {name: s.to_dict() for name, s in self.schemes.items()},
+            "decentralized_margin": {name: self.decentralized_margin(name) for name in self.schemes},
+        }
+
+
+def _batched(fn: ca.Function, n: int, *args: np.ndarray) -> list[np.ndarray]:
+    """Evaluate `fn` at n points (args as (n, k) arrays); outputs as (n, rows, cols) arrays."""
+    outs = fn.map(n)(*[np.asarray(a, dtype=float).T for a in args])
+    outs = outs if isinstance(outs, tuple) else (outs,)
+    result = []
+    for k, out in enumerate(outs):
+        rows, cols = fn.size_out(k)
+        result.append(np.array(out, dtype=float).reshape(rows, n, cols).transpose(1, 0, 2))
+    return result
+
+
+def _frequency_response(a: np.ndarray, b: np.ndarray, omegas: np.ndarray) -> np.ndarray:
+    """(P, F, 6, m) responses of the pose outputs of P systems at F frequencies [rad/s]."""
+    eye = np.eye(a.shape[-1])
+    s_minus_a = 1j * omegas[None, :, None, None] * eye - a[:, None, :, :]
+    return np.linalg.solve(s_minus_a, np.broadcast_to(b[:, None], s_minus_a.shape[:2] + b.shape[1:]))[
+        ..., :6, :
+    ]
+
+
+def coupling_analysis(
+    config: Config,
+    wrench_matrix: ca.Function | np.ndarray | None = None,
+    *,
+    true_wrench_matrix: ca.Function | np.ndarray | None = None,
+    pose_error: Any = None,
+    grid_points: int | None = None,
+    rotation: RotationModel = "rigid",
+) -> CouplingResult:
+    """Coupling left after allocation over the working range (Eq. 6–8); see the module docstring.
+
+    Parameters: `wrench_matrix` — the Γ the allocation uses (default: the magnetic model);
+    `true_wrench_matrix` — the plant's Γ (default: the same; pass an imperfect one to see
+    the model error's coupling); `pose_error` — δ (6) [m, rad] of the tracking set-ups
+    (default `default_pose_error`); `grid_points` — per coordinate (default
+    config.working_range.grid_points); `rotation` — "rigid" or "eq5".
+    """
+    alloc_gamma = resolve_wrench_matrix(config, wrench_matrix)
+    plant_gamma = (
+        alloc_gamma if true_wrench_matrix is None else resolve_wrench_matrix(config, true_wrench_matrix)
+    )
+    delta = default_pose_error(config) if pose_error is None else _pose_array(pose_error, "pose_error")
+    poses = working_range_grid(config, grid_points)
+    n = len(poses)
+    theta = np.diag(inertia_matrix(config))
+    omega_c = 2 * math.pi * config.pid.crossover_hz
+    omegas = omega_c * np.logspace(-1, 1, 21)
+    i_c = 10  # index of ω_c in `omegas`
+    w_g = weight_wrench(config)
+    states = np.hstack([poses, np.zeros((n, 6))])
+
+    schemes: dict[str, SchemeCoupling] = {}
+    for name, scheme, frame in _SETUPS:
+        point, jac = _decoupled_functions(config, plant_gamma, alloc_gamma, scheme, frame, rotation)
+        signs = (0.0,) if scheme == "fixed" else (1.0, -1.0)
+        acc: dict[str, list[np.ndarray]] = {
+            k: [] for k in ("alloc", "gain", "kappa", "pc", "pb", "siso", "hold")
+        }
+        for sign in signs:
+            deltas = np.tile(sign * delta, (n, 1))
+            h, alloc, h_alloc = _batched(point, n, poses, deltas)
+            command0 = np.linalg.solve(h, np.broadcast_to(w_g, (n, 6))[..., None])[..., 0]
+            a, b = _batched(jac, n, states, command0, deltas)
+            resp = _frequency_response(a, b, omegas)
+            acc["alloc"].append(perron_interaction(h_alloc))
+            acc["gain"].append(np.max(np.abs(np.diagonal(h_alloc, axis1=1, axis2=2) - 1.0), axis=1))
+            acc["kappa"].append(np.abs(np.diagonal(a[:, 6:, :6], axis1=1, axis2=2)) / omega_c**2)
+            interaction = perron_interaction(resp)
+            acc["pc"].append(interaction[:, i_c])
+            acc["pb"].append(np.max(interaction, axis=1))
+            diag_c = np.diagonal(resp[:, i_c], axis1=1, axis2=2)
+            acc["siso"].append(np.abs(diag_c * theta * (1j * omega_c) ** 2 - 1.0))
+            acc["hold"].append(np.max(np.abs(np.einsum("pij,pj->pi", alloc, command0)), axis=1))
+        stacked = {k: np.concatenate(val) for k, val in acc.items()}
+        worst = int(np.argmax(stacked["pc"])) % n
+        schemes[name] = SchemeCoupling(
+            name=name,
+            allocation_interaction=float(np.max(stacked["alloc"])),
+            allocation_gain_error=float(np.max(stacked["gain"])),
+            stiffness_ratio=np.max(stacked["kappa"], axis=0),
+            plant_interaction_crossover=float(np.max(stacked["pc"])),
+            plant_interaction_band=float(np.max(stacked["pb"])),
+            siso_gain_error=np.max(stacked["siso"], axis=0),
+            hold_current_max=float(np.max(stacked["hold"])),
+            worst_pose=poses[worst],
+        )
+
+    stiffness = magnetic_stiffness(config, plant_gamma)
+    pm = math.radians(config.pid.phase_margin_deg)
+    return CouplingResult(
+        crossover_hz=config.pid.crossover_hz,
+        complementary_sensitivity_crossover=1.0 / (2.0 * math.sin(pm / 2.0)),
+        pose_error=delta,
+        n_poses=n,
+        stiffness=stiffness,
+        stiffness_ratio=np.diag(stiffness) / (theta * omega_c**2),
+        schemes=schemes,
+    )
