@@ -18,17 +18,25 @@ class SensorNoise:
     """Laser displacement sensors and the median filter in front of the controller."""
 
     position: float = 0.5e-6
-    """white noise on x, y, z, 1σ [m]: a laser triangulation sensor read at 1 kHz without
-    averaging (e.g. 0.05 µm repeatability averaged, ~0.5 µm single-shot, assumed)"""
+    """white noise on every raw sample of x, y, z, 1σ [m]: a laser triangulation sensor read
+    without averaging (~0.05 µm repeatability averaged, ~0.5 µm single-shot, assumed)"""
     angle: float = 5.0e-6
-    """white noise on α, β, γ, 1σ [rad]: the position noise of two sensors ~0.1 m apart
+    """white noise on every raw sample of α, β, γ, 1σ [rad]: the noise of two sensors ~0.1 m apart
     (0.5 µm·√2 / 0.14 m ≈ 5 µrad, assumed)"""
-    median_window: int = 3
-    """samples in the running median filter on every raw measurement (odd; 1 = off) [-]"""
+    oversampling: int = 10
+    """raw sensor samples per controller sample [-]: the sensors run at oversampling × the
+    control rate (10 kHz by default; laser triangulation sensors sample at 2–50 kHz, assumed)"""
+    median_window: int = 5
+    """raw samples in the running median filter in front of the controller (odd; 1 = off) [-];
+    5 raw samples at 10 kHz span 0.4 ms, so the filter delays a smooth signal by 0.2 ms.
+    At the control rate (oversampling = 1) a 3-sample median delays it by a whole sample."""
 
     def __post_init__(self):
         v.non_negative("simulation.noise.position", self.position)
         v.non_negative("simulation.noise.angle", self.angle)
+        v.positive_int("simulation.noise.oversampling", self.oversampling)
+        if self.oversampling > 100:
+            v.fail("simulation.noise.oversampling", "<= 100", self.oversampling)
         v.positive_int("simulation.noise.median_window", self.median_window)
         if self.median_window % 2 == 0 or self.median_window > 9:
             v.fail("simulation.noise.median_window", "an odd integer from 1 to 9", self.median_window)
@@ -145,8 +153,14 @@ class SimulationSettings:
     """trials of the repeated Track1/Track2 trajectory per run (12 × 2 s = 24 s) [-]"""
     circle_trials: int = 12
     """trials of the circle per run (12 × 0.4 s = 4.8 s; indices over the last) [-]"""
-    rk4_substeps: int = 2
-    """classical Runge–Kutta steps per controller sample for the true plant [-]"""
+    rk4_substeps: int = 1
+    """classical Runge–Kutta steps per controller sample for the true plant [-]; one step of
+    1 ms already agrees with 16 to ~1e-6 of the tracking error (4th-order convergence, see
+    tests/test_sim_plant.py)"""
+    start_on_reference: bool = True
+    """a run starts with the table on the reference, at its position and velocity at t = 0 (as
+    after a smooth lead-in), the controllers at rest; false: at rest at the start position, a
+    start transient that is not repeated and that the ILC then has to unlearn [-]"""
     gravity_feedforward: bool = True
     """the allocation adds the weight m·g (model mass) to the commanded F_z, so the PID's
     integrator does not hold the table [-]"""
@@ -163,6 +177,8 @@ class SimulationSettings:
         v.positive_int("simulation.rk4_substeps", self.rk4_substeps)
         if self.rk4_substeps > 64:
             v.fail("simulation.rk4_substeps", "<= 64", self.rk4_substeps)
+        if not isinstance(self.start_on_reference, bool):
+            v.fail("simulation.start_on_reference", "true or false", self.start_on_reference)
         if not isinstance(self.gravity_feedforward, bool):
             v.fail("simulation.gravity_feedforward", "true or false", self.gravity_feedforward)
         for name, kind in (

@@ -1,0 +1,151 @@
+"""The sampled-data controllers M1–M4 (publication Sect. 3, BRIEF §3), as per-sample kernels.
+
+Every term comes from the design package, so the simulated controller is the analysed one
+by construction: the PID is `design.discrete_pid(design.axis_pid(...))` (discretised with
+config.pid.discretization), the disturbance observer `design.discrete_observer` (inputs the
+filtered position and the net control applied, output u_d = θ·D̂), the ILC update
+`design.ilc_update` on stored trial data. Here they are only *stepped*: the state-space
+matrices (A, B, C, D) are applied to SX symbols inside the closed-loop step function.
+
+Structure per sample k (Eq. 17, 18): e_PID = (r + u_ILC) − y, u_net = u_PID − u_d.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+import control as ct
+import numpy as np
+
+from mlrt_design._validate import one_of
+from mlrt_design.config import Config
+from mlrt_design.errors import MlrtInputError
+
+__all__ = [
+    "CONTROLLERS",
+    "CONTROLLER_NAMES",
+    "ControllerSpec",
+    "DiscreteLti",
+    "AxisController",
+    "get_controller",
+    "axis_controller",
+    "ilc_next",
+]
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """Which terms of LPIDDC are on: the PID always, the DC (observer) and the ILC optionally."""
+
+    name: str
+    label: str
+    dc: bool
+    ilc: bool
+
+
+#: The publication's four controllers (same parameters, switched terms).
+CONTROLLERS: dict[str, ControllerSpec] = {
+    "M1": ControllerSpec("M1", "PID", dc=False, ilc=False),
+    "M2": ControllerSpec("M2", "PIDDC", dc=True, ilc=False),
+    "M3": ControllerSpec("M3", "LPID", dc=False, ilc=True),
+    "M4": ControllerSpec("M4", "LPIDDC", dc=True, ilc=True),
+}
+CONTROLLER_NAMES: tuple[str, ...] = tuple(CONTROLLERS)
+
+
+def get_controller(name: str) -> ControllerSpec:
+    """The controller called `name` (M1–M4); `MlrtInputError` otherwise."""
+    one_of("controller", name, CONTROLLER_NAMES)
+    return CONTROLLERS[name]
+
+
+@dataclass(frozen=True)
+class DiscreteLti:
+    """x[k+1] = A x[k] + B u[k], y[k] = C x[k] + D u[k] (numpy matrices of a discrete system)."""
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: np.ndarray
+
+    @classmethod
+    def from_statespace(cls, sys: ct.StateSpace, sample_time: float, what: str) -> DiscreteLti:
+        """Matrices of a discrete `ct.StateSpace` whose dt must equal `sample_time` [s]."""
+        if not sys.isdtime(strict=True) or not np.isclose(float(sys.dt), sample_time, rtol=1e-12):
+            raise MlrtInputError(
+                f"`{what}` must be discrete with dt = {sample_time} s (the sample time); got dt = {sys.dt}"
+            )
+        return cls(*(np.array(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D)))
+
+    @property
+    def n_states(self) -> int:
+        return self.a.shape[0]
+
+    def step(self, x, u):
+        """(y[k], x[k+1]) for SX (or numpy) columns x (n,) and u (m,)."""
+        if self.n_states == 0:
+            return ca.mtimes(ca.DM(self.d), u), x
+        y = ca.mtimes(ca.DM(self.c), x) + ca.mtimes(ca.DM(self.d), u)
+        return y, ca.mtimes(ca.DM(self.a), x) + ca.mtimes(ca.DM(self.b), u)
+
+    def rest_state(self, u: np.ndarray) -> np.ndarray:
+        """The state at rest under the constant input `u` (least squares if (I − A) is singular)."""
+        if self.n_states == 0:
+            return np.zeros(0)
+        lhs = np.eye(self.n_states) - self.a
+        return np.linalg.lstsq(lhs, self.b @ np.asarray(u, dtype=float), rcond=None)[0]
+
+
+@dataclass(frozen=True)
+class AxisController:
+    """The discretised PID and disturbance observer of one axis, ready to step."""
+
+    axis: str
+    pid: DiscreteLti
+    observer: DiscreteLti
+
+
+@functools.lru_cache(maxsize=32)
+def axis_controller(config: Config, axis: str) -> AxisController:
+    """PID (input e = r − y, output u_PID) and observer (inputs y, u; output u_d) of `axis`.
+
+    Both from the design package (the same objects the frequency-domain checks analyse).
+    The observer must have no feedthrough from u (its estimate uses past inputs only).
+    """
+    from mlrt_design.design import axis_pid, discrete_observer, discrete_pid
+
+    ts = config.actuation.sample_time
+    pid = DiscreteLti.from_statespace(
+        discrete_pid(axis_pid(config, axis), ts, config.pid.discretization), ts, "discrete_pid"
+    )
+    obs = DiscreteLti.from_statespace(discrete_observer(config, axis), ts, "discrete_observer")
+    if pid.b.shape[1] != 1 or pid.c.shape[0] != 1:
+        raise MlrtInputError(f"`discrete_pid` of axis {axis} must be SISO; got {pid.b.shape[1]} inputs")
+    if obs.b.shape[1] != 2 or obs.c.shape[0] != 1:
+        raise MlrtInputError(
+            f"`discrete_observer` of axis {axis} must have inputs [y, u] and output u_d; "
+            f"got {obs.b.shape[1]} inputs, {obs.c.shape[0]} outputs"
+        )
+    if abs(obs.d[0, 1]) > 0.0:
+        raise MlrtInputError(
+            f"`discrete_observer` of axis {axis} must have no feedthrough from u; got D_u = {obs.d[0, 1]}"
+        )
+    return AxisController(axis, pid, obs)
+
+
+def ilc_next(u_prev: np.ndarray, e_prev: np.ndarray, config: Config) -> np.ndarray:
+    """One trial of Eq. 18 on stored trial data: u_ILC,k = Q·(u_ILC,k−1 + G_ILC·e_k−1).
+
+    u_prev, e_prev: (N,) or (n_axes, N) arrays [m or rad] of the previous trial (N samples
+    of config.ilc.trial_period); the filter (causal or zero-phase, config.ilc.filtering,
+    periodic edges) is `design.ilc_update`, the one the design checks analyse.
+    """
+    from mlrt_design.design import ilc_update
+
+    u_prev = np.asarray(u_prev, dtype=float)
+    e_prev = np.asarray(e_prev, dtype=float)
+    if u_prev.ndim == 1:
+        return np.asarray(ilc_update(u_prev, e_prev, config), dtype=float)
+    return np.asarray(ilc_update(u_prev.T, e_prev.T, config), dtype=float).T

@@ -1,0 +1,178 @@
+"""The "true" table of a validation run (BRIEF §5): its force map, mass properties, noise.
+
+The allocation uses the design model Γ_model(p) = `magnetics.wrench_matrix_function(config)`;
+the true table realises Γ_true(p) = the same model with seeded magnetisation and winding
+errors (`magnetics.Imperfections`, magnitudes config.simulation.mismatch), drawn once per
+configuration: one physical table, the same in every run, so its ripple repeats every trial.
+
+For the SISO experiments the mismatch is mapped onto the tracked axis a along the
+trajectory p(q) (only q moves; the other coordinates sit at the nominal pose): the
+allocation's minimum-norm currents I = Γ_model⁺(p̂)[:, a]·u + Γ_model⁺(p̂)[:, z]·m·g, and
+the force the table feels along a, Γ_true(p)[a, :]·I. Both are smooth functions of one
+coordinate, stored as Chebyshev interpolants (converged to 1e-9 relative) so the
+per-sample loop evaluates them as short polynomials.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from mlrt_design.config import N_PHASES, Config
+from mlrt_design.dynamics import AXES, axis_inertia
+from mlrt_design.sim._kernels import ChebyshevTable, chebyshev_table, new_raw_samples
+
+__all__ = [
+    "AxisForceMap",
+    "axis_force_map",
+    "axis_pose",
+    "coordinate_range",
+    "model_wrench_function",
+    "true_wrench_function",
+    "true_config",
+    "true_inertia",
+    "sensor_noise",
+]
+
+
+def true_config(config: Config) -> Config:
+    """`config` with the true mover's mass properties (config.simulation.mismatch.mass, .inertia)."""
+    mm = config.simulation.mismatch
+    mass = config.mass
+    return config.replace(
+        mass={
+            "mass": mass.mass * (1.0 + mm.mass),
+            "inertia_x": mass.inertia_x * (1.0 + mm.inertia),
+            "inertia_y": mass.inertia_y * (1.0 + mm.inertia),
+            "inertia_z": mass.inertia_z * (1.0 + mm.inertia),
+        }
+    )
+
+
+def true_inertia(config: Config, axis: str) -> float:
+    """θ of the true table's `axis` [kg or kg·m²] (the design's θ times 1 + mismatch)."""
+    return axis_inertia(true_config(config), axis)
+
+
+@functools.lru_cache(maxsize=8)
+def model_wrench_function(config: Config) -> ca.Function:
+    """Γ_model(pose): the allocation's force map (the design model), "pose" → "gamma" (6×8)."""
+    from mlrt_design.magnetics import wrench_matrix_function
+
+    return wrench_matrix_function(config)
+
+
+def _mismatch_is_zero(config: Config) -> bool:
+    mm = config.simulation.mismatch
+    return mm.remanence == 0.0 and mm.polarization_angle == 0.0 and mm.turns == 0.0
+
+
+@functools.lru_cache(maxsize=8)
+def true_wrench_function(config: Config) -> ca.Function:
+    """Γ_true(pose): the force map of the simulated table, with the seeded imperfections."""
+    if _mismatch_is_zero(config):
+        return model_wrench_function(config)
+    from mlrt_design.magnetics import Imperfections, wrench_matrix_function
+
+    mm = config.simulation.mismatch
+    rng = np.random.default_rng(np.random.SeedSequence([config.simulation.seed, 1]))
+    imperfections = Imperfections.sample(
+        config,
+        rng,
+        remanence=mm.remanence,
+        polarization_angle=mm.polarization_angle,
+        turns=mm.turns,
+    )
+    return wrench_matrix_function(config, imperfections=imperfections)
+
+
+def axis_pose(config: Config, axis: str, q: float) -> np.ndarray:
+    """The pose (6,) of a SISO experiment on `axis` at coordinate q: nominal elsewhere."""
+    pose = np.zeros(6)
+    pose[2] = config.working_range.nominal_gap
+    pose[AXES.index(axis)] = q
+    return pose
+
+
+def coordinate_range(config: Config, axis: str) -> tuple[float, float]:
+    """Range of the force-map tables of `axis`: the working range plus half its width again."""
+    wr = config.working_range
+    if axis == "z":
+        half = 0.5 * (wr.gap_max - wr.gap_min)
+        return wr.gap_min - half, wr.gap_max + half
+    if axis == "gamma":
+        return -1.5 * wr.turn_max, 1.5 * wr.turn_max
+    if axis in ("x", "y"):
+        return -1.5 * wr.xy_max, 1.5 * wr.xy_max
+    return -1.5 * wr.tilt_max, 1.5 * wr.tilt_max
+
+
+@dataclass(frozen=True)
+class AxisForceMap:
+    """The SISO view of the force map along one axis's trajectory.
+
+    allocation: Chebyshev table of 2·8 outputs, Γ_model⁺(p(q̂))[:, a] then Γ_model⁺(p(q̂))[:, z]
+    [A/N or A/(N·m)]; realised: table of Γ_true(p(q))[a, :] [N/A or N·m/A].
+    """
+
+    axis: str
+    allocation: ChebyshevTable
+    realised: ChebyshevTable
+
+    def allocation_columns(self, q_measured):
+        """(P_a, P_z): SX columns (8,) of the allocation at the measured coordinate."""
+        values = self.allocation(q_measured)
+        return values[:N_PHASES], values[N_PHASES:]
+
+    def realised_force(self, currents):
+        """Function q ↦ Γ_true(p(q))[a, :]·currents (SX), folding the currents into the series once."""
+        coef = ca.mtimes(ca.DM(self.realised.coefficients), currents)  # (degree + 1,)
+
+        def force(q):
+            basis = self.realised.basis(q)
+            return ca.dot(ca.vertcat(*basis), coef)
+
+        return force
+
+    def to_dict(self) -> dict:
+        return {
+            "axis": self.axis,
+            "range": [self.realised.low, self.realised.high],
+            "degree": [self.allocation.degree, self.realised.degree],
+            "error_estimate": [self.allocation.error_estimate, self.realised.error_estimate],
+        }
+
+
+@functools.lru_cache(maxsize=16)
+def axis_force_map(config: Config, axis: str) -> AxisForceMap:
+    """Tables of the allocation and the realised force along `axis` (cached per configuration)."""
+    model = model_wrench_function(config)
+    true = true_wrench_function(config)
+    a = AXES.index(axis)
+    low, high = coordinate_range(config, axis)
+
+    def alloc(q: float) -> np.ndarray:
+        pinv = np.linalg.pinv(np.array(model(axis_pose(config, axis, q))))
+        return np.concatenate([pinv[:, a], pinv[:, 2]])
+
+    def realised(q: float) -> np.ndarray:
+        return np.array(true(axis_pose(config, axis, q)))[a, :]
+
+    return AxisForceMap(axis, chebyshev_table(alloc, low, high), chebyshev_table(realised, low, high))
+
+
+def sensor_noise(
+    config: Config, n_samples: int, rng: np.random.Generator, axes: tuple[str, ...]
+) -> np.ndarray:
+    """Seeded white noise of the raw sensor samples, (len(axes), n_new, n_samples) [m, rad].
+
+    n_new raw samples per controller sample reach the median window (`_kernels.new_raw_samples`);
+    1σ from config.simulation.noise (position on x, y, z, angle on α, β, γ).
+    """
+    noise = config.simulation.noise
+    n_new = new_raw_samples(noise.median_window, noise.oversampling)
+    sigma = np.array([noise.position if a in ("x", "y", "z") else noise.angle for a in axes])
+    return sigma[:, None, None] * rng.standard_normal((len(axes), n_new, n_samples))

@@ -1,0 +1,205 @@
+"""Result objects of the time-domain runs: one run, and the publication's suite with its tables."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ["SimulationResult", "PaperResult", "DISPLAY_UNITS"]
+
+#: SI unit → (display unit, factor) of the publication's tables
+DISPLAY_UNITS: dict[str, tuple[str, float]] = {"m": ("µm", 1e6), "rad": ("mrad", 1e3)}
+
+
+def _opt(x: float | None) -> float | None:
+    return None if x is None else float(x)
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """One controller on one experiment.
+
+    Indices (SI, `unit` m or rad): e_rms, e_max over the last trial (Track1/2: 22–24 s; circle:
+    4.4–4.8 s, contour error); trial_e_rms one value per completed trial; e_max_all the largest
+    |error| after the first 0.5 s. `diverged_at` [s] is set (and the indices are None) when the
+    run left the divergence bounds. Series (time [s], reference, position, measured [unit],
+    u_applied [N, N·m], error [unit]) are kept for plots; `to_dict()` leaves them out.
+    For the circle reference/position/measured are (2, n) arrays of x, y.
+    """
+
+    controller: str
+    scenario: str
+    unit: str
+    e_rms: float | None
+    e_max: float | None
+    trial_e_rms: tuple[float, ...]
+    e_max_all: float | None
+    sample_time: float
+    samples_per_trial: int
+    model: str
+    diverged_at: float | None = None
+    limit_fraction: float = 0.0
+    time: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    reference: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    position: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    measured: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    u_applied: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    error: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    info: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    @property
+    def diverged(self) -> bool:
+        return self.diverged_at is not None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe summary with the keys other checks read (SI units)."""
+        out = {
+            "controller": self.controller,
+            "scenario": self.scenario,
+            "e_rms": _opt(self.e_rms),
+            "e_max": _opt(self.e_max),
+            "unit": self.unit,
+            "trial_e_rms": [float(x) for x in self.trial_e_rms],
+            "e_max_all": _opt(self.e_max_all),
+            "diverged": self.diverged,
+            "diverged_at": _opt(self.diverged_at),
+            "model": self.model,
+            "limit_fraction": float(self.limit_fraction),
+        }
+        out.update(self.info)
+        return out
+
+    def summary(self) -> str:
+        """One human-readable line (display units µm or mrad)."""
+        name, factor = DISPLAY_UNITS[self.unit]
+        if self.diverged:
+            return f"{self.controller} {self.scenario}: diverged at t = {self.diverged_at:.3f} s"
+        return (
+            f"{self.controller} {self.scenario}: e_RMS = {self.e_rms * factor:.4g} {name}, "
+            f"e_M = {self.e_max * factor:.4g} {name}, largest after 0.5 s = {self.e_max_all * factor:.4g} {name}"
+        )
+
+    def plot(self, fig=None):
+        """Error against time and the per-trial e_RMS (matplotlib Figure)."""
+        from mlrt_design.plotting.simulation import plot_run
+
+        return plot_run(self, fig=fig)
+
+
+#: table layout of the publication: (title, scenarios as columns)
+TABLES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    (
+        "track1",
+        "Track1 (z), tracking error",
+        ("track1-none", "track1-step", "track1-complex", "track1-polyfoam"),
+    ),
+    ("track2", "Track2 (γ), tracking error", ("track2-none", "track2-step", "track2-complex")),
+    ("circle", "Circle (x–y), contour error", ("circle",)),
+)
+
+
+@dataclass(frozen=True)
+class PaperResult:
+    """All 32 runs (M1–M4 × the eight experiments) and the publication-style tables."""
+
+    runs: tuple[SimulationResult, ...]
+    wall_time: float = 0.0
+    config_digest: str = ""
+
+    @property
+    def diverged(self) -> tuple[SimulationResult, ...]:
+        return tuple(r for r in self.runs if r.diverged)
+
+    def get(self, controller: str, scenario: str) -> SimulationResult:
+        for r in self.runs:
+            if r.controller == controller and r.scenario == scenario:
+                return r
+        raise KeyError(f"{controller} {scenario}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "runs": [r.to_dict() for r in self.runs],
+            "wall_time": float(self.wall_time),
+            "config_digest": self.config_digest,
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, allow_nan=False)
+
+    def _controllers(self) -> list[str]:
+        return list(dict.fromkeys(r.controller for r in self.runs))
+
+    def table(self, key: str) -> tuple[list[str], list[list[str]]]:
+        """(header, rows) of table `key` ("track1", "track2", "circle"); cells in µm or mrad."""
+        title, scenarios = next((t, s) for k, t, s in TABLES if k == key)
+        present = [s for s in scenarios if any(r.scenario == s for r in self.runs)]
+        unit = next(r.unit for r in self.runs if r.scenario in present) if present else "m"
+        name, factor = DISPLAY_UNITS[unit]
+        header = ["controller"]
+        for s in present:
+            label = s.split("-", 1)[1] if "-" in s else s
+            header += [f"{label} e_RMS [{name}]", f"{label} e_M [{name}]"]
+        rows = []
+        for c in self._controllers():
+            row = [c]
+            for s in present:
+                r = self.get(c, s)
+                if r.diverged:
+                    row += [f"diverged at t = {r.diverged_at:.3f} s", "—"]
+                else:
+                    row += [f"{r.e_rms * factor:.3f}", f"{r.e_max * factor:.3f}"]
+            rows.append(row)
+        return header, rows
+
+    def table_keys(self) -> list[str]:
+        return [k for k, _, s in TABLES if any(r.scenario in s for r in self.runs)]
+
+    def to_markdown(self) -> str:
+        """The tables as Markdown (rows M1–M4; e_RMS and e_M per experiment)."""
+        lines = [
+            "# Time-domain validation: the publication's experiments",
+            "",
+            "Indices over the last trial (Track1/Track2: 22–24 s; circle: 4.4–4.8 s). "
+            "M1 PID, M2 PIDDC, M3 LPID, M4 LPIDDC.",
+            "",
+        ]
+        for key in self.table_keys():
+            title = next(t for k, t, _ in TABLES if k == key)
+            header, rows = self.table(key)
+            lines += [f"## {title}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+            lines += ["| " + " | ".join(row) + " |" for row in rows]
+            lines.append("")
+        lines.append(
+            f"Suite wall time {self.wall_time:.1f} s; configuration sha256 {self.config_digest[:12]}."
+        )
+        return "\n".join(lines) + "\n"
+
+    def to_csv(self, key: str) -> str:
+        """Table `key` as CSV (same layout as the Markdown table)."""
+        header, rows = self.table(key)
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        writer.writerow(header)
+        writer.writerows(rows)
+        return buf.getvalue()
+
+    def plot_convergence(self, key: str, fig=None):
+        from mlrt_design.plotting.simulation import plot_convergence
+
+        return plot_convergence(self, key, fig=fig)
+
+    def plot_errors(self, scenario: str, fig=None):
+        from mlrt_design.plotting.simulation import plot_errors
+
+        return plot_errors(self, scenario, fig=fig)
+
+
+def finite_or_none(x: float) -> float | None:
+    """x as a float, or None if it is not finite (no NaN reaches a table)."""
+    return float(x) if math.isfinite(x) else None

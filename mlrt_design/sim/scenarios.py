@@ -1,0 +1,197 @@
+"""The publication's experiments (Sect. 4, BRIEF §4): references and external disturbances.
+
+Every disturbance is a force (Track1, N) or torque (Track2, N·m) on the table, the f_d of
+θ·Ẍ = u + f_d (Eq. 7), evaluated from the *true* state inside the plant's integration.
+Time-only, piecewise-constant parts (the step) are passed per sample; the polyfoam's random
+force is a seeded sequence at the sample rate, interpolated linearly between samples.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from scipy import signal
+
+from mlrt_design._validate import one_of
+from mlrt_design.config import Config
+
+__all__ = [
+    "SCENARIOS",
+    "SCENARIO_NAMES",
+    "Scenario",
+    "get_scenario",
+    "reference",
+    "reference_rate",
+    "external_force",
+    "held_disturbance",
+    "foam_random_force",
+]
+
+TRACK1_CENTRE = 3.0e-3  # z_d centre [m] (publication: 3 mm)
+TRACK1_AMPLITUDE = 0.5e-3  # [m]
+TRACK2_AMPLITUDE = 0.1  # [rad]
+TRACK_OMEGA = math.pi  # [rad/s]: period 2 s
+CIRCLE_RADIUS = 0.6e-3  # [m]
+CIRCLE_OMEGA = 5.0 * math.pi  # [rad/s]: period 0.4 s
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One experiment of BRIEF §4.
+
+    name: CLI name; index: the publication's scenario number (1 none, 2 step, 3 complex,
+    4 polyfoam; 0 for the circle); track: "track1", "track2" or "circle"; disturbance:
+    "none", "step", "complex" or "polyfoam"; axis: the tracked axis ("z", "gamma"; "xy" for
+    the circle); period: one trial [s]; coupled: whether it needs the 6-DOF model.
+    """
+
+    name: str
+    index: int
+    track: str
+    disturbance: str
+    axis: str
+    period: float
+    coupled: bool
+
+    @property
+    def unit(self) -> str:
+        """SI unit of the tracked coordinate and its errors."""
+        return "rad" if self.axis == "gamma" else "m"
+
+    def n_trials(self, config: Config) -> int:
+        """Trials per run (config.simulation.n_trials, or circle_trials for the circle)."""
+        sim = config.simulation
+        return sim.circle_trials if self.track == "circle" else sim.n_trials
+
+
+def _make() -> dict[str, Scenario]:
+    out = {}
+    for track, axis in (("track1", "z"), ("track2", "gamma")):
+        kinds = ("none", "step", "complex", "polyfoam") if track == "track1" else ("none", "step", "complex")
+        for index, kind in enumerate(kinds, start=1):
+            name = f"{track}-{kind}"
+            out[name] = Scenario(name, index, track, kind, axis, 2.0 * math.pi / TRACK_OMEGA, False)
+    out["circle"] = Scenario("circle", 0, "circle", "none", "xy", 2.0 * math.pi / CIRCLE_OMEGA, True)
+    return out
+
+
+#: name → scenario, in the publication's order
+SCENARIOS: dict[str, Scenario] = _make()
+#: the scenario names accepted by `--scenario`
+SCENARIO_NAMES: tuple[str, ...] = tuple(SCENARIOS)
+
+
+def get_scenario(name: str) -> Scenario:
+    """The scenario called `name`; `MlrtInputError` naming the allowed ones otherwise."""
+    one_of("scenario", name, SCENARIO_NAMES)
+    return SCENARIOS[name]
+
+
+def reference(scenario: Scenario, t: np.ndarray, config: Config) -> np.ndarray:
+    """Desired pose at times t [s]: array (6, len(t)) of (x, y, z, α, β, γ) [m, rad].
+
+    Track1: z_d = 3 + 0.5·sin(πt) mm; Track2: γ_d = 0.1·sin(πt) rad at the nominal gap;
+    circle: x_d = 0.6·cos(5πt) mm, y_d = 0.6·sin(5πt) mm at the nominal gap.
+    """
+    t = np.asarray(t, dtype=float)
+    pose = np.zeros((6, t.size))
+    pose[2] = config.working_range.nominal_gap
+    if scenario.track == "track1":
+        pose[2] = TRACK1_CENTRE + TRACK1_AMPLITUDE * np.sin(TRACK_OMEGA * t)
+    elif scenario.track == "track2":
+        pose[5] = TRACK2_AMPLITUDE * np.sin(TRACK_OMEGA * t)
+    else:
+        pose[0] = CIRCLE_RADIUS * np.cos(CIRCLE_OMEGA * t)
+        pose[1] = CIRCLE_RADIUS * np.sin(CIRCLE_OMEGA * t)
+    return pose
+
+
+def reference_rate(scenario: Scenario, t: float, config: Config) -> np.ndarray:
+    """Time derivative of `reference` at time t [s]: (6,) [m/s, rad/s] (exact, for the start state)."""
+    del config  # the rates do not depend on the nominal gap
+    rate = np.zeros(6)
+    if scenario.track == "track1":
+        rate[2] = TRACK1_AMPLITUDE * TRACK_OMEGA * math.cos(TRACK_OMEGA * t)
+    elif scenario.track == "track2":
+        rate[5] = TRACK2_AMPLITUDE * TRACK_OMEGA * math.cos(TRACK_OMEGA * t)
+    else:
+        rate[0] = -CIRCLE_RADIUS * CIRCLE_OMEGA * math.sin(CIRCLE_OMEGA * t)
+        rate[1] = CIRCLE_RADIUS * CIRCLE_OMEGA * math.cos(CIRCLE_OMEGA * t)
+    return rate
+
+
+def _complex_force(z, t):
+    """F_dis = sin(2 z_p) + sin(4πt) + arccot(z_p) + e^(−z_p) [N], z_p = z in mm (BRIEF §4.3)."""
+    zp = 1e3 * z
+    # arccot(x) = π/2 − atan(x): the branch continuous through 0, equal to atan(1/x) for x > 0
+    return ca.sin(2.0 * zp) + ca.sin(4.0 * math.pi * t) + (0.5 * math.pi - ca.atan(zp)) + ca.exp(-zp)
+
+
+def _complex_torque(g, t):
+    """T_dis = 0.6·[sin(2πt + π/2) + cos(3γ + π/2) + e^(−10γ) + atan(20γ) + 30γ² + sin(πt) + 1.5] [N·m]."""
+    bracket = (
+        ca.sin(2.0 * math.pi * t + 0.5 * math.pi)
+        + ca.cos(3.0 * g + 0.5 * math.pi)
+        + ca.exp(-10.0 * g)
+        + ca.atan(20.0 * g)
+        + 30.0 * g**2
+        + ca.sin(math.pi * t)
+        + 1.5
+    )
+    return 0.6 * bracket  # the publication's 600 N·mm per unit
+
+
+def _foam_force(z, zdot, f_random, config: Config):
+    """Contact force of the polyfoam block on the table along z [N] (negative: pushes down)."""
+    foam = config.simulation.polyfoam
+    depth = z - foam.contact_height
+    elastic = ca.fmax(0.0, foam.stiffness * depth + foam.damping * zdot)
+    return -ca.if_else(depth > 0.0, elastic + f_random, 0.0)
+
+
+def external_force(scenario: Scenario, config: Config, q, qdot, t, held, f_random):
+    """f_d on the tracked axis (CasADi expression, scalar) at true position q, velocity qdot, time t.
+
+    held: the per-sample, piecewise-constant part (the step) [N or N·m]; f_random: the foam's
+    random force at time t [N]. Units: N (Track1) or N·m (Track2); zero for the circle.
+    """
+    if scenario.disturbance == "complex":
+        extra = _complex_force(q, t) if scenario.axis == "z" else _complex_torque(q, t)
+    elif scenario.disturbance == "polyfoam":
+        extra = _foam_force(q, qdot, f_random, config)
+    else:
+        extra = 0.0
+    return held + extra
+
+
+def held_disturbance(scenario: Scenario, t: np.ndarray, config: Config) -> np.ndarray:
+    """The step disturbance of scenario 2 per sample (held over [t_k, t_k+1)); zeros otherwise."""
+    t = np.asarray(t, dtype=float)
+    if scenario.disturbance != "step":
+        return np.zeros(t.size)
+    step = config.simulation.step
+    size = step.force if scenario.axis == "z" else step.torque
+    # half a sample of slack so that 5.000 s counts as on and 6.000 s as off despite rounding
+    h = 1.0 / config.actuation.sample_rate
+    on = (t >= step.start - 0.5 * h) & (t < step.end - 0.5 * h)
+    return np.where(on, size, 0.0)
+
+
+def foam_random_force(n_samples: int, config: Config, rng: np.random.Generator) -> np.ndarray:
+    """Seeded band-limited random force at the sample instants, (n_samples + 1,) [N].
+
+    Gaussian white noise through a 2nd-order Butterworth low-pass at
+    polyfoam.random_bandwidth_hz (after a settling lead-in of 10 filter time constants),
+    scaled to RMS polyfoam.random_rms over the run.
+    """
+    foam = config.simulation.polyfoam
+    fs = config.actuation.sample_rate
+    lead = int(math.ceil(10.0 * fs / (2.0 * math.pi * foam.random_bandwidth_hz)))
+    white = rng.standard_normal(n_samples + 1 + lead)
+    sos = signal.butter(2, foam.random_bandwidth_hz, fs=fs, output="sos")
+    coloured = signal.sosfilt(sos, white)[lead:]
+    rms = float(np.sqrt(np.mean(coloured**2)))
+    return coloured * (foam.random_rms / rms) if rms > 0 else coloured
