@@ -1,20 +1,66 @@
-"""Frequency-domain design: PID tuning and discretisation, margins, disturbance observer, ILC, checks."""
+"""Frequency-domain design: PID tuning and discretisation, margins, disturbance observer, ILC, checks.
 
-from mlrt_design.design.ilc import ilc_update, q_filter, q_filter_discrete, trial_samples
+Kernels shared with the simulation (the analysed and the simulated controller are the same):
+`axis_pid`/`tune_pid` → `PidGains`, `discrete_pid`, `discrete_observer`, `ilc_update`, and the
+predictions `learning_factor`, `ilc_error_ratio`.
+"""
+
+from mlrt_design.design.convergence import (
+    ilc_error_ratio,
+    learning_factor,
+    lifted_ilc_matrix,
+    lifted_loop_matrix,
+    lifted_norm,
+    lifted_operator,
+    reference_response,
+)
+from mlrt_design.design.ilc import (
+    g_ilc_response,
+    ilc_update,
+    ilc_update_adjoint,
+    q_filter,
+    q_filter_discrete,
+    q_response,
+    trial_samples,
+)
+from mlrt_design.design.loops import LoopParts, closed_loop, loop_gain, loop_parts
 from mlrt_design.design.observer import continuous_observer, discrete_observer, velocity_estimator
-from mlrt_design.design.pid import DISCRETIZATIONS, PidGains, axis_pid, discrete_pid, pid_statespace, tune_pid
+from mlrt_design.design.pid import (
+    DISCRETIZATIONS,
+    PidGains,
+    axis_pid,
+    discrete_pid,
+    pid_statespace,
+    sampled_plant,
+    tune_pid,
+)
 
 __all__ = [
     "DISCRETIZATIONS",
+    "LoopParts",
     "PidGains",
     "axis_pid",
+    "closed_loop",
     "continuous_observer",
     "discrete_observer",
     "discrete_pid",
+    "g_ilc_response",
+    "ilc_error_ratio",
     "ilc_update",
+    "ilc_update_adjoint",
+    "learning_factor",
+    "lifted_ilc_matrix",
+    "lifted_loop_matrix",
+    "lifted_norm",
+    "lifted_operator",
+    "loop_gain",
+    "loop_parts",
     "pid_statespace",
     "q_filter",
     "q_filter_discrete",
+    "q_response",
+    "reference_response",
+    "sampled_plant",
     "trial_samples",
     "tune_pid",
     "velocity_estimator",

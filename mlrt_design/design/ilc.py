@@ -36,6 +36,7 @@ __all__ = [
     "q_response",
     "g_ilc_response",
     "ilc_update",
+    "ilc_update_adjoint",
 ]
 
 
@@ -138,3 +139,14 @@ def ilc_update(u_prev: np.ndarray, e_prev: np.ndarray, config: Config) -> np.nda
         q, g = q[:, None], g[:, None]
     spec = q * (np.fft.rfft(u, axis=0) + g * np.fft.rfft(e, axis=0))
     return np.fft.irfft(spec, n=n, axis=0)
+
+
+def ilc_update_adjoint(y: np.ndarray, config: Config) -> tuple[np.ndarray, np.ndarray]:
+    """Adjoint of the linear map (u, e) ↦ ilc_update(u, e): returns (Qᵀy, (Q·G_ILC)ᵀy), y of shape (N,).
+
+    Used by the matrix-free lifted norm; circulant operators have conjugate bin gains as adjoints.
+    """
+    n = trial_samples(config)
+    q, g = _bins(config.ilc, config.actuation.sample_time, n)
+    spec = np.conj(q) * np.fft.rfft(np.asarray(y, dtype=float), axis=0)
+    return np.fft.irfft(spec, n=n, axis=0), np.fft.irfft(np.conj(g) * spec, n=n, axis=0)

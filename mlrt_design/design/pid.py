@@ -34,6 +34,7 @@ import numpy as np
 
 from mlrt_design import _validate as v
 from mlrt_design.config import Config
+from mlrt_design.design._freq import ss_response
 from mlrt_design.dynamics import AXES, axis_plant
 from mlrt_design.errors import MlrtInputError
 
@@ -43,6 +44,7 @@ __all__ = [
     "axis_pid",
     "discrete_pid",
     "pid_statespace",
+    "sampled_plant",
     "DISCRETIZATIONS",
 ]
 
@@ -155,14 +157,6 @@ def discrete_pid(gains: PidGains, sample_time: float, method: str = "zoh") -> ct
 # -- the tuner ----------------------------------------------------------------------------
 
 
-def _ss_response(a, b, c, d, s: np.ndarray) -> np.ndarray:
-    """C (sI − A)⁻¹ B + D at each complex point of `s` (SISO input; rows = outputs), shape (ny, ns)."""
-    n = a.shape[0]
-    m = s[:, None, None] * np.eye(n) - a  # (ns, n, n)
-    x = np.linalg.solve(m, np.broadcast_to(b, (s.size, n, 1)))  # (ns, n, 1)
-    return (c @ x)[:, :, 0].T + d[:, :1]
-
-
 @dataclass(frozen=True)
 class _Loop:
     """Numbers of one plant–controller structure the tuner needs (continuous or sampled)."""
@@ -171,19 +165,9 @@ class _Loop:
     basis: ct.StateSpace  # 3-output PID basis, continuous or discretised
     dt: float  # 0 for continuous
 
-    def points(self, w: np.ndarray) -> np.ndarray:
-        """s (continuous) or z (discrete) at angular frequencies w [rad/s]."""
-        return 1j * w if self.dt == 0 else np.exp(1j * w * self.dt)
-
     def responses(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Plant response (nw,) and basis responses (3, nw) at w [rad/s]."""
-        pts = self.points(w)
-        p = self.plant
-        bs = self.basis
-        return (
-            _ss_response(p.A, p.B, p.C, p.D, pts)[0],
-            _ss_response(bs.A, bs.B, bs.C, bs.D, pts),
-        )
+        return ss_response(self.plant, w), np.array([ss_response(self.basis, w, output=i) for i in range(3)])
 
     def closed_loop_poles(self, g: np.ndarray) -> np.ndarray:
         """Poles of the unity negative-feedback loop with controller gains g = (kp, ki, kd)."""

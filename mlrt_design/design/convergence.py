@@ -1,0 +1,163 @@
+"""ILC convergence (Theorem 1, Eq. 19–25): learning factor, predicted error, lifted trial-to-trial map.
+
+With N_r the closed loop from the PID(DC) loop's reference to the output, the ILC input obeys
+Δu_{k+1} = Q(1 − G_ILC·N_r)·Δu_k (Δ: deviation from the converged signal) and, for SISO LTI
+blocks, the error differences the same factor (Eq. 25): convergence iff
+‖Q(1 − N_r·G_ILC)‖∞ < 1. Q here is the *effective* Q of the configured filtering (|Q|² for
+zero-phase) and G_ILC its difference form for the sampled loop (see `ilc`).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse.linalg as spla
+
+from mlrt_design import _validate as v
+from mlrt_design.config import Config
+from mlrt_design.design._freq import impulse, ss_response
+from mlrt_design.design.ilc import _g_resp, _q_resp, ilc_update, ilc_update_adjoint, trial_samples
+from mlrt_design.design.loops import closed_loop, loop_parts
+from mlrt_design.dynamics import AXES, axis_inertia
+
+__all__ = [
+    "reference_response",
+    "learning_factor",
+    "ilc_error_ratio",
+    "lifted_loop_matrix",
+    "lifted_ilc_matrix",
+    "lifted_operator",
+    "lifted_norm",
+]
+
+
+def reference_response(
+    config: Config,
+    axis: str,
+    frequencies_hz,
+    *,
+    sampled: bool = True,
+    observer: bool = False,
+    theta_scale: float = 1.0,
+) -> np.ndarray:
+    """N_r at `frequencies_hz` [Hz]: closed loop reference → position (complex)."""
+    parts = loop_parts(config, axis, sampled=sampled, observer=observer, theta_scale=theta_scale)
+    w = 2.0 * np.pi * np.asarray(frequencies_hz, dtype=float)
+    return ss_response(closed_loop(parts), w, output=0, input=0)
+
+
+def _factor(config, f, nr, sampled):
+    q = _q_resp(config.ilc, config.actuation.sample_time, f, sampled)
+    g = _g_resp(config.ilc, config.actuation.sample_time, f, sampled)
+    return q, g, q * (1.0 - nr * g)
+
+
+def learning_factor(
+    config: Config,
+    axis: str,
+    frequencies_hz,
+    *,
+    sampled: bool = True,
+    observer: bool = False,
+    theta_scale: float = 1.0,
+) -> np.ndarray:
+    """|Q(1 − N_r·G_ILC)| at `frequencies_hz` [Hz] (Eq. 25), the per-trial contraction per frequency.
+
+    N_r of the PID loop (with the DOB when `observer`), sampled (ZOH plant, discretised PID,
+    computation delay) or continuous; `theta_scale` scales the plant's θ (robustness family).
+    """
+    f = np.asarray(frequencies_hz, dtype=float)
+    nr = reference_response(config, axis, f, sampled=sampled, observer=observer, theta_scale=theta_scale)
+    return np.abs(_factor(config, f, nr, sampled)[2])
+
+
+def ilc_error_ratio(
+    config: Config,
+    axis: str,
+    frequencies_hz,
+    trials: int,
+    *,
+    sampled: bool = True,
+    observer: bool = False,
+) -> np.ndarray:
+    """Predicted e_K/e_0 after `trials` = K ILC updates, per frequency (complex; SISO, periodic steady state).
+
+    e_0 is the error of the trial without ILC (u = 0). With λ = Q(1 − G·N_r) and the
+    converged ratio ρ∞ = (1 − Q)/(1 − Q + Q·G·N_r): e_K/e_0 = ρ∞ + λ^K·(1 − ρ∞).
+    """
+    v.positive_int("trials", trials, minimum=0)
+    f = np.asarray(frequencies_hz, dtype=float)
+    nr = reference_response(config, axis, f, sampled=sampled, observer=observer)
+    q, g, lam = _factor(config, f, nr, sampled)
+    rho = (1.0 - q) / (1.0 - q + q * g * nr)
+    return rho + lam**trials * (1.0 - rho)
+
+
+def _lifted_impulse(config: Config, axis: str, observer: bool, theta_scale: float) -> np.ndarray:
+    parts = loop_parts(config, axis, sampled=True, observer=observer, theta_scale=theta_scale)
+    return impulse(closed_loop(parts), trial_samples(config), output=0, input=0)
+
+
+def lifted_loop_matrix(config: Config, axis: str, *, observer: bool = False, theta_scale: float = 1.0):
+    """Lifted N_r of one trial: the N×N lower-triangular Toeplitz matrix of its Markov parameters.
+
+    Each trial starts from rest (the standard lifted ILC model); N = trial_samples(config).
+    """
+    h = _lifted_impulse(config, axis, observer, theta_scale)
+    return sla.toeplitz(h, np.zeros_like(h))
+
+
+def lifted_ilc_matrix(config: Config, axis: str, *, observer: bool = False, theta_scale: float = 1.0):
+    """The lifted trial-to-trial map M = Q(I − G_ILC·N_r) of the ILC input, built with `ilc_update`.
+
+    Column j is `ilc_update(δ_j, −N_r δ_j)`: Δu_{k+1} = M Δu_k exactly for the operator the
+    simulation applies. Shape (N, N). (Dense; `lifted_norm` works matrix-free.)
+    """
+    n_r = lifted_loop_matrix(config, axis, observer=observer, theta_scale=theta_scale)
+    return ilc_update(np.eye(n_r.shape[0]), -n_r, config)
+
+
+def lifted_operator(config: Config, axis: str, *, observer: bool = False, theta_scale: float = 1.0):
+    """M = Q(I − G_ILC·N_r) as a matrix-free `scipy.sparse.linalg.LinearOperator`.
+
+    matvec x ↦ ilc_update(x, −N_r x) (N_r x by FFT convolution with the Markov parameters);
+    rmatvec from `ilc_update_adjoint`. Agrees with `lifted_ilc_matrix` (tested).
+    """
+    h = _lifted_impulse(config, axis, observer, theta_scale)
+    n = h.size
+    h_spec = np.fft.rfft(h, 2 * n)
+
+    def nr(x):
+        return np.fft.irfft(h_spec * np.fft.rfft(x, 2 * n), 2 * n)[:n]
+
+    def matvec(x):
+        x = np.ravel(x)
+        return ilc_update(x, -nr(x), config)
+
+    def rmatvec(y):
+        qy, gqy = ilc_update_adjoint(np.ravel(y), config)
+        return qy - nr(gqy[::-1])[::-1]  # N_rᵀ = J N_r J (J: reversal)
+
+    return spla.LinearOperator((n, n), matvec=matvec, rmatvec=rmatvec, dtype=float)
+
+
+@functools.lru_cache(maxsize=32)
+def _lifted_norm_cached(config: Config, theta: float, axis: str, observer: bool, theta_scale: float) -> float:
+    op = lifted_operator(config, axis, observer=observer, theta_scale=theta_scale)
+    v0 = np.ones(op.shape[0]) / np.sqrt(op.shape[0])
+    # σ̄ by Lanczos bidiagonalisation (ARPACK) on the matrix-free operator; a full SVD of the dense
+    # 2000×2000 map gives the same value (tested) at ~100× the cost.
+    s = spla.svds(op, k=1, which="LM", return_singular_vectors=False, v0=v0, tol=1e-8)
+    return float(s[0])
+
+
+def lifted_norm(config: Config, axis: str, *, observer: bool = False, theta_scale: float = 1.0) -> float:
+    """Largest singular value of the lifted trial-to-trial map M (monotonic convergence iff < 1).
+
+    Cached per (config, θ of the axis): axes of equal θ share one computation.
+    """
+    theta = float(axis_inertia(config, axis))
+    first = next(a for a in AXES if float(axis_inertia(config, a)) == theta)
+    return _lifted_norm_cached(config, theta, first, bool(observer), float(theta_scale))

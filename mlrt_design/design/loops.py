@@ -1,0 +1,197 @@
+"""The closed and open loops of one axis, continuous or sampled, with or without the observer.
+
+Structure (publication Sect. 3; signals in SI):
+
+    e_m = r − (y + n)                    r: reference (+ ILC output), n: sensor noise
+    u   = C·e_m − u_d                    Eq. 17, u_d = DOB(y + n, u_a) when the DC term is on
+    u_a = z^(−n_d)·u                     n_d samples of computation delay (sampled loop only)
+    y   = G·(u_a + d)                    d: disturbance force/torque at the plant input
+
+Sampled: G is the plant held by ZOH, C the discretised PID, the DOB the discrete observer.
+The observer receives u_a, the command applied to the plant in the current sample (with a
+delay, the one computed n_d samples earlier, which the controller knows). Continuous: C(s),
+the continuous observer, no delay. `theta_scale` multiplies the plant's θ only (the controller
+is designed for the nominal θ): the plant family of the robustness checks.
+
+These interconnections are assembled here with numpy (they run inside searches); the tests
+compare them with `ct.interconnect`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from mlrt_design.config import Config
+from mlrt_design.design.observer import continuous_observer, discrete_observer
+from mlrt_design.design.pid import axis_pid, discrete_pid, pid_statespace, sampled_plant
+from mlrt_design.dynamics import axis_inertia
+
+__all__ = ["LoopParts", "loop_parts", "closed_loop", "loop_gain", "CLOSED_LOOP_INPUTS", "CLOSED_LOOP_OUTPUTS"]
+
+CLOSED_LOOP_INPUTS = ("r", "d", "n")
+CLOSED_LOOP_OUTPUTS = ("y", "u", "u_d", "e")
+
+
+@dataclass(frozen=True)
+class LoopParts:
+    """The blocks of one loop: plant, PID, optional observer, delay [samples], dt (0 = continuous)."""
+
+    plant: ct.StateSpace
+    controller: ct.StateSpace
+    observer: ct.StateSpace | None
+    delay: int
+    dt: float
+
+
+def loop_parts(
+    config: Config,
+    axis: str,
+    *,
+    sampled: bool,
+    observer: bool = False,
+    delay_samples: int | None = None,
+    theta_scale: float = 1.0,
+) -> LoopParts:
+    """The blocks of `axis`'s loop for `config` (delay defaults to the config's computation delay)."""
+    theta = float(axis_inertia(config, axis)) * theta_scale
+    plant_c = ct.ss(ct.tf([1.0], [theta, 0.0, 0.0]))
+    gains = axis_pid(config, axis)
+    if sampled:
+        ts = config.actuation.sample_time
+        n = config.actuation.computation_delay_samples if delay_samples is None else int(delay_samples)
+        return LoopParts(
+            sampled_plant(plant_c, ts, 0),
+            discrete_pid(gains, ts, config.pid.discretization),
+            discrete_observer(config, axis) if observer else None,
+            n,
+            ts,
+        )
+    return LoopParts(
+        plant_c, pid_statespace(gains), continuous_observer(config, axis) if observer else None, 0, 0.0
+    )
+
+
+def _delay_matrices(n: int):
+    """Shift register u_a[k] = u[k−n] (n ≥ 1): A, B, C (no feedthrough)."""
+    a = np.eye(n, k=-1)
+    b = np.zeros((n, 1))
+    b[0, 0] = 1.0
+    c = np.zeros((1, n))
+    c[0, -1] = 1.0
+    return a, b, c
+
+
+def _observer_blocks(parts: LoopParts):
+    if parts.observer is None:
+        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((0, 1)), np.zeros((1, 0)), 0.0
+    o = parts.observer
+    return o.A, o.B[:, :1], o.B[:, 1:], o.C, float(o.D[0, 0])
+
+
+def closed_loop(parts: LoopParts) -> ct.StateSpace:
+    """The closed loop: inputs (r, d, n), outputs (y, u, u_d, e = r − y); states plant, PID, DOB, delay."""
+    p, c = parts.plant, parts.controller
+    ap, bp, cp = p.A, p.B, p.C
+    ac, bc, cc, dc = c.A, c.B, c.C, float(c.D[0, 0])
+    ao, boy, bou, co, doy = _observer_blocks(parts)
+    n_p, n_c, n_o, n_d = ap.shape[0], ac.shape[0], ao.shape[0], parts.delay
+    nx = n_p + n_c + n_o + n_d
+    ip, ic, io, idl = (
+        slice(0, n_p),
+        slice(n_p, n_p + n_c),
+        slice(n_p + n_c, n_p + n_c + n_o),
+        slice(nx - n_d, nx),
+    )
+    # y = cp xp;  u = cc xc + dc (r − y − n) − co xo − doy (y + n)
+    u_x = np.zeros((1, nx))
+    u_x[:, ip] = -(dc + doy) * cp
+    u_x[:, ic] = cc
+    u_x[:, io] = -co
+    u_w = np.array([[dc, 0.0, -(dc + doy)]])  # w = (r, d, n)
+    if n_d:
+        ad, bd, cd = _delay_matrices(n_d)
+        ua_x = np.zeros((1, nx))
+        ua_x[:, idl] = cd
+        ua_w = np.zeros((1, 3))
+    else:
+        ua_x, ua_w = u_x, u_w
+    y_x = np.zeros((1, nx))
+    y_x[:, ip] = cp
+    a = np.zeros((nx, nx))
+    b = np.zeros((nx, 3))
+    a[ip] += bp @ ua_x
+    a[ip, ip] += ap
+    b[ip] += bp @ ua_w + bp @ np.array([[0.0, 1.0, 0.0]])
+    em_x, em_w = -y_x, np.array([[1.0, 0.0, -1.0]])
+    a[ic] += bc @ em_x
+    a[ic, ic] += ac
+    b[ic] += bc @ em_w
+    if n_o:
+        a[io] += boy @ y_x + bou @ ua_x
+        a[io, io] += ao
+        b[io] += boy @ np.array([[0.0, 0.0, 1.0]]) + bou @ ua_w
+    if n_d:
+        a[idl] += bd @ u_x
+        a[idl, idl] += ad
+        b[idl] += bd @ u_w
+    ud_x = np.zeros((1, nx))
+    ud_x[:, io] = co
+    ud_x[:, ip] += doy * cp
+    ud_w = np.array([[0.0, 0.0, doy]])
+    c_out = np.vstack([y_x, u_x, ud_x, -y_x])
+    d_out = np.vstack([np.zeros((1, 3)), u_w, ud_w, np.array([[1.0, 0.0, 0.0]])])
+    return ct.ss(
+        a, b, c_out, d_out, parts.dt, inputs=list(CLOSED_LOOP_INPUTS), outputs=list(CLOSED_LOOP_OUTPUTS)
+    )
+
+
+def loop_gain(parts: LoopParts) -> ct.StateSpace:
+    """The loop broken at the command u: L with u_returned = −L·w for an injected command w.
+
+    L = z^(−n_d)·[(C + O_y)·G + O_u] (observer on) or z^(−n_d)·C·G; 1 + L = 0 are the
+    closed-loop poles. Margins of this L are the margins of the loop at the plant input.
+    """
+    p, c = parts.plant, parts.controller
+    ap, bp, cp = p.A, p.B, p.C
+    ac, bc, cc, dc = c.A, c.B, c.C, float(c.D[0, 0])
+    ao, boy, bou, co, doy = _observer_blocks(parts)
+    n_p, n_c, n_o, n_d = ap.shape[0], ac.shape[0], ao.shape[0], parts.delay
+    nx = n_p + n_c + n_o + n_d
+    ip, ic, io, idl = (
+        slice(0, n_p),
+        slice(n_p, n_p + n_c),
+        slice(n_p + n_c, n_p + n_c + n_o),
+        slice(nx - n_d, nx),
+    )
+    if n_d:
+        ad, bd, cd = _delay_matrices(n_d)
+        ua_x = np.zeros((1, nx))
+        ua_x[:, idl] = cd
+        ua_w = np.zeros((1, 1))
+    else:
+        ua_x, ua_w = np.zeros((1, nx)), np.ones((1, 1))
+    y_x = np.zeros((1, nx))
+    y_x[:, ip] = cp
+    a = np.zeros((nx, nx))
+    b = np.zeros((nx, 1))
+    a[ip] += bp @ ua_x
+    a[ip, ip] += ap
+    b[ip] += bp @ ua_w
+    a[ic] += -bc @ y_x
+    a[ic, ic] += ac
+    if n_o:
+        a[io] += boy @ y_x + bou @ ua_x
+        a[io, io] += ao
+        b[io] += bou @ ua_w
+    if n_d:
+        a[idl, idl] += ad
+        b[idl] += bd
+    # returned command u = −dc y + cc xc − (co xo + doy y);  L = −u
+    l_x = np.zeros((1, nx))
+    l_x[:, ip] = (dc + doy) * cp
+    l_x[:, ic] = -cc
+    l_x[:, io] = co
+    return ct.ss(a, b, l_x, np.zeros((1, 1)), parts.dt, inputs="w", outputs="L")
