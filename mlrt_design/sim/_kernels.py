@@ -51,7 +51,7 @@ class ChebyshevTable:
 
 
 def chebyshev_table(
-    func: Callable[[float], np.ndarray], low: float, high: float, *, tol: float = 1e-9, max_degree: int = 128
+    func: Callable[[float], np.ndarray], low: float, high: float, *, tol: float = 1e-7, max_degree: int = 128
 ) -> ChebyshevTable:
     """Interpolate `func` (float → 1-D array) at Chebyshev points, doubling the degree until converged.
 

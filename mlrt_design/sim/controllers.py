@@ -97,6 +97,19 @@ class DiscreteLti:
         lhs = np.eye(self.n_states) - self.a
         return np.linalg.lstsq(lhs, self.b @ np.asarray(u, dtype=float), rcond=None)[0]
 
+    def ramp_state(
+        self, y0: float, rate: float, sample_time: float, u: float = 0.0, n: int = 500
+    ) -> np.ndarray:
+        """The state of an observer-like system (inputs [y, u]) that has long seen the ramp y = y0 + rate·t.
+
+        Found by running the system over the n samples before t = 0 from rest; the transient
+        decays as the system's poles do (|λ|ⁿ ≈ 0 for the DOB's poles at n = 500).
+        """
+        x = self.rest_state(np.array([y0 - rate * sample_time * n, u]))
+        for k in range(n):
+            x = self.a @ x + self.b @ np.array([y0 + rate * sample_time * (k - n), u])
+        return x
+
 
 @dataclass(frozen=True)
 class AxisController:

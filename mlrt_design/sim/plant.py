@@ -9,7 +9,7 @@ For the SISO experiments the mismatch is mapped onto the tracked axis a along th
 trajectory p(q) (only q moves; the other coordinates sit at the nominal pose): the
 allocation's minimum-norm currents I = Γ_model⁺(p̂)[:, a]·u + Γ_model⁺(p̂)[:, z]·m·g, and
 the force the table feels along a, Γ_true(p)[a, :]·I. Both are smooth functions of one
-coordinate, stored as Chebyshev interpolants (converged to 1e-9 relative) so the
+coordinate, stored as Chebyshev interpolants (converged to 1e-7 relative: force errors of µN, far below the ripple) so the
 per-sample loop evaluates them as short polynomials.
 """
 
@@ -114,8 +114,8 @@ def coordinate_range(config: Config, axis: str) -> tuple[float, float]:
 class AxisForceMap:
     """The SISO view of the force map along one axis's trajectory.
 
-    allocation: Chebyshev table of 2·8 outputs, Γ_model⁺(p(q̂))[:, a] then Γ_model⁺(p(q̂))[:, z]
-    [A/N or A/(N·m)]; realised: table of Γ_true(p(q))[a, :] [N/A or N·m/A].
+    allocation: Chebyshev table of Γ_model⁺(p(q̂))[:, a] then, for a ≠ z, Γ_model⁺(p(q̂))[:, z]
+    (8 or 16 outputs) [A/N or A/(N·m)]; realised: table of Γ_true(p(q))[a, :] [N/A or N·m/A].
     """
 
     axis: str
@@ -125,7 +125,8 @@ class AxisForceMap:
     def allocation_columns(self, q_measured):
         """(P_a, P_z): SX columns (8,) of the allocation at the measured coordinate."""
         values = self.allocation(q_measured)
-        return values[:N_PHASES], values[N_PHASES:]
+        p_a = values[:N_PHASES]
+        return p_a, (values[N_PHASES:] if values.shape[0] > N_PHASES else p_a)
 
     def realised_force(self, currents):
         """Function q ↦ Γ_true(p(q))[a, :]·currents (SX), folding the currents into the series once."""
@@ -156,7 +157,7 @@ def axis_force_map(config: Config, axis: str) -> AxisForceMap:
 
     def alloc(q: float) -> np.ndarray:
         pinv = np.linalg.pinv(np.array(model(axis_pose(config, axis, q))))
-        return np.concatenate([pinv[:, a], pinv[:, 2]])
+        return pinv[:, a] if a == 2 else np.concatenate([pinv[:, a], pinv[:, 2]])
 
     def realised(q: float) -> np.ndarray:
         return np.array(true(axis_pose(config, axis, q)))[a, :]

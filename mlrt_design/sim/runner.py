@@ -33,6 +33,7 @@ from mlrt_design.sim.results import PaperResult, SimulationResult
 from mlrt_design.sim.scenarios import (
     SCENARIO_NAMES,
     Scenario,
+    disturbance_weights,
     foam_random_force,
     get_scenario,
     held_disturbance,
@@ -58,14 +59,13 @@ def scenario_rngs(config: Config, scenario: Scenario) -> tuple[np.random.Generat
     return np.random.default_rng(noise), np.random.default_rng(foam)
 
 
-@functools.lru_cache(maxsize=64)
-def _siso_trial_function(config: Config, scenario_name: str, controller: str, use_force_map: bool):
-    scenario = get_scenario(scenario_name)
-    spec = get_controller(controller)
-    ctrl = axis_controller(config, scenario.axis)
-    fmap = axis_force_map(config, scenario.axis) if use_force_map else None
-    step, layout = siso_step_function(config, scenario, spec, ctrl, fmap)
-    return step.mapaccum(samples_per_trial(config, scenario)), layout
+@functools.lru_cache(maxsize=16)
+def _siso_trial_function(config: Config, axis: str, n: int, use_force_map: bool):
+    """The trial function of `axis` (every controller and scenario of it): step mapped over n samples."""
+    ctrl = axis_controller(config, axis)
+    fmap = axis_force_map(config, axis) if use_force_map else None
+    step, layout = siso_step_function(config, axis, ctrl, fmap)
+    return step.mapaccum(n), layout
 
 
 def _bound(config: Config, unit: str) -> float:
@@ -122,17 +122,19 @@ def _run_siso(
         if scenario.disturbance == "polyfoam"
         else np.zeros(total + 1)
     )
-    trial_fn, _ = _siso_trial_function(config, scenario.name, spec.name, use_force_map)
+    trial_fn, _ = _siso_trial_function(config, scenario.axis, n, use_force_map)
     ctrl = axis_controller(config, scenario.axis)
+    switches = np.array([[float(spec.dc)], *([w] for w in disturbance_weights(scenario))]) * np.ones(n)
     v0 = (
         float(reference_rate(scenario, 0.0, config)[axis_row])
         if config.simulation.start_on_reference
         else 0.0
     )
-    x = siso_initial_state(config, scenario, spec, ctrl, float(ref[0]), v0)
+    x = siso_initial_state(config, scenario.axis, spec, ctrl, float(ref[0]), v0)
     bound = _bound(config, scenario.unit)
     model = "siso-force-map" if use_force_map else "siso-design-model"
 
+    ilc_config = config.replace(ilc={"trial_period": scenario.period})
     outs = []
     u_ilc = np.zeros(n)
     trial_rms = []
@@ -146,6 +148,7 @@ def _run_siso(
                 held[sl],
                 foam[k * n : (k + 1) * n],
                 foam[k * n + 1 : (k + 1) * n + 1],
+                switches,
                 noise[:, sl],
             ]
         )
@@ -159,7 +162,7 @@ def _run_siso(
         outs.append(out)
         x = xs[:, -1]
         if spec.ilc:
-            u_ilc = ilc_next(u_ilc, ref[sl] - out[1], config)
+            u_ilc = ilc_next(u_ilc, ref[sl] - out[1], ilc_config)
     out = np.hstack(outs)
     error = ref - out[0]
     last = slice((trials - 1) * n, trials * n)

@@ -26,6 +26,7 @@ __all__ = [
     "reference",
     "reference_rate",
     "external_force",
+    "disturbance_weights",
     "held_disturbance",
     "foam_random_force",
 ]
@@ -152,19 +153,23 @@ def _foam_force(z, zdot, f_random, config: Config):
     return -ca.if_else(depth > 0.0, elastic + f_random, 0.0)
 
 
-def external_force(scenario: Scenario, config: Config, q, qdot, t, held, f_random):
-    """f_d on the tracked axis (CasADi expression, scalar) at true position q, velocity qdot, time t.
+def disturbance_weights(scenario: Scenario) -> tuple[float, float]:
+    """(complex, foam) switches of `scenario`'s state-dependent disturbances: 1.0 on, 0.0 off."""
+    return float(scenario.disturbance == "complex"), float(scenario.disturbance == "polyfoam")
 
-    held: the per-sample, piecewise-constant part (the step) [N or N·m]; f_random: the foam's
-    random force at time t [N]. Units: N (Track1) or N·m (Track2); zero for the circle.
+
+def external_force(axis: str, config: Config, q, qdot, t, held, f_random, complex_on, foam_on):
+    """f_d on `axis` ("z" [N] or "gamma" [N·m]) as a CasADi expression, at true position q, rate qdot, time t.
+
+    held: the per-sample, piecewise-constant part (the step); f_random: the foam's random
+    force at time t [N]; complex_on, foam_on: 0/1 switches (numbers or SX) of the complex
+    disturbance and of the polyfoam contact (z only).
     """
-    if scenario.disturbance == "complex":
-        extra = _complex_force(q, t) if scenario.axis == "z" else _complex_torque(q, t)
-    elif scenario.disturbance == "polyfoam":
-        extra = _foam_force(q, qdot, f_random, config)
-    else:
-        extra = 0.0
-    return held + extra
+    if axis == "z":
+        return held + complex_on * _complex_force(q, t) + foam_on * _foam_force(q, qdot, f_random, config)
+    if axis == "gamma":
+        return held + complex_on * _complex_torque(q, t)
+    return held
 
 
 def held_disturbance(scenario: Scenario, t: np.ndarray, config: Config) -> np.ndarray:

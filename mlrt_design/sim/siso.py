@@ -31,13 +31,25 @@ from mlrt_design.dynamics import axis_inertia
 from mlrt_design.sim._kernels import limit_currents, median, new_raw_samples, rk4, sensor_buffer_next
 from mlrt_design.sim.controllers import AxisController, ControllerSpec
 from mlrt_design.sim.plant import AxisForceMap, true_config
-from mlrt_design.sim.scenarios import Scenario, external_force
+from mlrt_design.sim.scenarios import external_force
 
 __all__ = ["LoopLayout", "INPUT_NAMES", "OUTPUT_NAMES", "siso_step_function", "siso_initial_state"]
 
 #: per-sample inputs of the SISO step function
-#: (followed by one noise value per new raw sample that reaches the median window)
-INPUT_NAMES: tuple[str, ...] = ("reference", "ilc", "time", "held", "foam_start", "foam_end")
+#: (followed by one noise value per new raw sample that reaches the median window). The three
+#: switches (0/1) select the DC term and the state-dependent disturbances, so that one compiled
+#: function serves every controller and scenario of an axis.
+INPUT_NAMES: tuple[str, ...] = (
+    "reference",
+    "ilc",
+    "time",
+    "held",
+    "foam_start",
+    "foam_end",
+    "dc_on",
+    "complex_on",
+    "foam_on",
+)
 #: per-sample outputs (values at t_k, before the step)
 OUTPUT_NAMES: tuple[str, ...] = ("position", "measured", "u_net", "u_applied", "u_d", "limit_factor")
 
@@ -77,31 +89,27 @@ def _hold_force(config: Config, axis: str) -> float:
 
 
 def siso_step_function(
-    config: Config,
-    scenario: Scenario,
-    spec: ControllerSpec,
-    controller: AxisController,
-    force_map: AxisForceMap | None,
+    config: Config, axis: str, controller: AxisController, force_map: AxisForceMap | None
 ) -> tuple[ca.Function, LoopLayout]:
-    """The closed-loop step x[k+1], out[k] = F(x[k], w[k]) of one SISO experiment.
+    """The closed-loop step x[k+1], out[k] = F(x[k], w[k]) of a SISO experiment on `axis` ("z", "gamma").
 
-    Inputs: "state" (layout.size), "w" (`INPUT_NAMES` then the raw-sample noise); outputs "state_next", "out"
-    (6: `OUTPUT_NAMES`). Units SI on the scenario's axis (m, N or rad, N·m).
+    Inputs: "state" (layout.size), "w" (`INPUT_NAMES` then the raw-sample noise); outputs
+    "state_next", "out" (6: `OUTPUT_NAMES`). Units SI on the axis (m, N or rad, N·m).
+    The observer always runs; the switch dc_on decides whether its u_d enters u_net (M2, M4).
     """
-    axis = scenario.axis
     sim = config.simulation
     h = config.actuation.sample_time
     layout = LoopLayout(
         n_median=sim.noise.median_window,
         n_pid=controller.pid.n_states,
-        n_observer=controller.observer.n_states if spec.dc else 0,
+        n_observer=controller.observer.n_states,
         n_delay=config.actuation.computation_delay_samples,
     )
     sl = layout.slices()
     n_noise = new_raw_samples(sim.noise.median_window, sim.noise.oversampling)
     x = ca.SX.sym("state", layout.size)
     w = ca.SX.sym("w", len(INPUT_NAMES) + n_noise)
-    r, v_ilc, t, held, foam0, foam1 = (w[i] for i in range(len(INPUT_NAMES)))
+    r, v_ilc, t, held, foam0, foam1, dc_on, complex_on, foam_on = (w[i] for i in range(len(INPUT_NAMES)))
     noise = [w[len(INPUT_NAMES) + i] for i in range(n_noise)]
 
     # 1. measurement: median of the raw-sample window
@@ -110,13 +118,10 @@ def siso_step_function(
     y = median(window) if len(window) > 1 else window[0]
 
     # 2. controller
-    e = r + (v_ilc if spec.ilc else 0.0) - y
+    e = r + v_ilc - y
     u_pid, pid_next = controller.pid.step(x[sl["pid"]], e)
-    if spec.dc:
-        x_obs = x[sl["observer"]]
-        u_d = ca.mtimes(ca.DM(controller.observer.c), x_obs) + controller.observer.d[0, 0] * y
-    else:
-        u_d = ca.SX(0.0)
+    x_obs = x[sl["observer"]]
+    u_d = dc_on * (ca.mtimes(ca.DM(controller.observer.c), x_obs) + controller.observer.d[0, 0] * y)
     u_net = u_pid - u_d
 
     # 3. delay and allocation with the current limit
@@ -138,12 +143,9 @@ def siso_step_function(
         s, currents = limit_currents(p_z * hold, p_a * u_cmd, config.actuation.current_limit)
         u_app = s * u_cmd
         magnetic = force_map.realised_force(currents)
-    if spec.dc:
-        obs_next = ca.mtimes(ca.DM(controller.observer.a), x_obs) + ca.mtimes(
-            ca.DM(controller.observer.b), ca.vertcat(y, u_app)
-        )
-    else:
-        obs_next = ca.SX(0, 1)
+    obs_next = ca.mtimes(ca.DM(controller.observer.a), x_obs) + ca.mtimes(
+        ca.DM(controller.observer.b), ca.vertcat(y, u_app)
+    )
 
     # 4. plant over the sample, inputs held
     truth = true_config(config)
@@ -153,9 +155,8 @@ def siso_step_function(
 
     def rhs(state, ti):
         foam = foam0 + (foam1 - foam0) * (ti - t0) / h
-        force = (
-            magnetic(state[0]) - weight + external_force(scenario, config, state[0], state[1], ti, held, foam)
-        )
+        f_d = external_force(axis, config, state[0], state[1], ti, held, foam, complex_on, foam_on)
+        force = magnetic(state[0]) - weight + f_d
         return ca.vertcat(state[1], force / theta)
 
     plant_next = rk4(rhs, x[sl["plant"]], t, h, sim.rk4_substeps)
@@ -170,25 +171,28 @@ def siso_step_function(
 
 
 def siso_initial_state(
-    config: Config, scenario: Scenario, spec: ControllerSpec, controller: AxisController, q0: float, v0: float
+    config: Config, axis: str, spec: ControllerSpec, controller: AxisController, q0: float, v0: float
 ) -> np.ndarray:
-    """The loop at q0 [m or rad] moving at v0 [m/s or rad/s]; sensor window q0, controllers at rest (y = q0, u = 0).
+    """The loop at q0 [m or rad] moving at v0 [m/s or rad/s]: sensor window q0, PID at rest (e = 0),
+    observer as after a long ramp at v0 (its estimate D̂ = 0).
 
     Without gravity feed-forward the weight on z is carried by the observer's estimate (DC on)
     or by the PID's integrator (DC off): the net input at rest is then u = m·g.
     """
     delay = config.actuation.computation_delay_samples
-    parts = [np.array([q0, v0]), np.full(config.simulation.noise.median_window, q0)]
+    noise = config.simulation.noise
+    dt_raw = config.actuation.sample_time / noise.oversampling
+    window = q0 + v0 * dt_raw * np.arange(1 - noise.median_window, 1)  # raw samples up to t = 0
+    parts = [np.array([q0, v0]), window]
     pid = controller.pid
     u0 = 0.0
-    if scenario.axis == "z" and not config.simulation.gravity_feedforward:
+    if axis == "z" and not config.simulation.gravity_feedforward:
         u0 = config.mass.mass * config.mass.gravity
     if u0 and not spec.dc:
         parts.append(_rest_state_with_output(pid.a, pid.c, u0))
     else:
         parts.append(np.zeros(pid.n_states))
-    if spec.dc:
-        parts.append(controller.observer.rest_state(np.array([q0, u0])))
+    parts.append(controller.observer.ramp_state(q0, v0, config.actuation.sample_time, u0))
     parts.append(np.full(delay, u0))
     return np.concatenate(parts)
 

@@ -1,0 +1,85 @@
+"""`mlrt-design paper`: all 32 controller × experiment runs, the publication's tables and figures."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from mlrt_design.cli import add_config_option
+
+    add_config_option(parser)
+    parser.add_argument(
+        "--out", metavar="DIR", default="paper-results", help="output folder (default: paper-results)"
+    )
+    parser.add_argument(
+        "--json", action="store_true", help='print {"runs": [...]} as JSON instead of the tables'
+    )
+
+
+class _Progress:
+    """A one-line progress bar on stderr (redrawn in place on a terminal, one line per step otherwise)."""
+
+    def __init__(self, stream=sys.stderr, width: int = 28):
+        self.stream, self.width, self.start = stream, width, time.perf_counter()
+        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+
+    def __call__(self, done: int, total: int, label: str) -> None:
+        filled = int(round(self.width * done / max(total, 1)))
+        bar = "#" * filled + "-" * (self.width - filled)
+        line = f"[{bar}] {done:2d}/{total} {time.perf_counter() - self.start:5.1f} s  {label}"
+        if self.tty:
+            self.stream.write("\r" + line.ljust(80) + ("\n" if done == total else ""))
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+
+def _png(fig) -> bytes:
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from mlrt_design.config import load_config
+    from mlrt_design.errors import MlrtInputError, SimulationDiverged
+    from mlrt_design.sim import SCENARIO_NAMES, run_paper
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise MlrtInputError(f"`--out` must be a directory; got {str(out)!r}, which is a file")
+    config = load_config(args.config)
+    paper = run_paper(config, progress=_Progress())
+    files: dict[str, bytes] = {
+        "tables.md": paper.to_markdown().encode(),
+        "runs.json": paper.to_json().encode(),
+    }
+    for key in paper.table_keys():
+        files[f"{key}.csv"] = paper.to_csv(key).encode()
+        files[f"figures/convergence_{key}.png"] = _png(paper.plot_convergence(key))
+    for scenario in SCENARIO_NAMES:
+        files[f"figures/error_{scenario}.png"] = _png(paper.plot_errors(scenario))
+    try:
+        for rel, content in files.items():
+            path = out / rel
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(content)
+    except OSError as exc:
+        raise MlrtInputError(
+            f"`--out` must be a writable directory; got {str(out)!r} ({exc.strerror})"
+        ) from None
+    print(paper.to_json() if args.json else paper.to_markdown(), end="" if not args.json else "\n")
+    print(f"wrote {len(files)} files to {out}/", file=sys.stderr)
+    if paper.diverged:
+        names = ", ".join(f"{r.controller} {r.scenario} (t = {r.diverged_at:.3f} s)" for r in paper.diverged)
+        raise SimulationDiverged(
+            f"{len(paper.diverged)} run(s) diverged: {names}", time=paper.diverged[0].diverged_at
+        )
+    return 0

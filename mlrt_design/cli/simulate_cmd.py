@@ -1,0 +1,61 @@
+"""`mlrt-design simulate`: run one controller (M1–M4) on one experiment of the publication."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from mlrt_design.cli import add_config_option
+
+    parser.add_argument(
+        "--controller", required=True, metavar="NAME", help="M1 (PID), M2 (PIDDC), M3 (LPID) or M4 (LPIDDC)"
+    )
+    parser.add_argument(
+        "--scenario",
+        required=True,
+        metavar="NAME",
+        help="track1-none, track1-step, track1-complex, track1-polyfoam, track2-none, track2-step, "
+        "track2-complex or circle",
+    )
+    add_config_option(parser)
+    parser.add_argument("--json", action="store_true", help="print the result as JSON (SI units)")
+    parser.add_argument(
+        "--plot", metavar="FILE.png", default=None, help="save error-against-time and per-trial e_RMS"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from mlrt_design.config import load_config
+    from mlrt_design.errors import MlrtInputError, SimulationDiverged
+    from mlrt_design.sim import get_controller, get_scenario, simulate
+
+    get_controller(args.controller)  # bad names: one line, exit 2, before any work
+    get_scenario(args.scenario)
+    if args.plot is not None and not str(args.plot).lower().endswith(".png"):
+        raise MlrtInputError(f"`--plot` must name a .png file; got {args.plot!r}")
+    config = load_config(args.config)
+    result = simulate(config, args.controller, args.scenario, raise_on_divergence=False)
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2, allow_nan=False))
+    else:
+        print(result.summary())
+        if result.trial_e_rms:
+            from mlrt_design.sim.results import DISPLAY_UNITS
+
+            name, factor = DISPLAY_UNITS[result.unit]
+            print(f"per-trial e_RMS [{name}]: " + ", ".join(f"{x * factor:.4g}" for x in result.trial_e_rms))
+    if args.plot is not None:
+        path = Path(args.plot)
+        try:
+            result.plot().savefig(path, dpi=120)
+        except OSError as exc:
+            raise MlrtInputError(
+                f"`--plot` must be a writable file; got {str(path)!r} ({exc.strerror})"
+            ) from None
+    if result.diverged:
+        raise SimulationDiverged(result.summary(), time=result.diverged_at)
+    return 0

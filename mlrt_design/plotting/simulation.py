@@ -1,0 +1,102 @@
+"""Figures of the time-domain validation: error against time, per-trial convergence curves."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+__all__ = ["plot_run", "plot_convergence", "plot_errors"]
+
+_UNITS = {"m": ("µm", 1e6), "rad": ("mrad", 1e3)}
+_COLOURS = {"M1": "tab:blue", "M2": "tab:orange", "M3": "tab:green", "M4": "tab:red"}
+
+
+def _new(fig: Figure | None, rows: int, cols: int, size: tuple[float, float]):
+    fig = fig if fig is not None else Figure(figsize=size, layout="constrained")
+    axes = fig.subplots(rows, cols, squeeze=False)
+    return fig, axes
+
+
+def _error_label(result) -> str:
+    name, _ = _UNITS[result.unit]
+    kind = "contour error" if result.scenario == "circle" else "tracking error x_d − x"
+    return f"{kind} [{name}]"
+
+
+def plot_run(result, fig: Figure | None = None) -> Figure:
+    """One run: its error against time and the e_RMS of every trial."""
+    fig, axes = _new(fig, 1, 2, (10.0, 3.5))
+    name, factor = _UNITS[result.unit]
+    ax = axes[0, 0]
+    if result.diverged:
+        ax.text(
+            0.5,
+            0.5,
+            f"diverged at t = {result.diverged_at:.3f} s",
+            ha="center",
+            va="center",
+            transform=ax.transAxes,
+        )
+    else:
+        ax.plot(result.time, result.error * factor, lw=0.6, color=_COLOURS.get(result.controller))
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(_error_label(result))
+    ax.set_title(f"{result.controller} on {result.scenario}")
+    ax = axes[0, 1]
+    trials = np.arange(1, len(result.trial_e_rms) + 1)
+    ax.plot(trials, np.array(result.trial_e_rms) * factor, "o-", color=_COLOURS.get(result.controller))
+    ax.set_xlabel("trial")
+    ax.set_ylabel(f"e_RMS [{name}]")
+    ax.set_yscale("log")
+    ax.set_title("per-trial e_RMS")
+    return fig
+
+
+def plot_convergence(paper, key: str, fig: Figure | None = None) -> Figure:
+    """Per-trial e_RMS of M1–M4 for every experiment of table `key` (one panel each)."""
+    from mlrt_design.sim.results import TABLES
+
+    scenarios = [s for k, _, ss in TABLES if k == key for s in ss if any(r.scenario == s for r in paper.runs)]
+    fig, axes = _new(fig, 1, max(1, len(scenarios)), (3.6 * max(1, len(scenarios)), 3.4))
+    for ax, scenario in zip(axes[0], scenarios, strict=False):
+        for r in (r for r in paper.runs if r.scenario == scenario):
+            name, factor = _UNITS[r.unit]
+            if r.trial_e_rms:
+                trials = np.arange(1, len(r.trial_e_rms) + 1)
+                ax.plot(
+                    trials,
+                    np.array(r.trial_e_rms) * factor,
+                    "o-",
+                    ms=3,
+                    label=r.controller,
+                    color=_COLOURS.get(r.controller),
+                )
+            ax.set_ylabel(f"e_RMS per trial [{name}]")
+        ax.set_yscale("log")
+        ax.set_xlabel("trial")
+        ax.set_title(scenario)
+        ax.legend(fontsize=7)
+    return fig
+
+
+def plot_errors(paper, scenario: str, fig: Figure | None = None) -> Figure:
+    """Error against time of M1–M4 on one experiment (one panel per controller, shared axes)."""
+    runs = [r for r in paper.runs if r.scenario == scenario]
+    fig, axes = _new(fig, len(runs), 1, (9.0, 1.6 * max(1, len(runs)) + 0.6))
+    for ax, r in zip(axes[:, 0], runs, strict=True):
+        name, factor = _UNITS[r.unit]
+        if r.diverged:
+            ax.text(
+                0.5,
+                0.5,
+                f"{r.controller}: diverged at t = {r.diverged_at:.3f} s",
+                ha="center",
+                va="center",
+                transform=ax.transAxes,
+            )
+            continue
+        ax.plot(r.time, r.error * factor, lw=0.5, color=_COLOURS.get(r.controller))
+        ax.set_ylabel(f"{r.controller} [{name}]")
+    axes[0, 0].set_title(f"{scenario}: {_error_label(runs[0]) if runs else ''}")
+    axes[-1, 0].set_xlabel("t [s]")
+    return fig

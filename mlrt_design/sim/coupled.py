@@ -1,0 +1,296 @@
+"""The coupled 6-DOF closed loop: six axis controllers, the allocation and the true wrench map in the loop.
+
+Used for the circle (BRIEF §4: cross-axis coupling is what it tests) and to check the SISO
+reduction (any Track1/Track2 scenario can run here too). Per controller sample:
+
+1. measure all six pose coordinates: oversampled raw samples with noise, median filter;
+2. six axis controllers (the same PID, observer and ILC as the SISO runs; M1–M4 switch terms),
+   commanding the wrench u (stator frame, torques about the pose origin);
+3. allocation at the measured pose (Eq. 6): I = Γ_model(p̂)⁺·(u + m·g·e_z), the gravity hold
+   first and the command scaled by s ∈ [0, 1] so every phase stays within ±current_limit;
+4. the true mover (`dynamics.rigid_body_function` with the exact rigid-body rotation and the
+   true mass properties) driven by Γ_true(p)·I, currents held over the sample, plus the
+   scenario's external wrench, integrated by `rk4_substeps` RK4 steps with Γ_true evaluated
+   at every stage.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import casadi as ca
+import numpy as np
+
+from mlrt_design.config import Config
+from mlrt_design.dynamics import AXES, rigid_body_function
+from mlrt_design.errors import SimulationDiverged
+from mlrt_design.sim import metrics
+from mlrt_design.sim._kernels import limit_currents, median, new_raw_samples, rk4, sensor_buffer_next
+from mlrt_design.sim.controllers import ControllerSpec, axis_controller, ilc_next
+from mlrt_design.sim.plant import model_wrench_function, sensor_noise, true_config, true_wrench_function
+from mlrt_design.sim.results import SimulationResult
+from mlrt_design.sim.scenarios import (
+    CIRCLE_RADIUS,
+    Scenario,
+    disturbance_weights,
+    external_force,
+    foam_random_force,
+    held_disturbance,
+    reference,
+    reference_rate,
+)
+
+__all__ = ["coupled_step_function", "run_coupled", "COUPLED_INPUTS"]
+
+#: per-sample inputs: reference (6), ILC (6), then these, then the raw-sample noise (6 × n_new);
+#: the switches (0/1) select the DC term, the disturbance kinds and the axis they act on
+COUPLED_INPUTS: tuple[str, ...] = (
+    "time",
+    "held",
+    "foam_start",
+    "foam_end",
+    "dc_on",
+    "complex_on",
+    "foam_on",
+    "on_z",
+    "on_gamma",
+)
+_SCENARIO_AXIS = {"z": 2, "gamma": 5}
+
+
+def coupled_step_function(
+    config: Config,
+    *,
+    model_gamma: ca.Function | None = None,
+    true_gamma: ca.Function | None = None,
+) -> tuple[ca.Function, dict[str, slice]]:
+    """x[k+1], out[k] = F(x[k], w[k]) of the 6-DOF loop; returns the Function and the state layout.
+
+    out (6 + 6 + 6 + 1 + 8): true pose, measured pose, applied command s·u, s, currents [A].
+    `model_gamma`/`true_gamma` override Γ_model/Γ_true ("pose" → 6×8 Functions). One function
+    serves every controller and scenario (the switches of `COUPLED_INPUTS`); the observers always
+    run, dc_on decides whether their u_d enter the command.
+    """
+    sim = config.simulation
+    h = config.actuation.sample_time
+    model_gamma = model_gamma or model_wrench_function(config)
+    true_gamma = true_gamma or true_wrench_function(config)
+    ctrls = [axis_controller(config, a) for a in AXES]
+    n_w = sim.noise.median_window
+    n_noise = new_raw_samples(n_w, sim.noise.oversampling)
+    n_pid = ctrls[0].pid.n_states
+    n_obs = ctrls[0].observer.n_states
+    n_delay = config.actuation.computation_delay_samples
+    sizes = [
+        ("plant", 12),
+        ("median", 6 * n_w),
+        ("pid", 6 * n_pid),
+        ("observer", 6 * n_obs),
+        ("delay", 6 * n_delay),
+    ]
+    layout, start = {}, 0
+    for name, n in sizes:
+        layout[name] = slice(start, start + n)
+        start += n
+    x = ca.SX.sym("state", start)
+    w = ca.SX.sym("w", 12 + len(COUPLED_INPUTS) + 6 * n_noise)
+    r, v_ilc = w[0:6], w[6:12]
+    t, held, foam0, foam1, dc_on, complex_on, foam_on, on_z, on_gamma = (
+        w[12 + i] for i in range(len(COUPLED_INPUTS))
+    )
+    noise0 = 12 + len(COUPLED_INPUTS)
+
+    plant = x[layout["plant"]]
+    buffers = [[x[layout["median"].start + i * n_w + j] for j in range(n_w)] for i in range(6)]
+    y = ca.vertcat(*[median(b) if n_w > 1 else b[0] for b in buffers])
+
+    u_net, pid_next, obs_next, x_obs = [], [], [], []
+    for i, c in enumerate(ctrls):
+        e = r[i] + v_ilc[i] - y[i]
+        xp = x[layout["pid"].start + i * n_pid : layout["pid"].start + (i + 1) * n_pid]
+        u_pid, xp_next = c.pid.step(xp, e)
+        pid_next.append(xp_next)
+        xo = x[layout["observer"].start + i * n_obs : layout["observer"].start + (i + 1) * n_obs]
+        x_obs.append(xo)
+        u_d = ca.mtimes(ca.DM(c.observer.c), xo) + c.observer.d[0, 0] * y[i]
+        u_net.append(u_pid - dc_on * u_d)
+    u_net = ca.vertcat(*u_net)
+    if n_delay:
+        delay = x[layout["delay"]].reshape((6, n_delay))
+        u_cmd = delay[:, 0]
+        delay_next = ca.horzcat(delay[:, 1:], u_net).reshape((6 * n_delay, 1))
+    else:
+        u_cmd, delay_next = u_net, ca.SX(0, 1)
+
+    hold = ca.DM([0, 0, config.mass.mass * config.mass.gravity if sim.gravity_feedforward else 0.0, 0, 0, 0])
+    g_a = model_gamma(y)
+    # Γ⁺ = Γᵀ(ΓΓᵀ)⁻¹, the minimum-norm allocation of Eq. 6 (Γ has full row rank 6)
+    gram = ca.mtimes(g_a, g_a.T)
+    i_hold = ca.mtimes(g_a.T, ca.solve(gram, hold))
+    i_cmd = ca.mtimes(g_a.T, ca.solve(gram, u_cmd))
+    s, currents = limit_currents(i_hold, i_cmd, config.actuation.current_limit)
+    u_app = s * u_cmd
+    for i, c in enumerate(ctrls):
+        obs_next.append(
+            ca.mtimes(ca.DM(c.observer.a), x_obs[i])
+            + ca.mtimes(ca.DM(c.observer.b), ca.vertcat(y[i], u_app[i]))
+        )
+
+    body = rigid_body_function(true_config(config), true_gamma)
+    t0 = t
+
+    def rhs(state, ti):
+        foam = foam0 + (foam1 - foam0) * (ti - t0) / h
+        ext = ca.SX.zeros(6)
+        ext[2] = on_z * external_force("z", config, state[2], state[8], ti, held, foam, complex_on, foam_on)
+        ext[5] = on_gamma * external_force(
+            "gamma", config, state[5], state[11], ti, held, foam, complex_on, 0.0
+        )
+        return body(state, currents, ext)
+
+    plant_next = rk4(rhs, plant, t, h, sim.rk4_substeps)
+    median_next = []
+    for i in range(6):
+        noise = [w[noise0 + i * n_noise + j] for j in range(n_noise)]
+        median_next += sensor_buffer_next(
+            buffers[i],
+            plant[i],
+            plant[6 + i],
+            plant_next[i],
+            plant_next[6 + i],
+            h,
+            sim.noise.oversampling,
+            noise,
+        )
+    x_next = ca.vertcat(plant_next, *median_next, *pid_next, *obs_next, delay_next)
+    out = ca.vertcat(plant[0:6], y, u_app, s, currents)
+    fn = ca.Function("coupled_step", [x, w], [x_next, out], ["state", "w"], ["state_next", "out"])
+    return fn, layout
+
+
+@functools.lru_cache(maxsize=8)
+def _coupled_trial_function(config: Config, n: int):
+    fn, layout = coupled_step_function(config)
+    return fn.mapaccum(n), layout
+
+
+def _initial_state(config: Config, spec: ControllerSpec, layout: dict, pose0: np.ndarray, rate0: np.ndarray):
+    x = np.zeros(layout["delay"].stop)
+    x[0:6], x[6:12] = pose0, rate0
+    n_w = config.simulation.noise.median_window
+    dt_raw = config.actuation.sample_time / config.simulation.noise.oversampling
+    offsets = dt_raw * np.arange(1 - n_w, 1)  # raw samples up to t = 0, oldest first
+    x[layout["median"]] = (pose0[:, None] + rate0[:, None] * offsets[None, :]).reshape(-1)
+    u0 = np.zeros(6)
+    if not config.simulation.gravity_feedforward:
+        u0[2] = config.mass.mass * config.mass.gravity
+    for i, a in enumerate(AXES):
+        c = axis_controller(config, a)
+        if u0[i] and not spec.dc:
+            n_pid = c.pid.n_states
+            lhs = np.vstack([np.eye(n_pid) - c.pid.a, c.pid.c])
+            rest = np.linalg.lstsq(lhs, np.concatenate([np.zeros(n_pid), [u0[i]]]), rcond=None)[0]
+            x[layout["pid"].start + i * n_pid : layout["pid"].start + (i + 1) * n_pid] = rest
+        n_obs = c.observer.n_states
+        sl = slice(layout["observer"].start + i * n_obs, layout["observer"].start + (i + 1) * n_obs)
+        x[sl] = c.observer.ramp_state(pose0[i], rate0[i], config.actuation.sample_time, u0[i])
+    nd = config.actuation.computation_delay_samples
+    if nd:
+        x[layout["delay"]] = np.repeat(u0, nd)
+    return x
+
+
+def run_coupled(
+    config: Config, spec: ControllerSpec, scenario: Scenario, *, raise_on_divergence: bool = True
+) -> SimulationResult:
+    """Run `spec` on `scenario` on the coupled 6-DOF table (see the module docstring).
+
+    Indices: the circle's contour error (distance to the desired circle) over its last trial,
+    or the tracked axis's error for Track1/Track2 scenarios.
+    """
+    from mlrt_design.sim.runner import _bound, _check_divergence, samples_per_trial, scenario_rngs
+
+    fs = config.actuation.sample_rate
+    h = 1.0 / fs
+    n = samples_per_trial(config, scenario)
+    trials = scenario.n_trials(config)
+    total = n * trials
+    t = np.arange(total) * h
+    ref = reference(scenario, t, config)
+    rng_noise, rng_foam = scenario_rngs(config, scenario)
+    noise = sensor_noise(config, total, rng_noise, AXES).reshape(-1, total)
+    held = held_disturbance(scenario, t, config)
+    foam = (
+        foam_random_force(total, config, rng_foam)
+        if scenario.disturbance == "polyfoam"
+        else np.zeros(total + 1)
+    )
+    trial_fn, layout = _coupled_trial_function(config, n)
+    row = _SCENARIO_AXIS.get(scenario.axis)
+    complex_on, foam_on = disturbance_weights(scenario)
+    flags = [float(spec.dc), complex_on, foam_on, float(row == 2), float(row == 5)]
+    switches = np.array(flags)[:, None] * np.ones(n)
+    rate0 = reference_rate(scenario, 0.0, config) if config.simulation.start_on_reference else np.zeros(6)
+    x = _initial_state(config, spec, layout, ref[:, 0], rate0)
+    ilc_config = config.replace(ilc={"trial_period": scenario.period})
+    trans, rot = _bound(config, "m"), _bound(config, "rad")
+    bounds = np.array([trans] * 3 + [rot] * 3)[:, None]
+
+    outs, trial_rms = [], []
+    u_ilc = np.zeros((6, n))
+    for k in range(trials):
+        sl = slice(k * n, (k + 1) * n)
+        extra = np.vstack(
+            [t[sl], held[sl], foam[k * n : (k + 1) * n], foam[k * n + 1 : (k + 1) * n + 1], switches]
+        )
+        w = np.vstack([ref[:, sl], u_ilc, extra, noise[:, sl]])
+        xs, out = trial_fn(x, w)
+        xs, out = np.asarray(xs), np.asarray(out)
+        err6 = ref[:, sl] - out[0:6]
+        t_div = _check_divergence(np.max(np.abs(err6) / bounds, axis=0), t[sl], 1.0)
+        if t_div is not None:
+            message = f"{spec.name} {scenario.name}: diverged at t = {t_div:.3f} s (coupled 6-DOF run)"
+            if raise_on_divergence:
+                raise SimulationDiverged(message, time=t_div)
+            from mlrt_design.sim.runner import _diverged
+
+            return _diverged(spec, scenario, t_div, False, trial_e_rms=trial_rms, model="coupled-6dof")
+        outs.append(out)
+        trial_rms.append(metrics.rms(_scenario_error(scenario, ref[:, sl], out[0:6])))
+        x = xs[:, -1]
+        if spec.ilc:
+            u_ilc = ilc_next(u_ilc, ref[:, sl] - out[6:12], ilc_config)
+    out = np.hstack(outs)
+    error = _scenario_error(scenario, ref, out[0:6])
+    last = slice((trials - 1) * n, total)
+    after = metrics.window(t, 0.5, np.inf, h)
+    rows = [0, 1] if scenario.track == "circle" else [_SCENARIO_AXIS[scenario.axis]]
+    squeeze = (lambda a: a[rows]) if scenario.track == "circle" else (lambda a: a[rows[0]])
+    return SimulationResult(
+        controller=spec.name,
+        scenario=scenario.name,
+        unit=scenario.unit,
+        e_rms=metrics.rms(error[last]),
+        e_max=metrics.max_abs(error[last]),
+        trial_e_rms=tuple(trial_rms),
+        e_max_all=metrics.max_abs(error[after]),
+        sample_time=h,
+        samples_per_trial=n,
+        model="coupled-6dof",
+        limit_fraction=float(np.mean(out[18] < 1.0 - 1e-12)),
+        time=t,
+        reference=squeeze(ref),
+        position=squeeze(out[0:6]),
+        measured=squeeze(out[6:12]),
+        u_applied=squeeze(out[12:18]),
+        error=error,
+        info={"max_current": float(np.max(np.abs(out[19:27])))},
+    )
+
+
+def _scenario_error(scenario: Scenario, ref: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Contour error [m] for the circle, x_d − x on the tracked axis otherwise."""
+    if scenario.track == "circle":
+        return metrics.contour_error(pose[0], pose[1], CIRCLE_RADIUS)
+    row = _SCENARIO_AXIS[scenario.axis]
+    return ref[row] - pose[row]
