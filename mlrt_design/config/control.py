@@ -58,9 +58,16 @@ class ObserverSettings:
     """optional first-order low-pass on the estimate D̂ [Hz]; 0 = off"""
     velocity_filter_hz: float = 200.0
     """bandwidth of the filtered-derivative velocity estimate x̂2 from the position [Hz]"""
+    min_phase_margin_deg: float = 30.0
+    """phase margin the sampled loop with the observer must keep; the analysis reports the
+    largest σ that keeps it [deg]"""
+    lowpass_study_hz: float = 100.0
+    """low-pass cut-off on D̂ whose effect the analysis reports when lowpass_hz is 0 (off) [Hz]"""
 
     def __post_init__(self):
         v.positive("observer.sigma", self.sigma)
+        v.in_range("observer.min_phase_margin_deg", self.min_phase_margin_deg, 0.0, 90.0, closed=False)
+        v.positive("observer.lowpass_study_hz", self.lowpass_study_hz)
         v.non_negative("observer.lowpass_hz", self.lowpass_hz)
         v.positive("observer.velocity_filter_hz", self.velocity_filter_hz)
 

@@ -5,6 +5,17 @@ Kernels shared with the simulation (the analysed and the simulated controller ar
 predictions `learning_factor`, `ilc_error_ratio`.
 """
 
+from mlrt_design.design.analysis import (
+    AxisDesign,
+    IlcAnalysis,
+    IlcNorm,
+    PidAnalysis,
+    analyse_ilc,
+    analyse_pid,
+    design_axis,
+    rescaled_design,
+)
+from mlrt_design.design.checks import Check, CheckReport, design_all_axes, run_checks
 from mlrt_design.design.convergence import (
     ilc_error_ratio,
     learning_factor,
@@ -14,6 +25,7 @@ from mlrt_design.design.convergence import (
     lifted_operator,
     reference_response,
 )
+from mlrt_design.design.dob import DobAnalysis, DobVariant, analyse_dob, estimate_bandwidth_hz, max_sigma
 from mlrt_design.design.ilc import (
     g_ilc_response,
     ilc_update,
@@ -24,7 +36,13 @@ from mlrt_design.design.ilc import (
     trial_samples,
 )
 from mlrt_design.design.loops import LoopParts, closed_loop, loop_gain, loop_parts
-from mlrt_design.design.observer import continuous_observer, discrete_observer, velocity_estimator
+from mlrt_design.design.margins import LoopMargins, loop_margins, step_overshoot
+from mlrt_design.design.observer import (
+    continuous_observer,
+    discrete_observer,
+    observer_from_parameters,
+    velocity_estimator,
+)
 from mlrt_design.design.pid import (
     DISCRETIZATIONS,
     PidGains,
@@ -36,6 +54,27 @@ from mlrt_design.design.pid import (
 )
 
 __all__ = [
+    "AxisDesign",
+    "Check",
+    "CheckReport",
+    "DobAnalysis",
+    "DobVariant",
+    "IlcAnalysis",
+    "IlcNorm",
+    "LoopMargins",
+    "PidAnalysis",
+    "analyse_dob",
+    "analyse_ilc",
+    "analyse_pid",
+    "design_all_axes",
+    "design_axis",
+    "estimate_bandwidth_hz",
+    "loop_margins",
+    "max_sigma",
+    "observer_from_parameters",
+    "rescaled_design",
+    "run_checks",
+    "step_overshoot",
     "DISCRETIZATIONS",
     "LoopParts",
     "PidGains",

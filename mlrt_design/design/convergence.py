@@ -43,9 +43,13 @@ def reference_response(
     theta_scale: float = 1.0,
 ) -> np.ndarray:
     """N_r at `frequencies_hz` [Hz]: closed loop reference → position (complex)."""
-    parts = loop_parts(config, axis, sampled=sampled, observer=observer, theta_scale=theta_scale)
     w = 2.0 * np.pi * np.asarray(frequencies_hz, dtype=float)
-    return ss_response(closed_loop(parts), w, output=0, input=0)
+    return ss_response(_closed(config, axis, bool(sampled), bool(observer), float(theta_scale)), w)
+
+
+@functools.lru_cache(maxsize=64)
+def _closed(config: Config, axis: str, sampled: bool, observer: bool, theta_scale: float):
+    return closed_loop(loop_parts(config, axis, sampled=sampled, observer=observer, theta_scale=theta_scale))
 
 
 def _factor(config, f, nr, sampled):
@@ -96,8 +100,8 @@ def ilc_error_ratio(
 
 
 def _lifted_impulse(config: Config, axis: str, observer: bool, theta_scale: float) -> np.ndarray:
-    parts = loop_parts(config, axis, sampled=True, observer=observer, theta_scale=theta_scale)
-    return impulse(closed_loop(parts), trial_samples(config), output=0, input=0)
+    closed = _closed(config, axis, True, bool(observer), float(theta_scale))
+    return impulse(closed, trial_samples(config), output=0, input=0)
 
 
 def lifted_loop_matrix(config: Config, axis: str, *, observer: bool = False, theta_scale: float = 1.0):

@@ -31,7 +31,7 @@ import numpy as np
 from mlrt_design.config import Config
 from mlrt_design.dynamics import axis_inertia
 
-__all__ = ["continuous_observer", "discrete_observer", "velocity_estimator"]
+__all__ = ["continuous_observer", "discrete_observer", "observer_from_parameters", "velocity_estimator"]
 
 
 def _core_matrices(sigma: float, theta: float, lowpass_hz: float):
@@ -75,14 +75,33 @@ def discrete_observer(config: Config, axis: str) -> ct.StateSpace:
     ZOH-exact with x̂2 and u held over the sample (module docstring). No feedthrough from u.
     Eq. 9–16.
     """
-    theta = float(axis_inertia(config, axis))
     obs = config.observer
-    ts = config.actuation.sample_time
-    a, b, c, d = _core_matrices(obs.sigma, theta, obs.lowpass_hz)
-    core = ct.sample_system(ct.ss(a, b, c, d), ts, "zoh")
-    vel = velocity_estimator(config)
-    # series: x̂2 = vel(y); core inputs [x̂2, u]
-    av, bv, cv, dv = vel.A, vel.B, vel.C, vel.D
+    return observer_from_parameters(
+        float(axis_inertia(config, axis)),
+        obs.sigma,
+        obs.lowpass_hz,
+        obs.velocity_filter_hz,
+        config.actuation.sample_time,
+        name=f"dob_{axis}",
+    )
+
+
+def observer_from_parameters(
+    theta: float,
+    sigma: float,
+    lowpass_hz: float,
+    velocity_filter_hz: float,
+    sample_time: float,
+    *,
+    name="dob",
+) -> ct.StateSpace:
+    """`discrete_observer` from explicit parameters: θ [kg or kg·m²], σ [rad/s], cut-offs [Hz], T [s]."""
+    a, b, c, d = _core_matrices(sigma, theta, lowpass_hz)
+    core = ct.sample_system(ct.ss(a, b, c, d), sample_time, "zoh")
+    av_ = float(np.exp(-2.0 * np.pi * velocity_filter_hz * sample_time))
+    cv_ = (1.0 - av_) / sample_time
+    av, bv = np.array([[0.0, 0.0], [-cv_, av_]]), np.array([[1.0], [cv_]])
+    cv, dv = np.array([[-cv_, av_]]), np.array([[cv_]])
     ac, bc, cc, dc = core.A, core.B, core.C, core.D
     bc_v, bc_u = bc[:, :1], bc[:, 1:]
     dc_v, dc_u = dc[:, :1], dc[:, 1:]
@@ -97,11 +116,11 @@ def discrete_observer(config: Config, axis: str) -> ct.StateSpace:
         b_full,
         c_full,
         d_full,
-        ts,
+        sample_time,
         inputs=["y", "u"],
         outputs="u_d",
         states=states,
-        name=f"dob_{axis}",
+        name=name,
     )
 
 

@@ -1,0 +1,296 @@
+"""Per-axis design results: PID loop margins, ILC convergence, and the axis design that holds them."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize as so
+
+from mlrt_design.config import Config
+from mlrt_design.design._freq import ss_response
+from mlrt_design.design.convergence import _factor, ilc_error_ratio, lifted_norm, reference_response
+from mlrt_design.design.dob import DobAnalysis, analyse_dob
+from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts
+from mlrt_design.design.margins import LoopMargins, frequency_grid, loop_margins, step_overshoot
+from mlrt_design.design.pid import PidGains, axis_pid
+from mlrt_design.dynamics import axis_inertia
+
+__all__ = [
+    "PidAnalysis",
+    "IlcAnalysis",
+    "IlcNorm",
+    "AxisDesign",
+    "analyse_pid",
+    "analyse_ilc",
+    "design_axis",
+    "rescaled_design",
+]
+
+
+@dataclass(frozen=True)
+class PidAnalysis:
+    """The PID loop of one axis: gains, continuous and sampled margins, step overshoot."""
+
+    axis: str
+    gains: PidGains
+    tuned_for: str
+    discretization: str
+    delay_samples: int
+    continuous: LoopMargins
+    sampled: LoopMargins  # configured computation delay
+    sampled_one_delay: LoopMargins  # one sample more
+    overshoot_pct: float
+    sampled_overshoot_pct: float
+    frequencies_hz: np.ndarray
+    loop_continuous: np.ndarray  # L(jω), complex
+    loop_sampled: np.ndarray  # L(e^{jωT}), complex (NaN above Nyquist)
+
+    @property
+    def tuned(self) -> LoopMargins:
+        """The loop that was tuned to meet the targets (config.pid.tune_for)."""
+        return self.sampled if self.tuned_for == "sampled" else self.continuous
+
+    def to_dict(self) -> dict:
+        c = self.continuous.to_dict()
+        return {
+            **{k: c[k] for k in ("crossover_hz", "phase_margin_deg")},
+            "gains": self.gains.to_dict(),
+            "tuned_for": self.tuned_for,
+            "discretization": self.discretization,
+            "delay_samples": self.delay_samples,
+            "continuous": c,
+            "overshoot_pct": self.overshoot_pct,
+            "sampled": {**self.sampled.to_dict(), "overshoot_pct": self.sampled_overshoot_pct},
+            "sampled_delay_plus_1": self.sampled_one_delay.to_dict(),
+        }
+
+    def plot(self, kind: str = "bode", ax=None):
+        """kind: "bode", "nyquist" or "sensitivity" (continuous and sampled loops)."""
+        from mlrt_design.plotting.design import plot_pid
+
+        return plot_pid(self, kind=kind, ax=ax)
+
+
+def analyse_pid(config: Config, axis: str) -> PidAnalysis:
+    """Margins of `axis`'s PID loop, continuous and sampled (config's discretisation and delay)."""
+    gains = axis_pid(config, axis)
+    cont = loop_parts(config, axis, sampled=False)
+    samp = loop_parts(config, axis, sampled=True)
+    samp1 = dataclasses.replace(samp, delay=samp.delay + 1)
+    lc, ls = loop_gain(cont), loop_gain(samp)
+    w = frequency_grid(0.0, low=2 * np.pi * 0.1, high=2 * np.pi * 2e3, n=600)
+    resp_s = np.full(w.shape, np.nan + 0j)
+    below = w < np.pi / samp.dt
+    resp_s[below] = ss_response(ls, w[below])
+    return PidAnalysis(
+        axis=axis,
+        gains=gains,
+        tuned_for=config.pid.tune_for,
+        discretization=config.pid.discretization,
+        delay_samples=samp.delay,
+        continuous=loop_margins(lc),
+        sampled=loop_margins(ls),
+        sampled_one_delay=loop_margins(loop_gain(samp1)),
+        overshoot_pct=step_overshoot(closed_loop(cont)),
+        sampled_overshoot_pct=step_overshoot(closed_loop(samp)),
+        frequencies_hz=w / (2 * np.pi),
+        loop_continuous=ss_response(lc, w),
+        loop_sampled=resp_s,
+    )
+
+
+@dataclass(frozen=True)
+class IlcNorm:
+    """‖Q(1 − N_r·G_ILC)‖∞ on the grid and where it peaks [Hz]."""
+
+    norm: float
+    peak_hz: float
+
+    def to_dict(self) -> dict:
+        return {"convergence_norm": self.norm, "peak_hz": self.peak_hz}
+
+
+def _norm(config, axis, f, *, sampled, observer=False, theta_scale=1.0) -> tuple[IlcNorm, np.ndarray]:
+    nr = reference_response(config, axis, f, sampled=sampled, observer=observer, theta_scale=theta_scale)
+    lam = np.abs(_factor(config, f, nr, sampled)[2])
+    i = int(np.argmax(lam))
+
+    def neg(lf):
+        fi = np.atleast_1d(np.exp(lf))
+        n1 = reference_response(config, axis, fi, sampled=sampled, observer=observer, theta_scale=theta_scale)
+        return -float(np.abs(_factor(config, fi, n1, sampled)[2])[0])
+
+    peak, peak_f = float(lam[i]), float(f[i])
+    lo, hi = f[max(i - 1, 0)], f[min(i + 1, f.size - 1)]
+    if hi > lo:
+        res = so.minimize_scalar(neg, bounds=(np.log(lo), np.log(hi)), method="bounded")
+        if -res.fun > peak:
+            peak, peak_f = float(-res.fun), float(np.exp(res.x))
+    return IlcNorm(peak, peak_f), lam
+
+
+@dataclass(frozen=True)
+class IlcAnalysis:
+    """ILC convergence of one axis (Theorem 1): learning factor, norms, lifted norm, plant family."""
+
+    axis: str
+    filtering: str
+    continuous: IlcNorm
+    sampled: IlcNorm
+    sampled_with_dob: IlcNorm
+    lifted_norm: float
+    family_scales: tuple[float, ...]
+    family_continuous: tuple[float, ...]
+    family_sampled: tuple[float, ...]
+    trials: int
+    trial_frequency_hz: float
+    predicted_ratio: tuple[float, ...]  # |e_k/e_0| at the trial frequency, k = 0..trials−1
+    frequencies_hz: np.ndarray
+    factor_continuous: np.ndarray
+    factor_sampled: np.ndarray
+    factor_sampled_dob: np.ndarray
+
+    def to_dict(self) -> dict:
+        return {
+            "filtering": self.filtering,
+            **self.continuous.to_dict(),
+            "sampled": self.sampled.to_dict(),
+            "sampled_with_dob": self.sampled_with_dob.to_dict(),
+            "lifted_norm": self.lifted_norm,
+            "plant_family": {
+                "theta_scale": list(self.family_scales),
+                "convergence_norm": list(self.family_continuous),
+                "sampled_convergence_norm": list(self.family_sampled),
+            },
+            "predicted": {
+                "frequency_hz": self.trial_frequency_hz,
+                "error_ratio_per_trial": list(self.predicted_ratio),
+                "error_ratio_last_trial": self.predicted_ratio[-1],
+            },
+        }
+
+    def plot(self, ax=None):
+        """Learning factor |Q(1 − N_r G_ILC)| against frequency, with the line at 1."""
+        from mlrt_design.plotting.design import plot_learning_factor
+
+        return plot_learning_factor(self, ax=ax)
+
+
+def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
+    """ILC convergence of `axis`: ‖·‖∞ continuous, sampled (PID and PID + DOB loops), lifted, family.
+
+    Dense grid: 3000 log-spaced points from 1 mHz to 10 kHz (continuous) or to Nyquist
+    (sampled), the maximum refined by a bounded scalar search. The predicted error is at the
+    trial (fundamental) frequency 1/trial_period after k = 0 … n_trials − 1 updates.
+    """
+    ts = config.actuation.sample_time
+    f_c = np.geomspace(1e-3, 1e4, 3000)
+    f_s = np.geomspace(1e-3, 0.5 / ts * (1 - 1e-9), 3000)
+    cont, lam_c = _norm(config, axis, f_c, sampled=False)
+    samp, lam_s = _norm(config, axis, f_s, sampled=True)
+    samp_dob, lam_sd = _norm(config, axis, f_s, sampled=True, observer=True)
+    r = config.ilc.plant_range
+    scales = (1.0 - r, 1.0 + r)
+    fam_c = tuple(_norm(config, axis, f_c, sampled=False, theta_scale=s)[0].norm for s in scales)
+    fam_s = tuple(_norm(config, axis, f_s, sampled=True, theta_scale=s)[0].norm for s in scales)
+    trials = config.simulation.n_trials
+    f0 = 1.0 / config.ilc.trial_period
+    ratio = tuple(float(abs(ilc_error_ratio(config, axis, [f0], k)[0])) for k in range(trials))
+    f_plot = np.geomspace(1e-2, 0.5 / ts * (1 - 1e-9), 800)
+    return IlcAnalysis(
+        axis=axis,
+        filtering=config.ilc.filtering,
+        continuous=cont,
+        sampled=samp,
+        sampled_with_dob=samp_dob,
+        lifted_norm=lifted_norm(config, axis),
+        family_scales=scales,
+        family_continuous=fam_c,
+        family_sampled=fam_s,
+        trials=trials,
+        trial_frequency_hz=f0,
+        predicted_ratio=ratio,
+        frequencies_hz=f_plot,
+        factor_continuous=np.interp(np.log(f_plot), np.log(f_c), lam_c),
+        factor_sampled=np.interp(np.log(f_plot), np.log(f_s), lam_s),
+        factor_sampled_dob=np.interp(np.log(f_plot), np.log(f_s), lam_sd),
+    )
+
+
+@dataclass(frozen=True)
+class AxisDesign:
+    """The complete design analysis of one axis."""
+
+    axis: str
+    theta: float
+    pid: PidAnalysis
+    dob: DobAnalysis
+    ilc: IlcAnalysis
+
+    def to_dict(self) -> dict:
+        return {
+            "theta": self.theta,
+            "pid": self.pid.to_dict(),
+            "dob": self.dob.to_dict(),
+            "ilc": self.ilc.to_dict(),
+        }
+
+    def plot(self, kind: str = "bode", ax=None):
+        """kind: "bode", "nyquist", "sensitivity" (PID loop), "dob" or "learning"."""
+        if kind == "dob":
+            return self.dob.plot(ax=ax)
+        if kind == "learning":
+            return self.ilc.plot(ax=ax)
+        return self.pid.plot(kind=kind, ax=ax)
+
+
+def design_axis(config: Config, axis: str) -> AxisDesign:
+    """Tune and analyse `axis` for `config`: PID margins, observer, ILC convergence."""
+    return AxisDesign(
+        axis=axis,
+        theta=float(axis_inertia(config, axis)),
+        pid=analyse_pid(config, axis),
+        dob=analyse_dob(config, axis),
+        ilc=analyse_ilc(config, axis),
+    )
+
+
+def rescaled_design(design: AxisDesign, axis: str, theta: float, gains: PidGains) -> AxisDesign:
+    """`design` carried over to an axis of inertia `theta` whose tuned gains are `gains`.
+
+    Exact when gains/θ are equal: the loop L = C·G, the observer's loop and every dimensionless
+    result are then identical, and only the dimensional ones scale — the gains and the
+    noise-to-input gains with θ, the disturbance-to-position gains with 1/θ (tested against a
+    direct `design_axis`). Raises ValueError if the normalised gains differ (relative 1e-9).
+    """
+    k = theta / design.theta
+    ref = design.pid.gains
+    for name in ("kp", "ki", "kd"):
+        a, b = getattr(gains, name), getattr(ref, name) * k
+        if abs(a - b) > 1e-9 * max(abs(a), abs(b), 1e-300):
+            raise ValueError(f"axis {axis}: tuned gains are not the θ-scaled gains of axis {design.axis}")
+    if abs(gains.tf - ref.tf) > 1e-12 * ref.tf:
+        raise ValueError(f"axis {axis}: derivative filter differs from axis {design.axis}")
+
+    def variant(vv):
+        return dataclasses.replace(vv, noise_to_input_peak=vv.noise_to_input_peak * k)
+
+    dob = design.dob
+    return AxisDesign(
+        axis=axis,
+        theta=float(theta),
+        pid=dataclasses.replace(design.pid, axis=axis, gains=gains),
+        dob=dataclasses.replace(
+            dob,
+            axis=axis,
+            configured=variant(dob.configured),
+            lowpass_study=variant(dob.lowpass_study),
+            rejection_pid=dob.rejection_pid / k,
+            rejection_dob=dob.rejection_dob / k,
+            noise_pid=dob.noise_pid * k,
+            noise_dob=dob.noise_dob * k,
+        ),
+        ilc=dataclasses.replace(design.ilc, axis=axis),
+    )

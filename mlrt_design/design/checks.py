@@ -1,0 +1,228 @@
+"""The design checks of `mlrt-design check` (the CI gate) and their report.
+
+Per axis: the tuned loop's phase margin within tolerance of its target; the sampled PID loop
+and the sampled loop with the observer stable (configured computation delay); ILC convergence
+‖Q(1 − N_r·G_ILC)‖∞ below the limit for the continuous and the sampled loop, with the
+observer in the loop (M4), over the plant family θ·(1 ± plant_range), and the lifted map's
+largest singular value. Globally: the wrench map Γ of full rank 6 and well conditioned over
+the working range (`mlrt_design.magnetics.gamma_conditioning`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mlrt_design.config import Config
+from mlrt_design.design.analysis import AxisDesign, design_axis, rescaled_design
+from mlrt_design.design.pid import axis_pid
+from mlrt_design.dynamics import AXES, axis_inertia
+
+__all__ = ["Check", "CheckReport", "run_checks", "design_all_axes", "json_safe"]
+
+
+@dataclass(frozen=True)
+class Check:
+    """One design condition: `passed` when `value` meets `limit`.
+
+    limit: an upper bound (value < limit), a [low, high] range, or the required value (rank).
+    """
+
+    name: str
+    passed: bool
+    value: Any
+    limit: Any
+    description: str
+
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "passed": bool(self.passed),
+            "value": self.value,
+            "limit": self.limit,
+            "description": self.description,
+        }
+
+
+def json_safe(obj: Any) -> Any:
+    """`obj` with numpy scalars as Python numbers, tuples as lists, non-finite floats as None."""
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    return obj
+
+
+def _below(name: str, value: float, limit: float, description: str) -> Check:
+    return Check(name, bool(value < limit), float(value), float(limit), description)
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """Every check, the per-axis designs and the wrench-map conditioning."""
+
+    checks: tuple[Check, ...]
+    axes: dict[str, AxisDesign]
+    wrench_map: dict | None
+    config_digest: str
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def ok(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+    @property
+    def failed(self) -> tuple[Check, ...]:
+        return tuple(c for c in self.checks if not c.passed)
+
+    def to_dict(self) -> dict:
+        """JSON-safe dict (non-finite numbers become None); keys of issue 3 plus more."""
+        return json_safe(
+            {
+                "ok": self.ok,
+                "checks": [c.to_dict() for c in self.checks],
+                "axes": {axis: d.to_dict() for axis, d in self.axes.items()},
+                "wrench_map": self.wrench_map,
+                "config_digest": self.config_digest,
+                "notes": list(self.notes),
+            }
+        )
+
+    def plot(self, axis: str = "z", kind: str = "bode", ax=None):
+        """A figure of one axis's design (see `AxisDesign.plot`)."""
+        return self.axes[axis].plot(kind=kind, ax=ax)
+
+
+def design_all_axes(config: Config) -> dict[str, AxisDesign]:
+    """`design_axis` for every axis; axes whose tuned gains are the θ-scaled gains of the first
+    axis reuse its analysis exactly (`rescaled_design`), the others are analysed afresh."""
+    designs: dict[str, AxisDesign] = {}
+    reference: AxisDesign | None = None
+    for axis in AXES:
+        if reference is not None:
+            try:
+                designs[axis] = rescaled_design(
+                    reference, axis, float(axis_inertia(config, axis)), axis_pid(config, axis)
+                )
+                continue
+            except ValueError:
+                pass
+        designs[axis] = design_axis(config, axis)
+        reference = reference or designs[axis]
+    return designs
+
+
+def _axis_checks(config: Config, d: AxisDesign) -> list[Check]:
+    lim = config.checks
+    a = d.axis
+    target = config.pid.phase_margin_deg
+    tol = lim.phase_margin_tolerance_deg
+    pm = d.pid.tuned.phase_margin_deg
+    ilc_max = lim.ilc_norm_max
+    family = max(d.ilc.family_continuous + d.ilc.family_sampled)
+    return [
+        Check(
+            f"{a}.pid.phase_margin",
+            bool(abs(pm - target) <= tol),
+            float(pm),
+            [target - tol, target + tol],
+            f"phase margin [deg] of the {d.pid.tuned_for} PID loop (the one tuned) within ±{tol}° of the target",
+        ),
+        _below(
+            f"{a}.pid.sampled_stable",
+            d.pid.sampled.pole_bound,
+            1.0,
+            "sampled PID loop stable: largest closed-loop |z|",
+        ),
+        _below(
+            f"{a}.dob.sampled_stable",
+            d.dob.configured.sampled.pole_bound,
+            1.0,
+            "sampled loop with the disturbance observer stable: largest closed-loop |z|",
+        ),
+        _below(
+            f"{a}.ilc.convergence_norm",
+            d.ilc.continuous.norm,
+            ilc_max,
+            "ILC ‖Q(1 − N_r·G_ILC)‖∞, continuous PID loop",
+        ),
+        _below(
+            f"{a}.ilc.sampled.convergence_norm",
+            d.ilc.sampled.norm,
+            ilc_max,
+            "ILC ‖Q(1 − N_r·G_ILC)‖∞, sampled PID loop",
+        ),
+        _below(
+            f"{a}.ilc.sampled_with_dob.convergence_norm",
+            d.ilc.sampled_with_dob.norm,
+            ilc_max,
+            "ILC ‖Q(1 − N_r·G_ILC)‖∞, sampled loop with the observer (M4)",
+        ),
+        _below(
+            f"{a}.ilc.lifted_norm",
+            d.ilc.lifted_norm,
+            ilc_max,
+            "largest singular value of the lifted trial-to-trial map (one trial, configured filtering)",
+        ),
+        _below(
+            f"{a}.ilc.plant_family",
+            family,
+            ilc_max,
+            f"ILC ‖·‖∞ over θ·(1 ± {config.ilc.plant_range}), continuous and sampled: the largest",
+        ),
+    ]
+
+
+def _wrench_map_checks(config: Config) -> tuple[list[Check], dict | None, list[str]]:
+    lim = config.checks
+    try:
+        from mlrt_design.magnetics import gamma_conditioning
+    except ImportError as exc:
+        note = f"wrench map not checked: mlrt_design.magnetics.gamma_conditioning unavailable ({exc})"
+        return (
+            [Check("wrench_map.rank", False, None, 6, "Γ full rank 6 over the working range (" + note + ")")],
+            None,
+            [note],
+        )
+    result = gamma_conditioning(config)
+    data = result.to_dict()
+    rank = int(result.rank)
+    cond = float(_condition_number(result))
+    checks = [
+        Check("wrench_map.rank", bool(rank >= 6), rank, 6, "smallest rank of Γ over the working range"),
+        _below(
+            "wrench_map.condition_number",
+            cond,
+            lim.condition_number_max,
+            "largest condition number of Γ over the working range",
+        ),
+    ]
+    return checks, data, []
+
+
+def _condition_number(result) -> float:
+    for name in ("max_condition_number", "condition_number", "cond_max", "cond"):
+        if hasattr(result, name):
+            return float(getattr(result, name))
+    raise AttributeError("gamma_conditioning result has no condition-number attribute")
+
+
+def run_checks(config: Config) -> CheckReport:
+    """Design every axis and evaluate every design condition (the `mlrt-design check` gate)."""
+    designs = design_all_axes(config)
+    checks: list[Check] = []
+    for axis in AXES:
+        checks.extend(_axis_checks(config, designs[axis]))
+    wrench, data, notes = _wrench_map_checks(config)
+    checks.extend(wrench)
+    return CheckReport(tuple(checks), designs, data, config.digest(), tuple(notes))

@@ -1,0 +1,230 @@
+"""Disturbance-observer analysis (Eq. 9–17): bandwidth, equivalent loop, rejection, noise, sampled stability.
+
+The equivalent linear loop with the observer in place, broken at the plant input, is
+L_eq = z^(−n)·[(C + O_y)·G + O_u] (see `loops.loop_gain`), with O_y, O_u the observer's
+transfer functions from the measured position and from the applied input to u_d.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize as so
+
+from mlrt_design.config import Config
+from mlrt_design.design._freq import ss_response
+from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts
+from mlrt_design.design.margins import LoopMargins, frequency_grid, loop_margins, phase_margin_fast
+from mlrt_design.design.observer import observer_from_parameters
+from mlrt_design.dynamics import axis_inertia
+
+__all__ = ["DobAnalysis", "DobVariant", "analyse_dob", "estimate_bandwidth_hz", "max_sigma"]
+
+#: frequencies [Hz] at which the rejection is tabulated: the trajectories' 0.5 Hz, the complex
+#: disturbance's 2 Hz, and 10 Hz
+REJECTION_FREQUENCIES_HZ = (0.5, 2.0, 10.0)
+
+
+def estimate_bandwidth_hz(sigma: float, lowpass_hz: float) -> float:
+    """−3 dB bandwidth [Hz] of D̂/D = σ/(s + σ) (· ω_l/(s + ω_l) with the low-pass)."""
+    if lowpass_hz <= 0:
+        return sigma / (2.0 * np.pi)
+    wl = 2.0 * np.pi * lowpass_hz
+
+    def mag(w):
+        return sigma / np.hypot(w, sigma) * wl / np.hypot(w, wl) - 1.0 / np.sqrt(2.0)
+
+    return so.brentq(mag, 1e-9, min(sigma, wl)) / (2.0 * np.pi)
+
+
+def max_sigma(
+    config: Config,
+    axis: str,
+    *,
+    delay_samples: int,
+    min_phase_margin_deg: float,
+    lowpass_hz: float | None = None,
+) -> float:
+    """Largest σ [rad/s] up to which the sampled loop with the observer stays stable with PM ≥ the bound.
+
+    A scan of [1, 10⁶] rad/s in 13 log steps finds the first failing σ, bisection in log σ
+    between it and the previous (passing) step refines it to 0.5 %. Returns 0 if σ = 1 rad/s
+    already fails, 10⁶ if no σ in range does.
+    """
+    base = loop_parts(config, axis, sampled=True, observer=True, delay_samples=delay_samples)
+    lp = config.observer.lowpass_hz if lowpass_hz is None else lowpass_hz
+    w = frequency_grid(base.dt, n=600)
+
+    theta = float(axis_inertia(config, axis))
+    obs = config.observer
+
+    def ok(log_sigma: float) -> bool:
+        o = observer_from_parameters(theta, float(np.exp(log_sigma)), lp, obs.velocity_filter_hz, base.dt)
+        parts = dataclasses.replace(base, observer=o)
+        pm, stable = phase_margin_fast(loop_gain(parts), w)
+        return stable and pm >= min_phase_margin_deg
+
+    # scan upwards (the PM need not fall monotonically with σ), then bisect the first failure
+    grid = np.linspace(np.log(1.0), np.log(1e6), 13)
+    if not ok(grid[0]):
+        return 0.0
+    fails = [g for g in grid[1:] if not ok(g)]
+    if not fails:
+        return float(np.exp(grid[-1]))
+    hi = fails[0]
+    lo = hi - (grid[1] - grid[0])
+    while hi - lo > 0.005:
+        mid = 0.5 * (lo + hi)
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+    return float(np.exp(lo))
+
+
+@dataclass(frozen=True)
+class DobVariant:
+    """The observer analysed with one low-pass setting (lowpass_hz = 0: none)."""
+
+    lowpass_hz: float
+    bandwidth_hz: float
+    sampled: LoopMargins  # configured computation delay
+    sampled_one_delay: LoopMargins  # one more sample than configured... see analyse_dob
+    rejection_ratio: tuple[float, ...]  # |T_dy,DOB| / |T_dy,PID| at REJECTION_FREQUENCIES_HZ (sampled)
+    noise_to_input_peak: float  # max |T_nu| with the observer, sampled [N/m or N·m/rad]
+    noise_to_input_peak_hz: float
+    max_sigma: float  # largest σ keeping the stated PM at the configured delay [rad/s]
+
+    def to_dict(self) -> dict:
+        return {
+            "lowpass_hz": self.lowpass_hz,
+            "bandwidth_hz": self.bandwidth_hz,
+            "sampled": self.sampled.to_dict(),
+            "sampled_delay_1": self.sampled_one_delay.to_dict(),
+            "rejection_ratio": dict(
+                zip([f"{f:g}_hz" for f in REJECTION_FREQUENCIES_HZ], self.rejection_ratio, strict=True)
+            ),
+            "noise_to_input_peak": self.noise_to_input_peak,
+            "noise_to_input_peak_hz": self.noise_to_input_peak_hz,
+            "max_sigma": self.max_sigma,
+        }
+
+
+@dataclass(frozen=True)
+class DobAnalysis:
+    """Observer analysis of one axis (frequencies [Hz], gains in SI)."""
+
+    axis: str
+    sigma: float
+    min_phase_margin_deg: float
+    continuous: LoopMargins
+    configured: DobVariant
+    lowpass_study: DobVariant
+    frequencies_hz: np.ndarray
+    rejection_pid: np.ndarray  # |T_dy| PID alone, sampled [m/N or rad/(N·m)]
+    rejection_dob: np.ndarray  # |T_dy| with the observer, sampled
+    noise_pid: np.ndarray  # |T_nu| PID alone, sampled [N/m or N·m/rad]
+    noise_dob: np.ndarray  # |T_nu| with the observer, sampled
+    improvement_below_hz: float  # rejection with the DOB better than PID alone below this [Hz]
+
+    @property
+    def bandwidth_hz(self) -> float:
+        return self.configured.bandwidth_hz
+
+    @property
+    def sampled_stable(self) -> bool:
+        return self.configured.sampled.stable
+
+    def to_dict(self) -> dict:
+        return {
+            "sigma": self.sigma,
+            "bandwidth_hz": self.bandwidth_hz,
+            "continuous": self.continuous.to_dict(),
+            "sampled": {**self.configured.sampled.to_dict()},
+            "sampled_delay_1": self.configured.sampled_one_delay.to_dict(),
+            "rejection_ratio": self.configured.to_dict()["rejection_ratio"],
+            "improvement_below_hz": self.improvement_below_hz,
+            "noise_to_input_peak": self.configured.noise_to_input_peak,
+            "noise_to_input_peak_hz": self.configured.noise_to_input_peak_hz,
+            "noise_to_input_pid_peak": float(np.max(self.noise_pid)),
+            "min_phase_margin_deg": self.min_phase_margin_deg,
+            "max_sigma": self.configured.max_sigma,
+            "lowpass": self.configured.to_dict() if self.configured.lowpass_hz > 0 else None,
+            "lowpass_study": self.lowpass_study.to_dict(),
+        }
+
+    def plot(self, ax=None):
+        """Rejection and noise-to-input gain against frequency, PID alone and with the DOB."""
+        from mlrt_design.plotting.design import plot_dob
+
+        return plot_dob(self, ax=ax)
+
+
+def _variant(config: Config, axis: str, lowpass_hz: float, w_table: np.ndarray) -> DobVariant:
+    obs = config.observer
+    delay = config.actuation.computation_delay_samples
+    pid_only = loop_parts(config, axis, sampled=True, observer=False)
+    o = observer_from_parameters(
+        float(axis_inertia(config, axis)), obs.sigma, lowpass_hz, obs.velocity_filter_hz, pid_only.dt
+    )
+    parts = dataclasses.replace(pid_only, observer=o)
+    parts_1 = dataclasses.replace(parts, delay=delay + 1)
+    cl, cl_pid = closed_loop(parts), closed_loop(pid_only)
+    t_dy = np.abs(ss_response(cl, w_table, output=0, input=1))
+    t_dy_pid = np.abs(ss_response(cl_pid, w_table, output=0, input=1))
+    w = frequency_grid(parts.dt)
+    t_nu = np.abs(ss_response(cl, w, output=1, input=2))
+    i = int(np.argmax(t_nu))
+    return DobVariant(
+        lowpass_hz=float(lowpass_hz),
+        bandwidth_hz=float(estimate_bandwidth_hz(obs.sigma, lowpass_hz)),
+        sampled=loop_margins(loop_gain(parts)),
+        sampled_one_delay=loop_margins(loop_gain(parts_1)),
+        rejection_ratio=tuple(float(x) for x in t_dy / t_dy_pid),
+        noise_to_input_peak=float(t_nu[i]),
+        noise_to_input_peak_hz=float(w[i] / (2 * np.pi)),
+        max_sigma=max_sigma(
+            config,
+            axis,
+            delay_samples=delay,
+            min_phase_margin_deg=obs.min_phase_margin_deg,
+            lowpass_hz=lowpass_hz,
+        ),
+    )
+
+
+def analyse_dob(config: Config, axis: str) -> DobAnalysis:
+    """The observer analysis of `axis` for `config` (sampled at config.actuation.sample_rate).
+
+    "sampled_one_delay" adds one sample to the configured computation delay (with the default
+    delay 0 it is the one-sample-delay case the brief asks for).
+    """
+    obs = config.observer
+    w_table = 2 * np.pi * np.asarray(REJECTION_FREQUENCIES_HZ)
+    configured = _variant(config, axis, obs.lowpass_hz, w_table)
+    study_hz = obs.lowpass_hz if obs.lowpass_hz > 0 else obs.lowpass_study_hz
+    study = configured if study_hz == obs.lowpass_hz else _variant(config, axis, study_hz, w_table)
+    parts = loop_parts(config, axis, sampled=True, observer=True)
+    pid_only = loop_parts(config, axis, sampled=True, observer=False)
+    w = frequency_grid(parts.dt, n=400)
+    cl, cl_pid = closed_loop(parts), closed_loop(pid_only)
+    rej = np.abs(ss_response(cl, w, output=0, input=1))
+    rej_pid = np.abs(ss_response(cl_pid, w, output=0, input=1))
+    worse = np.nonzero(rej >= rej_pid)[0]
+    improvement = float(w[worse[0]] / (2 * np.pi)) if worse.size else float(w[-1] / (2 * np.pi))
+    return DobAnalysis(
+        axis=axis,
+        sigma=float(obs.sigma),
+        min_phase_margin_deg=float(obs.min_phase_margin_deg),
+        continuous=loop_margins(loop_gain(loop_parts(config, axis, sampled=False, observer=True))),
+        configured=configured,
+        lowpass_study=study,
+        frequencies_hz=w / (2 * np.pi),
+        rejection_pid=rej_pid,
+        rejection_dob=rej,
+        noise_pid=np.abs(ss_response(cl_pid, w, output=1, input=2)),
+        noise_dob=np.abs(ss_response(cl, w, output=1, input=2)),
+        improvement_below_hz=improvement,
+    )

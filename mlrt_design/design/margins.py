@@ -1,0 +1,225 @@
+"""Stability margins, sensitivity peaks, bandwidth and overshoot of a loop (continuous or sampled).
+
+Margins come from `ct.stability_margins(..., returnall=True)`: for continuous loops on the
+state-space model (python-control's polynomial method); for sampled loops on an FRD of the
+loop on a dense grid up to the Nyquist frequency, because python-control's polynomial method
+reports spurious gain crossovers for discrete-time loops (python-control issue #523; e.g.
+"crossover" at 3.5 Hz where |L| = 10 for the ZOH loop here), while its FRD method is exact up
+to the interpolation of a smooth response (tested against a brute-force sweep).
+
+A note on the gain margins of these loops. The plant 1/(θ s²) contributes −180° at every
+frequency and the integral action up to −90° more at low frequency, so below some frequency
+the phase of L is beyond −180° while |L| > 1: the loop is *conditionally stable*. Reducing the
+loop gain by more than the lower gain margin (a factor < 1) moves the crossover into that region
+and destabilises it; increasing it by more than the upper gain margin (∞ for the continuous
+PID loop, whose phase tends to −180° from above; finite once sampling delays add lag)
+does too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+import scipy.optimize as so
+
+from mlrt_design.design._freq import ss_response
+
+__all__ = [
+    "LoopMargins",
+    "loop_margins",
+    "closed_loop_pole_bound",
+    "frequency_grid",
+    "phase_margin_fast",
+    "step_overshoot",
+]
+
+
+def frequency_grid(dt: float, *, low: float = 2 * np.pi * 0.01, n: int = 1000, high: float | None = None):
+    """Log-spaced angular frequencies [rad/s] from `low` to Nyquist (sampled) or `high`."""
+    if dt:
+        top = np.pi / dt * (1.0 - 1e-6)
+    else:
+        top = high if high is not None else 2 * np.pi * 1e4
+    return np.geomspace(low, top, n)
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+@dataclass(frozen=True)
+class LoopMargins:
+    """Margins of one loop L (broken at the plant input); frequencies [Hz], delay margin [s]."""
+
+    sampled: bool
+    stable: bool
+    pole_bound: float  # closed loop: max |z| (sampled) or max Re(s) [1/s] (continuous)
+    crossover_hz: float
+    crossovers_hz: tuple[float, ...]
+    phase_margin_deg: float
+    gain_margin_upper: float
+    gain_margin_lower: float
+    phase_crossovers_hz: tuple[float, ...]
+    delay_margin_s: float
+    sensitivity_peak: float
+    sensitivity_peak_hz: float
+    complementary_peak: float
+    complementary_peak_hz: float
+    bandwidth_hz: float
+
+    @property
+    def gain_margin_upper_db(self) -> float:
+        return float(20 * np.log10(self.gain_margin_upper)) if np.isfinite(self.gain_margin_upper) else np.inf
+
+    @property
+    def gain_margin_lower_db(self) -> float:
+        return float(20 * np.log10(self.gain_margin_lower)) if self.gain_margin_lower > 0 else -np.inf
+
+    def to_dict(self) -> dict:
+        """JSON-safe dict (None for an infinite margin)."""
+        return {
+            "sampled": self.sampled,
+            "stable": self.stable,
+            "pole_bound": self.pole_bound,
+            "crossover_hz": self.crossover_hz,
+            "crossovers_hz": list(self.crossovers_hz),
+            "phase_margin_deg": self.phase_margin_deg,
+            "gain_margin_upper": _finite(self.gain_margin_upper),
+            "gain_margin_upper_db": _finite(self.gain_margin_upper_db),
+            "gain_margin_lower": self.gain_margin_lower,
+            "gain_margin_lower_db": _finite(self.gain_margin_lower_db),
+            "phase_crossovers_hz": list(self.phase_crossovers_hz),
+            "delay_margin_s": _finite(self.delay_margin_s),
+            "sensitivity_peak": self.sensitivity_peak,
+            "sensitivity_peak_hz": self.sensitivity_peak_hz,
+            "complementary_peak": self.complementary_peak,
+            "complementary_peak_hz": self.complementary_peak_hz,
+            "bandwidth_hz": self.bandwidth_hz,
+        }
+
+
+def _refine_peak(fun, w: np.ndarray, values: np.ndarray) -> tuple[float, float]:
+    """Maximum of fun(ω) near the grid maximum (bounded scalar search between the neighbours)."""
+    i = int(np.argmax(values))
+    lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
+    if hi <= lo:
+        return float(values[i]), float(w[i])
+    res = so.minimize_scalar(
+        lambda lw: -fun(np.exp(lw)),
+        bounds=(np.log(lo), np.log(hi)),
+        method="bounded",
+        options={"xatol": 1e-10},
+    )
+    if -res.fun > values[i]:
+        return float(-res.fun), float(np.exp(res.x))
+    return float(values[i]), float(w[i])
+
+
+def loop_margins(loop: ct.StateSpace, *, n_grid: int = 400) -> LoopMargins:
+    """Margins of the SISO loop gain `loop` (continuous or discrete `ct.StateSpace`, strictly proper).
+
+    Closed-loop stability from the poles of the unity negative feedback of L. The phase
+    margin is the smallest over all gain crossovers; `crossover_hz` is that crossover's.
+    Sampled loops: FRD on `n_grid` log-spaced points from 0.01 Hz to Nyquist; python-control
+    interpolates it with splines (400 points: margins within 1e-6 relative of a 10⁴-point
+    grid for these loops, tested).
+    """
+    dt = float(loop.dt or 0.0)
+    w = frequency_grid(dt, n=n_grid)
+    resp = ss_response(loop, w)
+    if dt:
+        gm, pm, _, wg, wp, _ = ct.stability_margins(ct.frd(resp, w, dt=dt), returnall=True)
+    else:
+        gm, pm, _, wg, wp, _ = ct.stability_margins(loop, returnall=True)
+    gm, pm, wg, wp = (np.atleast_1d(np.asarray(x, dtype=float)) for x in (gm, pm, wg, wp))
+    keep = np.isfinite(wp) & (wp > 0)
+    pm, wp = pm[keep], wp[keep]
+    if pm.size:
+        # python-control reports phase margins in (−180, 180]; fold to the distance from −180°
+        i = int(np.argmin(pm))
+        phase_margin, crossover = float(pm[i]), float(wp[i])
+        delay = np.where(pm > 0, np.deg2rad(pm) / wp, 0.0)
+        delay_margin = float(np.min(delay))
+    else:
+        phase_margin, crossover, delay_margin = np.inf, np.nan, np.inf
+    keep = np.isfinite(gm) & np.isfinite(wg) & (wg > 0)
+    gm, wg = gm[keep], wg[keep]
+    upper = float(np.min(gm[gm > 1])) if np.any(gm > 1) else np.inf
+    lower = float(np.max(gm[gm < 1])) if np.any(gm < 1) else 0.0
+    stable, pole_bound = closed_loop_pole_bound(loop)
+
+    def s_mag(x):
+        return 1.0 / np.abs(1.0 + ss_response(loop, np.atleast_1d(x)))[0]
+
+    def t_mag(x):
+        lx = ss_response(loop, np.atleast_1d(x))[0]
+        return np.abs(lx / (1.0 + lx))
+
+    ms, ms_w = _refine_peak(s_mag, w, 1.0 / np.abs(1.0 + resp))
+    tmag = np.abs(resp / (1.0 + resp))
+    mt, mt_w = _refine_peak(t_mag, w, tmag)
+    below = np.nonzero(tmag < 1.0 / np.sqrt(2.0))[0]
+    if below.size and below[0] > 0:
+        j = below[0]
+        bw = so.brentq(lambda x: t_mag(x) - 1.0 / np.sqrt(2.0), w[j - 1], w[j], xtol=1e-10)
+    else:
+        bw = np.nan
+    hz = 1.0 / (2.0 * np.pi)
+    return LoopMargins(
+        sampled=bool(dt),
+        stable=stable,
+        pole_bound=pole_bound,
+        crossover_hz=crossover * hz,
+        crossovers_hz=tuple(float(x) * hz for x in np.sort(wp)),
+        phase_margin_deg=phase_margin,
+        gain_margin_upper=upper,
+        gain_margin_lower=lower,
+        phase_crossovers_hz=tuple(float(x) * hz for x in np.sort(wg)),
+        delay_margin_s=delay_margin,
+        sensitivity_peak=ms,
+        sensitivity_peak_hz=ms_w * hz,
+        complementary_peak=mt,
+        complementary_peak_hz=mt_w * hz,
+        bandwidth_hz=float(bw) * hz,
+    )
+
+
+def closed_loop_pole_bound(loop: ct.StateSpace) -> tuple[bool, float]:
+    """(stable, bound) of the unity negative feedback of the strictly proper loop gain `loop`.
+
+    bound: spectral radius max |z| (sampled) or spectral abscissa max Re(s) (continuous).
+    """
+    poles = ct.feedback(loop, 1).poles()
+    if loop.dt:
+        bound = float(np.max(np.abs(poles)))
+        return bound < 1.0, bound
+    bound = float(np.max(poles.real))
+    return bound < 0.0, bound
+
+
+def step_overshoot(closed: ct.StateSpace, output: int = 0, input: int = 0) -> float:
+    """Overshoot [%] of the unit step response of one channel (python-control's `step_info`)."""
+    info = ct.step_info(closed[output, input])
+    return float(info["Overshoot"])
+
+
+def phase_margin_fast(loop: ct.StateSpace, w: np.ndarray) -> tuple[float, bool]:
+    """(smallest phase margin [deg] over the gain crossovers on grid w, closed-loop stable) — for searches.
+
+    Crossovers located by log-linear interpolation of |L| between grid points; agrees with
+    `loop_margins` to the grid resolution (tested).
+    """
+    a = loop.A - loop.B @ loop.C  # unity negative feedback of a strictly proper L
+    poles = np.linalg.eigvals(a)
+    stable = bool(np.all(np.abs(poles) < 1.0)) if loop.dt else bool(np.all(poles.real < 0.0))
+    resp = ss_response(loop, w)
+    lm = np.log(np.abs(resp))
+    idx = np.nonzero(np.sign(lm[:-1]) != np.sign(lm[1:]))[0]
+    if idx.size == 0:
+        return np.inf, stable
+    lw = np.log(w)
+    wc = np.exp(lw[idx] - lm[idx] * (lw[idx + 1] - lw[idx]) / (lm[idx + 1] - lm[idx]))
+    phase = np.angle(ss_response(loop, wc), deg=True)
+    return float(np.min(np.mod(phase, 360.0) - 180.0)), stable
