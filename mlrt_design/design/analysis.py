@@ -66,11 +66,11 @@ class PidAnalysis:
             "sampled_delay_plus_1": self.sampled_one_delay.to_dict(),
         }
 
-    def plot(self, kind: str = "bode", ax=None):
-        """kind: "bode", "nyquist" or "sensitivity" (continuous and sampled loops)."""
+    def plot(self, kind: str = "bode", fig=None):
+        """A matplotlib Figure; kind "bode", "nyquist" or "sensitivity" (continuous and sampled loops)."""
         from mlrt_design.plotting.design import plot_pid
 
-        return plot_pid(self, kind=kind, ax=ax)
+        return plot_pid(self, kind=kind, fig=fig)
 
 
 def analyse_pid(config: Config, axis: str) -> PidAnalysis:
@@ -171,11 +171,11 @@ class IlcAnalysis:
             },
         }
 
-    def plot(self, ax=None):
-        """Learning factor |Q(1 − N_r G_ILC)| against frequency, with the line at 1."""
+    def plot(self, fig=None):
+        """Learning factor |Q(1 − N_r G_ILC)| against frequency, with the line at 1 (a Figure)."""
         from mlrt_design.plotting.design import plot_learning_factor
 
-        return plot_learning_factor(self, ax=ax)
+        return plot_learning_factor(self, fig=fig)
 
 
 def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
@@ -237,13 +237,13 @@ class AxisDesign:
             "ilc": self.ilc.to_dict(),
         }
 
-    def plot(self, kind: str = "bode", ax=None):
-        """kind: "bode", "nyquist", "sensitivity" (PID loop), "dob" or "learning"."""
+    def plot(self, kind: str = "bode", fig=None):
+        """A Figure; kind "bode", "nyquist", "sensitivity" (PID loop), "dob" or "learning" (ILC)."""
         if kind == "dob":
-            return self.dob.plot(ax=ax)
+            return self.dob.plot(fig=fig)
         if kind == "learning":
-            return self.ilc.plot(ax=ax)
-        return self.pid.plot(kind=kind, ax=ax)
+            return self.ilc.plot(fig=fig)
+        return self.pid.plot(kind=kind, fig=fig)
 
 
 def design_axis(config: Config, axis: str) -> AxisDesign:

@@ -98,9 +98,9 @@ class CheckReport:
             }
         )
 
-    def plot(self, axis: str = "z", kind: str = "bode", ax=None):
+    def plot(self, axis: str = "z", kind: str = "bode", fig=None):
         """A figure of one axis's design (see `AxisDesign.plot`)."""
-        return self.axes[axis].plot(kind=kind, ax=ax)
+        return self.axes[axis].plot(kind=kind, fig=fig)
 
 
 def design_all_axes(config: Config) -> dict[str, AxisDesign]:

@@ -155,11 +155,11 @@ class DobAnalysis:
             "lowpass_study": self.lowpass_study.to_dict(),
         }
 
-    def plot(self, ax=None):
-        """Rejection and noise-to-input gain against frequency, PID alone and with the DOB."""
+    def plot(self, fig=None):
+        """Rejection and noise-to-input gain against frequency, PID alone and with the DOB (a Figure)."""
         from mlrt_design.plotting.design import plot_dob
 
-        return plot_dob(self, ax=ax)
+        return plot_dob(self, fig=fig)
 
 
 def _variant(config: Config, axis: str, lowpass_hz: float, w_table: np.ndarray) -> DobVariant:

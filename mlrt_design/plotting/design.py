@@ -1,0 +1,151 @@
+"""Figures of the frequency-domain design: Bode, Nyquist, sensitivity, DOB, ILC learning factor."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+__all__ = ["plot_pid", "plot_dob", "plot_learning_factor"]
+
+_CONT, _SAMP, _DOB = "tab:blue", "tab:orange", "tab:red"
+
+
+def _new(fig: Figure | None, rows: int, cols: int, size: tuple[float, float], **kw):
+    fig = fig if fig is not None else Figure(figsize=size, layout="constrained")
+    return fig, fig.subplots(rows, cols, squeeze=False, **kw)
+
+
+def _bode(pid, fig):
+    fig, axes = _new(fig, 2, 1, (7.0, 6.0), sharex=True)
+    f = pid.frequencies_hz
+    for resp, label, colour, margins in (
+        (pid.loop_continuous, "continuous", _CONT, pid.continuous),
+        (pid.loop_sampled, f"sampled ({pid.discretization}, delay {pid.delay_samples})", _SAMP, pid.sampled),
+    ):
+        axes[0, 0].loglog(f, np.abs(resp), color=colour, label=label)
+        phase = np.rad2deg(np.unwrap(np.angle(resp[np.isfinite(resp)])))
+        phase -= 360.0 * np.round((phase[0] + 180.0) / 360.0)  # start near −180 ± 90°
+        axes[1, 0].semilogx(f[np.isfinite(resp)], phase, color=colour)
+        axes[0, 0].axvline(margins.crossover_hz, color=colour, ls=":", lw=0.8)
+        axes[1, 0].annotate(
+            f"PM {margins.phase_margin_deg:.1f}° at {margins.crossover_hz:.1f} Hz",
+            (margins.crossover_hz, margins.phase_margin_deg - 180.0),
+            color=colour,
+            fontsize=8,
+        )
+    axes[0, 0].axhline(1.0, color="k", lw=0.6)
+    axes[1, 0].axhline(-180.0, color="k", lw=0.6)
+    axes[0, 0].set_ylabel("|L|")
+    axes[1, 0].set_ylabel("∠L [deg]")
+    axes[1, 0].set_xlabel("f [Hz]")
+    axes[0, 0].legend(fontsize=8)
+    axes[0, 0].set_title(f"loop gain of axis {pid.axis} (broken at the plant input)")
+    return fig
+
+
+def _nyquist(pid, fig):
+    fig, axes = _new(fig, 1, 1, (5.5, 5.5))
+    ax = axes[0, 0]
+    for resp, label, colour in (
+        (pid.loop_continuous, "continuous", _CONT),
+        (pid.loop_sampled, "sampled", _SAMP),
+    ):
+        r = resp[np.isfinite(resp)]
+        ax.plot(r.real, r.imag, color=colour, label=label)
+        ax.plot(r.real, -r.imag, color=colour, ls="--", lw=0.6)
+    t = np.linspace(0, 2 * np.pi, 200)
+    ms = pid.continuous.sensitivity_peak
+    ax.plot(np.cos(t), np.sin(t), color="k", lw=0.5)
+    ax.plot(
+        -1 + np.cos(t) / ms, np.sin(t) / ms, color=_CONT, lw=0.5, ls=":", label=f"1/Ms circle (Ms {ms:.2f})"
+    )
+    ax.plot([-1], [0], "k+", ms=10)
+    ax.set_xlim(-3, 1)
+    ax.set_ylim(-2, 2)
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re L")
+    ax.set_ylabel("Im L")
+    ax.legend(fontsize=8)
+    ax.set_title(f"Nyquist, axis {pid.axis}")
+    return fig
+
+
+def _sensitivity(pid, fig):
+    fig, axes = _new(fig, 1, 1, (7.0, 4.0))
+    ax = axes[0, 0]
+    f = pid.frequencies_hz
+    for resp, label, colour, m in (
+        (pid.loop_continuous, "continuous", _CONT, pid.continuous),
+        (pid.loop_sampled, "sampled", _SAMP, pid.sampled),
+    ):
+        ok = np.isfinite(resp)
+        ax.loglog(
+            f[ok], 1 / np.abs(1 + resp[ok]), color=colour, label=f"|S| {label} (Ms {m.sensitivity_peak:.2f})"
+        )
+        ax.loglog(
+            f[ok],
+            np.abs(resp[ok] / (1 + resp[ok])),
+            color=colour,
+            ls="--",
+            label=f"|T| {label} (Mt {m.complementary_peak:.2f})",
+        )
+    ax.axhline(1.0, color="k", lw=0.6)
+    ax.set_xlabel("f [Hz]")
+    ax.set_ylabel("gain")
+    ax.legend(fontsize=8)
+    ax.set_title(f"sensitivity and complementary sensitivity, axis {pid.axis}")
+    return fig
+
+
+def plot_pid(pid, kind: str = "bode", fig: Figure | None = None) -> Figure:
+    """A `PidAnalysis` as a Bode ("bode"), Nyquist ("nyquist") or sensitivity ("sensitivity") plot."""
+    kinds = {"bode": _bode, "nyquist": _nyquist, "sensitivity": _sensitivity}
+    if kind not in kinds:
+        from mlrt_design.errors import MlrtInputError
+
+        raise MlrtInputError(f"`kind` must be one of {', '.join(kinds)}; got {kind!r}")
+    return kinds[kind](pid, fig)
+
+
+def plot_dob(dob, fig: Figure | None = None) -> Figure:
+    """A `DobAnalysis`: disturbance→position and noise→input gains, PID alone and with the DOB (sampled)."""
+    fig, axes = _new(fig, 1, 2, (11.0, 4.0))
+    f = dob.frequencies_hz
+    ax = axes[0, 0]
+    ax.loglog(f, dob.rejection_pid, color=_CONT, label="PID alone")
+    ax.loglog(f, dob.rejection_dob, color=_DOB, label=f"PID + DOB (σ = {dob.sigma:g} rad/s)")
+    ax.axvline(dob.bandwidth_hz, color="k", ls=":", lw=0.8)
+    ax.set_xlabel("f [Hz]")
+    ax.set_ylabel("|y/d| [m/N or rad/(N·m)]")
+    ax.set_title(f"disturbance rejection, axis {dob.axis}")
+    ax.legend(fontsize=8)
+    ax = axes[0, 1]
+    ax.loglog(f, dob.noise_pid, color=_CONT, label="PID alone")
+    ax.loglog(f, dob.noise_dob, color=_DOB, label="PID + DOB")
+    ax.set_xlabel("f [Hz]")
+    ax.set_ylabel("|u/n| [N/m or N·m/rad]")
+    ax.set_title("sensor noise → input")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def plot_learning_factor(ilc, fig: Figure | None = None) -> Figure:
+    """An `IlcAnalysis`: |Q(1 − N_r G_ILC)| against frequency, with the convergence line at 1."""
+    fig, axes = _new(fig, 1, 1, (7.0, 4.0))
+    ax = axes[0, 0]
+    f = ilc.frequencies_hz
+    ax.semilogx(f, ilc.factor_continuous, color=_CONT, label=f"continuous (max {ilc.continuous.norm:.4f})")
+    ax.semilogx(f, ilc.factor_sampled, color=_SAMP, label=f"sampled (max {ilc.sampled.norm:.4f})")
+    ax.semilogx(
+        f,
+        ilc.factor_sampled_dob,
+        color=_DOB,
+        ls="--",
+        label=f"sampled, with DOB (max {ilc.sampled_with_dob.norm:.4f})",
+    )
+    ax.axhline(1.0, color="k", lw=1.0, label="convergence limit")
+    ax.set_xlabel("f [Hz]")
+    ax.set_ylabel("|Q(1 − N_r·G_ILC)|")
+    ax.set_title(f"ILC learning factor, axis {ilc.axis} ({ilc.filtering}; lifted σ̄ = {ilc.lifted_norm:.4f})")
+    ax.legend(fontsize=8)
+    return fig
