@@ -1,0 +1,114 @@
+"""PID tuner and discretisation against independent computations (python-control, closed forms)."""
+
+import control as ct
+import numpy as np
+import pytest
+
+from mlrt_design.config import Config
+from mlrt_design.design import PidGains, axis_pid, discrete_pid, sampled_plant, tune_pid
+from mlrt_design.design.margins import loop_margins
+from mlrt_design.dynamics import axis_plant
+from mlrt_design.errors import MlrtInputError
+
+
+def _dense_peaks(gains: PidGains, theta: float):
+    """Ms, Mt of the continuous loop by a brute-force 200 000-point sweep (independent of the tuner's grid)."""
+    w = np.geomspace(1e-2, 1e6, 200_000)
+    s = 1j * w
+    c = gains.kp + gains.ki / s + gains.kd * s / (gains.tf * s + 1)
+    lw = c / (theta * s**2)
+    return np.max(1 / np.abs(1 + lw)), np.max(np.abs(lw / (1 + lw)))
+
+
+@pytest.mark.parametrize(("theta", "fc", "pm"), [(2.5, 21.0, 68.5), (0.015, 21.0, 68.5), (1.0, 8.0, 55.0)])
+def test_targets_met_exactly(theta, fc, pm):
+    plant = ct.tf([1.0], [theta, 0.0, 0.0])
+    g = tune_pid(plant, fc, pm)
+    gm, pm_ct, _, _, wc, _ = ct.stability_margins(g.transfer_function() * plant)
+    # python-control's polynomial margins on the continuous loop: an independent solver;
+    # the targets are met by a linear solve, so only rounding separates them
+    assert pm_ct == pytest.approx(pm, abs=1e-6)
+    assert wc / (2 * np.pi) == pytest.approx(fc, rel=1e-9)
+    assert g.tf == pytest.approx(1 / (10 * 2 * np.pi * fc), rel=1e-12)  # rule: filter one decade above
+
+
+def test_integral_gain_is_the_largest_under_the_peak_bounds():
+    theta = 2.5
+    plant = ct.tf([1.0], [theta, 0.0, 0.0])
+    g = tune_pid(plant, 21.0, 68.5)
+    ms, mt = _dense_peaks(g, theta)
+    # the bound is active: the tuner's 4000-point grid and refined bisection leave < 1e-4
+    assert max(ms, mt) == pytest.approx(1.4, abs=1e-4)
+    assert ms <= 1.4 + 1e-4 and mt <= 1.4 + 1e-4
+    # a 1 % larger ki with the same crossover/PM constraints violates the bound
+    g_more = tune_pid(plant, 21.0, 68.5, max_complementary_sensitivity=1.45)
+    assert g_more.ki > 1.01 * g.ki
+    assert max(_dense_peaks(g_more, theta)) > 1.4
+
+
+def test_gains_scale_with_theta(default_config):
+    gz, gg = axis_pid(default_config, "z"), axis_pid(default_config, "gamma")
+    k = default_config.mass.inertia_z / default_config.mass.mass
+    for name in ("kp", "ki", "kd"):
+        assert getattr(gg, name) == pytest.approx(getattr(gz, name) * k, rel=1e-9)
+    assert gg.tf == gz.tf
+
+
+def test_sampled_tuning_meets_targets_on_sampled_loop():
+    cfg = Config().replace(pid={"tune_for": "sampled"}, actuation={"computation_delay_samples": 1})
+    g = axis_pid(cfg, "z")
+    ts = cfg.actuation.sample_time
+    loop = ct.series(discrete_pid(g, ts, "zoh"), sampled_plant(axis_plant(cfg, "z"), ts, 1))
+    m = loop_margins(loop)
+    assert m.phase_margin_deg == pytest.approx(68.5, abs=1e-4)  # FRD interpolation ~1e-6 relative
+    assert m.crossover_hz == pytest.approx(21.0, rel=1e-5)
+    # brute force: |L| = 1 at 21 Hz and the phase there is PM − 180°
+    z = np.exp(1j * 2 * np.pi * 21.0 * ts)
+    lz = complex(loop(z))
+    assert abs(lz) == pytest.approx(1.0, rel=1e-9)
+    assert np.degrees(np.angle(lz)) == pytest.approx(68.5 - 180.0, abs=1e-6)
+
+
+def _basis(g: PidGains, z: complex, ts: float, method: str) -> complex:
+    """C(z) from the closed-form discretisation of each term (independent of scipy's cont2discrete)."""
+    a = np.exp(-ts / g.tf)
+    if method == "zoh":  # step-invariant transform of ki/s and kd s/(tf s + 1)
+        return g.kp + g.ki * ts / (z - 1) + g.kd / g.tf * (z - 1) / (z - a)
+    s = {
+        "tustin": 2 / ts * (z - 1) / (z + 1),
+        "forward-euler": (z - 1) / ts,
+        "backward-euler": (z - 1) / (z * ts),
+    }[method]
+    return g.kp + g.ki / s + g.kd * s / (g.tf * s + 1)
+
+
+@pytest.mark.parametrize("method", ["zoh", "tustin", "forward-euler", "backward-euler"])
+def test_discretisation_closed_forms(method):
+    g = PidGains(kp=1.2e4, ki=3.4e5, kd=330.0, tf=7.6e-4)
+    ts = 1e-3
+    cd = discrete_pid(g, ts, method)
+    assert cd.dt == ts and cd.ninputs == 1 and cd.noutputs == 1
+    for f in (0.5, 21.0, 150.0, 480.0):
+        z = np.exp(1j * 2 * np.pi * f * ts)
+        assert complex(cd(z)) == pytest.approx(_basis(g, z, ts, method), rel=1e-9)
+    if method == "zoh":  # and it is python-control's ZOH of the transfer function
+        ref = ct.sample_system(g.transfer_function(), ts, "zoh")
+        z = np.exp(1j * 2 * np.pi * 40.0 * ts)
+        assert complex(cd(z)) == pytest.approx(complex(ref(z)), rel=1e-8)
+
+
+def test_bad_input():
+    plant = ct.tf([1.0], [2.5, 0.0, 0.0])
+    with pytest.raises(MlrtInputError, match="pid.discretization"):
+        discrete_pid(PidGains(1.0, 1.0, 1.0, 1e-3), 1e-3, "magic")
+    with pytest.raises(MlrtInputError, match="phase_margin_deg"):
+        tune_pid(plant, 21.0, 95.0)
+    with pytest.raises(MlrtInputError, match="plant"):
+        tune_pid(ct.tf([1.0], [1.0, 0.0]) * np.ones((2, 2)), 21.0, 60.0)
+    with pytest.raises(MlrtInputError, match="Nyquist"):
+        tune_pid(plant, 600.0, 60.0, sample_time=1e-3)
+    # 85° of lead on a double integrator with a filtered PID is not possible within Mt ≤ 1.4
+    with pytest.raises(MlrtInputError, match="cannot be met"):
+        tune_pid(plant, 21.0, 85.0)
+    with pytest.raises(MlrtInputError, match="gains.tf"):
+        PidGains(1.0, 1.0, 1.0, 0.0)
