@@ -164,6 +164,9 @@ class SimulationSettings:
     gravity_feedforward: bool = True
     """the allocation adds the weight m·g (model mass) to the commanded F_z, so the PID's
     integrator does not hold the table [-]"""
+    codegen: bool = True
+    """run the per-sample loop as C compiled with the system compiler (cached on disk) when one
+    is available; false: CasADi's virtual machine (same numbers, about 4× slower) [-]"""
     noise: SensorNoise = field(default_factory=SensorNoise)
     mismatch: PlantMismatch = field(default_factory=PlantMismatch)
     step: StepDisturbance = field(default_factory=StepDisturbance)
@@ -179,6 +182,8 @@ class SimulationSettings:
             v.fail("simulation.rk4_substeps", "<= 64", self.rk4_substeps)
         if not isinstance(self.start_on_reference, bool):
             v.fail("simulation.start_on_reference", "true or false", self.start_on_reference)
+        if not isinstance(self.codegen, bool):
+            v.fail("simulation.codegen", "true or false", self.codegen)
         if not isinstance(self.gravity_feedforward, bool):
             v.fail("simulation.gravity_feedforward", "true or false", self.gravity_feedforward)
         for name, kind in (

@@ -11,9 +11,26 @@ _UNITS = {"m": ("µm", 1e6), "rad": ("mrad", 1e3)}
 _COLOURS = {"M1": "tab:blue", "M2": "tab:orange", "M3": "tab:green", "M4": "tab:red"}
 
 
+def _envelope(t: np.ndarray, y: np.ndarray, bins: int = 1500) -> tuple[np.ndarray, np.ndarray]:
+    """(t, y) reduced to the min and max of each of `bins` time bins: the drawn envelope is the
+    same as the full trace's at screen resolution, with a fraction of the points."""
+    if y.size <= 2 * bins:
+        return t, y
+    n = y.size // bins
+    yb = y[: n * bins].reshape(bins, n)
+    tb = t[: n * bins].reshape(bins, n)[:, [0, -1]]
+    lo, hi = yb.min(axis=1), yb.max(axis=1)
+    return tb.reshape(-1), np.column_stack([lo, hi]).reshape(-1)
+
+
 def _new(fig: Figure | None, rows: int, cols: int, size: tuple[float, float]):
-    fig = fig if fig is not None else Figure(figsize=size, layout="constrained")
+    # fixed margins instead of a layout engine: the suite draws 11 figures, and constrained
+    # layout doubles the drawing time
+    fig = fig if fig is not None else Figure(figsize=size)
     axes = fig.subplots(rows, cols, squeeze=False)
+    fig.subplots_adjust(
+        left=0.09, right=0.98, bottom=0.12 if rows == 1 else 0.07, top=0.9, wspace=0.35, hspace=0.35
+    )
     return fig, axes
 
 
@@ -38,7 +55,7 @@ def plot_run(result, fig: Figure | None = None) -> Figure:
             transform=ax.transAxes,
         )
     else:
-        ax.plot(result.time, result.error * factor, lw=0.6, color=_COLOURS.get(result.controller))
+        ax.plot(*_envelope(result.time, result.error * factor), lw=0.6, color=_COLOURS.get(result.controller))
         ax.set_xlabel("t [s]")
         ax.set_ylabel(_error_label(result))
     ax.set_title(f"{result.controller} on {result.scenario}")
@@ -95,7 +112,7 @@ def plot_errors(paper, scenario: str, fig: Figure | None = None) -> Figure:
                 transform=ax.transAxes,
             )
             continue
-        ax.plot(r.time, r.error * factor, lw=0.5, color=_COLOURS.get(r.controller))
+        ax.plot(*_envelope(r.time, r.error * factor), lw=0.5, color=_COLOURS.get(r.controller))
         ax.set_ylabel(f"{r.controller} [{name}]")
     axes[0, 0].set_title(f"{scenario}: {_error_label(runs[0]) if runs else ''}")
     axes[-1, 0].set_xlabel("t [s]")

@@ -144,6 +144,20 @@ def limit_currents(i_hold, i_command, limit: float):
     return s, currents
 
 
+def trial_function(step: ca.Function, n: int, out_rows: list[int] | None = None) -> ca.Function:
+    """`step` (x, w) → (x_next, out) mapped over n samples: (x0, W (·, n)) → (x_n, OUT (rows, n)).
+
+    Only the final state and the selected output rows leave the function (what a trial needs),
+    which keeps the numeric data passed back to Python small.
+    """
+    x0 = ca.MX.sym("x0", step.size1_in(0))
+    w = ca.MX.sym("w", step.size1_in(1), n)
+    xs, out = step.mapaccum(n)(x0, w)
+    if out_rows is not None:
+        out = out[out_rows, :]
+    return ca.Function(f"{step.name()}_trial{n}", [x0, w], [xs[:, n - 1], out], ["x0", "w"], ["x_end", "out"])
+
+
 def rk4(f: Callable, x, t, h: float, n_steps: int):
     """`n_steps` classical Runge–Kutta steps of ẋ = f(x, t) over [t, t + h] (SX expressions)."""
     dt = h / n_steps

@@ -103,7 +103,7 @@ class DiscreteLti:
         """The state of an observer-like system (inputs [y, u]) that has long seen the ramp y = y0 + rate·t.
 
         Found by running the system over the n samples before t = 0 from rest; the transient
-        decays as the system's poles do (|λ|ⁿ ≈ 0 for the DOB's poles at n = 500).
+        decays as the system's poles do (|λ|ⁿ < 1e-20 for the DOB's poles, |λ| ≤ 0.75, at n = 200).
         """
         x = self.rest_state(np.array([y0 - rate * sample_time * n, u]))
         for k in range(n):

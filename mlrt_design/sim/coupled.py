@@ -25,7 +25,15 @@ from mlrt_design.config import Config
 from mlrt_design.dynamics import AXES, rigid_body_function
 from mlrt_design.errors import SimulationDiverged
 from mlrt_design.sim import metrics
-from mlrt_design.sim._kernels import limit_currents, median, new_raw_samples, rk4, sensor_buffer_next
+from mlrt_design.sim._codegen import compiled
+from mlrt_design.sim._kernels import (
+    limit_currents,
+    median,
+    new_raw_samples,
+    rk4,
+    sensor_buffer_next,
+    trial_function,
+)
 from mlrt_design.sim.controllers import ControllerSpec, axis_controller, ilc_next
 from mlrt_design.sim.plant import model_wrench_function, sensor_noise, true_config, true_wrench_function
 from mlrt_design.sim.results import SimulationResult
@@ -171,7 +179,12 @@ def coupled_step_function(
 @functools.lru_cache(maxsize=8)
 def _coupled_trial_function(config: Config, n: int):
     fn, layout = coupled_step_function(config)
-    return fn.mapaccum(n), layout
+    trial = trial_function(fn, n)
+    if config.simulation.codegen:
+        trial, backend = compiled(trial)
+    else:
+        backend = "vm"
+    return trial, layout, backend
 
 
 def _initial_state(config: Config, spec: ControllerSpec, layout: dict, pose0: np.ndarray, rate0: np.ndarray):
@@ -225,7 +238,7 @@ def run_coupled(
         if scenario.disturbance == "polyfoam"
         else np.zeros(total + 1)
     )
-    trial_fn, layout = _coupled_trial_function(config, n)
+    trial_fn, layout, backend = _coupled_trial_function(config, n)
     row = _SCENARIO_AXIS.get(scenario.axis)
     complex_on, foam_on = disturbance_weights(scenario)
     flags = [float(spec.dc), complex_on, foam_on, float(row == 2), float(row == 5)]
@@ -244,8 +257,8 @@ def run_coupled(
             [t[sl], held[sl], foam[k * n : (k + 1) * n], foam[k * n + 1 : (k + 1) * n + 1], switches]
         )
         w = np.vstack([ref[:, sl], u_ilc, extra, noise[:, sl]])
-        xs, out = trial_fn(x, w)
-        xs, out = np.asarray(xs), np.asarray(out)
+        x_end, out = trial_fn(x, w)
+        out = out.full()
         err6 = ref[:, sl] - out[0:6]
         t_div = _check_divergence(np.max(np.abs(err6) / bounds, axis=0), t[sl], 1.0)
         if t_div is not None:
@@ -257,7 +270,7 @@ def run_coupled(
             return _diverged(spec, scenario, t_div, False, trial_e_rms=trial_rms, model="coupled-6dof")
         outs.append(out)
         trial_rms.append(metrics.rms(_scenario_error(scenario, ref[:, sl], out[0:6])))
-        x = xs[:, -1]
+        x = x_end.full().ravel()
         if spec.ilc:
             u_ilc = ilc_next(u_ilc, ref[:, sl] - out[6:12], ilc_config)
     out = np.hstack(outs)
@@ -284,7 +297,7 @@ def run_coupled(
         measured=squeeze(out[6:12]),
         u_applied=squeeze(out[12:18]),
         error=error,
-        info={"max_current": float(np.max(np.abs(out[19:27])))},
+        info={"max_current": float(np.max(np.abs(out[19:27]))), "backend": backend},
     )
 
 

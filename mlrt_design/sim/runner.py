@@ -21,6 +21,8 @@ import numpy as np
 from mlrt_design.config import Config
 from mlrt_design.errors import SimulationDiverged
 from mlrt_design.sim import metrics
+from mlrt_design.sim._codegen import compiled
+from mlrt_design.sim._kernels import trial_function
 from mlrt_design.sim.controllers import (
     CONTROLLER_NAMES,
     ControllerSpec,
@@ -65,7 +67,12 @@ def _siso_trial_function(config: Config, axis: str, n: int, use_force_map: bool)
     ctrl = axis_controller(config, axis)
     fmap = axis_force_map(config, axis) if use_force_map else None
     step, layout = siso_step_function(config, axis, ctrl, fmap)
-    return step.mapaccum(n), layout
+    trial = trial_function(step, n)
+    if config.simulation.codegen:
+        trial, backend = compiled(trial)
+    else:
+        backend = "vm"
+    return trial, layout, backend
 
 
 def _bound(config: Config, unit: str) -> float:
@@ -122,7 +129,7 @@ def _run_siso(
         if scenario.disturbance == "polyfoam"
         else np.zeros(total + 1)
     )
-    trial_fn, _ = _siso_trial_function(config, scenario.axis, n, use_force_map)
+    trial_fn, _, backend = _siso_trial_function(config, scenario.axis, n, use_force_map)
     ctrl = axis_controller(config, scenario.axis)
     switches = np.array([[float(spec.dc)], *([w] for w in disturbance_weights(scenario))]) * np.ones(n)
     v0 = (
@@ -152,15 +159,15 @@ def _run_siso(
                 noise[:, sl],
             ]
         )
-        xs, out = trial_fn(x, w)
-        xs, out = np.asarray(xs), np.asarray(out)
+        x_end, out = trial_fn(x, w)
+        out = out.full()
         error = ref[sl] - out[0]
         t_div = _check_divergence(error, t[sl], bound)
         if t_div is not None:
             return _diverged(spec, scenario, t_div, raise_on_divergence, trial_e_rms=trial_rms, model=model)
         trial_rms.append(metrics.rms(error))
         outs.append(out)
-        x = xs[:, -1]
+        x = x_end.full().ravel()
         if spec.ilc:
             u_ilc = ilc_next(u_ilc, ref[sl] - out[1], ilc_config)
     out = np.hstack(outs)
@@ -185,6 +192,7 @@ def _run_siso(
         measured=out[1],
         u_applied=out[3],
         error=error,
+        info={"backend": backend},
     )
 
 

@@ -1,0 +1,73 @@
+"""Compile a trial function to C with the system compiler, cached on disk; CasADi's VM otherwise.
+
+The per-sample loop of a trial is a `casadi.Function` (an SX step mapped with `mapaccum`).
+CasADi's virtual machine runs it at a few ns per instruction; the generated C code runs it
+4–5× faster. The C source is hashed (SHA-256 of source and compiler command) and the
+shared object kept in the cache folder ($MLRT_DESIGN_CACHE, else $XDG_CACHE_HOME/mlrt-design,
+else ~/.cache/mlrt-design), so a configuration is compiled once. Without a working compiler
+(or a writable cache) the VM runs the same Function: same numbers, slower.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+
+__all__ = ["compiled", "cache_dir", "compiler"]
+
+_FLAGS = ("-O1", "-fPIC", "-shared")
+
+
+def cache_dir() -> Path:
+    """Folder of the compiled trial functions."""
+    if os.environ.get("MLRT_DESIGN_CACHE"):
+        return Path(os.environ["MLRT_DESIGN_CACHE"]) / "sim"
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "mlrt-design" / "sim"
+
+
+@functools.lru_cache(maxsize=1)
+def compiler() -> str | None:
+    """The C compiler command ($CC, else cc or gcc on the PATH), or None."""
+    for name in (os.environ.get("CC"), "cc", "gcc"):
+        if name and shutil.which(name):
+            return name
+    return None
+
+
+def compiled(fn: ca.Function) -> tuple[ca.Function, str]:
+    """(`fn` as compiled C, "c") when a compiler works, else (`fn`, "vm")."""
+    cc = compiler()
+    if cc is None:
+        return fn, "vm"
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            source_name = f"{fn.name()}.c"
+            gen = ca.CodeGenerator(source_name, {"with_header": False})
+            gen.add(fn)
+            gen.generate(tmp + os.sep)
+            source = Path(tmp, source_name).read_bytes()
+            key = hashlib.sha256(source + " ".join((cc, *_FLAGS)).encode()).hexdigest()[:24]
+            folder = cache_dir()
+            target = folder / f"{fn.name()}_{key}.so"
+            if not target.exists():
+                folder.mkdir(parents=True, exist_ok=True)
+                # compile next to the target, then rename: other processes never see half a file
+                partial = folder / f".{target.name}.{os.getpid()}.tmp"
+                subprocess.run(
+                    [cc, *_FLAGS, str(Path(tmp, source_name)), "-o", str(partial), "-lm"],
+                    check=True,
+                    capture_output=True,
+                    timeout=300,
+                )
+                os.replace(partial, target)
+        return ca.external(fn.name(), str(target)), "c"
+    except (OSError, subprocess.SubprocessError, RuntimeError):
+        return fn, "vm"
