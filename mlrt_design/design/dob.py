@@ -25,6 +25,8 @@ __all__ = ["DobAnalysis", "DobVariant", "analyse_dob", "estimate_bandwidth_hz", 
 #: frequencies [Hz] at which the rejection is tabulated: the trajectories' 0.5 Hz, the complex
 #: disturbance's 2 Hz, and 10 Hz
 REJECTION_FREQUENCIES_HZ = (0.5, 2.0, 10.0)
+#: upper end of the largest-σ search [rad/s]
+SIGMA_SEARCH_MAX = 1e6
 
 
 def estimate_bandwidth_hz(sigma: float, lowpass_hz: float) -> float:
@@ -51,7 +53,8 @@ def max_sigma(
 
     A scan of [1, 10⁶] rad/s in 13 log steps finds the first failing σ, bisection in log σ
     between it and the previous (passing) step refines it to 0.5 %. Returns 0 if σ = 1 rad/s
-    already fails, 10⁶ if no σ in range does.
+    already fails, inf if no σ in range does (which happens: with the exact discretisation the
+    observer gain σ_d = (1 − e^(−σT))/T saturates at 1/T, the deadbeat observer).
     """
     base = loop_parts(config, axis, sampled=True, observer=True, delay_samples=delay_samples)
     lp = config.observer.lowpass_hz if lowpass_hz is None else lowpass_hz
@@ -67,12 +70,12 @@ def max_sigma(
         return stable and pm >= min_phase_margin_deg
 
     # scan upwards (the PM need not fall monotonically with σ), then bisect the first failure
-    grid = np.linspace(np.log(1.0), np.log(1e6), 13)
+    grid = np.linspace(np.log(1.0), np.log(SIGMA_SEARCH_MAX), 13)
     if not ok(grid[0]):
         return 0.0
     fails = [g for g in grid[1:] if not ok(g)]
     if not fails:
-        return float(np.exp(grid[-1]))
+        return float("inf")
     hi = fails[0]
     lo = hi - (grid[1] - grid[0])
     while hi - lo > 0.005:
@@ -91,11 +94,12 @@ class DobVariant:
     lowpass_hz: float
     bandwidth_hz: float
     sampled: LoopMargins  # configured computation delay
-    sampled_one_delay: LoopMargins  # one more sample than configured... see analyse_dob
+    sampled_one_delay: LoopMargins  # one sample more than configured (also the median filter's lag)
     rejection_ratio: tuple[float, ...]  # |T_dy,DOB| / |T_dy,PID| at REJECTION_FREQUENCIES_HZ (sampled)
     noise_to_input_peak: float  # max |T_nu| with the observer, sampled [N/m or N·m/rad]
     noise_to_input_peak_hz: float
-    max_sigma: float  # largest σ keeping the stated PM at the configured delay [rad/s]
+    max_sigma: float  # largest σ keeping the stated PM at the configured delay [rad/s]; inf: any
+    max_sigma_one_delay: float  # the same with one more sample of delay
 
     def to_dict(self) -> dict:
         return {
@@ -109,6 +113,8 @@ class DobVariant:
             "noise_to_input_peak": self.noise_to_input_peak,
             "noise_to_input_peak_hz": self.noise_to_input_peak_hz,
             "max_sigma": self.max_sigma,
+            "max_sigma_delay_1": self.max_sigma_one_delay,
+            "max_sigma_searched_up_to": SIGMA_SEARCH_MAX,
         }
 
 
@@ -151,6 +157,7 @@ class DobAnalysis:
             "noise_to_input_pid_peak": float(np.max(self.noise_pid)),
             "min_phase_margin_deg": self.min_phase_margin_deg,
             "max_sigma": self.configured.max_sigma,
+            "max_sigma_delay_1": self.configured.max_sigma_one_delay,
             "lowpass": self.configured.to_dict() if self.configured.lowpass_hz > 0 else None,
             "lowpass_study": self.lowpass_study.to_dict(),
         }
@@ -198,8 +205,9 @@ def _variant(config: Config, axis: str, lowpass_hz: float, w_table: np.ndarray) 
 def analyse_dob(config: Config, axis: str) -> DobAnalysis:
     """The observer analysis of `axis` for `config` (sampled at config.actuation.sample_rate).
 
-    "sampled_one_delay" adds one sample to the configured computation delay (with the default
-    delay 0 it is the one-sample-delay case the brief asks for).
+    "sampled_one_delay" adds one sample to the configured computation delay: with the default
+    delay 0 it is the one-sample-delay case, and also what a 3-sample running median on the
+    measurement does to a smooth signal (it returns the middle, i.e. one-sample-old, value).
     """
     obs = config.observer
     w_table = 2 * np.pi * np.asarray(REJECTION_FREQUENCIES_HZ)

@@ -16,11 +16,22 @@ Velocity estimate x̂2 (x2 is not measured): a first-order-filtered backward dif
 
 unit gain for a ramp (its continuous counterpart is s/(s/ω_v + 1)).
 
-Discretisation of the rest ("ZOH-exact"): the states r0 (and the low-pass state) are advanced
-exactly over each sample with x̂2[k] and u[k] held constant over [kT, (k+1)T) — exact for u,
-which the amplifiers hold, and the natural hold for x̂2, known only at the samples.
-The output u_d[k] has direct feedthrough from y[k] (through x̂2[k]) but none from u[k] (u
-enters only the integrated states), so there is no algebraic loop.
+Discretisation (exact at the samples). The discrete observer keeps the structure of Eq. 15–16
+with the error pole mapped exactly, p_σ = exp(−σT), and the gain of p(x2) = σ_d·x2 chosen as
+σ_d = (1 − p_σ)/T:
+
+    D̂[k] = r0[k] + σ_d·x̂2[k],     r0[k+1] = p_σ·r0[k] − (1 − p_σ)·(σ_d·x̂2[k] + u[k]/θ).
+
+Then D̂[k+1] − D̂[k] = (1 − p_σ)·(Δx̂2/T − u[k]/θ − D̂[k]): whenever the velocity increment over
+the sample equals the true one (u[k] held by the amplifiers, D constant), the estimate error
+obeys e[k+1] = exp(−σT)·e[k], i.e. decays exactly as e^(−σt) at the samples, and a constant
+disturbance is estimated without bias. (ZOH-discretising ṙ0 with x̂2 held instead — the
+step-invariant transform — samples the sawtooth that the held x̂2 staircase produces at its
+peak and overestimates a constant disturbance by σT/(1 − e^(−σT)), 1.58 at σ = 1000 rad/s,
+T = 1 ms; tested.) For σT → 0, σ_d → σ: the continuous observer. The optional low-pass on D̂
+is ZOH-exact with D̂[k] held: D̂_f[k+1] = p_l·D̂_f[k] + (1 − p_l)·D̂[k], p_l = exp(−ω_l T).
+The output u_d[k] has direct feedthrough from y[k] (through x̂2[k]) when the low-pass is off,
+and never from u[k] (u enters only the integrated states), so there is no algebraic loop.
 """
 
 from __future__ import annotations
@@ -95,33 +106,39 @@ def observer_from_parameters(
     *,
     name="dob",
 ) -> ct.StateSpace:
-    """`discrete_observer` from explicit parameters: θ [kg or kg·m²], σ [rad/s], cut-offs [Hz], T [s]."""
-    a, b, c, d = _core_matrices(sigma, theta, lowpass_hz)
-    core = ct.sample_system(ct.ss(a, b, c, d), sample_time, "zoh")
-    av_ = float(np.exp(-2.0 * np.pi * velocity_filter_hz * sample_time))
-    cv_ = (1.0 - av_) / sample_time
-    av, bv = np.array([[0.0, 0.0], [-cv_, av_]]), np.array([[1.0], [cv_]])
-    cv, dv = np.array([[-cv_, av_]]), np.array([[cv_]])
-    ac, bc, cc, dc = core.A, core.B, core.C, core.D
-    bc_v, bc_u = bc[:, :1], bc[:, 1:]
-    dc_v, dc_u = dc[:, :1], dc[:, 1:]
-    nv, nc = av.shape[0], ac.shape[0]
-    a_full = np.block([[av, np.zeros((nv, nc))], [bc_v @ cv, ac]])
-    b_full = np.block([[bv, np.zeros((nv, 1))], [bc_v @ dv, bc_u]])
-    c_full = np.hstack([dc_v @ cv, cc])
-    d_full = np.hstack([dc_v @ dv, dc_u])
-    states = ["y_prev", "v_prev", "r0"] + (["D_f"] if nc == 2 else [])
-    return ct.ss(
-        a_full,
-        b_full,
-        c_full,
-        d_full,
-        sample_time,
-        inputs=["y", "u"],
-        outputs="u_d",
-        states=states,
-        name=name,
-    )
+    """`discrete_observer` from explicit parameters: θ [kg or kg·m²], σ [rad/s], cut-offs [Hz], T [s].
+
+    States [y[k−1], x̂2[k−1], r0 (, D̂_f)]; inputs [y, u]; output u_d.
+    """
+    ts = sample_time
+    av = float(np.exp(-2.0 * np.pi * velocity_filter_hz * ts))
+    cv = (1.0 - av) / ts
+    ps = float(np.exp(-sigma * ts))
+    sd = (1.0 - ps) / ts  # σ_d
+    # x̂2[k] = −cv·y[k−1] + av·v[k−1] + cv·y[k]
+    v_x, v_y = np.array([-cv, av, 0.0]), cv
+    a = np.zeros((3, 3))
+    b = np.zeros((3, 2))
+    a[0, :], b[0, 0] = 0.0, 1.0  # y_prev ← y
+    a[1, :], b[1, 0] = v_x, v_y  # v_prev ← x̂2[k]
+    a[2, :] = -(1.0 - ps) * sd * v_x  # r0 update
+    a[2, 2] += ps
+    b[2, 0] = -(1.0 - ps) * sd * v_y
+    b[2, 1] = -(1.0 - ps) / theta
+    dhat_x = sd * v_x + np.array([0.0, 0.0, 1.0])  # D̂[k] = r0 + σ_d x̂2
+    dhat_y = sd * v_y
+    states = ["y_prev", "v_prev", "r0"]
+    if lowpass_hz > 0:
+        pl = float(np.exp(-2.0 * np.pi * lowpass_hz * ts))
+        a = np.block([[a, np.zeros((3, 1))], [(1.0 - pl) * dhat_x[None, :], np.array([[pl]])]])
+        b = np.vstack([b, [(1.0 - pl) * dhat_y, 0.0]])
+        c = np.array([[0.0, 0.0, 0.0, theta]])
+        d = np.zeros((1, 2))
+        states.append("D_f")
+    else:
+        c = theta * dhat_x[None, :]
+        d = np.array([[theta * dhat_y, 0.0]])
+    return ct.ss(a, b, c, d, ts, inputs=["y", "u"], outputs="u_d", states=states, name=name)
 
 
 def continuous_observer(config: Config, axis: str) -> ct.StateSpace:
