@@ -22,7 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 class _Progress:
     """A one-line progress bar on stderr (redrawn in place on a terminal, one line per step otherwise)."""
 
-    def __init__(self, stream=sys.stderr, width: int = 28):
+    def __init__(self, stream=None, width: int = 28):
+        stream = stream if stream is not None else sys.stderr
         self.stream, self.width, self.start = stream, width, time.perf_counter()
         self.tty = bool(getattr(stream, "isatty", lambda: False)())
 

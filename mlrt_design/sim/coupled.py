@@ -25,7 +25,7 @@ from mlrt_design.config import Config
 from mlrt_design.dynamics import AXES, rigid_body_function
 from mlrt_design.errors import SimulationDiverged
 from mlrt_design.sim import metrics
-from mlrt_design.sim._codegen import compiled
+from mlrt_design._codegen import compiled
 from mlrt_design.sim._kernels import (
     limit_currents,
     median,

@@ -21,7 +21,7 @@ import numpy as np
 from mlrt_design.config import Config
 from mlrt_design.errors import SimulationDiverged
 from mlrt_design.sim import metrics
-from mlrt_design.sim._codegen import compiled
+from mlrt_design._codegen import compiled
 from mlrt_design.sim._kernels import trial_function
 from mlrt_design.sim.controllers import (
     CONTROLLER_NAMES,

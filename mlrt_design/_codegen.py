@@ -1,4 +1,4 @@
-"""Compile a trial function to C with the system compiler, cached on disk; CasADi's VM otherwise.
+"""Compile a casadi.Function to C with the system compiler, cached on disk; CasADi's VM otherwise.
 
 The per-sample loop of a trial is a `casadi.Function` (an SX step mapped with `mapaccum`).
 CasADi's virtual machine runs it at a few ns per instruction; the generated C code runs it
@@ -26,11 +26,11 @@ _FLAGS = ("-O1", "-fPIC", "-shared")
 
 
 def cache_dir() -> Path:
-    """Folder of the compiled trial functions."""
+    """Folder of the compiled functions."""
     if os.environ.get("MLRT_DESIGN_CACHE"):
-        return Path(os.environ["MLRT_DESIGN_CACHE"]) / "sim"
+        return Path(os.environ["MLRT_DESIGN_CACHE"])
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "mlrt-design" / "sim"
+    return Path(base) / "mlrt-design"
 
 
 @functools.lru_cache(maxsize=1)

@@ -1,0 +1,52 @@
+"""Speed of the dynamics kernels with the real Γ: prints medians.
+
+Run: python benchmarks/bench_dynamics.py
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import numpy as np
+
+from mlrt_design import dynamics as dy
+from mlrt_design.config import Config
+
+
+def median_us(fn, repeat: int = 7, number: int = 200) -> float:
+    """Median over `repeat` runs of the mean time of `number` calls [µs]."""
+    runs = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        runs.append((time.perf_counter() - t0) / number * 1e6)
+    return statistics.median(runs)
+
+
+def main() -> None:
+    from mlrt_design.magnetics import wrench_matrix_function
+
+    cfg = Config()
+    gamma = wrench_matrix_function(cfg)
+    eq = dy.equilibrium(cfg, gamma)
+    x, i, w = eq.state, eq.currents, np.zeros(6)
+    print(f"Γ(pose) alone (casadi VM, from Python):  {median_us(lambda: gamma(eq.pose)):8.1f} µs")
+    for expand in (False, True):
+        f = dy.rigid_body_function(cfg, gamma, expand=expand)
+        print(f"rigid_body (expand={expand!s:5}):             {median_us(lambda f=f: f(x, i, w)):8.1f} µs")
+    for substeps in (1, 2):
+        for expand in (False, True):
+            step = dy.rigid_body_step(cfg, cfg.actuation.sample_time, gamma, substeps=substeps, expand=expand)
+            t = median_us(lambda step=step: step(x, i, w))
+            print(f"rigid_body_step (substeps={substeps}, expand={expand!s:5}): {t:8.1f} µs")
+    t = median_us(lambda: dy.linearize(cfg, gamma, at=eq), repeat=3, number=3)
+    print(f"linearize (incl. building the Jacobian):  {t / 1e3:8.1f} ms")
+    t0 = time.perf_counter()
+    result = dy.coupling_analysis(cfg, gamma)
+    print(f"coupling_analysis ({result.n_poses} poses):      {time.perf_counter() - t0:8.1f} s")
+
+
+if __name__ == "__main__":
+    main()

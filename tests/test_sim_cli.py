@@ -1,0 +1,85 @@
+"""`mlrt-design simulate` and `paper`: output keys, exit codes, divergence, bad input."""
+
+import json
+import math
+
+import pytest
+
+from mlrt_design.cli import main
+from mlrt_design.config import Config
+from mlrt_design.sim import run_paper
+
+KEYS = {"controller", "scenario", "e_rms", "e_max", "unit", "trial_e_rms", "e_max_all"}
+
+
+def write_config(tmp_path, text: str):
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    ("argv", "name"),
+    [
+        (["--controller", "M5", "--scenario", "track1-none"], "controller"),
+        (["--controller", "M1", "--scenario", "track9"], "scenario"),
+    ],
+)
+def test_bad_names_exit_2_with_one_line(capsys, argv, name):
+    assert main(["simulate", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"`{name}` must be one of" in err
+
+
+def test_simulate_json_has_the_keys_in_si(tmp_path, capsys):
+    cfg = write_config(tmp_path, "[simulation]\nn_trials = 3\n")
+    plot = tmp_path / "run.png"
+    assert main(["simulate", "--controller", "M4", "--scenario", "track2-complex", "--config", cfg, "--json", "--plot", str(plot)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert KEYS <= set(data)
+    assert data["controller"] == "M4" and data["scenario"] == "track2-complex" and data["unit"] == "rad"
+    assert len(data["trial_e_rms"]) == 3 and not data["diverged"]
+    assert 0 < data["e_rms"] <= data["e_max"] <= data["e_max_all"] < 0.01  # rad, a tracking error
+    assert plot.stat().st_size > 10_000
+
+
+def test_too_large_sigma_diverges_with_exit_1(tmp_path, capsys):
+    # σ = 5000 rad/s: σ·T = 5 for the 1 kHz loop; the sampled loop with the observer is unstable
+    cfg = write_config(tmp_path, "[observer]\nsigma = 5000.0\n[simulation]\nn_trials = 2\n")
+    assert main(["simulate", "--controller", "M2", "--scenario", "track1-none", "--config", cfg, "--json"]) == 1
+    captured = capsys.readouterr()
+    data = json.loads(captured.out)  # strict JSON: no NaN anywhere
+    assert data["diverged"] and data["e_rms"] is None and 0 < data["diverged_at"] < 1.0
+    assert "diverged at t = " in captured.err and len(captured.err.strip().splitlines()) == 1
+    # the same configuration without the observer is fine
+    assert main(["simulate", "--controller", "M1", "--scenario", "track1-none", "--config", cfg]) == 0
+
+
+def test_paper_tables_layout_without_nan(tmp_path):
+    cfg = Config().replace(simulation={"n_trials": 2, "circle_trials": 2})
+    paper = run_paper(cfg, scenarios=("track1-none", "track2-step", "circle"))
+    assert len(paper.runs) == 12
+    header, rows = paper.table("track1")
+    assert [r[0] for r in rows] == ["M1", "M2", "M3", "M4"]
+    assert header == ["controller", "none e_RMS [µm]", "none e_M [µm]"]
+    assert paper.table("track2")[0][1] == "step e_RMS [mrad]"
+    for key in paper.table_keys():
+        for row in paper.table(key)[1]:
+            assert all(math.isfinite(float(x)) for x in row[1:])
+    md = paper.to_markdown()
+    assert "| M4 |" in md and "nan" not in md.lower()
+    assert json.loads(paper.to_json())["runs"][0].keys() >= KEYS
+
+
+@pytest.mark.slow
+def test_paper_command_runs_all_32(tmp_path, capsys):
+    out = tmp_path / "paper"
+    assert main(["paper", "--out", str(out), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert len(data["runs"]) == 32
+    assert {(r["controller"], r["scenario"]) for r in data["runs"]} == {
+        (c, s) for c in ("M1", "M2", "M3", "M4") for s in {r["scenario"] for r in data["runs"]}
+    }
+    for name in ("tables.md", "runs.json", "track1.csv", "track2.csv", "circle.csv"):
+        assert (out / name).stat().st_size > 0
+    assert len(list((out / "figures").glob("*.png"))) == 11
