@@ -1,10 +1,16 @@
-"""The interaction measure and the coupling analysis over the working range (Eq. 6–8)."""
+"""The interaction measures and the coupling analysis over the working range (Eq. 6–8).
+
+The analysis runs with the machine's magnetic model and with the first-harmonic stand-in of
+tests/test_dynamics_rigid_body.py (same layout and symmetry); the closed forms asserted here
+hold for both.
+"""
 
 import json
 import math
 
 import numpy as np
 import pytest
+from test_dynamics_rigid_body import harmonic_gamma
 
 from mlrt_design import dynamics as dy
 
@@ -28,6 +34,29 @@ def test_perron_interaction_ignores_units(default_config):
     assert dy.perron_interaction(g).shape == (5,)
 
 
+def test_axis_interaction_closed_forms(default_config):
+    """Row ratios max_j≠i |G_ij|·c_j / (|G_ii|·c_i) by hand on a plant 1/θ with two couplings.
+
+    G_αβ = 0.1·G_αα (torque → torque: c cancels, ratio 0.1); G_xα = a (torque → x): ratio
+    a·r̄ / G_xx with r̄ = 80 mm the ring's mean radius.
+    """
+    cfg = default_config
+    theta = np.diag(dy.inertia_matrix(cfg))
+    g = np.diag(1.0 / theta).astype(complex)
+    g[3, 4] = -0.1j / theta[3]
+    g[0, 3] = 0.5
+    scale = dy.command_scale(cfg)
+    radius = 0.5 * (cfg.magnets.r_inner + cfg.magnets.r_outer)
+    np.testing.assert_allclose(scale, [1, 1, 1, radius, radius, radius])
+    ratio, partner = dy.axis_interaction(g, scale)
+    np.testing.assert_allclose(ratio, [0.5 * radius * theta[0], 0, 0, 0.1, 0, 0], rtol=1e-12, atol=1e-15)
+    assert partner[0] == 3 and partner[3] == 4
+    # batched, and a zero diagonal is an infinite ratio (no SISO loop on that axis)
+    g[5, 5] = 0
+    ratio, _ = dy.axis_interaction(np.stack([g, g]), scale)
+    assert ratio.shape == (2, 6) and np.isinf(ratio[0, 5])
+
+
 def test_working_range_grid_spans_the_range(default_config):
     wr = default_config.working_range
     poses = dy.working_range_grid(default_config, 2)
@@ -40,11 +69,15 @@ def test_working_range_grid_spans_the_range(default_config):
     )
 
 
-@pytest.fixture(scope="module")
-def result(default_config):
-    from mlrt_design.magnetics import wrench_matrix_function
+@pytest.fixture(scope="module", params=["harmonic", "magnetic"])
+def result(request, default_config):
+    if request.param == "harmonic":
+        gamma = harmonic_gamma(default_config)
+    else:
+        from mlrt_design.magnetics import wrench_matrix_function
 
-    return dy.coupling_analysis(default_config, wrench_matrix_function(default_config), grid_points=2)
+        gamma = wrench_matrix_function(default_config)
+    return dy.coupling_analysis(default_config, gamma, grid_points=2)
 
 
 def test_coupling_result_is_json_and_consistent(default_config, result):
@@ -55,6 +88,10 @@ def test_coupling_result_is_json_and_consistent(default_config, result):
     theta = np.diag(dy.inertia_matrix(default_config))
     omega_c = 2 * math.pi * default_config.pid.crossover_hz
     np.testing.assert_allclose(result.stiffness_ratio, np.diag(result.stiffness) / (theta * omega_c**2))
+    table = json.loads(json.dumps(result.table()))
+    assert [row["axis"] for row in table] == list(dy.AXES)
+    assert {row["partner"] for row in table} <= set(dy.AXES)
+    np.testing.assert_allclose([row["theta"] for row in table], theta)
     pm = math.radians(default_config.pid.phase_margin_deg)
     # |t| at crossover of a loop with |L| = 1 and phase −180° + PM
     assert result.complementary_sensitivity_crossover == pytest.approx(
@@ -85,3 +122,8 @@ def test_kinematic_tilt_coupling_and_its_removal(default_config, result):
     assert tracking.plant_interaction_crossover > 0.99 * tan_turn
     assert rotated.plant_interaction_crossover < 0.01
     assert result.decentralized_margin("tracking_mover_torques") > result.decentralized_margin("tracking") > 0
+    # the same per axis: the α and β rows see each other through tan γ, the rest stay small
+    rows = {row["axis"]: row for row in result.table("tracking")}
+    for axis, partner in (("alpha", "beta"), ("beta", "alpha")):
+        assert rows[axis]["off_diagonal_ratio"] > 0.99 * tan_turn and rows[axis]["partner"] == partner
+    assert all(row["off_diagonal_ratio"] < 0.01 for row in result.table("tracking_mover_torques"))

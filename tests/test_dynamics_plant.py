@@ -1,7 +1,10 @@
-"""Equilibrium, magnetic stiffness and the decoupled plant with the machine's real Γ (Eq. 5–8).
+"""Equilibrium, magnetic stiffness and the decoupled plant (Eq. 5–8).
 
-Γ is the magnetic model `mlrt_design.magnetics.wrench_matrix_function` at the default
-configuration (BRIEF §6).
+Every test runs twice: with the machine's magnetic model
+(`mlrt_design.magnetics.wrench_matrix_function` at the default configuration, BRIEF §6) and
+with the first-harmonic stand-in of tests/test_dynamics_rigid_body.py, which has the same
+layout and symmetry and a closed-form field; the structure asserted here (symmetry of I₀ and
+K, the field decay, the closed forms of the allocation loop) must hold for both.
 """
 
 import math
@@ -9,15 +12,29 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
+from test_dynamics_rigid_body import harmonic_gamma
 
 from mlrt_design import dynamics as dy
 
 
-@pytest.fixture(scope="module")
-def gamma(default_config):
-    from mlrt_design.magnetics import wrench_matrix_function
+@pytest.fixture(scope="module", params=["harmonic", "magnetic"])
+def model(request, default_config):
+    """(name, Γ function, numpy Γ(pose)) of the model under test."""
+    if request.param == "harmonic":
+        fn = harmonic_gamma(default_config)
+        return "harmonic", fn, lambda pose: np.array(fn(pose), dtype=float)
+    from mlrt_design.magnetics import wrench_matrix, wrench_matrix_function
 
-    return wrench_matrix_function(default_config)
+    return (
+        "magnetic",
+        wrench_matrix_function(default_config),
+        lambda pose: wrench_matrix(pose, default_config),
+    )
+
+
+@pytest.fixture(scope="module")
+def gamma(model):
+    return model[1]
 
 
 @pytest.fixture(scope="module")
@@ -51,24 +68,19 @@ def test_equilibrium_currents_share_the_machine_symmetry(eq):
     np.testing.assert_allclose(np.roll(i0, -2), -i0, atol=tol)
 
 
-def test_stiffness_matches_finite_differences_of_the_numpy_map(default_config, eq, stiffness):
-    """K by CasADi AD vs central differences of `magnetics.wrench_matrix` (numpy) times I₀.
+def test_stiffness_matches_finite_differences_of_the_numpy_map(model, eq, stiffness):
+    """K by CasADi AD vs central differences of the numpy Γ (`magnetics.wrench_matrix`) times I₀.
 
     Steps 1 µm / 10 µrad: truncation ~h²·∂³W ≈ (k·h)² ≈ 3e-8 relative (k = p/r ≈ 200 /m);
     tolerance 1e-4 of each column's largest entry.
     """
-    from mlrt_design.magnetics import wrench_matrix
-
+    wrench_matrix = model[2]
     steps = np.array([1e-6] * 3 + [1e-5] * 3)
     fd = np.empty((6, 6))
     for j in range(6):
         dp = np.zeros(6)
         dp[j] = steps[j]
-        fd[:, j] = (
-            (wrench_matrix(eq.pose + dp, default_config) - wrench_matrix(eq.pose - dp, default_config))
-            @ eq.currents
-            / (2 * steps[j])
-        )
+        fd[:, j] = (wrench_matrix(eq.pose + dp) - wrench_matrix(eq.pose - dp)) @ eq.currents / (2 * steps[j])
     for j in range(6):
         np.testing.assert_allclose(stiffness[:, j], fd[:, j], rtol=0, atol=1e-4 * np.max(np.abs(fd[:, j])))
 
@@ -176,3 +188,20 @@ def test_model_error_gain_is_seen_by_the_allocation(default_config, gamma):
     omega_c = 2 * math.pi * cfg.pid.crossover_hz
     g = sys(1j * omega_c) * (1j * omega_c) ** 2
     np.testing.assert_allclose(g, 1.03 * np.linalg.inv(dy.inertia_matrix(cfg)), rtol=1e-7, atol=1e-9)
+
+
+def test_axis_plants_are_the_diagonal_of_the_decoupled_plant(default_config, gamma):
+    """`axis_plant` (Eq. 7, 1/(θ s²)) is what the 6-DOF model with tracking allocation gives on
+    its diagonal at p₀, over two decades around the crossover (round-off only: both are exact
+    double integrators there, see test_tracking_allocation_cancels_the_stiffness).
+    """
+    cfg = default_config
+    sys = dy.decoupled_plant(cfg, gamma)
+    omegas = 2 * math.pi * cfg.pid.crossover_hz * np.logspace(-1, 1, 5)
+    full = np.array([sys(1j * w) for w in omegas])
+    for k, axis in enumerate(dy.AXES):
+        plant = dy.axis_plant(cfg, axis)
+        assert plant.input_labels == ["u"] and plant.output_labels == ["y"]
+        siso = np.array([complex(plant(1j * w)) for w in omegas])
+        np.testing.assert_allclose(full[:, k, k], siso, rtol=1e-7)
+        np.testing.assert_allclose(siso * (1j * omegas) ** 2 * dy.axis_inertia(cfg, axis), 1, rtol=1e-12)

@@ -10,6 +10,8 @@ from mlrt_design.dynamics.axes import AXES, AXIS_UNITS, axis_inertia, axis_plant
 from mlrt_design.dynamics.coupling import (
     CouplingResult,
     SchemeCoupling,
+    axis_interaction,
+    command_scale,
     coupling_analysis,
     default_pose_error,
     perron_interaction,
@@ -67,6 +69,8 @@ __all__ = [
     "CouplingResult",
     "SchemeCoupling",
     "coupling_analysis",
+    "axis_interaction",
+    "command_scale",
     "perron_interaction",
     "working_range_grid",
     "default_pose_error",

@@ -26,7 +26,13 @@ Measures per set-up (the maximum over the grid, and over ±δ):
   1/(θ s² − K_ii) has |G_ii(jω_c)·θ·ω_c²| = 1/|1 + κ_i|, so κ is the SISO gain error at the
   crossover ω_c = 2π·pid.crossover_hz that the stiffness causes;
 - plant: ρ_PF of the linearised decoupled plant's frequency response at ω_c and its
-  maximum over ω ∈ [ω_c/10, 10·ω_c], and the SISO gain error max |G_ii(jω_c)·θ_i·(jω_c)² − 1|.
+  maximum over ω ∈ [ω_c/10, 10·ω_c], and the SISO gain error max |G_ii(jω_c)·θ_i·(jω_c)² − 1|;
+- per axis (the table of the report): the worst off-diagonal/diagonal ratio of row i of the
+  decoupled plant at ω_c, max_j≠i |G_ij(jω_c)|·c_j / (|G_ii(jω_c)|·c_i), and the axis j
+  it comes from. Comparing a force with a torque command needs a length: c = 1 for the
+  forces and c = r̄ for the torques, r̄ the magnet ring's mean radius (a torque of r̄·1 N
+  is the force of 1 N acting at the ring, where the coils push). Row i says how much of
+  the response of axis i comes from the other axes' commands of equivalent size.
 """
 
 from __future__ import annotations
@@ -41,6 +47,7 @@ import numpy as np
 
 from mlrt_design import _validate as v
 from mlrt_design.config import Config
+from mlrt_design.dynamics.axes import AXES
 from mlrt_design.dynamics.decoupling import _decoupled_functions
 from mlrt_design.dynamics.equilibrium import (
     _pose_array,
@@ -56,6 +63,8 @@ __all__ = [
     "perron_interaction",
     "working_range_grid",
     "default_pose_error",
+    "command_scale",
+    "axis_interaction",
     "coupling_analysis",
 ]
 
@@ -83,6 +92,26 @@ def perron_interaction(matrix: Any) -> np.ndarray:
     if not np.all(np.isfinite(scaled)):
         return np.full(g.shape[:-2], np.inf) if g.ndim > 2 else np.array(np.inf)
     return np.max(np.abs(np.linalg.eigvals(scaled)), axis=-1)
+
+
+def command_scale(config: Config) -> np.ndarray:
+    """c (6,) [m for the torques, 1 for the forces]: c = (1, 1, 1, r̄, r̄, r̄), r̄ the ring's mean radius."""
+    radius = 0.5 * (config.magnets.r_inner + config.magnets.r_outer)
+    return np.array([1.0, 1.0, 1.0, radius, radius, radius])
+
+
+def axis_interaction(response: Any, scale: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Per row i of (..., 6, 6) plant responses: max_j≠i |G_ij|·c_j / (|G_ii|·c_i) [-] and that j.
+
+    Returns (ratios, partners), both of shape (..., 6); see the module docstring.
+    """
+    g = np.abs(np.asarray(response)) * np.asarray(scale, dtype=float)  # |G_ij|·c_j
+    n = g.shape[-1]
+    diag = np.diagonal(g, axis1=-2, axis2=-1)[..., :, None]  # |G_ii|·c_i
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(diag > 0, g / np.where(diag > 0, diag, 1.0), np.inf)
+    ratio = np.where(np.eye(n, dtype=bool), -np.inf, ratio)
+    return np.max(ratio, axis=-1), np.argmax(ratio, axis=-1)
 
 
 def working_range_grid(config: Config, grid_points: int | None = None) -> np.ndarray:
@@ -130,6 +159,12 @@ class SchemeCoupling:
     """max ρ_PF(G(jω)) over ω ∈ [ω_c/10, 10·ω_c] [-]"""
     siso_gain_error: np.ndarray
     """(6,) max |G_ii(jω_c)·θ_i·(jω_c)² − 1| per axis [-]"""
+    axis_interaction: np.ndarray
+    """(6,) per axis, the worst off-diagonal/diagonal ratio of its row of G(jω_c) over the grid [-]"""
+    axis_partner: tuple[str, ...]
+    """(6,) the axis whose command gives `axis_interaction`"""
+    axis_worst_pose: np.ndarray
+    """(6, 6) per axis, the pose [m, rad] of `axis_interaction`"""
     hold_current_max: float
     """largest |I| of the currents that hold the weight at a grid pose [A]"""
     worst_pose: np.ndarray
@@ -145,6 +180,9 @@ class SchemeCoupling:
             "plant_interaction_crossover": float(self.plant_interaction_crossover),
             "plant_interaction_band": float(self.plant_interaction_band),
             "siso_gain_error": self.siso_gain_error.tolist(),
+            "axis_interaction": self.axis_interaction.tolist(),
+            "axis_partner": list(self.axis_partner),
+            "axis_worst_pose": self.axis_worst_pose.tolist(),
             "hold_current_max": float(self.hold_current_max),
             "worst_pose": self.worst_pose.tolist(),
         }
@@ -160,12 +198,16 @@ class CouplingResult:
     """|t(jω_c)| = 1 / (2·sin(PM/2)) of the SISO loop at its crossover [-]"""
     pose_error: np.ndarray
     """δ (6,) used by the tracking set-ups [m, rad]"""
+    command_scale: np.ndarray
+    """c (6,) of the per-axis ratios (`command_scale`) [1 or m]"""
     n_poses: int
     """grid poses evaluated"""
     stiffness: np.ndarray
     """(6, 6) magnetic stiffness K = ∂(Γ(p)·I₀)/∂p at the nominal equilibrium [N/m, N/rad, N·m/m, N·m/rad]"""
     stiffness_ratio: np.ndarray
     """(6,) K_ii / (θ_i·ω_c²) at the nominal equilibrium (signed; < 0 restores) [-]"""
+    theta: np.ndarray
+    """(6,) θ of each axis: m, m, m, I_x, I_y, I_z [kg, kg·m²]"""
     schemes: dict[str, SchemeCoupling] = field(default_factory=dict)
 
     def decentralized_margin(self, scheme: str = "tracking") -> float:
@@ -175,12 +217,32 @@ class CouplingResult:
             1.0 - self.schemes[scheme].plant_interaction_crossover * self.complementary_sensitivity_crossover
         )
 
+    def table(self, scheme: str = "tracking_mover_torques") -> list[dict[str, Any]]:
+        """One row per axis for a report table (JSON-safe): θ, the nominal stiffness ratio, and
+        for `scheme` the worst SISO gain error, the worst off-diagonal/diagonal ratio at ω_c
+        and its partner axis, over the working-range grid."""
+        v.one_of("scheme", scheme, tuple(self.schemes))
+        s = self.schemes[scheme]
+        return [
+            {
+                "axis": axis,
+                "theta": float(self.theta[k]),
+                "stiffness_ratio_nominal": float(self.stiffness_ratio[k]),
+                "siso_gain_error": float(s.siso_gain_error[k]),
+                "off_diagonal_ratio": float(s.axis_interaction[k]),
+                "partner": s.axis_partner[k],
+            }
+            for k, axis in enumerate(AXES)
+        ]
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe numbers."""
         return {
             "crossover_hz": float(self.crossover_hz),
             "complementary_sensitivity_crossover": float(self.complementary_sensitivity_crossover),
             "pose_error": self.pose_error.tolist(),
+            "command_scale": self.command_scale.tolist(),
+            "theta": self.theta.tolist(),
             "n_poses": int(self.n_poses),
             "stiffness": self.stiffness.tolist(),
             "stiffness_ratio": self.stiffness_ratio.tolist(),
@@ -238,6 +300,7 @@ def coupling_analysis(
     omegas = omega_c * np.logspace(-1, 1, 21)
     i_c = 10  # index of ω_c in `omegas`
     w_g = weight_wrench(config)
+    scale = command_scale(config)
     states = np.hstack([poses, np.zeros((n, 6))])
 
     schemes: dict[str, SchemeCoupling] = {}
@@ -245,7 +308,7 @@ def coupling_analysis(
         point, jac = _decoupled_functions(config, plant_gamma, alloc_gamma, scheme, frame, rotation)
         signs = (0.0,) if scheme == "fixed" else (1.0, -1.0)
         acc: dict[str, list[np.ndarray]] = {
-            k: [] for k in ("alloc", "gain", "kappa", "pc", "pb", "siso", "hold")
+            k: [] for k in ("alloc", "gain", "kappa", "pc", "pb", "siso", "axis", "partner", "hold")
         }
         for sign in signs:
             deltas = np.tile(sign * delta, (n, 1))
@@ -261,9 +324,13 @@ def coupling_analysis(
             acc["pb"].append(np.max(interaction, axis=1))
             diag_c = np.diagonal(resp[:, i_c], axis1=1, axis2=2)
             acc["siso"].append(np.abs(diag_c * theta * (1j * omega_c) ** 2 - 1.0))
+            ratio, partner = axis_interaction(resp[:, i_c], scale)
+            acc["axis"].append(ratio)
+            acc["partner"].append(partner)
             acc["hold"].append(np.max(np.abs(np.einsum("pij,pj->pi", alloc, command0)), axis=1))
         stacked = {k: np.concatenate(val) for k, val in acc.items()}
         worst = int(np.argmax(stacked["pc"])) % n
+        worst_axis = np.argmax(stacked["axis"], axis=0)
         schemes[name] = SchemeCoupling(
             name=name,
             allocation_interaction=float(np.max(stacked["alloc"])),
@@ -272,6 +339,9 @@ def coupling_analysis(
             plant_interaction_crossover=float(np.max(stacked["pc"])),
             plant_interaction_band=float(np.max(stacked["pb"])),
             siso_gain_error=np.max(stacked["siso"], axis=0),
+            axis_interaction=np.max(stacked["axis"], axis=0),
+            axis_partner=tuple(AXES[stacked["partner"][worst_axis[k], k]] for k in range(6)),
+            axis_worst_pose=poses[worst_axis % n],
             hold_current_max=float(np.max(stacked["hold"])),
             worst_pose=poses[worst],
         )
@@ -282,8 +352,10 @@ def coupling_analysis(
         crossover_hz=config.pid.crossover_hz,
         complementary_sensitivity_crossover=1.0 / (2.0 * math.sin(pm / 2.0)),
         pose_error=delta,
+        command_scale=scale,
         n_poses=n,
         stiffness=stiffness,
         stiffness_ratio=np.diag(stiffness) / (theta * omega_c**2),
+        theta=theta,
         schemes=schemes,
     )
