@@ -54,19 +54,54 @@ def test_gains_scale_with_theta(default_config):
     assert gg.tf == gz.tf
 
 
-def test_sampled_tuning_meets_targets_on_sampled_loop():
-    cfg = Config().replace(pid={"tune_for": "sampled"}, actuation={"computation_delay_samples": 1})
+@pytest.mark.parametrize(
+    ("method", "delay"), [("tustin", 0), ("zoh", 1), ("forward-euler", 0), ("backward-euler", 1)]
+)
+def test_sampled_tuning_meets_targets_on_sampled_loop(method, delay):
+    """tune_for = "sampled": the sampled loop (ZOH plant, delay, discretised PID) has 68.5° at 21 Hz."""
+    cfg = Config().replace(
+        pid={"tune_for": "sampled", "discretization": method}, actuation={"computation_delay_samples": delay}
+    )
     g = axis_pid(cfg, "z")
     ts = cfg.actuation.sample_time
-    loop = ct.series(discrete_pid(g, ts, "zoh"), sampled_plant(axis_plant(cfg, "z"), ts, 1))
+    # the loop assembled here with python-control's series, not the design's loop code
+    loop = ct.series(discrete_pid(g, ts, method), sampled_plant(axis_plant(cfg, "z"), ts, delay))
     m = loop_margins(loop)
     assert m.phase_margin_deg == pytest.approx(68.5, abs=1e-4)  # FRD interpolation ~1e-6 relative
     assert m.crossover_hz == pytest.approx(21.0, rel=1e-5)
+    assert len(m.crossovers_hz) == 1 and m.stable
     # brute force: |L| = 1 at 21 Hz and the phase there is PM − 180°
     z = np.exp(1j * 2 * np.pi * 21.0 * ts)
     lz = complex(loop(z))
     assert abs(lz) == pytest.approx(1.0, rel=1e-9)
     assert np.degrees(np.angle(lz)) == pytest.approx(68.5 - 180.0, abs=1e-6)
+    # and it is not the continuous design: that one misses the targets when sampled
+    g_c = axis_pid(cfg.replace(pid={"tune_for": "continuous"}), "z")
+    m_c = loop_margins(
+        ct.series(discrete_pid(g_c, ts, method), sampled_plant(axis_plant(cfg, "z"), ts, delay))
+    )
+    # (forward Euler comes closest: its half-sample lead cancels the hold's lag, PM 68.497° at 20.69 Hz)
+    assert abs(m_c.phase_margin_deg - 68.5) > 0.5 or abs(m_c.crossover_hz / 21.0 - 1) > 0.01
+
+
+def test_zoh_controller_inflates_derivative_gain():
+    """The finding behind the Tustin default: ZOH of kd·s/(tf·s + 1) has low-frequency gain
+    kd·jω·T/(tf(1 − e^(−T/tf))), 1.80× for tf = 0.76 ms, T = 1 ms (closed form of the step-invariant
+    transform); Tustin keeps kd·jω. The sampled crossover moves from 21 Hz to ≈ 37.5 Hz."""
+    cfg = Config()
+    g = axis_pid(cfg, "z")
+    ts = cfg.actuation.sample_time
+    d_only = PidGains(0.0, 0.0, g.kd, g.tf)
+    w = 2 * np.pi * 0.5  # low frequency: the filter's own lag is negligible
+    z = np.exp(1j * w * ts)
+    ratio = ts / (g.tf * (1 - np.exp(-ts / g.tf)))
+    assert ratio == pytest.approx(1.80, abs=0.005)
+    assert abs(complex(discrete_pid(d_only, ts, "zoh")(z))) / (g.kd * w) == pytest.approx(ratio, rel=1e-3)
+    assert abs(complex(discrete_pid(d_only, ts, "tustin")(z))) / (g.kd * w) == pytest.approx(1.0, rel=1e-3)
+    plant_d = sampled_plant(axis_plant(cfg, "z"), ts, 0)
+    fc = {m: loop_margins(ct.series(discrete_pid(g, ts, m), plant_d)).crossover_hz for m in ("zoh", "tustin")}
+    assert fc["zoh"] == pytest.approx(37.5, abs=0.1)
+    assert fc["tustin"] == pytest.approx(21.0, abs=0.05)
 
 
 def _basis(g: PidGains, z: complex, ts: float, method: str) -> complex:

@@ -41,6 +41,10 @@ def format_table(report) -> str:
             f"{d.ilc.sampled.norm:7.4f} {d.ilc.lifted_norm:7.4f}"
         )
     lines.append("")
+    lines.extend(_method_table(report))
+    lines.append("")
+    lines.extend(_dob_table(report))
+    lines.append("")
     width = max(len(c.name) for c in report.checks)
     for c in report.checks:
         status = "PASS" if c.passed else "FAIL"
@@ -53,6 +57,52 @@ def format_table(report) -> str:
         "all design checks passed" if report.ok else f"{n_fail} of {len(report.checks)} checks FAILED"
     )
     return "\n".join(lines)
+
+
+def _db(x: float) -> str:
+    return f"{x:7.2f}" if x == x and abs(x) != float("inf") else f"{'inf' if x > 0 else '-inf':>7}"
+
+
+def _method_table(report) -> list[str]:
+    """Sampled margins of one axis's PID for every discretisation method (the other axes are θ-scaled)."""
+    axis = "z" if "z" in report.axes else next(iter(report.axes))
+    pid = report.axes[axis].pid
+    lines = [
+        f"PID loop of axis {axis}, continuous and sampled by each method "
+        f"(same gains, {pid.delay_samples} samples delay; configured: {pid.discretization})",
+        f"{'method':<15} {'fc [Hz]':>8} {'PM [°]':>7} {'GM+ [dB]':>8} {'GM- [dB]':>8} {'Ms':>6} {'Mt':>6} "
+        f"{'DM [ms]':>7} {'OS [%]':>7}",
+    ]
+    for r in pid.method_table():
+        lines.append(
+            f"{r['method']:<15} {r['crossover_hz']:8.3f} {r['phase_margin_deg']:7.2f} "
+            f"{_db(r['gain_margin_upper_db']):>8} {_db(r['gain_margin_lower_db']):>8} "
+            f"{r['sensitivity_peak']:6.3f} {r['complementary_peak']:6.3f} {1e3 * r['delay_margin_s']:7.2f} "
+            f"{r['overshoot_pct']:7.1f}"
+        )
+    return lines
+
+
+def _sigma(x: float) -> str:
+    return "unbounded" if x == float("inf") else f"{x:.4g}"
+
+
+def _dob_table(report) -> list[str]:
+    axis = "z" if "z" in report.axes else next(iter(report.axes))
+    dob = report.axes[axis].dob
+    c = dob.configured
+    lines = [
+        f"observer of axis {axis}: σ = {dob.sigma:g} rad/s (estimate bandwidth {dob.bandwidth_hz:.1f} Hz); "
+        f"sampled loop PM / Ms / stable:"
+    ]
+    for label, m in (("configured delay", c.sampled), ("one more sample", c.sampled_one_delay)):
+        lines.append(f"  {label:<17} {m.phase_margin_deg:6.2f}° / {m.sensitivity_peak:6.3f} / {m.stable}")
+    lines.append(
+        f"  largest σ [rad/s] keeping PM ≥ {dob.min_phase_margin_deg:g}°: {_sigma(c.max_sigma)} "
+        f"(+1 sample: {_sigma(c.max_sigma_one_delay)}); keeping Ms ≤ {dob.max_sensitivity:g}: "
+        f"{_sigma(c.max_sigma_ms)} (+1 sample: {_sigma(c.max_sigma_ms_one_delay)})"
+    )
+    return lines
 
 
 def run(args: argparse.Namespace) -> int:

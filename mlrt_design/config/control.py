@@ -19,8 +19,21 @@ class PidSettings:
     """gain-crossover target [Hz] (publication: 21 Hz, from a 15 ms response time)"""
     phase_margin_deg: float = 68.5
     """phase-margin target [deg] (publication: 68.5°)"""
-    discretization: Discretization = "zoh"
-    """controller discretisation: zoh (publication), tustin, forward-euler, backward-euler"""
+    discretization: Discretization = "tustin"
+    """controller discretisation: tustin (default), zoh (the publication's wording), forward-euler,
+    backward-euler.
+
+    Why Tustin and not ZOH. The step-invariant (ZOH) transform is exact for a *plant* driven
+    by a held input; applied to the controller it turns kd·s/(tf·s + 1) into
+    (kd/tf)·(z − 1)/(z − e^(−T/tf)), whose low-frequency gain is kd·jω times
+    T/(tf·(1 − e^(−T/tf))). With the default tf = 1/(10·ω_c) = 0.76 ms < T = 1 ms this factor
+    is 1.80: the derivative action, which dominates |C| at crossover, grows 1.8-fold and the
+    sampled crossover moves from 21 Hz to 37.5 Hz (PM 66.9° there, a different loop from the
+    one designed). Tustin maps jω to j(2/T)·tan(ωT/2), within 1 % of jω at 21 Hz, so the
+    sampled loop keeps the designed crossover; what remains is the ZOH hold's half-sample
+    delay, ≈ ω_c·T/2 = 3.8° of phase (sampled PM 64.7° at 21.0 Hz). The analysis reports the
+    sampled margins of every method side by side (`PidAnalysis.by_method`); set tune_for =
+    "sampled" to make the sampled loop itself meet the targets."""
     tune_for: Literal["continuous", "sampled"] = "continuous"
     """which loop meets the targets exactly: the continuous one (publication) or the sampled one"""
     filter_ratio: float = 10.0
@@ -58,9 +71,12 @@ class ObserverSettings:
     """optional first-order low-pass on the estimate D̂ [Hz]; 0 = off"""
     velocity_filter_hz: float = 200.0
     """bandwidth of the filtered-derivative velocity estimate x̂2 from the position [Hz]"""
-    min_phase_margin_deg: float = 30.0
+    min_phase_margin_deg: float = 45.0
     """phase margin the sampled loop with the observer must keep; the analysis reports the
-    largest σ that keeps it [deg]"""
+    largest σ that keeps it [deg] (45°: the usual lower limit for a well-damped loop)"""
+    max_sensitivity: float = 2.0
+    """sensitivity peak Ms the sampled loop with the observer must keep (2: gain margin ≥ 6 dB,
+    PM ≥ 29°); the analysis reports the largest σ that keeps it [-]"""
     lowpass_study_hz: float = 100.0
     """low-pass cut-off on D̂ whose effect the analysis reports when lowpass_hz is 0 (off) [Hz]"""
 
@@ -68,6 +84,7 @@ class ObserverSettings:
         v.positive("observer.sigma", self.sigma)
         v.in_range("observer.min_phase_margin_deg", self.min_phase_margin_deg, 0.0, 90.0, closed=False)
         v.positive("observer.lowpass_study_hz", self.lowpass_study_hz)
+        v.in_range("observer.max_sensitivity", self.max_sensitivity, 1.0, float("inf"), closed=False)
         v.non_negative("observer.lowpass_hz", self.lowpass_hz)
         v.positive("observer.velocity_filter_hz", self.velocity_filter_hz)
 
@@ -106,6 +123,8 @@ class CheckLimits:
 
     phase_margin_tolerance_deg: float = 1.0
     """allowed |phase margin − target| of the tuned (continuous or sampled) loop [deg]"""
+    sampled_phase_margin_min_deg: float = 45.0
+    """smallest acceptable phase margin of the sampled PID loop (configured method and delay) [deg]"""
     ilc_norm_max: float = 1.0
     """ILC convergence requires ‖Q(1 − N_r·G_ILC)‖∞ below this [-]"""
     condition_number_max: float = 100.0
@@ -113,5 +132,8 @@ class CheckLimits:
 
     def __post_init__(self):
         v.positive("checks.phase_margin_tolerance_deg", self.phase_margin_tolerance_deg)
+        v.in_range(
+            "checks.sampled_phase_margin_min_deg", self.sampled_phase_margin_min_deg, 0.0, 90.0, closed=False
+        )
         v.positive("checks.ilc_norm_max", self.ilc_norm_max)
         v.positive("checks.condition_number_max", self.condition_number_max)

@@ -25,7 +25,15 @@ from mlrt_design.design.convergence import (
     lifted_operator,
     reference_response,
 )
-from mlrt_design.design.dob import DobAnalysis, DobVariant, analyse_dob, estimate_bandwidth_hz, max_sigma
+from mlrt_design.design.dob import (
+    DobAnalysis,
+    DobVariant,
+    SigmaSweep,
+    analyse_dob,
+    estimate_bandwidth_hz,
+    max_sigma,
+    sigma_sweep,
+)
 from mlrt_design.design.ilc import (
     g_ilc_response,
     ilc_update,
@@ -71,6 +79,8 @@ __all__ = [
     "estimate_bandwidth_hz",
     "loop_margins",
     "max_sigma",
+    "sigma_sweep",
+    "SigmaSweep",
     "observer_from_parameters",
     "rescaled_design",
     "run_checks",

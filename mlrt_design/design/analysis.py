@@ -14,7 +14,7 @@ from mlrt_design.design.convergence import _factor, ilc_error_ratio, lifted_norm
 from mlrt_design.design.dob import DobAnalysis, analyse_dob
 from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts
 from mlrt_design.design.margins import LoopMargins, frequency_grid, loop_margins, step_overshoot
-from mlrt_design.design.pid import PidGains, axis_pid
+from mlrt_design.design.pid import DISCRETIZATIONS, PidGains, axis_pid, discrete_pid
 from mlrt_design.dynamics import axis_inertia
 
 __all__ = [
@@ -46,11 +46,39 @@ class PidAnalysis:
     frequencies_hz: np.ndarray
     loop_continuous: np.ndarray  # L(jω), complex
     loop_sampled: np.ndarray  # L(e^{jωT}), complex (NaN above Nyquist)
+    by_method: dict[str, LoopMargins]  # sampled margins, the same gains discretised by each method
+    by_method_overshoot_pct: dict[str, float]
+    loop_by_method: dict[str, np.ndarray]  # L(e^{jωT}) per method on frequencies_hz (NaN above Nyquist)
 
     @property
     def tuned(self) -> LoopMargins:
         """The loop that was tuned to meet the targets (config.pid.tune_for)."""
         return self.sampled if self.tuned_for == "sampled" else self.continuous
+
+    def method_table(self) -> list[dict]:
+        """One row per discretisation method (the same gains, configured delay): sampled crossover
+        [Hz], PM [deg], upper/lower GM [dB], Ms, Mt, delay margin [s], step overshoot [%]; the
+        continuous loop first for reference."""
+        rows = []
+        for name, m, os_ in (
+            ("continuous", self.continuous, self.overshoot_pct),
+            *((k, self.by_method[k], self.by_method_overshoot_pct[k]) for k in self.by_method),
+        ):
+            rows.append(
+                {
+                    "method": name,
+                    "crossover_hz": m.crossover_hz,
+                    "phase_margin_deg": m.phase_margin_deg,
+                    "gain_margin_upper_db": m.gain_margin_upper_db,
+                    "gain_margin_lower_db": m.gain_margin_lower_db,
+                    "sensitivity_peak": m.sensitivity_peak,
+                    "complementary_peak": m.complementary_peak,
+                    "delay_margin_s": m.delay_margin_s,
+                    "overshoot_pct": os_,
+                    "stable": m.stable,
+                }
+            )
+        return rows
 
     def to_dict(self) -> dict:
         c = self.continuous.to_dict()
@@ -64,6 +92,10 @@ class PidAnalysis:
             "overshoot_pct": self.overshoot_pct,
             "sampled": {**self.sampled.to_dict(), "overshoot_pct": self.sampled_overshoot_pct},
             "sampled_delay_plus_1": self.sampled_one_delay.to_dict(),
+            "sampled_by_method": {
+                k: {**m.to_dict(), "overshoot_pct": self.by_method_overshoot_pct[k]}
+                for k, m in self.by_method.items()
+            },
         }
 
     def plot(self, kind: str = "bode", fig=None):
@@ -74,16 +106,34 @@ class PidAnalysis:
 
 
 def analyse_pid(config: Config, axis: str) -> PidAnalysis:
-    """Margins of `axis`'s PID loop, continuous and sampled (config's discretisation and delay)."""
+    """Margins of `axis`'s PID loop, continuous and sampled (config's discretisation and delay).
+
+    `by_method`: the sampled loop with the same gains discretised by every method offered
+    (zoh, tustin, forward-euler, backward-euler), so the effect of the choice is visible.
+    """
     gains = axis_pid(config, axis)
     cont = loop_parts(config, axis, sampled=False)
     samp = loop_parts(config, axis, sampled=True)
     samp1 = dataclasses.replace(samp, delay=samp.delay + 1)
     lc, ls = loop_gain(cont), loop_gain(samp)
     w = frequency_grid(0.0, low=2 * np.pi * 0.1, high=2 * np.pi * 2e3, n=600)
-    resp_s = np.full(w.shape, np.nan + 0j)
     below = w < np.pi / samp.dt
-    resp_s[below] = ss_response(ls, w[below])
+
+    def sampled_response(loop):
+        resp = np.full(w.shape, np.nan + 0j)
+        resp[below] = ss_response(loop, w[below])
+        return resp
+
+    by_method, by_method_os, loop_by_method = {}, {}, {}
+    for method in DISCRETIZATIONS:
+        if method == config.pid.discretization:
+            parts_m, loop_m = samp, ls
+        else:
+            parts_m = dataclasses.replace(samp, controller=discrete_pid(gains, samp.dt, method))
+            loop_m = loop_gain(parts_m)
+        by_method[method] = loop_margins(loop_m)
+        by_method_os[method] = step_overshoot(closed_loop(parts_m)) if by_method[method].stable else np.nan
+        loop_by_method[method] = sampled_response(loop_m)
     return PidAnalysis(
         axis=axis,
         gains=gains,
@@ -91,13 +141,16 @@ def analyse_pid(config: Config, axis: str) -> PidAnalysis:
         discretization=config.pid.discretization,
         delay_samples=samp.delay,
         continuous=loop_margins(lc),
-        sampled=loop_margins(ls),
+        sampled=by_method[config.pid.discretization],
         sampled_one_delay=loop_margins(loop_gain(samp1)),
         overshoot_pct=step_overshoot(closed_loop(cont)),
-        sampled_overshoot_pct=step_overshoot(closed_loop(samp)),
+        sampled_overshoot_pct=by_method_os[config.pid.discretization],
         frequencies_hz=w / (2 * np.pi),
         loop_continuous=ss_response(lc, w),
-        loop_sampled=resp_s,
+        loop_sampled=loop_by_method[config.pid.discretization],
+        by_method=by_method,
+        by_method_overshoot_pct=by_method_os,
+        loop_by_method=loop_by_method,
     )
 
 

@@ -1,7 +1,7 @@
 """The design checks of `mlrt-design check` (the CI gate) and their report.
 
-Per axis: the tuned loop's phase margin within tolerance of its target; the sampled PID loop
-and the sampled loop with the observer stable (configured computation delay); ILC convergence
+Per axis: the tuned loop's phase margin within tolerance of its target; the sampled PID loop's
+phase margin above its limit; the sampled PID loop and the sampled loop with the observer stable (configured computation delay); ILC convergence
 ‖Q(1 − N_r·G_ILC)‖∞ below the limit for the continuous and the sampled loop, with the
 observer in the loop (M4), over the plant family θ·(1 ± plant_range), and the lifted map's
 largest singular value. Globally: the wrench map Γ of full rank 6 and well conditioned over
@@ -27,7 +27,8 @@ __all__ = ["Check", "CheckReport", "run_checks", "design_all_axes", "json_safe"]
 class Check:
     """One design condition: `passed` when `value` meets `limit`.
 
-    limit: an upper bound (value < limit), a [low, high] range, or the required value (rank).
+    limit: the bound the description names (upper for norms and |z|, lower for margins and rank),
+    or a [low, high] range.
     """
 
     name: str
@@ -137,6 +138,14 @@ def _axis_checks(config: Config, d: AxisDesign) -> list[Check]:
             float(pm),
             [target - tol, target + tol],
             f"phase margin [deg] of the {d.pid.tuned_for} PID loop (the one tuned) within ±{tol}° of the target",
+        ),
+        Check(
+            f"{a}.pid.sampled.phase_margin",
+            bool(d.pid.sampled.stable and d.pid.sampled.phase_margin_deg >= lim.sampled_phase_margin_min_deg),
+            float(d.pid.sampled.phase_margin_deg),
+            float(lim.sampled_phase_margin_min_deg),
+            f"phase margin [deg] of the sampled PID loop ({config.pid.discretization}, "
+            f"{config.actuation.computation_delay_samples} samples delay) at least the limit",
         ),
         _below(
             f"{a}.pid.sampled_stable",

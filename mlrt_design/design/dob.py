@@ -20,7 +20,15 @@ from mlrt_design.design.margins import LoopMargins, frequency_grid, loop_margins
 from mlrt_design.design.observer import observer_from_parameters
 from mlrt_design.dynamics import axis_inertia
 
-__all__ = ["DobAnalysis", "DobVariant", "analyse_dob", "estimate_bandwidth_hz", "max_sigma"]
+__all__ = [
+    "DobAnalysis",
+    "DobVariant",
+    "SigmaSweep",
+    "analyse_dob",
+    "estimate_bandwidth_hz",
+    "max_sigma",
+    "sigma_sweep",
+]
 
 #: frequencies [Hz] at which the rejection is tabulated: the trajectories' 0.5 Hz, the complex
 #: disturbance's 2 Hz, and 10 Hz
@@ -41,35 +49,57 @@ def estimate_bandwidth_hz(sigma: float, lowpass_hz: float) -> float:
     return so.brentq(mag, 1e-9, min(sigma, wl)) / (2.0 * np.pi)
 
 
+def _sigma_loop_factory(config: Config, axis: str, delay_samples: int, lowpass_hz: float | None):
+    """σ ↦ the sampled loop gain with the observer of gain σ (everything else as configured)."""
+    base = loop_parts(config, axis, sampled=True, observer=True, delay_samples=delay_samples)
+    lp = config.observer.lowpass_hz if lowpass_hz is None else lowpass_hz
+    theta = float(axis_inertia(config, axis))
+    vf = config.observer.velocity_filter_hz
+
+    def loop(sigma: float):
+        o = observer_from_parameters(theta, float(sigma), lp, vf, base.dt)
+        return loop_gain(dataclasses.replace(base, observer=o))
+
+    return loop, frequency_grid(base.dt, n=600)
+
+
+def _pm_ms(loop, w: np.ndarray) -> tuple[float, float, bool]:
+    """(phase margin [deg], Ms on the grid, closed-loop stable) of a sampled loop gain."""
+    pm, stable = phase_margin_fast(loop, w)
+    ms = float(np.max(1.0 / np.abs(1.0 + ss_response(loop, w))))
+    return pm, ms, stable
+
+
 def max_sigma(
     config: Config,
     axis: str,
     *,
     delay_samples: int,
-    min_phase_margin_deg: float,
+    min_phase_margin_deg: float | None = None,
+    max_sensitivity: float | None = None,
     lowpass_hz: float | None = None,
 ) -> float:
-    """Largest σ [rad/s] up to which the sampled loop with the observer stays stable with PM ≥ the bound.
+    """Largest σ [rad/s] up to which the sampled loop with the observer stays stable and keeps
+    PM ≥ `min_phase_margin_deg` [deg] and/or Ms ≤ `max_sensitivity` (each criterion only if given).
 
     A scan of [1, 10⁶] rad/s in 13 log steps finds the first failing σ, bisection in log σ
     between it and the previous (passing) step refines it to 0.5 %. Returns 0 if σ = 1 rad/s
     already fails, inf if no σ in range does (which happens: with the exact discretisation the
-    observer gain σ_d = (1 − e^(−σT))/T saturates at 1/T, the deadbeat observer).
+    observer gain σ_d = (1 − e^(−σT))/T saturates at 1/T, the deadbeat observer, so the loop
+    tends to a limit as σ → ∞; the phase margin of these loops stays near its σ = 0 value while
+    the gain margin shrinks, which is why the Ms criterion is the one that binds).
     """
-    base = loop_parts(config, axis, sampled=True, observer=True, delay_samples=delay_samples)
-    lp = config.observer.lowpass_hz if lowpass_hz is None else lowpass_hz
-    w = frequency_grid(base.dt, n=600)
-
-    theta = float(axis_inertia(config, axis))
-    obs = config.observer
+    loop, w = _sigma_loop_factory(config, axis, delay_samples, lowpass_hz)
 
     def ok(log_sigma: float) -> bool:
-        o = observer_from_parameters(theta, float(np.exp(log_sigma)), lp, obs.velocity_filter_hz, base.dt)
-        parts = dataclasses.replace(base, observer=o)
-        pm, stable = phase_margin_fast(loop_gain(parts), w)
-        return stable and pm >= min_phase_margin_deg
+        pm, ms, stable = _pm_ms(loop(np.exp(log_sigma)), w)
+        if not stable:
+            return False
+        if min_phase_margin_deg is not None and pm < min_phase_margin_deg:
+            return False
+        return max_sensitivity is None or ms <= max_sensitivity
 
-    # scan upwards (the PM need not fall monotonically with σ), then bisect the first failure
+    # scan upwards (the margins need not vary monotonically with σ), then bisect the first failure
     grid = np.linspace(np.log(1.0), np.log(SIGMA_SEARCH_MAX), 13)
     if not ok(grid[0]):
         return 0.0
@@ -88,6 +118,35 @@ def max_sigma(
 
 
 @dataclass(frozen=True)
+class SigmaSweep:
+    """Sampled-loop margins with the observer against σ (configured low-pass), at the configured
+    delay and one sample more: σ [rad/s], PM [deg], Ms [-], closed-loop stable."""
+
+    sigma: np.ndarray
+    phase_margin_deg: np.ndarray
+    sensitivity_peak: np.ndarray
+    stable: np.ndarray
+    phase_margin_deg_delay_1: np.ndarray
+    sensitivity_peak_delay_1: np.ndarray
+    stable_delay_1: np.ndarray
+
+    def to_dict(self) -> dict:
+        return {k: getattr(self, k).tolist() for k in self.__dataclass_fields__}
+
+
+def sigma_sweep(config: Config, axis: str, sigmas=None) -> SigmaSweep:
+    """`SigmaSweep` of `axis` over `sigmas` [rad/s] (default 25 log-spaced values, 10 to 10⁵)."""
+    sig = np.geomspace(10.0, 1e5, 25) if sigmas is None else np.asarray(sigmas, dtype=float)
+    delay = config.actuation.computation_delay_samples
+    out = []
+    for d in (delay, delay + 1):
+        loop, w = _sigma_loop_factory(config, axis, d, None)
+        out.append(np.array([_pm_ms(loop(x), w) for x in sig]))
+    (a, b) = out
+    return SigmaSweep(sig, a[:, 0], a[:, 1], a[:, 2].astype(bool), b[:, 0], b[:, 1], b[:, 2].astype(bool))
+
+
+@dataclass(frozen=True)
 class DobVariant:
     """The observer analysed with one low-pass setting (lowpass_hz = 0: none)."""
 
@@ -100,6 +159,8 @@ class DobVariant:
     noise_to_input_peak_hz: float
     max_sigma: float  # largest σ keeping the stated PM at the configured delay [rad/s]; inf: any
     max_sigma_one_delay: float  # the same with one more sample of delay
+    max_sigma_ms: float  # largest σ keeping Ms ≤ observer.max_sensitivity, configured delay [rad/s]
+    max_sigma_ms_one_delay: float  # the same with one more sample of delay
 
     def to_dict(self) -> dict:
         return {
@@ -114,6 +175,8 @@ class DobVariant:
             "noise_to_input_peak_hz": self.noise_to_input_peak_hz,
             "max_sigma": self.max_sigma,
             "max_sigma_delay_1": self.max_sigma_one_delay,
+            "max_sigma_ms": self.max_sigma_ms,
+            "max_sigma_ms_delay_1": self.max_sigma_ms_one_delay,
             "max_sigma_searched_up_to": SIGMA_SEARCH_MAX,
         }
 
@@ -125,6 +188,7 @@ class DobAnalysis:
     axis: str
     sigma: float
     min_phase_margin_deg: float
+    max_sensitivity: float
     continuous: LoopMargins
     configured: DobVariant
     lowpass_study: DobVariant
@@ -134,6 +198,7 @@ class DobAnalysis:
     noise_pid: np.ndarray  # |T_nu| PID alone, sampled [N/m or N·m/rad]
     noise_dob: np.ndarray  # |T_nu| with the observer, sampled
     improvement_below_hz: float  # rejection with the DOB better than PID alone below this [Hz]
+    sweep: SigmaSweep
 
     @property
     def bandwidth_hz(self) -> float:
@@ -158,6 +223,10 @@ class DobAnalysis:
             "min_phase_margin_deg": self.min_phase_margin_deg,
             "max_sigma": self.configured.max_sigma,
             "max_sigma_delay_1": self.configured.max_sigma_one_delay,
+            "max_sensitivity": self.max_sensitivity,
+            "max_sigma_ms": self.configured.max_sigma_ms,
+            "max_sigma_ms_delay_1": self.configured.max_sigma_ms_one_delay,
+            "sigma_sweep": self.sweep.to_dict(),
             "lowpass": self.configured.to_dict() if self.configured.lowpass_hz > 0 else None,
             "lowpass_study": self.lowpass_study.to_dict(),
         }
@@ -172,6 +241,7 @@ class DobAnalysis:
 def _variant(config: Config, axis: str, lowpass_hz: float, w_table: np.ndarray) -> DobVariant:
     obs = config.observer
     delay = config.actuation.computation_delay_samples
+    pm_min, ms_max = obs.min_phase_margin_deg, obs.max_sensitivity
     pid_only = loop_parts(config, axis, sampled=True, observer=False)
     o = observer_from_parameters(
         float(axis_inertia(config, axis)), obs.sigma, lowpass_hz, obs.velocity_filter_hz, pid_only.dt
@@ -193,11 +263,16 @@ def _variant(config: Config, axis: str, lowpass_hz: float, w_table: np.ndarray) 
         noise_to_input_peak=float(t_nu[i]),
         noise_to_input_peak_hz=float(w[i] / (2 * np.pi)),
         max_sigma=max_sigma(
-            config,
-            axis,
-            delay_samples=delay,
-            min_phase_margin_deg=obs.min_phase_margin_deg,
-            lowpass_hz=lowpass_hz,
+            config, axis, delay_samples=delay, min_phase_margin_deg=pm_min, lowpass_hz=lowpass_hz
+        ),
+        max_sigma_one_delay=max_sigma(
+            config, axis, delay_samples=delay + 1, min_phase_margin_deg=pm_min, lowpass_hz=lowpass_hz
+        ),
+        max_sigma_ms=max_sigma(
+            config, axis, delay_samples=delay, max_sensitivity=ms_max, lowpass_hz=lowpass_hz
+        ),
+        max_sigma_ms_one_delay=max_sigma(
+            config, axis, delay_samples=delay + 1, max_sensitivity=ms_max, lowpass_hz=lowpass_hz
         ),
     )
 
@@ -226,6 +301,7 @@ def analyse_dob(config: Config, axis: str) -> DobAnalysis:
         axis=axis,
         sigma=float(obs.sigma),
         min_phase_margin_deg=float(obs.min_phase_margin_deg),
+        max_sensitivity=float(obs.max_sensitivity),
         continuous=loop_margins(loop_gain(loop_parts(config, axis, sampled=False, observer=True))),
         configured=configured,
         lowpass_study=study,
@@ -235,4 +311,5 @@ def analyse_dob(config: Config, axis: str) -> DobAnalysis:
         noise_pid=np.abs(ss_response(cl_pid, w, output=1, input=2)),
         noise_dob=np.abs(ss_response(cl, w, output=1, input=2)),
         improvement_below_hz=improvement,
+        sweep=sigma_sweep(config, axis),
     )
