@@ -38,7 +38,7 @@ def test_axis_interaction_closed_forms(default_config):
     """Row ratios max_j≠i |G_ij|·c_j / (|G_ii|·c_i) by hand on a plant 1/θ with two couplings.
 
     G_αβ = 0.1·G_αα (torque → torque: c cancels, ratio 0.1); G_xα = a (torque → x): ratio
-    a·r̄ / G_xx with r̄ = 80 mm the ring's mean radius.
+    a·r_c / G_xx with r_c = 80 mm the coils' mean radius.
     """
     cfg = default_config
     theta = np.diag(dy.inertia_matrix(cfg))
@@ -46,7 +46,7 @@ def test_axis_interaction_closed_forms(default_config):
     g[3, 4] = -0.1j / theta[3]
     g[0, 3] = 0.5
     scale = dy.command_scale(cfg)
-    radius = 0.5 * (cfg.magnets.r_inner + cfg.magnets.r_outer)
+    radius = 0.5 * (cfg.coils.r_inner + cfg.coils.r_outer)
     np.testing.assert_allclose(scale, [1, 1, 1, radius, radius, radius])
     ratio, partner = dy.axis_interaction(g, scale)
     np.testing.assert_allclose(ratio, [0.5 * radius * theta[0], 0, 0, 0.1, 0, 0], rtol=1e-12, atol=1e-15)

@@ -205,3 +205,28 @@ def test_axis_plants_are_the_diagonal_of_the_decoupled_plant(default_config, gam
         siso = np.array([complex(plant(1j * w)) for w in omegas])
         np.testing.assert_allclose(full[:, k, k], siso, rtol=1e-7)
         np.testing.assert_allclose(siso * (1j * omegas) ** 2 * dy.axis_inertia(cfg, axis), 1, rtol=1e-12)
+
+
+def test_translational_stiffness_is_traceless(default_config, model):
+    """Earnshaw for current loops: with the currents held, Σ_j ∂F_j/∂p_j = −∫ J·(∇ × B) dV = 0
+    at any pose, for any currents and any quadrature nodes, because the magnets' field is
+    curl-free where the coils are (no free currents there). So a restoring vertical stiffness
+    (K_zz < 0) comes with lateral stiffness of the opposite sign, K_xx + K_yy = −K_zz.
+    Tolerance 2 % of the largest translational diagonal entry, the magnetic model's stated
+    accuracy. The harmonic stand-in is not
+    the force of a field, so it is exempt.
+    """
+    if model[0] == "harmonic":
+        pytest.skip("the first-harmonic stand-in is not derived from a curl-free field")
+    cfg = default_config
+    gamma = model[1]
+    rng = np.random.default_rng(cfg.simulation.seed)
+    wr = cfg.working_range
+    poses = [
+        dy.nominal_pose(cfg),
+        np.array([wr.xy_max, -wr.xy_max, wr.gap_min, wr.tilt_max, -wr.tilt_max, wr.turn_max]),
+    ]
+    for pose in poses:
+        currents = rng.uniform(-2, 2, size=8)
+        k = dy.magnetic_stiffness(cfg, gamma, pose=pose, currents=currents)
+        assert abs(np.trace(k[:3, :3])) < 0.02 * np.max(np.abs(np.diag(k)[:3]))

@@ -30,8 +30,9 @@ Measures per set-up (the maximum over the grid, and over ±δ):
 - per axis (the table of the report): the worst off-diagonal/diagonal ratio of row i of the
   decoupled plant at ω_c, max_j≠i |G_ij(jω_c)|·c_j / (|G_ii(jω_c)|·c_i), and the axis j
   it comes from. Comparing a force with a torque command needs a length: c = 1 for the
-  forces and c = r̄ for the torques, r̄ the magnet ring's mean radius (a torque of r̄·1 N
-  is the force of 1 N acting at the ring, where the coils push). Row i says how much of
+  forces and c = r_c for the torques, r_c the coils' mean radius (a torque of r_c·1 N is
+  the force of 1 N acting where the coils push; the same scaling as
+  `magnetics.torque_radius` uses for the condition number of Γ). Row i says how much of
   the response of axis i comes from the other axes' commands of equivalent size.
 """
 
@@ -95,8 +96,8 @@ def perron_interaction(matrix: Any) -> np.ndarray:
 
 
 def command_scale(config: Config) -> np.ndarray:
-    """c (6,) [m for the torques, 1 for the forces]: c = (1, 1, 1, r̄, r̄, r̄), r̄ the ring's mean radius."""
-    radius = 0.5 * (config.magnets.r_inner + config.magnets.r_outer)
+    """c (6,) [1 for the forces, m for the torques]: (1, 1, 1, r_c, r_c, r_c), r_c the coils' mean radius."""
+    radius = 0.5 * (config.coils.r_inner + config.coils.r_outer)
     return np.array([1.0, 1.0, 1.0, radius, radius, radius])
 
 
