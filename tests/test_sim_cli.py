@@ -6,8 +6,8 @@ import math
 import pytest
 
 from mlrt_design.cli import main
-from mlrt_design.config import Config
-from mlrt_design.sim import run_paper
+from mlrt_design.config import Config, load_config
+from mlrt_design.sim import run_paper, simulate
 
 KEYS = {"controller", "scenario", "e_rms", "e_max", "unit", "trial_e_rms", "e_max_all"}
 
@@ -34,7 +34,23 @@ def test_bad_names_exit_2_with_one_line(capsys, argv, name):
 def test_simulate_json_has_the_keys_in_si(tmp_path, capsys):
     cfg = write_config(tmp_path, "[simulation]\nn_trials = 3\n")
     plot = tmp_path / "run.png"
-    assert main(["simulate", "--controller", "M4", "--scenario", "track2-complex", "--config", cfg, "--json", "--plot", str(plot)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--controller",
+                "M4",
+                "--scenario",
+                "track2-complex",
+                "--config",
+                cfg,
+                "--json",
+                "--plot",
+                str(plot),
+            ]
+        )
+        == 0
+    )
     data = json.loads(capsys.readouterr().out)
     assert KEYS <= set(data)
     assert data["controller"] == "M4" and data["scenario"] == "track2-complex" and data["unit"] == "rad"
@@ -44,9 +60,20 @@ def test_simulate_json_has_the_keys_in_si(tmp_path, capsys):
 
 
 def test_too_large_sigma_diverges_with_exit_1(tmp_path, capsys):
-    # σ = 5000 rad/s: σ·T = 5 for the 1 kHz loop; the sampled loop with the observer is unstable
-    cfg = write_config(tmp_path, "[observer]\nsigma = 5000.0\n[simulation]\nn_trials = 2\n")
-    assert main(["simulate", "--controller", "M2", "--scenario", "track1-none", "--config", cfg, "--json"]) == 1
+    # σ = 3000 rad/s with one sample of computation delay: the sampled observer loop is unstable.
+    # Evidence independent of the criterion below: on the design model (no current limit) the
+    # error grows without bound and leaves the 1 mm bound within half a second.
+    cfg_text = (
+        "[observer]\nsigma = 3000.0\n[actuation]\ncomputation_delay_samples = 1\n[simulation]\nn_trials = 2\n"
+    )
+    cfg = write_config(tmp_path, cfg_text)
+    linear = simulate(load_config(cfg), "M2", "track1-none", force_map=False, raise_on_divergence=False)
+    assert linear.diverged and 0 < linear.diverged_at < 1.0
+    # on the true table the ±4 A limit turns the growth into a limit cycle: caught by the saturation
+    # criterion of config.simulation.divergence
+    assert (
+        main(["simulate", "--controller", "M2", "--scenario", "track1-none", "--config", cfg, "--json"]) == 1
+    )
     captured = capsys.readouterr()
     data = json.loads(captured.out)  # strict JSON: no NaN anywhere
     assert data["diverged"] and data["e_rms"] is None and 0 < data["diverged_at"] < 1.0

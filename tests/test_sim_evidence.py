@@ -35,7 +35,7 @@ def test_stepped_controllers_are_the_design_objects():
     cfg = Config()
     ts = cfg.actuation.sample_time
     rng = np.random.default_rng(3)
-    for sys in (discrete_pid(axis_pid(cfg, "z"), ts, "zoh"), discrete_observer(cfg, "z")):
+    for sys in (discrete_pid(axis_pid(cfg, "z"), ts, cfg.pid.discretization), discrete_observer(cfg, "z")):
         lti = DiscreteLti.from_statespace(sys, ts, "sys")
         u = rng.standard_normal((sys.ninputs, 300))
         ref = ct.forced_response(sys, U=u, squeeze=False).outputs[0]

@@ -38,44 +38,21 @@ class _Progress:
         self.stream.flush()
 
 
-def _png(fig) -> bytes:
-    import io
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100)
-    return buf.getvalue()
-
-
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from mlrt_design.config import load_config
     from mlrt_design.errors import MlrtInputError, SimulationDiverged
-    from mlrt_design.sim import SCENARIO_NAMES, run_paper
+    from mlrt_design.report.atomic import write_files_atomically
+    from mlrt_design.sim import run_paper_suite
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise MlrtInputError(f"`--out` must be a directory; got {str(out)!r}, which is a file")
     config = load_config(args.config)
-    paper = run_paper(config, progress=_Progress())
-    files: dict[str, bytes] = {
-        "tables.md": paper.to_markdown().encode(),
-        "runs.json": paper.to_json().encode(),
-    }
-    for key in paper.table_keys():
-        files[f"{key}.csv"] = paper.to_csv(key).encode()
-        files[f"figures/convergence_{key}.png"] = _png(paper.plot_convergence(key))
-    for scenario in SCENARIO_NAMES:
-        files[f"figures/error_{scenario}.png"] = _png(paper.plot_errors(scenario))
-    try:
-        for rel, content in files.items():
-            path = out / rel
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_bytes(content)
-    except OSError as exc:
-        raise MlrtInputError(
-            f"`--out` must be a writable directory; got {str(out)!r} ({exc.strerror})"
-        ) from None
+    paper = run_paper_suite(config, progress=_Progress())
+    files = paper.files()
+    write_files_atomically(out, files)  # all or nothing; MlrtInputError if not writable
     print(paper.to_json() if args.json else paper.to_markdown(), end="" if not args.json else "\n")
     print(f"wrote {len(files)} files to {out}/", file=sys.stderr)
     if paper.diverged:

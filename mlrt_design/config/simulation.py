@@ -130,17 +130,25 @@ class Polyfoam:
 
 @dataclass(frozen=True)
 class DivergenceBounds:
-    """A run ends as diverged when a tracking error leaves these bounds (or is not finite)."""
+    """A run ends as diverged when a tracking error leaves these bounds (or is not finite), or when
+    the current limit holds the command back on over a quarter of a `saturation_time` window."""
 
     translation: float = 1.0e-3
     """largest |x_d − x| on x, y, z before a run is declared diverged [m] (the working range
     is ±0.5 mm in z around the nominal 3 mm gap; 1 mm is far outside any tracking error)"""
     rotation: float = 0.05
     """largest |error| on α, β, γ [rad] (half the γ working range)"""
+    saturation_time: float = 0.25
+    """window [s] in which the ±current_limit may hold the command back on at most a quarter of
+    the samples: a stable loop saturates only during transients (the 1.5 N step needs no saturation
+    at all); an unstable loop on the real amplifiers does not grow without bound but settles
+    into a limit cycle at the current limit, which this catches (0.25 s: several periods of any
+    such cycle, well under the shortest trial, 0.4 s)"""
 
     def __post_init__(self):
         v.positive("simulation.divergence.translation", self.translation)
         v.positive("simulation.divergence.rotation", self.rotation)
+        v.positive("simulation.divergence.saturation_time", self.saturation_time)
 
 
 @dataclass(frozen=True)

@@ -21,11 +21,12 @@ import functools
 import casadi as ca
 import numpy as np
 
+from mlrt_design._codegen import compiled
 from mlrt_design.config import Config
 from mlrt_design.dynamics import AXES, rigid_body_function
 from mlrt_design.errors import SimulationDiverged
 from mlrt_design.sim import metrics
-from mlrt_design._codegen import compiled
+from mlrt_design.sim import plant as _plant
 from mlrt_design.sim._kernels import (
     limit_currents,
     median,
@@ -35,7 +36,7 @@ from mlrt_design.sim._kernels import (
     trial_function,
 )
 from mlrt_design.sim.controllers import ControllerSpec, axis_controller, ilc_next
-from mlrt_design.sim.plant import model_wrench_function, sensor_noise, true_config, true_wrench_function
+from mlrt_design.sim.plant import sensor_noise, true_config
 from mlrt_design.sim.results import SimulationResult
 from mlrt_design.sim.scenarios import (
     CIRCLE_RADIUS,
@@ -81,8 +82,9 @@ def coupled_step_function(
     """
     sim = config.simulation
     h = config.actuation.sample_time
-    model_gamma = model_gamma or model_wrench_function(config)
-    true_gamma = true_gamma or true_wrench_function(config)
+    # looked up on the module at call time (tests substitute a synthetic Γ there)
+    model_gamma = model_gamma or _plant.model_wrench_function(config)
+    true_gamma = true_gamma or _plant.true_wrench_function(config)
     ctrls = [axis_controller(config, a) for a in AXES]
     n_w = sim.noise.median_window
     n_noise = new_raw_samples(n_w, sim.noise.oversampling)
@@ -221,7 +223,13 @@ def run_coupled(
     Indices: the circle's contour error (distance to the desired circle) over its last trial,
     or the tracked axis's error for Track1/Track2 scenarios.
     """
-    from mlrt_design.sim.runner import _bound, _check_divergence, samples_per_trial, scenario_rngs
+    from mlrt_design.sim.runner import (
+        _bound,
+        _check_divergence,
+        _check_saturation,
+        samples_per_trial,
+        scenario_rngs,
+    )
 
     fs = config.actuation.sample_rate
     h = 1.0 / fs
@@ -250,6 +258,8 @@ def run_coupled(
     bounds = np.array([trans] * 3 + [rot] * 3)[:, None]
 
     outs, trial_rms = [], []
+    max_sat = int(round(config.simulation.divergence.saturation_time * fs))
+    sat_run = np.zeros(0)
     u_ilc = np.zeros((6, n))
     for k in range(trials):
         sl = slice(k * n, (k + 1) * n)
@@ -261,6 +271,9 @@ def run_coupled(
         out = out.full()
         err6 = ref[:, sl] - out[0:6]
         t_div = _check_divergence(np.max(np.abs(err6) / bounds, axis=0), t[sl], 1.0)
+        t_sat, sat_run = _check_saturation(out[18], t[sl], sat_run, max_sat)
+        if t_div is None or (t_sat is not None and t_sat < t_div):
+            t_div = t_sat
         if t_div is not None:
             message = f"{spec.name} {scenario.name}: diverged at t = {t_div:.3f} s (coupled 6-DOF run)"
             if raise_on_divergence:

@@ -189,6 +189,31 @@ class PaperResult:
         writer.writerows(rows)
         return buf.getvalue()
 
+    @property
+    def tables(self) -> dict[str, tuple[list[str], list[list[str]]]]:
+        """Every table present: key ("track1", "track2", "circle") → (header, rows), cells in µm or mrad."""
+        return {key: self.table(key) for key in self.table_keys()}
+
+    def figures(self) -> dict[str, Any]:
+        """The suite's figures (matplotlib Figures): "convergence_<table>" and "error_<scenario>"."""
+        out = {f"convergence_{key}": self.plot_convergence(key) for key in self.table_keys()}
+        for scenario in dict.fromkeys(r.scenario for r in self.runs):
+            out[f"error_{scenario}"] = self.plot_errors(scenario)
+        return out
+
+    def files(self, *, dpi: int = 100) -> dict[str, bytes]:
+        """Everything `mlrt-design paper` writes: relative path → content (tables, JSON, CSV, PNGs)."""
+        import io as _io
+
+        files = {"tables.md": self.to_markdown().encode(), "runs.json": self.to_json().encode()}
+        for key in self.table_keys():
+            files[f"{key}.csv"] = self.to_csv(key).encode()
+        for name, fig in self.figures().items():
+            buf = _io.BytesIO()
+            fig.savefig(buf, format="png", dpi=dpi)
+            files[f"figures/{name}.png"] = buf.getvalue()
+        return files
+
     def plot_convergence(self, key: str, fig=None):
         from mlrt_design.plotting.simulation import plot_convergence
 

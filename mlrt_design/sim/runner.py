@@ -18,10 +18,10 @@ from collections.abc import Callable
 
 import numpy as np
 
+from mlrt_design._codegen import compiled
 from mlrt_design.config import Config
 from mlrt_design.errors import SimulationDiverged
 from mlrt_design.sim import metrics
-from mlrt_design._codegen import compiled
 from mlrt_design.sim._kernels import trial_function
 from mlrt_design.sim.controllers import (
     CONTROLLER_NAMES,
@@ -44,7 +44,7 @@ from mlrt_design.sim.scenarios import (
 )
 from mlrt_design.sim.siso import siso_initial_state, siso_step_function
 
-__all__ = ["simulate", "run_paper", "scenario_rngs", "samples_per_trial"]
+__all__ = ["simulate", "run_paper", "run_paper_suite", "scenario_rngs", "samples_per_trial"]
 
 _AXIS_INDEX = {"z": 2, "gamma": 5}
 
@@ -88,10 +88,27 @@ def _check_divergence(error: np.ndarray, t: np.ndarray, bound: float) -> float |
     return float(t[int(np.argmax(bad))])
 
 
+def _check_saturation(limit_factor: np.ndarray, t: np.ndarray, history: np.ndarray, window: int):
+    """(first time the current limit was active on more than a quarter of the last `window` samples,
+    or None; the saturation flags of the last `window` samples, to carry into the next trial).
+
+    An unstable loop on current-limited amplifiers settles into a limit cycle in which the limit
+    is active on a large share of the samples (every second one for the Nyquist-frequency
+    oscillation of too large an observer gain); a stable loop saturates only in short transients."""
+    flags = np.concatenate([history, np.asarray(limit_factor) < 1.0 - 1e-12]).astype(float)
+    csum = np.concatenate([[0.0], np.cumsum(flags)])
+    end = np.arange(history.size, flags.size) + 1  # windows ending at each new sample
+    counts = csum[end] - csum[np.maximum(end - window, 0)]
+    mask = counts > 0.25 * window
+    if np.any(mask):
+        return float(t[int(np.argmax(mask))]), flags[-window:]
+    return None, flags[-window:]
+
+
 def _diverged(spec: ControllerSpec, scenario: Scenario, t_div: float, raise_on_divergence: bool, **kw):
     message = (
         f"{spec.name} {scenario.name}: diverged at t = {t_div:.3f} s "
-        f"(tracking error beyond the bounds of config.simulation.divergence)"
+        f"(tracking error beyond config.simulation.divergence, or the loop held at the current limit)"
     )
     if raise_on_divergence:
         raise SimulationDiverged(message, time=t_div)
@@ -143,6 +160,8 @@ def _run_siso(
 
     ilc_config = config.replace(ilc={"trial_period": scenario.period})
     outs = []
+    max_sat = int(round(config.simulation.divergence.saturation_time * fs))
+    sat_run = np.zeros(0)
     u_ilc = np.zeros(n)
     trial_rms = []
     for k in range(trials):
@@ -163,6 +182,9 @@ def _run_siso(
         out = out.full()
         error = ref[sl] - out[0]
         t_div = _check_divergence(error, t[sl], bound)
+        t_sat, sat_run = _check_saturation(out[5], t[sl], sat_run, max_sat)
+        if t_div is None or (t_sat is not None and t_sat < t_div):
+            t_div = t_sat
         if t_div is not None:
             return _diverged(spec, scenario, t_div, raise_on_divergence, trial_e_rms=trial_rms, model=model)
         trial_rms.append(metrics.rms(error))
@@ -247,3 +269,7 @@ def run_paper(
     if progress is not None:
         progress(len(jobs), len(jobs), "done")
     return PaperResult(tuple(runs), _time.perf_counter() - start, config.digest())
+
+
+#: the name the report and the issue use for `run_paper`
+run_paper_suite = run_paper
