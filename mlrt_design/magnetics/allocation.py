@@ -1,0 +1,292 @@
+"""Current allocation (Eq. 6): phase currents from a desired wrench, inside the amplifier limit.
+
+Unconstrained, the minimum-norm currents I = Γ⁺(p)·W reproduce W exactly (Γ has full row
+rank 6 over the working range). Each amplifier is limited to ±I_max
+(config.actuation.current_limit). When Γ⁺·W exceeds it, clipping would distort the wrench in
+every axis; instead a small QP (cvxpy) finds the currents inside the limits that come
+closest to W:
+
+    stage 1:  r* = min ‖S·(Γ·I − W)‖²   s.t. |I_k| ≤ I_max
+    stage 2:  min ‖I‖²                  s.t. Γ·I = Γ·I₁ (the stage-1 wrench), |I_k| ≤ I_max
+
+S = diag(weights) (default the identity, so 1 N of force error counts as 1 N·m of torque
+error, as Eq. 6 has it). Every optimum of stage 1 produces the same wrench Γ·I₁ (the objective
+is strictly convex in Γ·I), so stage 2 breaks the tie by the smallest currents without
+giving up any accuracy.
+
+For the simulators the unconstrained allocation is also a CasADi expression,
+I = Γᵀ·(Γ·Γᵀ)⁻¹·W (`pseudoinverse_allocation`), one 6×6 solve: cheap in generated C.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import cvxpy as cp
+import numpy as np
+
+from mlrt_design import _validate as v
+from mlrt_design.config import N_PHASES, Config
+from mlrt_design.errors import MlrtInputError
+
+__all__ = [
+    "AllocationResult",
+    "allocate",
+    "allocate_with_gamma",
+    "pseudoinverse_allocation",
+    "allocation_function",
+    "resolve_wrench_matrix_function",
+]
+
+#: A phase counts as saturated when |I| is within this fraction of the limit (solver tolerance).
+_AT_LIMIT = 1e-6
+
+
+@dataclass(frozen=True, eq=False)
+class AllocationResult:
+    """Phase currents for a desired wrench (Eq. 6) and how the amplifier limit affected them."""
+
+    currents: np.ndarray
+    """phase currents I (8,) [A], phase k = 0..7"""
+    limited: bool
+    """True when the pseudoinverse Γ⁺·W exceeded the limit and the QP was solved"""
+    saturated_phases: tuple[int, ...]
+    """phases (0-based) whose current sits at ±current_limit"""
+    wrench_error: np.ndarray
+    """Γ·I − W (6,) [N, N·m]: zero when the limit does not bind"""
+    method: str
+    """"pseudoinverse" or "qp\""""
+    wrench: np.ndarray
+    """the desired wrench W (6,) [N, N·m]"""
+    unconstrained_currents: np.ndarray
+    """Γ⁺·W (8,) [A], what the allocation would command without the limit"""
+    current_limit: float
+    """amplifier limit I_max [A]"""
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict (lists of floats)."""
+        return {
+            "currents": [float(c) for c in self.currents],
+            "limited": bool(self.limited),
+            "saturated_phases": [int(k) for k in self.saturated_phases],
+            "wrench_error": [float(e) for e in self.wrench_error],
+            "method": self.method,
+            "wrench": [float(w) for w in self.wrench],
+            "unconstrained_currents": [float(c) for c in self.unconstrained_currents],
+            "current_limit": float(self.current_limit),
+        }
+
+
+def _vector(value: Any, name: str, size: int, what: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        v.fail(name, what, value)
+    if arr.shape not in ((size,), (size, 1)) or not np.all(np.isfinite(arr)):
+        v.fail(name, what, value)
+    return arr.reshape(size)
+
+
+def _wrench_array(wrench: Any) -> np.ndarray:
+    return _vector(wrench, "wrench", 6, "6 finite numbers (F_x, F_y, F_z [N], T_x, T_y, T_z [N·m])")
+
+
+def _pose_array(pose: Any) -> np.ndarray:
+    return _vector(pose, "pose", 6, "6 finite numbers (x, y, z [m], α, β, γ [rad])")
+
+
+def resolve_wrench_matrix_function(config: Config, wrench_matrix: ca.Function | None) -> ca.Function:
+    """The Γ function to use: `wrench_matrix` if given, else `magnetics.wrench_matrix_function(config)`.
+
+    `wrench_matrix` must map the pose (6×1) to Γ (6×8, [N/A, N·m/A]) as its first output.
+    """
+    if wrench_matrix is None:
+        from mlrt_design.magnetics.compiled import compiled_wrench_matrix_function
+
+        return compiled_wrench_matrix_function(config)
+    if (
+        not isinstance(wrench_matrix, ca.Function)
+        or wrench_matrix.n_in() != 1
+        or wrench_matrix.size_in(0) != (6, 1)
+        or wrench_matrix.n_out() < 1
+        or wrench_matrix.size_out(0) != (6, N_PHASES)
+    ):
+        v.fail("wrench_matrix", "a casadi.Function from the pose (6×1) to Γ (6×8)", wrench_matrix)
+    return wrench_matrix
+
+
+def _config(params: Config | None) -> Config:
+    if params is None:
+        return Config()
+    if not isinstance(params, Config):
+        v.fail("params", "a mlrt_design.config.Config or None (the defaults)", type(params).__name__)
+    return params
+
+
+def allocate(
+    wrench: Any,
+    pose: Any,
+    params: Config | None = None,
+    *,
+    wrench_matrix: ca.Function | None = None,
+    current_limit: float | None = None,
+    weights: Any = None,
+) -> AllocationResult:
+    """Phase currents [A] that produce `wrench` at `pose` inside the amplifier limit (Eq. 6).
+
+    wrench: (F_x, F_y, F_z [N], T_x, T_y, T_z [N·m]) on the mover, stator frame, torque about
+    the pose origin; pose: (x, y, z [m], α, β, γ [rad]); params: the configuration (default
+    `Config()`); wrench_matrix: a Γ function to use instead of the magnetic model (tests);
+    current_limit: overrides config.actuation.current_limit [A]; weights: (6,) positive
+    weights S of the wrench error in the QP (default all 1).
+    """
+    config = _config(params)
+    w = _wrench_array(wrench)
+    p = _pose_array(pose)
+    limit = config.actuation.current_limit if current_limit is None else current_limit
+    v.positive("current_limit", limit)
+    gamma_fn = resolve_wrench_matrix_function(config, wrench_matrix)
+    gamma = np.array(gamma_fn(p), dtype=float)
+    return allocate_with_gamma(w, gamma, limit, weights=weights)
+
+
+def allocate_with_gamma(
+    wrench: Any, gamma: Any, current_limit: float, *, weights: Any = None
+) -> AllocationResult:
+    """`allocate` for a given Γ (6, 8) [N/A, N·m/A]: the kernel, without the magnetic model."""
+    w = _wrench_array(wrench)
+    try:
+        g = np.asarray(gamma, dtype=float)
+    except (TypeError, ValueError):
+        g = None
+    if g is None or g.shape != (6, N_PHASES) or not np.all(np.isfinite(g)):
+        v.fail("gamma", "a finite (6, 8) array", gamma)
+    v.positive("current_limit", current_limit)
+    s = np.ones(6) if weights is None else _vector(weights, "weights", 6, "6 finite numbers > 0")
+    if np.any(s <= 0):
+        v.fail("weights", "6 finite numbers > 0", weights)
+
+    # lstsq: the minimum-norm least-squares solution (= Γ⁺·W, also for a rank-deficient Γ)
+    unconstrained = np.linalg.lstsq(g, w, rcond=None)[0]
+    if np.max(np.abs(unconstrained)) <= current_limit:
+        return AllocationResult(
+            currents=unconstrained,
+            limited=False,
+            saturated_phases=_at_limit(unconstrained, current_limit),
+            wrench_error=g @ unconstrained - w,
+            method="pseudoinverse",
+            wrench=w,
+            unconstrained_currents=unconstrained,
+            current_limit=float(current_limit),
+        )
+    currents = _bounded_allocation(s[:, None] * g, s * w, current_limit)
+    return AllocationResult(
+        currents=currents,
+        limited=True,
+        saturated_phases=_at_limit(currents, current_limit),
+        wrench_error=g @ currents - w,
+        method="qp",
+        wrench=w,
+        unconstrained_currents=unconstrained,
+        current_limit=float(current_limit),
+    )
+
+
+def _at_limit(currents: np.ndarray, limit: float) -> tuple[int, ...]:
+    return tuple(int(k) for k in np.flatnonzero(np.abs(currents) >= limit * (1.0 - _AT_LIMIT)))
+
+
+@functools.lru_cache(maxsize=1)
+def _qp_problems() -> tuple:
+    """The two QPs of the bounded allocation, built once with cvxpy parameters (DPP: re-solves skip
+    the canonicalisation)."""
+    a = cp.Parameter((6, N_PHASES), name="A")
+    b = cp.Parameter(6, name="b")
+    target = cp.Parameter(6, name="target")
+    limit = cp.Parameter(nonneg=True, name="limit")
+    i1 = cp.Variable(N_PHASES, name="I")
+    stage1 = cp.Problem(cp.Minimize(cp.sum_squares(a @ i1 - b)), [cp.abs(i1) <= limit])
+    i2 = cp.Variable(N_PHASES, name="I")
+    stage2 = cp.Problem(cp.Minimize(cp.sum_squares(i2)), [a @ i2 == target, cp.abs(i2) <= limit])
+    return (a, b, target, limit), (stage1, i1), (stage2, i2)
+
+
+#: Solvers in order of preference, with tolerances far below the 1e-6 relative wrench accuracy
+#: that matters (defaults of ~1e-8 leave the QP a hair worse than clipping where clipping is optimal).
+_SOLVERS = {
+    "CLARABEL": {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12},
+    "OSQP": {"eps_abs": 1e-10, "eps_rel": 1e-10, "polish": True, "max_iter": 100_000},
+    "SCS": {"eps": 1e-10, "max_iters": 100_000},
+}
+
+
+def _solver() -> tuple[str, dict]:
+    installed = cp.installed_solvers()
+    for name, options in _SOLVERS.items():
+        if name in installed:
+            return name, options
+    raise RuntimeError("no QP solver installed for cvxpy (need Clarabel, OSQP or SCS)")
+
+
+def _bounded_allocation(a: np.ndarray, b: np.ndarray, limit: float) -> np.ndarray:
+    """min ‖I‖² over argmin_{|I| ≤ limit} ‖A·I − b‖² (two QPs, module docstring)."""
+    (pa, pb, ptarget, plimit), (stage1, i1), (stage2, i2) = _qp_problems()
+    # scale so the data are O(1): the solvers' tolerances are absolute
+    scale = float(np.max(np.abs(a))) * limit
+    pa.value = a / np.max(np.abs(a))
+    pb.value = b / scale
+    plimit.value = 1.0
+    solver, options = _solver()
+    stage1.solve(solver=solver, **options)
+    if stage1.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or i1.value is None:
+        raise RuntimeError(f"bounded allocation QP failed ({solver}: {stage1.status})")
+    first = np.clip(i1.value, -1.0, 1.0)
+    ptarget.value = pa.value @ first
+    try:
+        stage2.solve(solver=solver, **options)
+        ok = stage2.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and i2.value is not None
+    except cp.SolverError:
+        ok = False
+    # stage 2 only re-distributes currents along Γ's null space; if the solver cannot (a box
+    # vertex leaves no room) the stage-1 currents are already optimal for the wrench error
+    best = np.clip(i2.value, -1.0, 1.0) if ok else first
+    if np.sum((pa.value @ best - pb.value) ** 2) > np.sum((pa.value @ first - pb.value) ** 2) + 1e-12:
+        best = first
+    return best * limit
+
+
+def pseudoinverse_allocation(gamma: ca.SX | ca.MX, wrench: ca.SX | ca.MX) -> ca.SX | ca.MX:
+    """I = Γᵀ·(Γ·Γᵀ)⁻¹·W (Eq. 6): minimum-norm currents (8×1) for Γ (6×8) of full row rank."""
+    if gamma.shape != (6, N_PHASES) or wrench.shape != (6, 1):
+        raise MlrtInputError(
+            f"`gamma` must be 6×{N_PHASES} and `wrench` 6×1; got {gamma.shape} and {wrench.shape}"
+        )
+    return ca.mtimes(gamma.T, ca.solve(ca.mtimes(gamma, gamma.T), wrench))
+
+
+def allocation_function(
+    config: Config | None = None, *, wrench_matrix: ca.Function | None = None
+) -> ca.Function:
+    """casadi.Function "allocation": ("pose" 6×1, "wrench" 6×1) → ("currents" 8×1, "gamma" 6×8).
+
+    The unconstrained minimum-norm allocation (no current limit), built on the magnetic model of
+    `config` (or `wrench_matrix`); SX when Γ is, so it generates compact C
+    (`magnetics.compiled.compiled_allocation_function`).
+    """
+    config = _config(config)
+    if wrench_matrix is None:
+        from mlrt_design.magnetics import wrench_matrix_function
+
+        wrench_matrix = wrench_matrix_function(config)
+    gamma_fn = resolve_wrench_matrix_function(config, wrench_matrix)
+    sym = ca.SX if gamma_fn.is_a("SXFunction") else ca.MX
+    pose = sym.sym("pose", 6)
+    wrench = sym.sym("wrench", 6)
+    gamma = gamma_fn(pose)
+    currents = pseudoinverse_allocation(gamma, wrench)
+    return ca.Function(
+        "allocation", [pose, wrench], [currents, gamma], ["pose", "wrench"], ["currents", "gamma"]
+    )
