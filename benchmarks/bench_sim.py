@@ -97,7 +97,9 @@ def bench_step(config: Config, repeats: int, trials: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--trials", type=int, default=3, help="trials of the per-step comparison")
+    parser.add_argument(
+        "--trials", type=int, default=12, help="trials of the per-step comparison (12: a paper run)"
+    )
     args = parser.parse_args()
     config = Config()
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs; one process, one core used")

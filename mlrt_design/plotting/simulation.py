@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 __all__ = ["plot_run", "plot_convergence", "plot_errors"]
 
@@ -63,6 +64,7 @@ def plot_run(result, fig: Figure | None = None) -> Figure:
     trials = np.arange(1, len(result.trial_e_rms) + 1)
     ax.plot(trials, np.array(result.trial_e_rms) * factor, "o-", color=_COLOURS.get(result.controller))
     ax.set_xlabel("trial")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_ylabel(f"e_RMS [{name}]")
     ax.set_yscale("log")
     ax.set_title("per-trial e_RMS")
@@ -91,6 +93,7 @@ def plot_convergence(paper, key: str, fig: Figure | None = None) -> Figure:
             ax.set_ylabel(f"e_RMS per trial [{name}]")
         ax.set_yscale("log")
         ax.set_xlabel("trial")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_title(scenario)
         ax.legend(fontsize=7)
     return fig

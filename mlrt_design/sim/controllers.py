@@ -97,18 +97,17 @@ class DiscreteLti:
         lhs = np.eye(self.n_states) - self.a
         return np.linalg.lstsq(lhs, self.b @ np.asarray(u, dtype=float), rcond=None)[0]
 
-    def ramp_state(
-        self, y0: float, rate: float, sample_time: float, u: float = 0.0, n: int = 500
-    ) -> np.ndarray:
+    def ramp_state(self, y0: float, rate: float, sample_time: float, u: float = 0.0) -> np.ndarray:
         """The state of an observer-like system (inputs [y, u]) that has long seen the ramp y = y0 + rate·t.
 
-        Found by running the system over the n samples before t = 0 from rest; the transient
-        decays as the system's poles do (|λ|ⁿ < 1e-20 for the DOB's poles, |λ| ≤ 0.75, at n = 200).
+        For a stable system under y_k = y0 + rate·T·k the state tends to x_k = a + b·k with
+        b = (I − A)⁻¹·B·[rate·T, 0] and a = (I − A)⁻¹·(B·[y0, u] − b): returns a (at k = 0).
         """
-        x = self.rest_state(np.array([y0 - rate * sample_time * n, u]))
-        for k in range(n):
-            x = self.a @ x + self.b @ np.array([y0 + rate * sample_time * (k - n), u])
-        return x
+        if self.n_states == 0:
+            return np.zeros(0)
+        lhs = np.eye(self.n_states) - self.a
+        b = np.linalg.lstsq(lhs, self.b @ np.array([rate * sample_time, 0.0]), rcond=None)[0]
+        return np.linalg.lstsq(lhs, self.b @ np.array([y0, u]) - b, rcond=None)[0]
 
 
 @dataclass(frozen=True)

@@ -229,6 +229,7 @@ def run_coupled(
         _check_saturation,
         samples_per_trial,
         scenario_rngs,
+        trial_config,
     )
 
     fs = config.actuation.sample_rate
@@ -253,7 +254,7 @@ def run_coupled(
     switches = np.array(flags)[:, None] * np.ones(n)
     rate0 = reference_rate(scenario, 0.0, config) if config.simulation.start_on_reference else np.zeros(6)
     x = _initial_state(config, spec, layout, ref[:, 0], rate0)
-    ilc_config = config.replace(ilc={"trial_period": scenario.period})
+    ilc_config = trial_config(config, scenario.period)
     trans, rot = _bound(config, "m"), _bound(config, "rad")
     bounds = np.array([trans] * 3 + [rot] * 3)[:, None]
 

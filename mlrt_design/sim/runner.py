@@ -75,6 +75,12 @@ def _siso_trial_function(config: Config, axis: str, n: int, use_force_map: bool)
     return trial, layout, backend
 
 
+@functools.lru_cache(maxsize=16)
+def trial_config(config: Config, period: float) -> Config:
+    """`config` with config.ilc.trial_period = `period` [s] (the ILC stores one trial of the scenario)."""
+    return config.replace(ilc={"trial_period": period})
+
+
 def _bound(config: Config, unit: str) -> float:
     div = config.simulation.divergence
     return div.translation if unit == "m" else div.rotation
@@ -158,7 +164,7 @@ def _run_siso(
     bound = _bound(config, scenario.unit)
     model = "siso-force-map" if use_force_map else "siso-design-model"
 
-    ilc_config = config.replace(ilc={"trial_period": scenario.period})
+    ilc_config = trial_config(config, scenario.period)
     outs = []
     max_sat = int(round(config.simulation.divergence.saturation_time * fs))
     sat_run = np.zeros(0)
