@@ -32,10 +32,21 @@ def _brute(loop):
 
 
 @pytest.mark.parametrize(
-    ("sampled", "observer", "delay"), [(False, False, 0), (True, False, 0), (True, False, 1), (True, True, 1)]
+    ("sampled", "observer", "delay", "method"),
+    [
+        (False, False, 0, "tustin"),
+        (True, False, 0, "tustin"),
+        (True, False, 1, "tustin"),
+        (True, True, 1, "tustin"),
+        (True, False, 0, "zoh"),
+        (True, True, 0, "zoh"),
+        (True, False, 0, "forward-euler"),
+        (True, False, 0, "backward-euler"),
+    ],
 )
-def test_margins_match_brute_force_sweep(sampled, observer, delay):
-    parts = loop_parts(Config(), "z", sampled=sampled, observer=observer, delay_samples=delay)
+def test_margins_match_brute_force_sweep(sampled, observer, delay, method):
+    cfg = Config().replace(pid={"discretization": method})
+    parts = loop_parts(cfg, "z", sampled=sampled, observer=observer, delay_samples=delay)
     loop = loop_gain(parts)
     m = loop_margins(loop)
     fc, pms, gms, s, t = _brute(loop)
@@ -115,3 +126,21 @@ def test_closed_loop_equals_python_control_interconnect():
         for f in (0.5, 20.0, 200.0):
             z = np.exp(1j * 2 * np.pi * f * dt)
             np.testing.assert_allclose(mine(z)[:2], ref(z), rtol=1e-8)
+
+
+def test_python_control_polynomial_margins_spurious_crossover():
+    """Why sampled loops go through an FRD: python-control's polynomial method accepts roots of
+    |L(z)|² = 1 up to ||z| − 1| < ε^(1/n) (≈ 0.018 here), so a reciprocal root pair off the unit
+    circle becomes a "crossover" where |L| is far from 1 (issue #523). Ours has |L| = 1."""
+    cfg = Config().replace(pid={"discretization": "zoh"})
+    loop = loop_gain(loop_parts(cfg, "z", sampled=True))
+    _, pm_ct, _, _, wp_ct, _ = ct.stability_margins(loop, returnall=True)
+    mags = np.abs([complex(loop(np.exp(1j * w * loop.dt))) for w in np.atleast_1d(wp_ct)])
+    spurious = np.abs(mags - 1) > 1e-3
+    if spurious.any():  # python-control 0.10.2: PM 46.8° at 3.47 Hz where |L| = 10.1
+        assert np.min(np.atleast_1d(pm_ct)) < loop_margins(loop).phase_margin_deg - 5
+    m = loop_margins(loop)
+    assert all(
+        abs(complex(loop(np.exp(2j * np.pi * f * loop.dt)))) == pytest.approx(1.0, rel=1e-5)
+        for f in m.crossovers_hz
+    )

@@ -291,9 +291,12 @@ class AxisDesign:
         }
 
     def plot(self, kind: str = "bode", fig=None):
-        """A Figure; kind "bode", "nyquist", "sensitivity" (PID loop), "dob" or "learning" (ILC)."""
+        """A Figure; kind "bode", "nyquist", "sensitivity" (PID loop), "dob", "sigma" (observer)
+        or "learning" (ILC)."""
         if kind == "dob":
             return self.dob.plot(fig=fig)
+        if kind == "sigma":
+            return self.dob.plot(kind="sigma", fig=fig)
         if kind == "learning":
             return self.ilc.plot(fig=fig)
         return self.pid.plot(kind=kind, fig=fig)

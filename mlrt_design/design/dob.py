@@ -231,10 +231,17 @@ class DobAnalysis:
             "lowpass_study": self.lowpass_study.to_dict(),
         }
 
-    def plot(self, fig=None):
-        """Rejection and noise-to-input gain against frequency, PID alone and with the DOB (a Figure)."""
-        from mlrt_design.plotting.design import plot_dob
+    def plot(self, kind: str = "rejection", fig=None):
+        """A Figure: kind "rejection" (disturbance→position and noise→input gains, PID alone and
+        with the DOB) or "sigma" (sampled PM and Ms against σ)."""
+        from mlrt_design.plotting.design import plot_dob, plot_sigma_sweep
 
+        if kind == "sigma":
+            return plot_sigma_sweep(self, fig=fig)
+        if kind != "rejection":
+            from mlrt_design.errors import MlrtInputError
+
+            raise MlrtInputError(f"`kind` must be rejection or sigma; got {kind!r}")
         return plot_dob(self, fig=fig)
 
 

@@ -2,10 +2,17 @@
 
 Margins come from `ct.stability_margins(..., returnall=True)`: for continuous loops on the
 state-space model (python-control's polynomial method); for sampled loops on an FRD of the
-loop on a dense grid up to the Nyquist frequency, because python-control's polynomial method
-reports spurious gain crossovers for discrete-time loops (python-control issue #523; e.g.
-"crossover" at 3.5 Hz where |L| = 10 for the ZOH loop here), while its FRD method is exact up
-to the interpolation of a smooth response (tested against a brute-force sweep).
+loop on a dense grid up to the Nyquist frequency, whose spline interpolation is exact to
+~1e-6 for these smooth responses (tested against a 400 000-point brute-force sweep).
+
+Why not the polynomial method for sampled loops (python-control 0.10, issue #523). It finds
+|L| = 1 as the roots of num(z)·num(1/z) − den(z)·den(1/z) and keeps those with
+||z| − 1| < ε^(1/n) (ε machine precision, n the polynomial's length): 0.018 for the 4th-order
+ZOH loop here. The roots come in reciprocal pairs r, 1/r; this loop has a pair *off* the unit
+circle at |z| = 1.0098 and 0.9903, arg z = 21.8 rad/s·T, which that tolerance accepts twice as a
+"crossover" at 3.47 Hz, where in fact |L| = 10.1 and the phase is −133°, giving the spurious
+PM of 46.8° (the true crossover, 37.5 Hz with 66.9°, is reported too). The minimum over
+crossovers is then wrong. Tested: every crossover we report has |L| = 1 to 1e-5.
 
 A note on the gain margins of these loops. The plant 1/(θ s²) contributes −180° at every
 frequency and the integral action up to −90° more at low frequency, so below some frequency

@@ -5,9 +5,15 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["plot_pid", "plot_dob", "plot_learning_factor"]
+__all__ = ["plot_pid", "plot_dob", "plot_sigma_sweep", "plot_learning_factor"]
 
 _CONT, _SAMP, _DOB = "tab:blue", "tab:orange", "tab:red"
+_METHOD_COLOURS = {
+    "zoh": "tab:green",
+    "tustin": "tab:orange",
+    "forward-euler": "tab:purple",
+    "backward-euler": "tab:brown",
+}
 
 
 def _new(fig: Figure | None, rows: int, cols: int, size: tuple[float, float], **kw):
@@ -15,31 +21,47 @@ def _new(fig: Figure | None, rows: int, cols: int, size: tuple[float, float], **
     return fig, fig.subplots(rows, cols, squeeze=False, **kw)
 
 
+def _phase_deg(resp):
+    ok = np.isfinite(resp)
+    phase = np.rad2deg(np.unwrap(np.angle(resp[ok])))
+    phase -= 360.0 * np.round((phase[0] + 180.0) / 360.0)  # start near −180 ± 90°
+    return ok, phase
+
+
 def _bode(pid, fig):
-    fig, axes = _new(fig, 2, 1, (7.0, 6.0), sharex=True)
+    """Continuous loop and the sampled loop of every discretisation method (the configured one bold)."""
+    fig, axes = _new(fig, 2, 1, (7.5, 6.5), sharex=True)
     f = pid.frequencies_hz
-    for resp, label, colour, margins in (
-        (pid.loop_continuous, "continuous", _CONT, pid.continuous),
-        (pid.loop_sampled, f"sampled ({pid.discretization}, delay {pid.delay_samples})", _SAMP, pid.sampled),
-    ):
-        axes[0, 0].loglog(f, np.abs(resp), color=colour, label=label)
-        phase = np.rad2deg(np.unwrap(np.angle(resp[np.isfinite(resp)])))
-        phase -= 360.0 * np.round((phase[0] + 180.0) / 360.0)  # start near −180 ± 90°
-        axes[1, 0].semilogx(f[np.isfinite(resp)], phase, color=colour)
-        axes[0, 0].axvline(margins.crossover_hz, color=colour, ls=":", lw=0.8)
-        axes[1, 0].annotate(
-            f"PM {margins.phase_margin_deg:.1f}° at {margins.crossover_hz:.1f} Hz",
-            (margins.crossover_hz, margins.phase_margin_deg - 180.0),
-            color=colour,
-            fontsize=8,
+    curves = [(pid.loop_continuous, "continuous", _CONT, pid.continuous, 2.0)]
+    for method, resp in pid.loop_by_method.items():
+        bold = method == pid.discretization
+        label = f"sampled, {method}" + (" (configured)" if bold else "")
+        curves.append(
+            (resp, label, _METHOD_COLOURS.get(method, _SAMP), pid.by_method[method], 2.0 if bold else 0.9)
         )
+    for resp, label, colour, m, lw in curves:
+        ok, phase = _phase_deg(resp)
+        axes[0, 0].loglog(
+            f[ok],
+            np.abs(resp[ok]),
+            color=colour,
+            lw=lw,
+            label=f"{label}: {m.phase_margin_deg:.1f}° at {m.crossover_hz:.1f} Hz",
+        )
+        axes[1, 0].semilogx(f[ok], phase, color=colour, lw=lw)
+        axes[1, 0].plot([m.crossover_hz], [m.phase_margin_deg - 180.0], "o", color=colour, ms=4)
     axes[0, 0].axhline(1.0, color="k", lw=0.6)
     axes[1, 0].axhline(-180.0, color="k", lw=0.6)
-    axes[0, 0].set_ylabel("|L|")
+    for ax in axes[:, 0]:  # the sampled responses end at the Nyquist frequency
+        ax.axvline(f[np.isfinite(pid.loop_sampled)].max(), color="grey", ls=":", lw=0.8)
+    axes[0, 0].set_ylabel("|L| [-]")
     axes[1, 0].set_ylabel("∠L [deg]")
-    axes[1, 0].set_xlabel("f [Hz]")
-    axes[0, 0].legend(fontsize=8)
-    axes[0, 0].set_title(f"loop gain of axis {pid.axis} (broken at the plant input)")
+    axes[1, 0].set_xlabel("f [Hz] (dotted: Nyquist frequency)")
+    axes[1, 0].set_ylim(-300, -90)
+    axes[0, 0].legend(fontsize=7, title="PM at crossover", title_fontsize=7)
+    axes[0, 0].set_title(
+        f"loop gain of axis {pid.axis} (broken at the plant input, delay {pid.delay_samples})"
+    )
     return fig
 
 
@@ -114,7 +136,9 @@ def plot_dob(dob, fig: Figure | None = None) -> Figure:
     ax = axes[0, 0]
     ax.loglog(f, dob.rejection_pid, color=_CONT, label="PID alone")
     ax.loglog(f, dob.rejection_dob, color=_DOB, label=f"PID + DOB (σ = {dob.sigma:g} rad/s)")
-    ax.axvline(dob.bandwidth_hz, color="k", ls=":", lw=0.8)
+    ax.axvline(
+        dob.bandwidth_hz, color="k", ls=":", lw=0.8, label=f"estimate bandwidth {dob.bandwidth_hz:.0f} Hz"
+    )
     ax.set_xlabel("f [Hz]")
     ax.set_ylabel("|y/d| [m/N or rad/(N·m)]")
     ax.set_title(f"disturbance rejection, axis {dob.axis}")
@@ -126,6 +150,36 @@ def plot_dob(dob, fig: Figure | None = None) -> Figure:
     ax.set_ylabel("|u/n| [N/m or N·m/rad]")
     ax.set_title("sensor noise → input")
     ax.legend(fontsize=8)
+    return fig
+
+
+def plot_sigma_sweep(dob, fig: Figure | None = None) -> Figure:
+    """A `DobAnalysis`: sampled-loop PM and Ms against the observer gain σ, with the bounds and limits."""
+    fig, axes = _new(fig, 2, 1, (7.0, 6.0), sharex=True)
+    sw, c = dob.sweep, dob.configured
+    for pm, ms, ls, label in (
+        (sw.phase_margin_deg, sw.sensitivity_peak, "-", "configured delay"),
+        (sw.phase_margin_deg_delay_1, sw.sensitivity_peak_delay_1, "--", "one more sample of delay"),
+    ):
+        axes[0, 0].semilogx(sw.sigma, pm, color=_DOB, ls=ls, label=label)
+        axes[1, 0].loglog(sw.sigma, ms, color=_DOB, ls=ls, label=label)
+    axes[0, 0].axhline(
+        dob.min_phase_margin_deg, color="k", lw=0.8, label=f"PM bound {dob.min_phase_margin_deg:g}°"
+    )
+    axes[1, 0].axhline(dob.max_sensitivity, color="k", lw=0.8, label=f"Ms bound {dob.max_sensitivity:g}")
+    for ax in axes[:, 0]:
+        ax.axvline(dob.sigma, color="grey", ls=":", lw=1.0)
+    for limit in (c.max_sigma_ms, c.max_sigma_ms_one_delay):
+        if np.isfinite(limit) and limit > 0:
+            axes[1, 0].plot([limit], [dob.max_sensitivity], "o", color="k", ms=5)
+    axes[0, 0].set_ylabel("phase margin [deg]")
+    axes[1, 0].set_ylabel("Ms [-]")
+    axes[1, 0].set_xlabel(
+        f"observer gain σ [rad/s] (dotted: configured σ = {dob.sigma:g}; dots: largest σ with Ms ≤ bound)"
+    )
+    axes[0, 0].legend(fontsize=8)
+    axes[1, 0].legend(fontsize=8)
+    axes[0, 0].set_title(f"sampled loop with the observer against σ, axis {dob.axis}")
     return fig
 
 
