@@ -1,0 +1,27 @@
+"""Magnetics: the Halbach ring's field, the coils and their quadrature, the wrench map Γ(p).
+
+Public API (BRIEF §2, issue 2): `magnet_segments`, `coils`, `flux_density`, `wrench_matrix`,
+`wrench_matrix_function` (casadi "pose" → "gamma"), `wrench_jacobian_function`, `Imperfections`.
+"""
+
+from mlrt_design.magnetics.field import field_domain, field_function, field_model, flux_density
+from mlrt_design.magnetics.geometry import Coil, CoilNodes, MagnetSegment, coil_nodes, coils, magnet_segments
+from mlrt_design.magnetics.imperfections import Imperfections
+from mlrt_design.magnetics.wrench import wrench_jacobian_function, wrench_matrix, wrench_matrix_function
+
+__all__ = [
+    "Coil",
+    "CoilNodes",
+    "Imperfections",
+    "MagnetSegment",
+    "coil_nodes",
+    "coils",
+    "field_domain",
+    "field_function",
+    "field_model",
+    "flux_density",
+    "magnet_segments",
+    "wrench_jacobian_function",
+    "wrench_matrix",
+    "wrench_matrix_function",
+]
