@@ -70,10 +70,10 @@ def _nyquist(pid, fig):
     ax = axes[0, 0]
     for resp, label, colour in (
         (pid.loop_continuous, "continuous", _CONT),
-        (pid.loop_sampled, "sampled", _SAMP),
+        (pid.loop_sampled, f"sampled ({pid.discretization})", _SAMP),
     ):
         r = resp[np.isfinite(resp)]
-        ax.plot(r.real, r.imag, color=colour, label=label)
+        ax.plot(r.real, r.imag, color=colour, label=label + " (dashed: ω < 0)")
         ax.plot(r.real, -r.imag, color=colour, ls="--", lw=0.6)
     t = np.linspace(0, 2 * np.pi, 200)
     ms = pid.continuous.sensitivity_peak
@@ -113,7 +113,7 @@ def _sensitivity(pid, fig):
         )
     ax.axhline(1.0, color="k", lw=0.6)
     ax.set_xlabel("f [Hz]")
-    ax.set_ylabel("gain")
+    ax.set_ylabel("gain [-]")
     ax.legend(fontsize=8)
     ax.set_title(f"sensitivity and complementary sensitivity, axis {pid.axis}")
     return fig
