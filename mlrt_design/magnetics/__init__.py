@@ -25,3 +25,32 @@ __all__ = [
     "wrench_matrix",
     "wrench_matrix_function",
 ]
+
+# allocation (Eq. 6), conditioning of Γ and its C code (magnetics-allocation)
+from mlrt_design.magnetics.allocation import (  # noqa: E402
+    AllocationResult,
+    allocate,
+    allocation_function,
+    pseudoinverse_allocation,
+)
+from mlrt_design.magnetics.compiled import compiled_allocation_function  # noqa: E402
+from mlrt_design.magnetics.conditioning import (  # noqa: E402
+    ForceConstants,
+    GammaConditioning,
+    force_constants,
+    gamma_conditioning,
+    pole_count_rank,
+)
+
+__all__ += [
+    "AllocationResult",
+    "allocate",
+    "allocation_function",
+    "pseudoinverse_allocation",
+    "compiled_allocation_function",
+    "ForceConstants",
+    "GammaConditioning",
+    "force_constants",
+    "gamma_conditioning",
+    "pole_count_rank",
+]
