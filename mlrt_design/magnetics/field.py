@@ -195,6 +195,21 @@ class FieldModel:
         return int(sum(np.count_nonzero(c) for c in self.terms.values()))
 
 
+def _least_squares(design: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """min ‖design·c − rhs‖ by column-scaled normal equations with a 1e-13 ridge.
+
+    (LAPACK's SVD/QR least squares is 100× slower than this when OpenBLAS threads compete for
+    a loaded machine; the ridge bounds the normal equations' conditioning, and the fit's
+    residual, not the coefficients, is what the model needs.)
+    """
+    scale = np.linalg.norm(design, axis=0)
+    scale[scale == 0] = 1.0
+    a = design / scale
+    gram = a.T @ a
+    gram[np.diag_indices_from(gram)] += 1e-13 * np.trace(gram)
+    return np.linalg.solve(gram, a.T @ rhs) / scale[:, None]
+
+
 def _prune(coef: np.ndarray, tol: float) -> np.ndarray:
     flat = np.abs(coef).ravel()
     order = np.argsort(flat)
@@ -252,7 +267,7 @@ def field_model(params: Config | None = None, imperfections: Imperfections | Non
         # least squares in the absolute field error: where e^{nz/r} is tiny the data barely constrain
         # the fit, so round-off there is not amplified (as an interpolation of a·e^{−nz/r} would)
         rhs = np.stack([(a, b)[trig][comp, n].reshape(-1) for comp, trig in sets], axis=1)
-        coef_all = np.linalg.lstsq(design, rhs, rcond=None)[0]
+        coef_all = _least_squares(design, rhs)
         reach = np.max(np.abs(design), axis=0)  # largest |e^{nz/r} T_k T_l| on the grid
         for (comp, trig), coef in zip(sets, coef_all.T, strict=True):
             coef = _prune(coef * reach, tol) / np.where(reach > 0, reach, 1.0)
@@ -371,3 +386,15 @@ def flux_density(points, pose, params: Config | None = None, imperfections: Impe
     fn = field_function(config, imperfections)
     b_m = np.array(fn.map(len(q))(q.T)).T
     return b_m @ rot.T
+
+
+def term_values(model: FieldModel, r: np.ndarray, z: np.ndarray, terms=None) -> dict:
+    """{(n, comp, trig): e^{−nz/r}·(a_n or b_n)} at the mover-frame (r, z) arrays, numpy [T].
+
+    The smooth, decay-free part of each term (the CasADi model multiplies it by e^{nz/r}·cos/sin nφ).
+    """
+    r_lo, r_hi, z_lo, z_hi = model.domain
+    xi = (2 * np.asarray(r) - (r_lo + r_hi)) / (r_hi - r_lo)
+    eta = (2 * np.asarray(z) - (z_lo + z_hi)) / (z_hi - z_lo)
+    keys = sorted(model.terms) if terms is None else terms
+    return {key: np.polynomial.chebyshev.chebval2d(xi, eta, model.terms[key]) for key in keys}
