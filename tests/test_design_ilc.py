@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 import scipy.signal as ss
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from mlrt_design.config import Config
 from mlrt_design.design import (
@@ -87,18 +89,21 @@ def _circulant_from_tiling(filt, n: int, periods: int = 6) -> np.ndarray:
     return sla.circulant(filt(tiled)[mid : mid + n])  # first column: the periodic impulse response
 
 
-def test_lifted_map_built_another_way():
-    """M = Q(I − G_ILC·N_r) from scipy's filtfilt/lfilter on a periodic tiling (Q), a circulant
-    central difference (G_ILC) and python-control's impulse response (N_r), then a full SVD."""
-    cfg = Config()
+@pytest.mark.parametrize("trial_period", [0.5, 2.0])
+def test_lifted_map_built_another_way(trial_period):
+    """M = Q(I − G_ILC·N_r) from scipy's filtfilt on a periodic tiling (Q), a sparse circulant
+    central difference (G_ILC) and python-control's impulse response (N_r); its largest singular
+    value by a full dense SVD (N = 500) or ARPACK on the dense matrix (N = 2000, where a full SVD
+    costs tens of seconds on a loaded 2-core machine)."""
+    cfg = Config().replace(ilc={"trial_period": trial_period})
     n = trial_samples(cfg)
-    assert n == 2000
+    assert n == round(trial_period * 1000)
     ts = cfg.actuation.sample_time
     qd = q_filter_discrete(cfg)
     b, a = qd.num[0][0], qd.den[0][0]
     q_mat = _circulant_from_tiling(lambda x: ss.filtfilt(b, a, x, padtype=None), n)
-    shift = np.roll(np.eye(n), 1, axis=0)  # (shift @ e)[k] = e[k − 1], periodic
-    g_mat = cfg.ilc.k_p * np.eye(n) + cfg.ilc.k_d * (shift.T - shift) / (2 * ts)
+    shift = sp.csr_matrix(np.roll(np.eye(n), 1, axis=0))  # (shift @ e)[k] = e[k − 1], periodic
+    g_mat = cfg.ilc.k_p * sp.identity(n, format="csr") + cfg.ilc.k_d * (shift.T - shift) / (2 * ts)
     _, h = ct.impulse_response(_nr_sampled(cfg), T=np.arange(n) * ts)
     # python-control's discrete impulse response is that of a pulse of area 1 (height 1/T):
     # times T it is the Markov sequence h[k] of a unit pulse
@@ -108,7 +113,10 @@ def test_lifted_map_built_another_way():
     # both are exact linear algebra on the same operator; filtfilt's periodic steady state over
     # 3 trials of a 60 Hz filter has decayed below 1e-12
     np.testing.assert_allclose(m, m_ref, atol=1e-9 * np.abs(m_ref).max())
-    s_ref = np.linalg.svd(m_ref, compute_uv=False)[0]
+    if n <= 500:
+        s_ref = np.linalg.svd(m_ref, compute_uv=False)[0]
+    else:
+        s_ref = spla.svds(m_ref, k=1, return_singular_vectors=False, tol=1e-10)[0]
     assert lifted_norm(cfg, "z") == pytest.approx(s_ref, rel=1e-6)  # ARPACK tol 1e-8
     assert s_ref < 1.0
 

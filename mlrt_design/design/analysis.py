@@ -10,6 +10,7 @@ import scipy.optimize as so
 
 from mlrt_design.config import Config
 from mlrt_design.design._freq import ss_response
+from mlrt_design.design._json import json_safe
 from mlrt_design.design.convergence import _factor, ilc_error_ratio, lifted_norm, reference_response
 from mlrt_design.design.dob import DobAnalysis, analyse_dob
 from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts
@@ -82,21 +83,23 @@ class PidAnalysis:
 
     def to_dict(self) -> dict:
         c = self.continuous.to_dict()
-        return {
-            **{k: c[k] for k in ("crossover_hz", "phase_margin_deg")},
-            "gains": self.gains.to_dict(),
-            "tuned_for": self.tuned_for,
-            "discretization": self.discretization,
-            "delay_samples": self.delay_samples,
-            "continuous": c,
-            "overshoot_pct": self.overshoot_pct,
-            "sampled": {**self.sampled.to_dict(), "overshoot_pct": self.sampled_overshoot_pct},
-            "sampled_delay_plus_1": self.sampled_one_delay.to_dict(),
-            "sampled_by_method": {
-                k: {**m.to_dict(), "overshoot_pct": self.by_method_overshoot_pct[k]}
-                for k, m in self.by_method.items()
-            },
-        }
+        return json_safe(
+            {
+                **{k: c[k] for k in ("crossover_hz", "phase_margin_deg")},
+                "gains": self.gains.to_dict(),
+                "tuned_for": self.tuned_for,
+                "discretization": self.discretization,
+                "delay_samples": self.delay_samples,
+                "continuous": c,
+                "overshoot_pct": self.overshoot_pct,
+                "sampled": {**self.sampled.to_dict(), "overshoot_pct": self.sampled_overshoot_pct},
+                "sampled_delay_plus_1": self.sampled_one_delay.to_dict(),
+                "sampled_by_method": {
+                    k: {**m.to_dict(), "overshoot_pct": self.by_method_overshoot_pct[k]}
+                    for k, m in self.by_method.items()
+                },
+            }
+        )
 
     def plot(self, kind: str = "bode", fig=None):
         """A matplotlib Figure; kind "bode", "nyquist" or "sensitivity" (continuous and sampled loops)."""
@@ -206,23 +209,25 @@ class IlcAnalysis:
     factor_sampled_dob: np.ndarray
 
     def to_dict(self) -> dict:
-        return {
-            "filtering": self.filtering,
-            **self.continuous.to_dict(),
-            "sampled": self.sampled.to_dict(),
-            "sampled_with_dob": self.sampled_with_dob.to_dict(),
-            "lifted_norm": self.lifted_norm,
-            "plant_family": {
-                "theta_scale": list(self.family_scales),
-                "convergence_norm": list(self.family_continuous),
-                "sampled_convergence_norm": list(self.family_sampled),
-            },
-            "predicted": {
-                "frequency_hz": self.trial_frequency_hz,
-                "error_ratio_per_trial": list(self.predicted_ratio),
-                "error_ratio_last_trial": self.predicted_ratio[-1],
-            },
-        }
+        return json_safe(
+            {
+                "filtering": self.filtering,
+                **self.continuous.to_dict(),
+                "sampled": self.sampled.to_dict(),
+                "sampled_with_dob": self.sampled_with_dob.to_dict(),
+                "lifted_norm": self.lifted_norm,
+                "plant_family": {
+                    "theta_scale": list(self.family_scales),
+                    "convergence_norm": list(self.family_continuous),
+                    "sampled_convergence_norm": list(self.family_sampled),
+                },
+                "predicted": {
+                    "frequency_hz": self.trial_frequency_hz,
+                    "error_ratio_per_trial": list(self.predicted_ratio),
+                    "error_ratio_last_trial": self.predicted_ratio[-1],
+                },
+            }
+        )
 
     def plot(self, fig=None):
         """Learning factor |Q(1 − N_r G_ILC)| against frequency, with the line at 1 (a Figure)."""
@@ -283,12 +288,14 @@ class AxisDesign:
     ilc: IlcAnalysis
 
     def to_dict(self) -> dict:
-        return {
-            "theta": self.theta,
-            "pid": self.pid.to_dict(),
-            "dob": self.dob.to_dict(),
-            "ilc": self.ilc.to_dict(),
-        }
+        return json_safe(
+            {
+                "theta": self.theta,
+                "pid": self.pid.to_dict(),
+                "dob": self.dob.to_dict(),
+                "ilc": self.ilc.to_dict(),
+            }
+        )
 
     def plot(self, kind: str = "bode", fig=None):
         """A Figure; kind "bode", "nyquist", "sensitivity" (PID loop), "dob", "sigma" (observer)

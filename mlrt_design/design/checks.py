@@ -13,9 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from mlrt_design.config import Config
+from mlrt_design.design._json import json_safe
 from mlrt_design.design.analysis import AxisDesign, design_axis, rescaled_design
 from mlrt_design.design.pid import axis_pid
 from mlrt_design.dynamics import AXES, axis_inertia
@@ -45,23 +44,6 @@ class Check:
             "limit": self.limit,
             "description": self.description,
         }
-
-
-def json_safe(obj: Any) -> Any:
-    """`obj` with numpy scalars as Python numbers, tuples as lists, non-finite floats as None."""
-    if isinstance(obj, dict):
-        return {str(k): json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if np.isfinite(obj) else None
-    if isinstance(obj, np.ndarray):
-        return json_safe(obj.tolist())
-    return obj
 
 
 def _below(name: str, value: float, limit: float, description: str) -> Check:

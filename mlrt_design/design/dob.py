@@ -15,6 +15,7 @@ import scipy.optimize as so
 
 from mlrt_design.config import Config
 from mlrt_design.design._freq import ss_response
+from mlrt_design.design._json import json_safe
 from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts
 from mlrt_design.design.margins import LoopMargins, frequency_grid, loop_margins, phase_margin_fast
 from mlrt_design.design.observer import observer_from_parameters
@@ -131,7 +132,7 @@ class SigmaSweep:
     stable_delay_1: np.ndarray
 
     def to_dict(self) -> dict:
-        return {k: getattr(self, k).tolist() for k in self.__dataclass_fields__}
+        return json_safe({k: getattr(self, k).tolist() for k in self.__dataclass_fields__})
 
 
 def sigma_sweep(config: Config, axis: str, sigmas=None) -> SigmaSweep:
@@ -163,22 +164,24 @@ class DobVariant:
     max_sigma_ms_one_delay: float  # the same with one more sample of delay
 
     def to_dict(self) -> dict:
-        return {
-            "lowpass_hz": self.lowpass_hz,
-            "bandwidth_hz": self.bandwidth_hz,
-            "sampled": self.sampled.to_dict(),
-            "sampled_delay_1": self.sampled_one_delay.to_dict(),
-            "rejection_ratio": dict(
-                zip([f"{f:g}_hz" for f in REJECTION_FREQUENCIES_HZ], self.rejection_ratio, strict=True)
-            ),
-            "noise_to_input_peak": self.noise_to_input_peak,
-            "noise_to_input_peak_hz": self.noise_to_input_peak_hz,
-            "max_sigma": self.max_sigma,
-            "max_sigma_delay_1": self.max_sigma_one_delay,
-            "max_sigma_ms": self.max_sigma_ms,
-            "max_sigma_ms_delay_1": self.max_sigma_ms_one_delay,
-            "max_sigma_searched_up_to": SIGMA_SEARCH_MAX,
-        }
+        return json_safe(
+            {
+                "lowpass_hz": self.lowpass_hz,
+                "bandwidth_hz": self.bandwidth_hz,
+                "sampled": self.sampled.to_dict(),
+                "sampled_delay_1": self.sampled_one_delay.to_dict(),
+                "rejection_ratio": dict(
+                    zip([f"{f:g}_hz" for f in REJECTION_FREQUENCIES_HZ], self.rejection_ratio, strict=True)
+                ),
+                "noise_to_input_peak": self.noise_to_input_peak,
+                "noise_to_input_peak_hz": self.noise_to_input_peak_hz,
+                "max_sigma": self.max_sigma,
+                "max_sigma_delay_1": self.max_sigma_one_delay,
+                "max_sigma_ms": self.max_sigma_ms,
+                "max_sigma_ms_delay_1": self.max_sigma_ms_one_delay,
+                "max_sigma_searched_up_to": SIGMA_SEARCH_MAX,
+            }
+        )
 
 
 @dataclass(frozen=True)
@@ -209,27 +212,29 @@ class DobAnalysis:
         return self.configured.sampled.stable
 
     def to_dict(self) -> dict:
-        return {
-            "sigma": self.sigma,
-            "bandwidth_hz": self.bandwidth_hz,
-            "continuous": self.continuous.to_dict(),
-            "sampled": {**self.configured.sampled.to_dict()},
-            "sampled_delay_1": self.configured.sampled_one_delay.to_dict(),
-            "rejection_ratio": self.configured.to_dict()["rejection_ratio"],
-            "improvement_below_hz": self.improvement_below_hz,
-            "noise_to_input_peak": self.configured.noise_to_input_peak,
-            "noise_to_input_peak_hz": self.configured.noise_to_input_peak_hz,
-            "noise_to_input_pid_peak": float(np.max(self.noise_pid)),
-            "min_phase_margin_deg": self.min_phase_margin_deg,
-            "max_sigma": self.configured.max_sigma,
-            "max_sigma_delay_1": self.configured.max_sigma_one_delay,
-            "max_sensitivity": self.max_sensitivity,
-            "max_sigma_ms": self.configured.max_sigma_ms,
-            "max_sigma_ms_delay_1": self.configured.max_sigma_ms_one_delay,
-            "sigma_sweep": self.sweep.to_dict(),
-            "lowpass": self.configured.to_dict() if self.configured.lowpass_hz > 0 else None,
-            "lowpass_study": self.lowpass_study.to_dict(),
-        }
+        return json_safe(
+            {
+                "sigma": self.sigma,
+                "bandwidth_hz": self.bandwidth_hz,
+                "continuous": self.continuous.to_dict(),
+                "sampled": {**self.configured.sampled.to_dict()},
+                "sampled_delay_1": self.configured.sampled_one_delay.to_dict(),
+                "rejection_ratio": self.configured.to_dict()["rejection_ratio"],
+                "improvement_below_hz": self.improvement_below_hz,
+                "noise_to_input_peak": self.configured.noise_to_input_peak,
+                "noise_to_input_peak_hz": self.configured.noise_to_input_peak_hz,
+                "noise_to_input_pid_peak": float(np.max(self.noise_pid)),
+                "min_phase_margin_deg": self.min_phase_margin_deg,
+                "max_sigma": self.configured.max_sigma,
+                "max_sigma_delay_1": self.configured.max_sigma_one_delay,
+                "max_sensitivity": self.max_sensitivity,
+                "max_sigma_ms": self.configured.max_sigma_ms,
+                "max_sigma_ms_delay_1": self.configured.max_sigma_ms_one_delay,
+                "sigma_sweep": self.sweep.to_dict(),
+                "lowpass": self.configured.to_dict() if self.configured.lowpass_hz > 0 else None,
+                "lowpass_study": self.lowpass_study.to_dict(),
+            }
+        )
 
     def plot(self, kind: str = "rejection", fig=None):
         """A Figure: kind "rejection" (disturbance→position and noise→input gains, PID alone and
