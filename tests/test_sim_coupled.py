@@ -13,11 +13,11 @@ noise realisations are drawn per axis and cannot coincide).
 
 import numpy as np
 import pytest
+from test_sim_synthetic import clear_caches, use_synthetic_gamma
 
 from mlrt_design.config import Config
 from mlrt_design.sim import get_controller, get_scenario, simulate
 from mlrt_design.sim.coupled import run_coupled
-from test_sim_synthetic import clear_caches, use_synthetic_gamma
 
 QUIET = {"noise": {"position": 0.0, "angle": 0.0}, "n_trials": 3}
 
