@@ -260,3 +260,23 @@ def test_vm_fallback_warns(gamma_fn, monkeypatch):
     with pytest.warns(RuntimeWarning, match="virtual machine"):
         compiled, backend = compile_function(fn)
     assert backend == "vm" and compiled is fn
+
+
+def test_buffered_function_matches_the_plain_call(gamma_fn):
+    """Zero-copy buffer calls return what CasADi's ordinary call returns, shapes included."""
+    from mlrt_design.magnetics.compiled import BufferedFunction
+
+    fn = allocation_function(wrench_matrix=gamma_fn)
+    kernel = BufferedFunction(fn)
+    wrench = np.array([1.0, 2.0, 24.5, 0.1, -0.1, 1.45])
+    for pose in POSES:
+        currents, gamma = kernel(pose, wrench)
+        assert currents.shape == (8,) and gamma.shape == (6, 8)
+        ref_i, ref_g = fn(pose, wrench)
+        np.testing.assert_array_equal(currents, np.array(ref_i).ravel())
+        np.testing.assert_array_equal(gamma, np.array(ref_g))
+    first = kernel(POSES[0], wrench)[0]
+    kernel(POSES[1], 2 * wrench)
+    np.testing.assert_array_equal(first, kernel(POSES[0], wrench)[0])  # results are copies
+    with pytest.raises(TypeError):
+        kernel(POSES[0])

@@ -148,8 +148,12 @@ def allocate(
     p = _pose_array(pose)
     limit = config.actuation.current_limit if current_limit is None else current_limit
     v.positive("current_limit", limit)
-    gamma_fn = resolve_wrench_matrix_function(config, wrench_matrix)
-    gamma = np.array(gamma_fn(p), dtype=float)
+    if wrench_matrix is None:
+        from mlrt_design.magnetics.compiled import wrench_matrix_kernel
+
+        gamma = wrench_matrix_kernel(config)(p)[0]  # compiled C, called through buffers
+    else:
+        gamma = np.array(resolve_wrench_matrix_function(config, wrench_matrix)(p), dtype=float)
     return allocate_with_gamma(w, gamma, limit, weights=weights)
 
 
@@ -286,7 +290,22 @@ def allocation_function(
     pose = sym.sym("pose", 6)
     wrench = sym.sym("wrench", 6)
     gamma = gamma_fn(pose)
-    currents = pseudoinverse_allocation(gamma, wrench)
+    currents = _pinv_function()(gamma, wrench)
     return ca.Function(
         "allocation", [pose, wrench], [currents, gamma], ["pose", "wrench"], ["currents", "gamma"]
+    )
+
+
+@functools.lru_cache(maxsize=1)
+def _pinv_function() -> ca.Function:
+    """SX Function (Γ, W) → Γᵀ(ΓΓᵀ)⁻¹W: the 6×6 solve expanded to scalar operations, so it
+    generates plain C inside an MX Γ as well (an MX linear-solver node would not)."""
+    gamma = ca.SX.sym("gamma", 6, N_PHASES)
+    wrench = ca.SX.sym("wrench", 6)
+    return ca.Function(
+        "pseudoinverse_allocation",
+        [gamma, wrench],
+        [pseudoinverse_allocation(gamma, wrench)],
+        ["gamma", "wrench"],
+        ["currents"],
     )

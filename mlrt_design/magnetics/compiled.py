@@ -4,6 +4,10 @@
 into the cache folder (keyed by the source's hash) and loads it with `casadi.external`. Where
 no compiler works the same Function runs in CasADi's virtual machine — same numbers, slower —
 and this module says so with a `RuntimeWarning` (once per configuration: results are cached).
+
+Calling a casadi.Function from Python converts every argument and result (tens of µs, more
+than the C code of the allocation itself); `BufferedFunction` calls it through CasADi's
+zero-copy buffer interface (`Function.buffer`) on preallocated arrays instead (< 1 µs).
 """
 
 from __future__ import annotations
@@ -12,11 +16,19 @@ import functools
 import warnings
 
 import casadi as ca
+import numpy as np
 
 from mlrt_design import _codegen
 from mlrt_design.config import Config
 
-__all__ = ["compile_function", "compiled_wrench_matrix_function", "compiled_allocation_function"]
+__all__ = [
+    "BufferedFunction",
+    "compile_function",
+    "compiled_wrench_matrix_function",
+    "compiled_allocation_function",
+    "allocation_kernel",
+    "wrench_matrix_kernel",
+]
 
 
 def compile_function(fn: ca.Function) -> tuple[ca.Function, str]:
@@ -58,3 +70,54 @@ def compiled_allocation_function(config: Config | None = None) -> tuple[ca.Funct
     as compiled C ("c") or, without a compiler, CasADi's VM ("vm", with a warning).
     """
     return _compiled_allocation(Config() if config is None else config)
+
+
+class BufferedFunction:
+    """A casadi.Function with dense inputs and outputs, called on preallocated numpy buffers.
+
+    `kernel(*args)` copies each argument into its buffer, runs the Function (C or VM) through
+    `Function.buffer()` and returns copies of the results as arrays of the outputs' shapes
+    (column vectors as 1-D). Not thread-safe: one buffer set per instance.
+    """
+
+    def __init__(self, fn: ca.Function, backend: str = "vm"):
+        self.function = fn
+        self.backend = backend
+        for k in range(fn.n_in()):
+            if not fn.sparsity_in(k).is_dense():
+                raise ValueError(
+                    f"input {fn.name_in(k)!r} of {fn.name()!r} is sparse; BufferedFunction needs dense"
+                )
+        self._in = [np.zeros(fn.numel_in(k)) for k in range(fn.n_in())]
+        self._out = [np.zeros(fn.numel_out(k)) for k in range(fn.n_out())]
+        self._shapes = [fn.size_out(k) for k in range(fn.n_out())]
+        self._buffer, self._eval = fn.buffer()
+        for k, arr in enumerate(self._in):
+            self._buffer.set_arg(k, memoryview(arr))
+        for k, arr in enumerate(self._out):
+            self._buffer.set_res(k, memoryview(arr))
+
+    def __call__(self, *args) -> tuple[np.ndarray, ...]:
+        """Results for `args` (each reshaped in column-major order into the input's size)."""
+        if len(args) != len(self._in):
+            raise TypeError(f"{self.function.name()} takes {len(self._in)} arguments, got {len(args)}")
+        for buf, arg in zip(self._in, args, strict=True):
+            buf[:] = np.ravel(arg, order="F")
+        self._eval()
+        return tuple(
+            out.copy() if cols == 1 else out.reshape((rows, cols), order="F").copy()
+            for out, (rows, cols) in zip(self._out, self._shapes, strict=True)
+        )
+
+
+@functools.lru_cache(maxsize=8)
+def allocation_kernel(config: Config | None = None) -> BufferedFunction:
+    """`compiled_allocation_function(config)` behind buffers: kernel(pose (6,), wrench (6,)) →
+    (currents (8,) [A], Γ (6, 8) [N/A, N·m/A]), unconstrained minimum-norm (Eq. 6)."""
+    return BufferedFunction(*compiled_allocation_function(config))
+
+
+@functools.lru_cache(maxsize=8)
+def wrench_matrix_kernel(config: Config) -> BufferedFunction:
+    """Γ(pose) of `config` as compiled C behind buffers: kernel(pose (6,)) → (Γ (6, 8),)."""
+    return BufferedFunction(*_compiled_gamma(config))
