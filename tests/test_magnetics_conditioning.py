@@ -214,3 +214,23 @@ def test_force_constants_of_the_magnetic_model(default_config, magnetics):
     g = magnetics.wrench_matrix(fc.pose, default_config)
     # rounding of the pseudoinverse of a 6×8 matrix with κ < 100
     np.testing.assert_allclose(g @ fc.weight_torque_currents, [0, 0, fc.weight, 0, 0, 1.45], atol=1e-9)
+
+
+# -- the geometry figure (mlrt_design.plotting.geometry) -------------------------------------
+def test_geometry_figure_shows_every_segment_and_coil(default_config, magnetics):
+    from matplotlib.patches import PathPatch, Wedge
+
+    from mlrt_design.plotting.geometry import plot_geometry
+
+    fig = plot_geometry(default_config)
+    ring, stator, section = fig.axes[:3]
+    wedges = [p for p in ring.patches if isinstance(p, Wedge)]
+    assert len(wedges) == default_config.magnets.n_segments
+    # the default pattern repeats up, tangential, down, tangential: 14 of each axial colour
+    colours = [tuple(w.get_facecolor()) for w in wedges]
+    assert len(set(colours)) == 3 and all(colours.count(c) in (14, 28) for c in set(colours))
+    assert sum(isinstance(p, PathPatch) for p in stator.patches) == 24
+    labels = sorted(t.get_text() for t in stator.texts if t.get_text()[:1].isdigit())
+    expected = sorted(f"{i}{s}" for i in range(1, 9) for s in ("+", "−", "+"))
+    assert labels == expected
+    assert section.get_xlabel() == "r [mm]" and section.get_ylabel() == "z [mm]"
