@@ -70,14 +70,45 @@ def test_working_range_grid_spans_the_range(default_config):
 
 
 @pytest.fixture(scope="module", params=["harmonic", "magnetic"])
-def result(request, default_config):
+def gamma(request, default_config):
     if request.param == "harmonic":
-        gamma = harmonic_gamma(default_config)
-    else:
-        from mlrt_design.magnetics import wrench_matrix_function
+        return harmonic_gamma(default_config)
+    from mlrt_design.magnetics import wrench_matrix_function
 
-        gamma = wrench_matrix_function(default_config)
+    return wrench_matrix_function(default_config)
+
+
+@pytest.fixture(scope="module")
+def result(default_config, gamma):
     return dy.coupling_analysis(default_config, gamma, grid_points=2)
+
+
+@pytest.mark.parametrize(
+    "scheme, frame", [("fixed", "stator"), ("tracking", "stator"), ("tracking", "mover")]
+)
+def test_grid_evaluation_is_the_decoupled_plant(default_config, gamma, scheme, frame):
+    """The analysis linearises through a first-order Taylor model of Γ (its value and Jacobian
+    at the pose, compiled once); `decoupled_plant` differentiates through Γ itself. At a turned,
+    tilted, off-centre corner with the pose error δ both must give the same A, B (round-off;
+    1e-9 of each block's largest entry).
+    """
+    from mlrt_design.dynamics.coupling import _batched, _gamma_and_jacobian, _local_functions
+
+    cfg = default_config
+    wr = cfg.working_range
+    pose = np.array([wr.xy_max, -wr.xy_max, wr.gap_max, -wr.tilt_max, wr.tilt_max, wr.turn_max])
+    delta = dy.default_pose_error(cfg)
+    sys = dy.decoupled_plant(cfg, gamma, scheme=scheme, torque_frame=frame, pose=pose, pose_error=delta)
+    evaluate = _gamma_and_jacobian(gamma)
+    alloc_pose = dy.nominal_pose(cfg) if scheme == "fixed" else pose + delta
+    g_p, g_a = _batched(evaluate, 1, pose[None]), _batched(evaluate, 1, alloc_pose[None])
+    local = _local_functions(cfg, scheme, frame, "rigid")
+    state = np.concatenate([pose, np.zeros(6)])
+    h = _batched(local, 1, state[None], np.zeros((1, 6)), delta[None], pose[None], *g_p, *g_a)[0][0]
+    command0 = np.linalg.solve(h, dy.weight_wrench(cfg))
+    a, b = _batched(local, 1, state[None], command0[None], delta[None], pose[None], *g_p, *g_a)[3:]
+    np.testing.assert_allclose(a[0], sys.A, rtol=0, atol=1e-9 * np.max(np.abs(sys.A[6:, :6])))
+    np.testing.assert_allclose(b[0], sys.B, rtol=0, atol=1e-9 * np.max(np.abs(sys.B)))
 
 
 def test_coupling_result_is_json_and_consistent(default_config, result):

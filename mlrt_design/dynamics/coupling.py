@@ -46,17 +46,19 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from mlrt_design import _codegen
 from mlrt_design import _validate as v
-from mlrt_design.config import Config
+from mlrt_design.config import N_PHASES, Config
 from mlrt_design.dynamics.axes import AXES
-from mlrt_design.dynamics.decoupling import _decoupled_functions
+from mlrt_design.dynamics.decoupling import _allocated_wrench_map
 from mlrt_design.dynamics.equilibrium import (
     _pose_array,
     inertia_matrix,
     magnetic_stiffness,
+    nominal_pose,
     weight_wrench,
 )
-from mlrt_design.dynamics.rigid_body import RotationModel, resolve_wrench_matrix
+from mlrt_design.dynamics.rigid_body import RotationModel, _state_derivative, resolve_wrench_matrix
 
 __all__ = [
     "SchemeCoupling",
@@ -252,9 +254,71 @@ class CouplingResult:
         }
 
 
+def _gamma_and_jacobian(gamma_fn: ca.Function) -> ca.Function:
+    """ "gamma_and_jacobian": pose → (Γ 6×8, ∂vec(Γ)/∂p 48×6), as compiled C when a compiler works.
+
+    Γ is the expensive part of the analysis (a quadrature over every coil); compiling it with
+    its Jacobian once (cached on disk by `mlrt_design._codegen`) makes the grid affordable.
+    """
+    pose = ca.MX.sym("pose", 6)
+    gamma = gamma_fn(pose)
+    fn = ca.Function(
+        "gamma_and_jacobian",
+        [pose],
+        [gamma, ca.jacobian(ca.vec(gamma), pose)],
+        ["pose"],
+        ["gamma", "dgamma"],
+    )
+    return _codegen.compiled(fn)[0]
+
+
+def _local_functions(config: Config, scheme: str, torque_frame: str, rotation: str) -> ca.Function:
+    """The allocation loop with Γ replaced by its first-order Taylor model at the operating point.
+
+    Inputs: "state" (12), "command" (6), "pose_error" δ (6), "pose" p (6) the expansion point,
+    "gamma"/"dgamma" Γ(p) and ∂vec Γ/∂p of the plant, "gamma_a"/"dgamma_a" those of the
+    allocation's Γ at p̂ (p + δ; p₀ for the fixed scheme). Outputs H, A, H_alloc as in
+    `decoupling._allocated_wrench_map` and the Jacobians "A_x" (12×12), "B_w" (12×6) of ẋ.
+    At state = (p, 0) every output equals that of `decoupling.decoupled_plant` with the full Γ
+    (a Taylor model has the function's value and first derivatives at its expansion point).
+    """
+    state = ca.SX.sym("state", 12)
+    command = ca.SX.sym("command", 6)
+    delta = ca.SX.sym("pose_error", 6)
+    p_lin = ca.SX.sym("pose", 6)
+    g_p, g_a = ca.SX.sym("gamma", 6, N_PHASES), ca.SX.sym("gamma_a", 6, N_PHASES)
+    dg_p, dg_a = ca.SX.sym("dgamma", 6 * N_PHASES, 6), ca.SX.sym("dgamma_a", 6 * N_PHASES, 6)
+
+    def plant(pose):
+        return g_p + ca.reshape(ca.mtimes(dg_p, pose - p_lin), 6, N_PHASES)
+
+    def alloc(pose_hat):
+        if scheme == "fixed":
+            return g_a
+        return g_a + ca.reshape(ca.mtimes(dg_a, pose_hat - (p_lin + delta)), 6, N_PHASES)
+
+    h, a_alloc, h_alloc = _allocated_wrench_map(config, plant, alloc, scheme, torque_frame, state[0:6], delta)
+    xdot = _state_derivative(config, state, ca.mtimes(h, command), rotation)
+    return ca.Function(
+        "allocation_loop_local",
+        [state, command, delta, p_lin, g_p, dg_p, g_a, dg_a],
+        [h, a_alloc, h_alloc, ca.jacobian(xdot, state), ca.jacobian(xdot, command)],
+        ["state", "command", "pose_error", "pose", "gamma", "dgamma", "gamma_a", "dgamma_a"],
+        ["H", "A", "H_alloc", "A_x", "B_w"],
+    )
+
+
 def _batched(fn: ca.Function, n: int, *args: np.ndarray) -> list[np.ndarray]:
-    """Evaluate `fn` at n points (args as (n, k) arrays); outputs as (n, rows, cols) arrays."""
-    outs = fn.map(n)(*[np.asarray(a, dtype=float).T for a in args])
+    """Evaluate `fn` at n points; outputs as (n, rows, cols) arrays.
+
+    Each arg is (n, k) for a column-vector input or (n, rows, cols) for a matrix input.
+    """
+    flat = []
+    for arg in args:
+        arr = np.asarray(arg, dtype=float)
+        # horzcat of the n inputs: column-major blocks side by side
+        flat.append(arr.T if arr.ndim == 2 else arr.transpose(1, 0, 2).reshape(arr.shape[1], -1))
+    outs = fn.map(n)(*flat)
     outs = outs if isinstance(outs, tuple) else (outs,)
     result = []
     for k, out in enumerate(outs):
@@ -303,19 +367,32 @@ def coupling_analysis(
     w_g = weight_wrench(config)
     scale = command_scale(config)
     states = np.hstack([poses, np.zeros((n, 6))])
+    p_nom = nominal_pose(config)
+
+    # Γ and its pose Jacobian where they are needed: the plant at the grid poses, the
+    # allocation at p₀ (fixed) and at p ± δ (tracking); everything else is cheap SX.
+    plant_eval = _gamma_and_jacobian(plant_gamma)
+    alloc_eval = plant_eval if alloc_gamma is plant_gamma else _gamma_and_jacobian(alloc_gamma)
+    g_plant = _batched(plant_eval, n, poses)
+    g_alloc = {
+        0.0: [np.broadcast_to(g, (n,) + g.shape[1:]) for g in _batched(alloc_eval, 1, p_nom[None])],
+        1.0: _batched(alloc_eval, n, poses + delta),
+        -1.0: _batched(alloc_eval, n, poses - delta),
+    }
 
     schemes: dict[str, SchemeCoupling] = {}
     for name, scheme, frame in _SETUPS:
-        point, jac = _decoupled_functions(config, plant_gamma, alloc_gamma, scheme, frame, rotation)
+        local = _local_functions(config, scheme, frame, rotation)
         signs = (0.0,) if scheme == "fixed" else (1.0, -1.0)
         acc: dict[str, list[np.ndarray]] = {
             k: [] for k in ("alloc", "gain", "kappa", "pc", "pb", "siso", "axis", "partner", "hold")
         }
         for sign in signs:
             deltas = np.tile(sign * delta, (n, 1))
-            h, alloc, h_alloc = _batched(point, n, poses, deltas)
+            gammas = (poses, *g_plant, *g_alloc[sign])
+            h, alloc, h_alloc, _, _ = _batched(local, n, states, np.zeros((n, 6)), deltas, *gammas)
             command0 = np.linalg.solve(h, np.broadcast_to(w_g, (n, 6))[..., None])[..., 0]
-            a, b = _batched(jac, n, states, command0, deltas)
+            _, _, _, a, b = _batched(local, n, states, command0, deltas, *gammas)
             resp = _frequency_response(a, b, omegas)
             acc["alloc"].append(perron_interaction(h_alloc))
             acc["gain"].append(np.max(np.abs(np.diagonal(h_alloc, axis1=1, axis2=2) - 1.0), axis=1))
