@@ -119,6 +119,16 @@ def main() -> None:
     print(
         f"allocate() end to end: pseudoinverse path {t_alloc:8.1f} µs, bounded-QP path {t_qp / 1e3:6.2f} ms"
     )
+    print(
+        "Γ + allocation in C per evaluation (mapped) against the quadrature (nodes per axis; 4·N³ per coil):"
+    )
+    for nodes in sorted({1, 2, cfg.quadrature.nodes}):
+        if nodes == cfg.quadrature.nodes:
+            t_nodes = rows[1][1]
+        else:
+            fn_n, _ = compile_function(allocation_function(cfg.replace(quadrature={"nodes": nodes})).map(n))
+            t_nodes = median_us(lambda f=fn_n: f(poses, wrenches), args.repeat, 3) / n
+        print(f"  N = {nodes}{' (default)' if nodes == cfg.quadrature.nodes else '':10s} {t_nodes:10.1f} µs")
     per_eval, per_call = rows[1][1], buffered["Γ + allocation, C"]
     print(
         f"targets: ≤ 20 µs per evaluation in C -> {per_eval:.1f} µs ({'met' if per_eval <= 20 else 'NOT met'}); "

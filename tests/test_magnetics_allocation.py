@@ -139,7 +139,7 @@ def test_qp_respects_the_limit_and_reaches_the_bounded_optimum(gamma_fn, wrench,
     np.testing.assert_allclose(result.wrench_error, g @ result.currents - wrench, atol=1e-12)
     qp_error = np.linalg.norm(result.wrench_error)
     clip_error = np.linalg.norm(g @ np.clip(pinv, -LIMIT, LIMIT) - wrench)
-    assert qp_error <= clip_error * (1 + 1e-10)  # equal where clipping is optimal: rounding
+    assert qp_error <= clip_error  # also guaranteed by the safeguard; optimality: lsq_linear below
     ref_error = np.linalg.norm(g @ _bounded_lsq(g, wrench, LIMIT) - wrench)
     # both solvers converge to 1e-8 or better in the objective; 1e-6 relative leaves margin
     assert qp_error == pytest.approx(ref_error, rel=1e-6, abs=1e-9)
@@ -280,3 +280,29 @@ def test_buffered_function_matches_the_plain_call(gamma_fn):
     np.testing.assert_array_equal(first, kernel(POSES[0], wrench)[0])  # results are copies
     with pytest.raises(TypeError):
         kernel(POSES[0])
+
+
+# -- on the magnetic model --------------------------------------------------------------------
+def test_allocation_on_the_magnetic_model(default_config):
+    """allocate() and the compiled kernel on the real Γ, against numpy's pinv and lsq_linear."""
+    magnetics = pytest.importorskip("mlrt_design.magnetics")
+    if not hasattr(magnetics, "wrench_matrix"):
+        pytest.skip("magnetic model not available yet")
+    from mlrt_design.magnetics.compiled import allocation_kernel
+
+    pose = POSES[1]
+    g = magnetics.wrench_matrix(pose, default_config)
+    weight = default_config.mass.mass * default_config.mass.gravity
+    hold = np.array([0.0, 0.0, weight, 0.0, 0.0, 1.45])
+    result = allocate(hold, pose, default_config)
+    assert result.method == "pseudoinverse"
+    np.testing.assert_allclose(g @ result.currents, hold, atol=1e-9 * weight)
+    currents, gamma = allocation_kernel(default_config)(pose, hold)
+    # the compiled Γ is the same model; Γᵀ(ΓΓᵀ)⁻¹ vs SVD pinv agree to rounding (κ² ~ 10)
+    np.testing.assert_allclose(gamma, g, rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(currents, np.linalg.pinv(g) @ hold, rtol=1e-10, atol=1e-12)
+    big = np.array([20.0, -15.0, 3 * weight, 1.0, -0.8, 4.0])
+    bounded = allocate(big, pose, default_config)
+    assert bounded.limited and np.max(np.abs(bounded.currents)) <= LIMIT * (1 + 1e-9)
+    ref = _bounded_lsq(g, big, LIMIT)
+    assert np.linalg.norm(bounded.wrench_error) == pytest.approx(np.linalg.norm(g @ ref - big), rel=1e-6)

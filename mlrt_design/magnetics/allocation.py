@@ -21,6 +21,7 @@ I = Γᵀ·(Γ·Γᵀ)⁻¹·W (`pseudoinverse_allocation`), one 6×6 solve: che
 from __future__ import annotations
 
 import functools
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -218,10 +219,11 @@ def _qp_problems() -> tuple:
     return (a, b, target, limit), (stage1, i1), (stage2, i2)
 
 
-#: Solvers in order of preference, with tolerances far below the 1e-6 relative wrench accuracy
-#: that matters (defaults of ~1e-8 leave the QP a hair worse than clipping where clipping is optimal).
+#: Solvers in order of preference, with tolerances below the ~1e-8 defaults (the data are scaled
+#: to O(1), so 1e-10 is a wrench error of ~1e-9 of the largest force a phase can make; tighter
+#: and Clarabel sometimes stops "inaccurate" on these tiny problems).
 _SOLVERS = {
-    "CLARABEL": {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12},
+    "CLARABEL": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
     "OSQP": {"eps_abs": 1e-10, "eps_rel": 1e-10, "polish": True, "max_iter": 100_000},
     "SCS": {"eps": 1e-10, "max_iters": 100_000},
 }
@@ -244,22 +246,39 @@ def _bounded_allocation(a: np.ndarray, b: np.ndarray, limit: float) -> np.ndarra
     pb.value = b / scale
     plimit.value = 1.0
     solver, options = _solver()
-    stage1.solve(solver=solver, **options)
+    _solve(stage1, solver, options)
     if stage1.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or i1.value is None:
         raise RuntimeError(f"bounded allocation QP failed ({solver}: {stage1.status})")
     first = np.clip(i1.value, -1.0, 1.0)
     ptarget.value = pa.value @ first
     try:
-        stage2.solve(solver=solver, **options)
+        _solve(stage2, solver, options)
         ok = stage2.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and i2.value is not None
     except cp.SolverError:
         ok = False
+
+    def error(u):
+        return float(np.sum((pa.value @ u - pb.value) ** 2))
+
     # stage 2 only re-distributes currents along Γ's null space; if the solver cannot (a box
     # vertex leaves no room) the stage-1 currents are already optimal for the wrench error
     best = np.clip(i2.value, -1.0, 1.0) if ok else first
-    if np.sum((pa.value @ best - pb.value) ** 2) > np.sum((pa.value @ first - pb.value) ** 2) + 1e-12:
+    if error(best) > error(first) + 1e-12:
         best = first
+    # safeguard: the solvers stop at a tolerance, so where clipping Γ⁺·W is itself optimal (every
+    # phase saturated the same way) the QP may land a rounding error above it; never return worse
+    clipped = np.clip(np.linalg.lstsq(pa.value, pb.value, rcond=None)[0], -1.0, 1.0)
+    if error(clipped) < error(best):
+        best = clipped
     return best * limit
+
+
+def _solve(problem: cp.Problem, solver: str, options: dict) -> None:
+    """problem.solve, with cvxpy's "may be inaccurate" warning silenced: the caller checks the
+    status and the safeguards in `_bounded_allocation` bound what an inaccurate stop can cost."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
+        problem.solve(solver=solver, **options)
 
 
 def pseudoinverse_allocation(gamma: ca.SX | ca.MX, wrench: ca.SX | ca.MX) -> ca.SX | ca.MX:
