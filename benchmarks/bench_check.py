@@ -10,6 +10,8 @@ Run: python benchmarks/bench_check.py [--runs 5]
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -20,10 +22,14 @@ TARGET_S = 3.0
 _IMPORTS = "import mlrt_design.cli.check_cmd, mlrt_design.config, mlrt_design.design"
 
 
-def _wall(cmd: list[str]) -> tuple[float, int]:
+def _run(cmd: list[str]) -> tuple[float, float, int]:
+    """(wall [s], CPU user + system of the child [s], exit code) of one fresh process."""
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
-    return time.perf_counter() - t0, proc.returncode
+    wall = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime), proc.returncode
 
 
 def main() -> None:
@@ -31,16 +37,20 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=5)
     runs = parser.parse_args().runs
     check = [sys.executable, "-m", "mlrt_design.cli", "check"]
-    _wall(check)  # warm the OS file cache (and any on-disk code cache) once, not timed
-    walls, codes = zip(*(_wall(check) for _ in range(runs)), strict=True)
-    imports = [_wall([sys.executable, "-c", _IMPORTS])[0] for _ in range(runs)]
+    _run(check)  # warm the OS file cache and the on-disk code cache once, not timed
+    walls, cpus, codes = zip(*(_run(check) for _ in range(runs)), strict=True)
+    imports = [_run([sys.executable, "-c", _IMPORTS])[0] for _ in range(runs)]
     med = statistics.median(walls)
     print(
-        f"mlrt-design check, fresh process, {runs} runs: median {med:.2f} s (min {min(walls):.2f}, max {max(walls):.2f})"
+        f"mlrt-design check, fresh process, {runs} runs: wall median {med:.2f} s (min {min(walls):.2f}, max {max(walls):.2f})"
     )
-    print(f"  of which interpreter + imports (median): {statistics.median(imports):.2f} s")
+    print(
+        f"  CPU (user + system) median {statistics.median(cpus):.2f} s (≈ the wall time on an idle machine)"
+    )
+    print(f"  of which interpreter + design imports (wall median): {statistics.median(imports):.2f} s")
     print(f"  exit codes: {sorted(set(codes))} (0: all checks passed)")
-    print(f"  target ≤ {TARGET_S:.1f} s: {'met' if med <= TARGET_S else 'MISSED'}")
+    print(f"  load average during the runs: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    print(f"  target ≤ {TARGET_S:.1f} s wall: {'met' if med <= TARGET_S else 'MISSED'}")
 
 
 if __name__ == "__main__":

@@ -144,3 +144,13 @@ def test_python_control_polynomial_margins_spurious_crossover():
         abs(complex(loop(np.exp(2j * np.pi * f * loop.dt)))) == pytest.approx(1.0, rel=1e-5)
         for f in m.crossovers_hz
     )
+
+
+@pytest.mark.parametrize("method", ["zoh", "tustin", "backward-euler"])
+def test_sampled_step_overshoot_matches_python_control(method):
+    """The Markov-sum step response against python-control's simulated `step_info`."""
+    from mlrt_design.design import step_overshoot
+
+    cl = closed_loop(loop_parts(Config().replace(pid={"discretization": method}), "z", sampled=True))
+    # both compute 100·(max y − y∞)/y∞ from the same sampled response: rounding only
+    assert step_overshoot(cl) == pytest.approx(ct.step_info(cl[0, 0])["Overshoot"], rel=1e-9)

@@ -8,6 +8,7 @@ transfer functions from the measured position and from the applied input to u_d.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,24 +52,41 @@ def estimate_bandwidth_hz(sigma: float, lowpass_hz: float) -> float:
 
 
 def _sigma_loop_factory(config: Config, axis: str, delay_samples: int, lowpass_hz: float | None):
-    """σ ↦ the sampled loop gain with the observer of gain σ (everything else as configured)."""
+    """σ ↦ (PM [deg], Ms, stable) of the sampled loop with the observer of gain σ (everything
+    else as configured); memoised per σ, so searches and the sweep share their evaluations."""
     base = loop_parts(config, axis, sampled=True, observer=True, delay_samples=delay_samples)
     lp = config.observer.lowpass_hz if lowpass_hz is None else lowpass_hz
     theta = float(axis_inertia(config, axis))
     vf = config.observer.velocity_filter_hz
+    w = frequency_grid(base.dt, n=600)
+    memo: dict[float, tuple[float, float, bool]] = {}
 
-    def loop(sigma: float):
-        o = observer_from_parameters(theta, float(sigma), lp, vf, base.dt)
-        return loop_gain(dataclasses.replace(base, observer=o))
+    def margins(sigma: float) -> tuple[float, float, bool]:
+        key = float(sigma)
+        if key not in memo:
+            o = observer_from_parameters(theta, key, lp, vf, base.dt)
+            memo[key] = _pm_ms(loop_gain(dataclasses.replace(base, observer=o)), w)
+        return memo[key]
 
-    return loop, frequency_grid(base.dt, n=600)
+    return margins
+
+
+@functools.lru_cache(maxsize=32)
+def _sigma_margins(config: Config, axis: str, delay_samples: int, lowpass_hz: float):
+    return _sigma_loop_factory(config, axis, delay_samples, lowpass_hz)
 
 
 def _pm_ms(loop, w: np.ndarray) -> tuple[float, float, bool]:
     """(phase margin [deg], Ms on the grid, closed-loop stable) of a sampled loop gain."""
-    pm, stable = phase_margin_fast(loop, w)
-    ms = float(np.max(1.0 / np.abs(1.0 + ss_response(loop, w))))
-    return pm, ms, stable
+    resp = ss_response(loop, w)
+    pm, stable = phase_margin_fast(loop, w, response=resp)
+    return pm, float(np.max(1.0 / np.abs(1.0 + resp))), stable
+
+
+#: σ values [rad/s] of the largest-σ scan: 10^(k/2), 1 to 10⁶
+SIGMA_GRID = 10.0 ** (np.arange(0, 13) / 2.0)
+#: σ values [rad/s] of the sweep: 10^(k/4), 10 to 10⁵ (every other one shared with the scan)
+SWEEP_GRID = 10.0 ** (np.arange(4, 21) / 4.0)
 
 
 def max_sigma(
@@ -83,17 +101,18 @@ def max_sigma(
     """Largest σ [rad/s] up to which the sampled loop with the observer stays stable and keeps
     PM ≥ `min_phase_margin_deg` [deg] and/or Ms ≤ `max_sensitivity` (each criterion only if given).
 
-    A scan of [1, 10⁶] rad/s in 13 log steps finds the first failing σ, bisection in log σ
-    between it and the previous (passing) step refines it to 0.5 %. Returns 0 if σ = 1 rad/s
+    A scan of [1, 10⁶] rad/s in half-decade steps (`SIGMA_GRID`) finds the first failing σ,
+    bisection in log σ between it and the previous (passing) step refines it to 0.5 %. Returns 0 if σ = 1 rad/s
     already fails, inf if no σ in range does (which happens: with the exact discretisation the
     observer gain σ_d = (1 − e^(−σT))/T saturates at 1/T, the deadbeat observer, so the loop
     tends to a limit as σ → ∞; the phase margin of these loops stays near its σ = 0 value while
     the gain margin shrinks, which is why the Ms criterion is the one that binds).
     """
-    loop, w = _sigma_loop_factory(config, axis, delay_samples, lowpass_hz)
+    lp = config.observer.lowpass_hz if lowpass_hz is None else float(lowpass_hz)
+    margins = _sigma_margins(config, axis, int(delay_samples), lp)
 
     def ok(log_sigma: float) -> bool:
-        pm, ms, stable = _pm_ms(loop(np.exp(log_sigma)), w)
+        pm, ms, stable = margins(float(np.exp(log_sigma)))
         if not stable:
             return False
         if min_phase_margin_deg is not None and pm < min_phase_margin_deg:
@@ -101,7 +120,7 @@ def max_sigma(
         return max_sensitivity is None or ms <= max_sensitivity
 
     # scan upwards (the margins need not vary monotonically with σ), then bisect the first failure
-    grid = np.linspace(np.log(1.0), np.log(SIGMA_SEARCH_MAX), 13)
+    grid = np.log(SIGMA_GRID)
     if not ok(grid[0]):
         return 0.0
     fails = [g for g in grid[1:] if not ok(g)]
@@ -136,13 +155,13 @@ class SigmaSweep:
 
 
 def sigma_sweep(config: Config, axis: str, sigmas=None) -> SigmaSweep:
-    """`SigmaSweep` of `axis` over `sigmas` [rad/s] (default 25 log-spaced values, 10 to 10⁵)."""
-    sig = np.geomspace(10.0, 1e5, 25) if sigmas is None else np.asarray(sigmas, dtype=float)
+    """`SigmaSweep` of `axis` over `sigmas` [rad/s] (default 17 values 10^(k/4), 10 to 10⁵)."""
+    sig = SWEEP_GRID if sigmas is None else np.asarray(sigmas, dtype=float)
     delay = config.actuation.computation_delay_samples
     out = []
     for d in (delay, delay + 1):
-        loop, w = _sigma_loop_factory(config, axis, d, None)
-        out.append(np.array([_pm_ms(loop(x), w) for x in sig]))
+        margins = _sigma_margins(config, axis, d, float(config.observer.lowpass_hz))
+        out.append(np.array([margins(x) for x in sig]))
     (a, b) = out
     return SigmaSweep(sig, a[:, 0], a[:, 1], a[:, 2].astype(bool), b[:, 0], b[:, 1], b[:, 2].astype(bool))
 

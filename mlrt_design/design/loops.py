@@ -19,6 +19,7 @@ compare them with `ct.interconnect`.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import control as ct
@@ -57,21 +58,27 @@ def loop_parts(
 ) -> LoopParts:
     """The blocks of `axis`'s loop for `config` (delay defaults to the config's computation delay)."""
     theta = float(axis_inertia(config, axis)) * theta_scale
-    plant_c = ct.ss(ct.tf([1.0], [theta, 0.0, 0.0]))
     gains = axis_pid(config, axis)
     if sampled:
         ts = config.actuation.sample_time
         n = config.actuation.computation_delay_samples if delay_samples is None else int(delay_samples)
         return LoopParts(
-            sampled_plant(plant_c, ts, 0),
+            _sampled_double_integrator(theta, ts),
             discrete_pid(gains, ts, config.pid.discretization),
             discrete_observer(config, axis) if observer else None,
             n,
             ts,
         )
+    plant_c = ct.ss(ct.tf([1.0], [theta, 0.0, 0.0]))
     return LoopParts(
         plant_c, pid_statespace(gains), continuous_observer(config, axis) if observer else None, 0, 0.0
     )
+
+
+@functools.lru_cache(maxsize=64)
+def _sampled_double_integrator(theta: float, sample_time: float) -> ct.StateSpace:
+    """1/(θ s²) held by ZOH and sampled (cached: python-control's sampling is slow in searches)."""
+    return sampled_plant(ct.ss(ct.tf([1.0], [theta, 0.0, 0.0])), sample_time, 0)
 
 
 def _delay_matrices(n: int):

@@ -31,7 +31,7 @@ import control as ct
 import numpy as np
 import scipy.optimize as so
 
-from mlrt_design.design._freq import ss_response
+from mlrt_design.design._freq import impulse, ss_response
 
 __all__ = [
     "LoopMargins",
@@ -207,12 +207,27 @@ def closed_loop_pole_bound(loop: ct.StateSpace) -> tuple[bool, float]:
 
 
 def step_overshoot(closed: ct.StateSpace, output: int = 0, input: int = 0) -> float:
-    """Overshoot [%] of the unit step response of one channel (python-control's `step_info`)."""
-    info = ct.step_info(closed[output, input])
-    return float(info["Overshoot"])
+    """Overshoot [%] of the unit step response of one channel: 100·(max y − y∞)/y∞.
+
+    Continuous: python-control's `step_info`. Sampled: the step response is the running sum of
+    the Markov parameters over as many samples as the slowest closed-loop pole needs to decay
+    to 1e-9 (|λ|ⁿ ≤ 1e-9), y∞ the DC gain — the definition `step_info` uses, without its
+    simulation (tested against it).
+    """
+    if not closed.dt:
+        return float(ct.step_info(closed[output, input])["Overshoot"])
+    rho = float(np.max(np.abs(np.linalg.eigvals(closed.A))))
+    if rho >= 1.0:
+        return float("nan")
+    n = int(min(max(np.ceil(np.log(1e-9) / np.log(rho)), 10), 200_000))
+    y = np.cumsum(impulse(closed, n, output=output, input=input))
+    final = float(np.real(ss_response(closed, np.array([0.0]), output=output, input=input)[0]))
+    return float(max(0.0, 100.0 * (np.max(y) - final) / final))
 
 
-def phase_margin_fast(loop: ct.StateSpace, w: np.ndarray) -> tuple[float, bool]:
+def phase_margin_fast(
+    loop: ct.StateSpace, w: np.ndarray, *, response: np.ndarray | None = None
+) -> tuple[float, bool]:
     """(smallest phase margin [deg] over the gain crossovers on grid w, closed-loop stable) — for searches.
 
     Crossovers located by log-linear interpolation of |L| between grid points; agrees with
@@ -221,7 +236,7 @@ def phase_margin_fast(loop: ct.StateSpace, w: np.ndarray) -> tuple[float, bool]:
     a = loop.A - loop.B @ loop.C  # unity negative feedback of a strictly proper L
     poles = np.linalg.eigvals(a)
     stable = bool(np.all(np.abs(poles) < 1.0)) if loop.dt else bool(np.all(poles.real < 0.0))
-    resp = ss_response(loop, w)
+    resp = ss_response(loop, w) if response is None else response
     lm = np.log(np.abs(resp))
     idx = np.nonzero(np.sign(lm[:-1]) != np.sign(lm[1:]))[0]
     if idx.size == 0:

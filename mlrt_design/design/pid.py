@@ -113,6 +113,7 @@ def pid_statespace(gains: PidGains) -> ct.StateSpace:
     return ct.ss(a, b, g @ cb, g @ db, name="pid", inputs="e", outputs="u", states=["x_i", "x_f"])
 
 
+@functools.lru_cache(maxsize=64)
 def _discrete_basis(tf: float, sample_time: float, method: str) -> ct.StateSpace:
     """The 3-output (P, I, D parts) basis system, discretised; any controller is gains · outputs.
 
