@@ -147,3 +147,22 @@ def test_bad_input():
         tune_pid(plant, 21.0, 85.0)
     with pytest.raises(MlrtInputError, match="gains.tf"):
         PidGains(1.0, 1.0, 1.0, 0.0)
+
+
+@pytest.mark.parametrize("tune_for", ["continuous", "sampled"])
+def test_axis_gains_equal_direct_tuning(tune_for):
+    """axis_pid scales the unit-plant design by θ: the same as tuning each axis's own plant."""
+    cfg = Config().replace(pid={"tune_for": tune_for})
+    sampled = tune_for == "sampled"
+    for axis in ("z", "gamma"):
+        direct = tune_pid(
+            axis_plant(cfg, axis),
+            21.0,
+            68.5,
+            sample_time=cfg.actuation.sample_time if sampled else None,
+            discretization=cfg.pid.discretization,
+        )
+        g = axis_pid(cfg, axis)
+        # the bisection on ki runs the same relative steps (its bracket scales with θ): 1e-9
+        for name in ("kp", "ki", "kd", "tf"):
+            assert getattr(g, name) == pytest.approx(getattr(direct, name), rel=1e-9), name

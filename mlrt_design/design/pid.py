@@ -35,7 +35,7 @@ import numpy as np
 from mlrt_design import _validate as v
 from mlrt_design.config import Config
 from mlrt_design.design._freq import ss_response
-from mlrt_design.dynamics import AXES, axis_plant
+from mlrt_design.dynamics import AXES, axis_inertia
 from mlrt_design.errors import MlrtInputError
 
 __all__ = [
@@ -315,12 +315,13 @@ def tune_pid(
     return PidGains(float(kp), float(ki), float(kd), float(tf))
 
 
-@functools.lru_cache(maxsize=64)
-def _axis_pid_cached(config: Config, axis: str) -> PidGains:
+@functools.lru_cache(maxsize=16)
+def _unit_pid(config: Config) -> PidGains:
+    """The config's PID for the unit plant 1/s² (θ = 1): every axis's gains are these times θ."""
     pid = config.pid
     sampled = pid.tune_for == "sampled"
     return tune_pid(
-        axis_plant(config, axis),
+        ct.tf([1.0], [1.0, 0.0, 0.0]),
         pid.crossover_hz,
         pid.phase_margin_deg,
         filter_ratio=pid.filter_ratio,
@@ -335,7 +336,9 @@ def _axis_pid_cached(config: Config, axis: str) -> PidGains:
 def axis_pid(config: Config, axis: str) -> PidGains:
     """The tuned PID of `axis` for the config's targets (config.pid), cached per configuration.
 
-    The plant is `axis_plant(config, axis)` = 1/(θ s²); the gains kp, ki, kd scale with θ.
+    The plant is `axis_plant(config, axis)` = 1/(θ s²). The loop C·G, hence every constraint
+    of the tuner, is unchanged when C is multiplied by θ and G divided by it, so the gains are
+    θ times those of the unit plant 1/s², tuned once (equal to tuning each axis directly, tested).
     """
     v.one_of("axis", axis, AXES)
-    return _axis_pid_cached(config, axis)
+    return _unit_pid(config).scaled(float(axis_inertia(config, axis)))
