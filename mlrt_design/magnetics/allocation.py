@@ -12,7 +12,9 @@ closest to W:
 S = diag(weights) (default the identity, so 1 N of force error counts as 1 N·m of torque
 error, as Eq. 6 has it). Every optimum of stage 1 produces the same wrench Γ·I₁ (the objective
 is strictly convex in Γ·I), so stage 2 breaks the tie by the smallest currents without
-giving up any accuracy.
+giving up any accuracy. Solved with Clarabel (else OSQP, SCS) to 1e-10 on data scaled to O(1);
+the clipped Γ⁺·W is kept as a floor (where clipping is optimal the solver's tolerance could
+otherwise leave the QP a rounding error above it).
 
 For the simulators the unconstrained allocation is also a CasADi expression,
 I = Γᵀ·(Γ·Γᵀ)⁻¹·W (`pseudoinverse_allocation`), one 6×6 solve: cheap in generated C.
