@@ -58,11 +58,28 @@ def chebyshev_table(
     Converged when the last quarter of the coefficients is below `tol` times the largest
     |value| (relative); raises `RuntimeError` if `max_degree` is reached first.
     """
+
+    def batch(q: np.ndarray) -> np.ndarray:
+        return np.array([np.atleast_1d(func(float(x))) for x in q])
+
+    return chebyshev_table_batched(batch, low, high, tol=tol, max_degree=max_degree)
+
+
+def chebyshev_table_batched(
+    func: Callable[[np.ndarray], np.ndarray],
+    low: float,
+    high: float,
+    *,
+    tol: float = 1e-7,
+    max_degree: int = 128,
+) -> ChebyshevTable:
+    """As `chebyshev_table`, with `func` evaluating all nodes at once: (n,) → (n, n_outputs)."""
     degree = 8
     while True:
         k = np.arange(degree + 1)
         nodes = np.cos(np.pi * (k + 0.5) / (degree + 1))  # Chebyshev points of the first kind
-        values = np.array([np.atleast_1d(func(0.5 * (high + low) + 0.5 * (high - low) * x)) for x in nodes])
+        values = np.asarray(func(0.5 * (high + low) + 0.5 * (high - low) * nodes), dtype=float)
+        values = values.reshape(degree + 1, -1)
         # discrete cosine transform: c_j = 2/(n+1) Σ_k f(x_k) T_j(x_k), c_0 halved
         basis = np.cos(np.outer(np.arange(degree + 1), np.pi * (k + 0.5) / (degree + 1)))
         coef = 2.0 / (degree + 1) * basis @ values

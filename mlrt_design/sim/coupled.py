@@ -48,8 +48,15 @@ from mlrt_design.sim.scenarios import (
     reference,
     reference_rate,
 )
+from mlrt_design.sim.tables import pose_table
 
-__all__ = ["coupled_step_function", "run_coupled", "COUPLED_INPUTS"]
+__all__ = [
+    "coupled_step_function",
+    "coupled_gamma_functions",
+    "coupled_table_info",
+    "run_coupled",
+    "COUPLED_INPUTS",
+]
 
 #: per-sample inputs: reference (6), ILC (6), then these, then the raw-sample noise (6 × n_new);
 #: the switches (0/1) select the DC term, the disturbance kinds and the axis they act on
@@ -67,24 +74,52 @@ COUPLED_INPUTS: tuple[str, ...] = (
 _SCENARIO_AXIS = {"z": 2, "gamma": 5}
 
 
+def coupled_gamma_functions(config: Config, moving: tuple[str, ...], force_map: str = "table"):
+    """(Γ_model, Γ_true) Functions for a coupled run whose scenario moves the coordinates `moving`.
+
+    force_map "table": the `tables.PoseTable` interpolants (default; error_estimate in
+    `coupled_table_info`); "exact": the quadrature Γ of `magnetics` itself (several ms per sample).
+    """
+    if force_map == "exact":
+        return _plant.model_wrench_function(config), _plant.true_wrench_function(config)
+    if force_map != "table":
+        raise ValueError(f"force_map must be 'table' or 'exact'; got {force_map!r}")
+    return (
+        pose_table(config, "model", moving).function("gamma_model"),
+        pose_table(config, "true", moving).function("gamma_true"),
+    )
+
+
+def coupled_table_info(config: Config, moving: tuple[str, ...]) -> dict:
+    """Degree, range and checked error of the two `PoseTable`s a coupled run uses."""
+    return {w: pose_table(config, w, moving).to_dict() for w in ("model", "true")}
+
+
 def coupled_step_function(
     config: Config,
     *,
     model_gamma: ca.Function | None = None,
     true_gamma: ca.Function | None = None,
+    moving: tuple[str, ...] = ("x", "y"),
 ) -> tuple[ca.Function, dict[str, slice]]:
     """x[k+1], out[k] = F(x[k], w[k]) of the 6-DOF loop; returns the Function and the state layout.
 
     out (6 + 6 + 6 + 1 + 8): true pose, measured pose, applied command s·u, s, currents [A].
-    `model_gamma`/`true_gamma` override Γ_model/Γ_true ("pose" → 6×8 Functions). One function
-    serves every controller and scenario (the switches of `COUPLED_INPUTS`); the observers always
-    run, dc_on decides whether their u_d enter the command.
+    `model_gamma`/`true_gamma` override Γ_model/Γ_true ("pose" → 6×8 Functions; default: the
+    pose tables over the coordinates `moving`). One function serves every controller and
+    scenario (the switches of `COUPLED_INPUTS`); the observers always run, dc_on decides
+    whether their u_d enter the command.
+
+    The function is an MX graph of SX pieces (measurement and controllers, allocation and
+    current limit, external wrench, sensor window) and *calls* of Γ_model (once) and of the
+    rigid body with Γ_true (four times per RK4 step): Γ is never inlined into the SX pieces.
     """
     sim = config.simulation
     h = config.actuation.sample_time
-    # looked up on the module at call time (tests substitute a synthetic Γ there)
-    model_gamma = model_gamma or _plant.model_wrench_function(config)
-    true_gamma = true_gamma or _plant.true_wrench_function(config)
+    if model_gamma is None or true_gamma is None:
+        default_model, default_true = coupled_gamma_functions(config, moving)
+        model_gamma = model_gamma or default_model
+        true_gamma = true_gamma or default_true
     ctrls = [axis_controller(config, a) for a in AXES]
     n_w = sim.noise.median_window
     n_noise = new_raw_samples(n_w, sim.noise.oversampling)
@@ -102,26 +137,24 @@ def coupled_step_function(
     for name, n in sizes:
         layout[name] = slice(start, start + n)
         start += n
-    x = ca.SX.sym("state", start)
-    w = ca.SX.sym("w", 12 + len(COUPLED_INPUTS) + 6 * n_noise)
-    r, v_ilc = w[0:6], w[6:12]
-    t, held, foam0, foam1, dc_on, complex_on, foam_on, on_z, on_gamma = (
-        w[12 + i] for i in range(len(COUPLED_INPUTS))
-    )
+    n_x = start
+    n_in = 12 + len(COUPLED_INPUTS) + 6 * n_noise
     noise0 = 12 + len(COUPLED_INPUTS)
 
-    plant = x[layout["plant"]]
+    # --- SX piece 1: measurement (median) and the six axis controllers
+    x = ca.SX.sym("state", n_x)
+    w = ca.SX.sym("w", n_in)
+    r, v_ilc = w[0:6], w[6:12]
+    dc_on = w[12 + COUPLED_INPUTS.index("dc_on")]
     buffers = [[x[layout["median"].start + i * n_w + j] for j in range(n_w)] for i in range(6)]
     y = ca.vertcat(*[median(b) if n_w > 1 else b[0] for b in buffers])
-
-    u_net, pid_next, obs_next, x_obs = [], [], [], []
+    u_net, pid_next = [], []
     for i, c in enumerate(ctrls):
         e = r[i] + v_ilc[i] - y[i]
         xp = x[layout["pid"].start + i * n_pid : layout["pid"].start + (i + 1) * n_pid]
         u_pid, xp_next = c.pid.step(xp, e)
         pid_next.append(xp_next)
         xo = x[layout["observer"].start + i * n_obs : layout["observer"].start + (i + 1) * n_obs]
-        x_obs.append(xo)
         u_d = ca.mtimes(ca.DM(c.observer.c), xo) + c.observer.d[0, 0] * y[i]
         u_net.append(u_pid - dc_on * u_d)
     u_net = ca.vertcat(*u_net)
@@ -131,56 +164,94 @@ def coupled_step_function(
         delay_next = ca.horzcat(delay[:, 1:], u_net).reshape((6 * n_delay, 1))
     else:
         u_cmd, delay_next = u_net, ca.SX(0, 1)
+    control = ca.Function(
+        "coupled_control",
+        [x, w],
+        [y, u_cmd, ca.vertcat(*pid_next), delay_next],
+        ["x", "w"],
+        ["y", "u", "pid", "d"],
+    )
 
+    # --- SX piece 2: allocation at the measured pose (Eq. 6) with the current limit; observers
+    g_a = ca.SX.sym("gamma", 6, 8)
+    u_s = ca.SX.sym("u", 6)
+    y_s = ca.SX.sym("y", 6)
     hold = ca.DM([0, 0, config.mass.mass * config.mass.gravity if sim.gravity_feedforward else 0.0, 0, 0, 0])
-    g_a = model_gamma(y)
     # Γ⁺ = Γᵀ(ΓΓᵀ)⁻¹, the minimum-norm allocation of Eq. 6 (Γ has full row rank 6)
     gram = ca.mtimes(g_a, g_a.T)
     i_hold = ca.mtimes(g_a.T, ca.solve(gram, hold))
-    i_cmd = ca.mtimes(g_a.T, ca.solve(gram, u_cmd))
+    i_cmd = ca.mtimes(g_a.T, ca.solve(gram, u_s))
     s, currents = limit_currents(i_hold, i_cmd, config.actuation.current_limit)
-    u_app = s * u_cmd
+    u_app = s * u_s
+    obs_next = []
     for i, c in enumerate(ctrls):
+        xo = x[layout["observer"].start + i * n_obs : layout["observer"].start + (i + 1) * n_obs]
         obs_next.append(
-            ca.mtimes(ca.DM(c.observer.a), x_obs[i])
-            + ca.mtimes(ca.DM(c.observer.b), ca.vertcat(y[i], u_app[i]))
+            ca.mtimes(ca.DM(c.observer.a), xo) + ca.mtimes(ca.DM(c.observer.b), ca.vertcat(y_s[i], u_app[i]))
         )
+    allocate = ca.Function(
+        "coupled_allocation",
+        [x, y_s, u_s, g_a],
+        [s, currents, u_app, ca.vertcat(*obs_next)],
+        ["x", "y", "u", "gamma"],
+        ["s", "currents", "u_applied", "observer"],
+    )
 
-    body = rigid_body_function(true_config(config), true_gamma)
-    t0 = t
+    # --- SX piece 3: the scenario's external wrench at a stage state and time
+    st = ca.SX.sym("plant", 12)
+    ti = ca.SX.sym("t")
+    t0, held, foam0, foam1, _, complex_on, foam_on, on_z, on_gamma = (
+        w[12 + i] for i in range(len(COUPLED_INPUTS))
+    )
+    foam = foam0 + (foam1 - foam0) * (ti - t0) / h
+    ext = ca.vertcat(
+        0,
+        0,
+        on_z * external_force("z", config, st[2], st[8], ti, held, foam, complex_on, foam_on),
+        0,
+        0,
+        on_gamma * external_force("gamma", config, st[5], st[11], ti, held, foam, complex_on, 0.0),
+    )
+    external = ca.Function("coupled_external", [st, ti, w], [ext], ["plant", "t", "w"], ["wrench"])
 
-    def rhs(state, ti):
-        foam = foam0 + (foam1 - foam0) * (ti - t0) / h
-        ext = ca.SX.zeros(6)
-        ext[2] = on_z * external_force("z", config, state[2], state[8], ti, held, foam, complex_on, foam_on)
-        ext[5] = on_gamma * external_force(
-            "gamma", config, state[5], state[11], ti, held, foam, complex_on, 0.0
-        )
-        return body(state, currents, ext)
-
-    plant_next = rk4(rhs, plant, t, h, sim.rk4_substeps)
+    # --- SX piece 4: the sensors' raw-sample windows after the sample
+    st_next = ca.SX.sym("plant_next", 12)
     median_next = []
     for i in range(6):
         noise = [w[noise0 + i * n_noise + j] for j in range(n_noise)]
         median_next += sensor_buffer_next(
-            buffers[i],
-            plant[i],
-            plant[6 + i],
-            plant_next[i],
-            plant_next[6 + i],
-            h,
-            sim.noise.oversampling,
-            noise,
+            buffers[i], x[i], x[6 + i], st_next[i], st_next[6 + i], h, sim.noise.oversampling, noise
         )
-    x_next = ca.vertcat(plant_next, *median_next, *pid_next, *obs_next, delay_next)
-    out = ca.vertcat(plant[0:6], y, u_app, s, currents)
-    fn = ca.Function("coupled_step", [x, w], [x_next, out], ["state", "w"], ["state_next", "out"])
+    sensors = ca.Function("coupled_sensors", [x, st_next, w], [ca.vertcat(*median_next)])
+
+    # --- MX graph of one sample: Γ and the rigid body are call nodes (never inlined)
+    xm = ca.MX.sym("state", n_x)
+    wm = ca.MX.sym("w", n_in)
+    y_m, u_m, pid_m, delay_m = control(xm, wm)
+    s_m, cur_m, u_app_m, obs_m = allocate(xm, y_m, u_m, model_gamma(y_m))
+    body = rigid_body_function(true_config(config), true_gamma)
+    tm = wm[12]
+
+    def rhs(state, t_stage):
+        return body(state, cur_m, external(state, t_stage, wm))
+
+    plant_m = xm[layout["plant"]]
+    plant_next = rk4(rhs, plant_m, tm, h, sim.rk4_substeps)
+    x_next = ca.vertcat(plant_next, sensors(xm, plant_next, wm), pid_m, obs_m, delay_m)
+    out = ca.vertcat(plant_m[0:6], y_m, u_app_m, s_m, cur_m)
+    fn = ca.Function("coupled_step", [xm, wm], [x_next, out], ["state", "w"], ["state_next", "out"])
     return fn, layout
 
 
+def _moving(scenario: Scenario) -> tuple[str, ...]:
+    """The coordinates a scenario moves (the Chebyshev coordinates of its pose tables)."""
+    return ("x", "y") if scenario.axis == "xy" else (scenario.axis,)
+
+
 @functools.lru_cache(maxsize=8)
-def _coupled_trial_function(config: Config, n: int):
-    fn, layout = coupled_step_function(config)
+def _coupled_trial_function(config: Config, n: int, moving: tuple[str, ...] = ("x", "y"), force_map="table"):
+    model_gamma, true_gamma = coupled_gamma_functions(config, moving, force_map)
+    fn, layout = coupled_step_function(config, model_gamma=model_gamma, true_gamma=true_gamma)
     trial = trial_function(fn, n)
     if config.simulation.codegen:
         trial, backend = compiled(trial)
@@ -216,11 +287,17 @@ def _initial_state(config: Config, spec: ControllerSpec, layout: dict, pose0: np
 
 
 def run_coupled(
-    config: Config, spec: ControllerSpec, scenario: Scenario, *, raise_on_divergence: bool = True
+    config: Config,
+    spec: ControllerSpec,
+    scenario: Scenario,
+    *,
+    raise_on_divergence: bool = True,
+    force_map: str = "table",
 ) -> SimulationResult:
     """Run `spec` on `scenario` on the coupled 6-DOF table (see the module docstring).
 
-    Indices: the circle's contour error (distance to the desired circle) over its last trial,
+    force_map: "table" (Γ_model, Γ_true as `tables.PoseTable` interpolants, checked against Γ)
+    or "exact" (the quadrature Γ called at every evaluation; ~10× slower). Indices: the circle's contour error (distance to the desired circle) over its last trial,
     or the tracked axis's error for Track1/Track2 scenarios.
     """
     from mlrt_design.sim.runner import (
@@ -247,7 +324,7 @@ def run_coupled(
         if scenario.disturbance == "polyfoam"
         else np.zeros(total + 1)
     )
-    trial_fn, layout, backend = _coupled_trial_function(config, n)
+    trial_fn, layout, backend = _coupled_trial_function(config, n, _moving(scenario), force_map)
     row = _SCENARIO_AXIS.get(scenario.axis)
     complex_on, foam_on = disturbance_weights(scenario)
     flags = [float(spec.dc), complex_on, foam_on, float(row == 2), float(row == 5)]
@@ -311,7 +388,15 @@ def run_coupled(
         measured=squeeze(out[6:12]),
         u_applied=squeeze(out[12:18]),
         error=error,
-        info={"max_current": float(np.max(np.abs(out[19:27]))), "backend": backend},
+        info={
+            "max_current": float(np.max(np.abs(out[19:27]))),
+            "backend": backend,
+            "force_map": (
+                coupled_table_info(config, _moving(scenario))
+                if force_map == "table"
+                else "exact quadrature Γ"
+            ),
+        },
     )
 
 

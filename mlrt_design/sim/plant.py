@@ -23,7 +23,8 @@ import numpy as np
 
 from mlrt_design.config import N_PHASES, Config
 from mlrt_design.dynamics import AXES, axis_inertia
-from mlrt_design.sim._kernels import ChebyshevTable, chebyshev_table, new_raw_samples
+from mlrt_design.sim._kernels import ChebyshevTable, chebyshev_table_batched, new_raw_samples
+from mlrt_design.sim.tables import cached_arrays, gamma_batch, magnetic_config
 
 __all__ = [
     "AxisForceMap",
@@ -57,9 +58,13 @@ def true_inertia(config: Config, axis: str) -> float:
     return axis_inertia(true_config(config), axis)
 
 
-@functools.lru_cache(maxsize=8)
 def model_wrench_function(config: Config) -> ca.Function:
     """Γ_model(pose): the allocation's force map (the design model), "pose" → "gamma" (6×8)."""
+    return _model_gamma(magnetic_config(config))
+
+
+@functools.lru_cache(maxsize=4)
+def _model_gamma(config: Config) -> ca.Function:
     from mlrt_design.magnetics import wrench_matrix_function
 
     return wrench_matrix_function(config)
@@ -70,11 +75,21 @@ def _mismatch_is_zero(config: Config) -> bool:
     return mm.remanence == 0.0 and mm.polarization_angle == 0.0 and mm.turns == 0.0
 
 
-@functools.lru_cache(maxsize=8)
 def true_wrench_function(config: Config) -> ca.Function:
     """Γ_true(pose): the force map of the simulated table, with the seeded imperfections."""
+    return _true_gamma(magnetic_config(config))
+
+
+def uses_default_gamma() -> bool:
+    """Whether `model_wrench_function`/`true_wrench_function` are this module's own (tests may put
+    a synthetic Γ in their place; tables built from those are not stored on disk)."""
+    return model_wrench_function is _DEFAULT_FUNCTIONS[0] and true_wrench_function is _DEFAULT_FUNCTIONS[1]
+
+
+@functools.lru_cache(maxsize=4)
+def _true_gamma(config: Config) -> ca.Function:
     if _mismatch_is_zero(config):
-        return model_wrench_function(config)
+        return _model_gamma(config)
     from mlrt_design.magnetics import Imperfections, wrench_matrix_function
 
     mm = config.simulation.mismatch
@@ -87,6 +102,9 @@ def true_wrench_function(config: Config) -> ca.Function:
         turns=mm.turns,
     )
     return wrench_matrix_function(config, imperfections=imperfections)
+
+
+_DEFAULT_FUNCTIONS = (model_wrench_function, true_wrench_function)
 
 
 def axis_pose(config: Config, axis: str, q: float) -> np.ndarray:
@@ -149,20 +167,35 @@ class AxisForceMap:
 
 @functools.lru_cache(maxsize=16)
 def axis_force_map(config: Config, axis: str) -> AxisForceMap:
-    """Tables of the allocation and the realised force along `axis` (cached per configuration)."""
-    model = model_wrench_function(config)
-    true = true_wrench_function(config)
+    """Tables of the allocation and the realised force along `axis` (cached per configuration, in
+    memory and on disk: `tables.cached_arrays`); Γ evaluated batched in compiled C."""
     a = AXES.index(axis)
     low, high = coordinate_range(config, axis)
 
-    def alloc(q: float) -> np.ndarray:
-        pinv = np.linalg.pinv(np.array(model(axis_pose(config, axis, q))))
-        return pinv[:, a] if a == 2 else np.concatenate([pinv[:, a], pinv[:, 2]])
+    def poses(q: np.ndarray) -> np.ndarray:
+        return np.stack([axis_pose(config, axis, float(x)) for x in q])
 
-    def realised(q: float) -> np.ndarray:
-        return np.array(true(axis_pose(config, axis, q)))[a, :]
+    def alloc(q: np.ndarray) -> np.ndarray:
+        pinv = np.linalg.pinv(gamma_batch(model_wrench_function(config), poses(q)))  # (n, 8, 6)
+        return pinv[:, :, a] if a == 2 else np.concatenate([pinv[:, :, a], pinv[:, :, 2]], axis=1)
 
-    return AxisForceMap(axis, chebyshev_table(alloc, low, high), chebyshev_table(realised, low, high))
+    def realised(q: np.ndarray) -> np.ndarray:
+        return gamma_batch(true_wrench_function(config), poses(q))[:, a, :]
+
+    def build() -> dict[str, np.ndarray]:
+        out = {}
+        for name, fn in (("allocation", alloc), ("realised", realised)):
+            table = chebyshev_table_batched(fn, low, high)
+            out[name] = table.coefficients
+            out[name + "_error"] = np.array(table.error_estimate)
+        return out
+
+    arrays = cached_arrays(f"axis_{axis}", config, build, use_disk=uses_default_gamma())
+    tables = [
+        ChebyshevTable(float(low), float(high), arrays[name], float(arrays[name + "_error"]))
+        for name in ("allocation", "realised")
+    ]
+    return AxisForceMap(axis, *tables)
 
 
 def sensor_noise(

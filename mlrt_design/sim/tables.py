@@ -1,0 +1,316 @@
+"""Interpolation tables of the force map for the simulation loops, built from batched compiled Γ.
+
+The quadrature Γ(p) of `magnetics` costs about 0.5 ms per evaluation in compiled C (24 coils ×
+27 nodes of field series): five evaluations per controller sample (allocation plus four RK4
+stages) would make the four circle runs alone take about a minute. The loops therefore use
+interpolants of Γ with an a-posteriori error check against Γ itself, as the SISO loops do:
+
+- `PoseTable`: Γ over the pose box a coupled run covers — a tensor Chebyshev series in the
+  coordinates the scenario moves (x, y for the circle; z or γ for Track1/Track2) whose
+  coefficients are affine in the other (regulated) coordinates:
+  Γ(p) ≈ Σ_b T_b(s(p_M)) · (C_b0 + Σ_k C_bk · (p_k − p̄_k)),  k ∉ M,
+  the affine part from central differences of step `REGULATED_HALF_WIDTH` about the nominal
+  pose p̄ (the secant over the box the regulated coordinates stay in).
+- the SISO tables of `plant.axis_force_map` (1-D Chebyshev along the tracked axis).
+
+Γ is evaluated for all nodes at once (`gamma_batch`: the C code mapped over the nodes), and
+tables are stored on disk (`mlrt_design._codegen.cache_dir()`/tables, keyed by the magnetic
+part of the configuration and the source of `magnetics` and of this module), so a warm run
+never builds the field model.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from mlrt_design import _codegen
+from mlrt_design.config import Config
+from mlrt_design.dynamics import AXES
+
+__all__ = [
+    "PoseTable",
+    "pose_table",
+    "gamma_batch",
+    "magnetic_config",
+    "cached_arrays",
+    "REGULATED_HALF_WIDTH",
+]
+
+#: half widths of the box of the regulated coordinates (x, y, z [m], α, β, γ [rad]) in which the
+#: affine part of a `PoseTable` is the secant: tracking errors of the regulated axes are µm and
+#: µrad, 20 µm / 0.2 mrad is ten times more (outside, the affine part extrapolates; its error
+#: grows as the square of the excursion, ~1e-4 of Γ at 100 µm: still far below the 1 % ripple)
+REGULATED_HALF_WIDTH = np.array([20e-6, 20e-6, 20e-6, 2e-4, 2e-4, 2e-4])
+#: relative tail of the Chebyshev coefficients at which a table is converged (as `chebyshev_table`)
+TABLE_TOLERANCE = 1e-7
+#: relative tail at which the affine part ∂Γ/∂p_k (k regulated) is truncated: times the excursions of
+#: the box (k·20 µm ≈ 3.5e-3 for the ring's wavenumber k = p/r ≈ 175 /m) it is ~1e-6 of Γ
+AFFINE_TOLERANCE = 1e-3
+
+
+def magnetic_config(config: Config) -> Config:
+    """The part of `config` the force maps depend on: geometry, quadrature, working range, and the
+    true table's imperfections (simulation.seed, simulation.mismatch); defaults elsewhere.
+
+    Runs that differ only in controller, noise or scenario settings share one Γ and one table.
+    """
+    d = config.to_dict()
+    return Config().replace(
+        magnets=d["magnets"],
+        coils=d["coils"],
+        quadrature=d["quadrature"],
+        working_range=d["working_range"],
+        simulation={"seed": d["simulation"]["seed"], "mismatch": d["simulation"]["mismatch"]},
+    )
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled(fn: ca.Function) -> ca.Function:
+    return _codegen.compiled(fn)[0]
+
+
+def gamma_batch(fn: ca.Function, poses: np.ndarray) -> np.ndarray:
+    """Γ at every pose: (n, 6) poses [m, rad] → (n, 6, 8), `fn` compiled to C and mapped over them."""
+    poses = np.atleast_2d(np.asarray(poses, dtype=float))
+    n = poses.shape[0]
+    values = np.array(_compiled(fn).map(n)(poses.T))  # (6, 8·n), column blocks per pose
+    return values.reshape(6, n, 8).transpose(1, 0, 2)
+
+
+@functools.lru_cache(maxsize=1)
+def _source_hash() -> str:
+    """Hash of the sources the tables depend on (the magnetic model and this module)."""
+    import mlrt_design
+
+    root = Path(mlrt_design.__file__).parent
+    h = hashlib.sha256()
+    for path in sorted((root / "magnetics").glob("*.py")) + [Path(__file__), root / "sim" / "plant.py"]:
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def cached_arrays(kind: str, config: Config, build, *, use_disk: bool = True) -> dict[str, np.ndarray]:
+    """`build()` (a dict of arrays), stored in cache_dir()/tables under a key of `kind`, the
+    magnetic part of `config` and the model's source; read back instead when present."""
+    if not use_disk:
+        return build()
+    text = json.dumps(magnetic_config(config).to_dict(), sort_keys=True) + kind + _source_hash()
+    key = hashlib.sha256(text.encode()).hexdigest()[:24]
+    folder = _codegen.cache_dir() / "tables"
+    path = folder / f"{kind}_{key}.npz"
+    if path.exists():
+        try:
+            with np.load(path) as data:
+                return {k: data[k] for k in data.files}
+        except (OSError, ValueError):
+            pass  # unreadable (another process writing, disk trouble): rebuild
+    arrays = build()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        partial = folder / f".{path.stem}.{os.getpid()}.tmp.npz"
+        np.savez(partial, **arrays)
+        os.replace(partial, path)
+    except OSError:
+        pass  # no writable cache: the table is still returned
+    return arrays
+
+
+def _cheb_nodes(degree: int) -> np.ndarray:
+    k = np.arange(degree + 1)
+    return np.cos(np.pi * (k + 0.5) / (degree + 1))
+
+
+def _cheb_transform(values: np.ndarray, axis: int) -> np.ndarray:
+    """Chebyshev coefficients along `axis` of values at the first-kind points (DCT-II)."""
+    n = values.shape[axis]
+    k = np.arange(n)
+    basis = np.cos(np.outer(k, np.pi * (k + 0.5) / n)) * (2.0 / n)
+    basis[0] *= 0.5
+    return np.moveaxis(np.tensordot(basis, values, axes=([1], [axis])), 0, axis)
+
+
+@dataclass(frozen=True)
+class PoseTable:
+    """Γ(p) over a pose box (see the module docstring).
+
+    moving: indices of the Chebyshev coordinates; low, high: their ranges [m, rad]; nominal: p̄
+    (6,); coefficients (n_basis, 48) of Γ (column-major vec) at the nominal regulated coordinates,
+    degree `degree` per moving coordinate; affine (n_affine_basis, n_regulated, 48): ∂Γ/∂p_k as a
+    series of degree `affine_degree` (truncated where its tail is `AFFINE_TOLERANCE`);
+    error_estimate: the largest deviation from Γ at random poses of the box, relative to the
+    largest |Γ| of each row.
+    """
+
+    moving: tuple[int, ...]
+    low: tuple[float, ...]
+    high: tuple[float, ...]
+    degree: int
+    nominal: np.ndarray
+    coefficients: np.ndarray
+    affine: np.ndarray
+    affine_degree: int
+    error_estimate: float
+
+    @property
+    def regulated(self) -> tuple[int, ...]:
+        return tuple(i for i in range(6) if i not in self.moving)
+
+    def _basis(self, pose):
+        """(T_b(s) up to `degree`, T_b(s) up to `affine_degree` times p_k − p̄_k) for SX or numpy pose,
+        the moving coordinates clamped to the box."""
+        per_axis = []
+        for i, lo, hi in zip(self.moving, self.low, self.high, strict=True):
+            mid, half = 0.5 * (hi + lo), 0.5 * (hi - lo)
+            s = ca.fmin(1.0, ca.fmax(-1.0, (pose[i] - mid) / half))
+            t = [1.0, s]
+            for _ in range(self.degree - 1):
+                t.append(2.0 * s * t[-1] - t[-2])
+            per_axis.append(t[: self.degree + 1])
+
+        def tensor(deg):
+            basis = per_axis[0][: deg + 1]
+            for t in per_axis[1:]:
+                basis = [a * b for a in basis for b in t[: deg + 1]]  # row-major over the moving axes
+            return basis
+
+        low_basis = tensor(self.affine_degree)
+        affine = [b * (pose[k] - float(self.nominal[k])) for b in low_basis for k in self.regulated]
+        return tensor(self.degree), affine
+
+    def function(self, name: str = "gamma_table") -> ca.Function:
+        """SX casadi.Function "pose" (6) → "gamma" (6×8) (call it, do not inline it: ~5k operations)."""
+        pose = ca.SX.sym("pose", 6)
+        full, affine = self._basis(pose)
+        vec = ca.mtimes(ca.DM(self.coefficients.T), ca.vertcat(*full)) + ca.mtimes(
+            ca.DM(self.affine.reshape(-1, 48).T), ca.vertcat(*affine)
+        )
+        return ca.Function(name, [pose], [ca.reshape(vec, 6, 8)], ["pose"], ["gamma"])
+
+    def __call__(self, pose) -> np.ndarray:
+        """Γ (6, 8) at a numpy pose."""
+        full, affine = self._basis(np.asarray(pose, dtype=float))
+        vec = np.array([float(b) for b in full]) @ self.coefficients
+        vec = vec + np.array([float(b) for b in affine]) @ self.affine.reshape(-1, 48)
+        return vec.reshape(8, 6).T
+
+    def to_dict(self) -> dict:
+        return {
+            "moving": [AXES[i] for i in self.moving],
+            "range": [list(self.low), list(self.high)],
+            "degree": self.degree,
+            "affine_degree": self.affine_degree,
+            "error_estimate": self.error_estimate,
+        }
+
+
+def _build_pose_table(gamma: ca.Function, moving, low, high, nominal, rng, max_degree=64) -> dict:
+    regulated = [i for i in range(6) if i not in moving]
+    n_aff = 1 + len(regulated)
+    degree = 8
+    while True:
+        nodes = [
+            0.5 * (h + lo) + 0.5 * (h - lo) * _cheb_nodes(degree) for lo, h in zip(low, high, strict=True)
+        ]
+        grid = np.stack(np.meshgrid(*nodes, indexing="ij"), axis=-1).reshape(-1, len(moving))
+        base = np.tile(nominal, (grid.shape[0], 1))
+        base[:, list(moving)] = grid
+        poses = [base]
+        for k in regulated:
+            for sign in (1.0, -1.0):
+                p = base.copy()
+                p[:, k] += sign * REGULATED_HALF_WIDTH[k]
+                poses.append(p)
+        values = gamma_batch(gamma, np.concatenate(poses)).transpose(0, 2, 1).reshape(-1, 48)
+        values = values.reshape(1 + 2 * len(regulated), grid.shape[0], 48)
+        parts = [values[0]]
+        for j, k in enumerate(regulated):
+            parts.append((values[1 + 2 * j] - values[2 + 2 * j]) / (2.0 * REGULATED_HALF_WIDTH[k]))
+        shape = (degree + 1,) * len(moving)
+        coef = np.stack(parts, axis=1).reshape(*shape, n_aff, 48)
+        for ax in range(len(moving)):
+            coef = _cheb_transform(coef, ax)
+        scale = max(float(np.max(np.abs(values[0]))), 1e-300)
+        tail = 0.0
+        q = -(degree + 1) // 4
+        for ax in range(len(moving)):
+            tail = max(tail, float(np.max(np.abs(np.take(coef[..., 0, :], range(q, 0), axis=ax)))) / scale)
+        if tail < TABLE_TOLERANCE or degree >= max_degree:
+            break
+        degree *= 2
+    aff = coef[..., 1:, :]
+    aff_scale = max(float(np.max(np.abs(aff))), 1e-300)
+    index = np.stack(np.meshgrid(*[np.arange(degree + 1)] * len(moving), indexing="ij")).max(axis=0)
+    aff_degree = degree
+    for d in range(1, degree):
+        if np.max(np.abs(aff[index > d])) < AFFINE_TOLERANCE * aff_scale:
+            aff_degree = d
+            break
+    low_deg = tuple(slice(0, aff_degree + 1) for _ in moving)
+    table = {
+        "moving": np.array(moving),
+        "low": np.array(low),
+        "high": np.array(high),
+        "degree": np.array(degree),
+        "nominal": np.array(nominal),
+        "coefficients": coef[..., 0, :].reshape(-1, 48),
+        "affine": aff[low_deg].reshape(-1, n_aff - 1, 48),
+        "affine_degree": np.array(aff_degree),
+        "tail": np.array(tail),
+    }
+    # a-posteriori check against Γ at random poses of the box
+    n_check = 24
+    check = np.tile(nominal, (n_check, 1))
+    for j, i in enumerate(moving):
+        check[:, i] = rng.uniform(low[j], high[j], n_check)
+    for k in regulated:
+        check[:, k] += rng.uniform(-1.0, 1.0, n_check) * REGULATED_HALF_WIDTH[k]
+    exact = gamma_batch(gamma, check)
+    approx = _from_arrays(table)
+    err = np.max(np.abs(np.stack([approx(p) for p in check]) - exact), axis=(0, 2))
+    row_scale = np.max(np.abs(exact), axis=(0, 2))
+    table["error_estimate"] = np.array(float(np.max(err / row_scale)))
+    return table
+
+
+def _from_arrays(a: dict) -> PoseTable:
+    return PoseTable(
+        moving=tuple(int(i) for i in a["moving"]),
+        low=tuple(float(x) for x in a["low"]),
+        high=tuple(float(x) for x in a["high"]),
+        degree=int(a["degree"]),
+        nominal=np.asarray(a["nominal"], dtype=float),
+        coefficients=np.asarray(a["coefficients"], dtype=float),
+        affine=np.asarray(a["affine"], dtype=float),
+        affine_degree=int(a["affine_degree"]),
+        error_estimate=float(a.get("error_estimate", np.nan)),
+    )
+
+
+@functools.lru_cache(maxsize=16)
+def pose_table(config: Config, which: str, moving: tuple[str, ...]) -> PoseTable:
+    """`PoseTable` of Γ_model (`which` = "model") or Γ_true ("true") with Chebyshev coordinates
+    `moving` over `plant.coordinate_range`, the others affine about the nominal pose."""
+    from mlrt_design.sim import plant
+
+    idx = tuple(AXES.index(a) for a in moving)
+    ranges = [plant.coordinate_range(config, a) for a in moving]
+    nominal = plant.axis_pose(config, "z", config.working_range.nominal_gap)
+    default = plant.uses_default_gamma()
+
+    def build():
+        gamma = (
+            plant.model_wrench_function(config) if which == "model" else plant.true_wrench_function(config)
+        )
+        rng = np.random.default_rng(np.random.SeedSequence([config.simulation.seed, 3, *idx]))
+        return _build_pose_table(gamma, idx, [r[0] for r in ranges], [r[1] for r in ranges], nominal, rng)
+
+    kind = f"pose_{which}_{'_'.join(moving)}"
+    return _from_arrays(cached_arrays(kind, config, build, use_disk=default))
