@@ -8,8 +8,8 @@ One call of the step function advances the loop by one controller sample h:
 2. control (M1–M4 switch the DC and ILC terms): e = (r_k + u_ILC,k) − y,
    u_PID from the discretised PID, u_d from the discretised observer, u_net = u_PID − u_d (Eq. 17);
 3. actuate: u_net delayed by config.actuation.computation_delay_samples; minimum-norm currents
-   I = P_z·m·g + s·P_a·u (the allocation, gravity held by feed-forward when
-   config.simulation.gravity_feedforward) with s ∈ [0, 1] the largest factor keeping every phase
+   I = P_z·m·g + s·P_a·u (the allocation; on z the weight is held by feed-forward when
+   config.simulation.gravity_feedforward, on γ the holding currents are always there) with s ∈ [0, 1] the largest factor keeping every phase
    within ±current_limit (direction-preserving limit); the observer is fed the applied s·u;
 4. plant: the currents are held (ZOH) over [t_k, t_k + h] and θ_true·q̈ = Γ_true(p(q))[a, :]·I
    − m_true·g·[a = z] + f_d(q, q̇, t) is integrated by `rk4_substeps` classical RK4 steps,
@@ -82,8 +82,14 @@ class LoopLayout:
 
 
 def _hold_force(config: Config, axis: str) -> float:
-    """Gravity feed-forward of the allocation along z [N] (model mass); 0 on other axes."""
-    if axis != "z" or not config.simulation.gravity_feedforward:
+    """The weight (model mass) [N] that the allocation holds with the currents P_z·m·g.
+
+    On z: the gravity feed-forward (0 without it: the z loop's u then carries the weight). On the
+    other axes the weight is always held with those currents (by the feed-forward or by the z
+    loop's integrator) and Γ_true[a, :]·P_z·m·g enters the realised force: the cross-coupling of
+    the holding currents into the axis (a torque about z when the allocation's measured γ̂ lags γ).
+    """
+    if axis == "z" and not config.simulation.gravity_feedforward:
         return 0.0
     return config.mass.mass * config.mass.gravity
 
@@ -137,7 +143,7 @@ def siso_step_function(
         u_app = u_cmd
 
         def magnetic(_q):
-            return u_app + hold
+            return u_app + (hold if axis == "z" else 0.0)
     else:
         p_a, p_z = force_map.allocation_columns(y)
         s, currents = limit_currents(p_z * hold, p_a * u_cmd, config.actuation.current_limit)
