@@ -43,9 +43,11 @@ def main() -> None:
             print(f"rigid_body_step (substeps={substeps}, expand={expand!s:5}): {t:8.1f} µs")
     t = median_us(lambda: dy.linearize(cfg, gamma, at=eq), repeat=3, number=3)
     print(f"linearize (incl. building the Jacobian):  {t / 1e3:8.1f} ms")
-    t0 = time.perf_counter()
-    result = dy.coupling_analysis(cfg, gamma)
-    print(f"coupling_analysis ({result.n_poses} poses):      {time.perf_counter() - t0:8.1f} s")
+    for grid_points in (2, cfg.working_range.grid_points):
+        # the first call also generates and compiles Γ with its Jacobian (cached on disk)
+        t0 = time.perf_counter()
+        result = dy.coupling_analysis(cfg, gamma, grid_points=grid_points)
+        print(f"coupling_analysis ({result.n_poses:4d} poses):   {time.perf_counter() - t0:8.1f} s")
 
 
 if __name__ == "__main__":
