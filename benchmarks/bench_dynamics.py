@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 
+from mlrt_design import _codegen
 from mlrt_design import dynamics as dy
 from mlrt_design.config import Config
 
@@ -41,6 +42,10 @@ def main() -> None:
             step = dy.rigid_body_step(cfg, cfg.actuation.sample_time, gamma, substeps=substeps, expand=expand)
             t = median_us(lambda step=step: step(x, i, w))
             print(f"rigid_body_step (substeps={substeps}, expand={expand!s:5}): {t:8.1f} µs")
+    # the same step as generated C (what a simulation loop should call; cached on disk)
+    step, backend = _codegen.compiled(dy.rigid_body_step(cfg, cfg.actuation.sample_time, gamma))
+    t = median_us(lambda: step(x, i, w))
+    print(f"rigid_body_step (substeps=1, {backend}):      {t:8.1f} µs")
     t = median_us(lambda: dy.linearize(cfg, gamma, at=eq), repeat=3, number=3)
     print(f"linearize (incl. building the Jacobian):  {t / 1e3:8.1f} ms")
     for grid_points in (2, cfg.working_range.grid_points):
