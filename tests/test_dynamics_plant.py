@@ -207,19 +207,24 @@ def test_axis_plants_are_the_diagonal_of_the_decoupled_plant(default_config, gam
         np.testing.assert_allclose(siso * (1j * omegas) ** 2 * dy.axis_inertia(cfg, axis), 1, rtol=1e-12)
 
 
-def test_translational_stiffness_is_traceless(default_config, model):
+@pytest.fixture(scope="module")
+def magnetic_gamma(default_config):
+    from mlrt_design.magnetics import wrench_matrix_function
+
+    return wrench_matrix_function(default_config)
+
+
+def test_translational_stiffness_is_traceless(default_config, magnetic_gamma):
     """Earnshaw for current loops: with the currents held, Σ_j ∂F_j/∂p_j = −∫ J·(∇ × B) dV = 0
     at any pose, for any currents and any quadrature nodes, because the magnets' field is
     curl-free where the coils are (no free currents there). So a restoring vertical stiffness
     (K_zz < 0) comes with lateral stiffness of the opposite sign, K_xx + K_yy = −K_zz.
     Tolerance 2 % of the largest translational diagonal entry, the magnetic model's stated
     accuracy. The harmonic stand-in is not
-    the force of a field, so it is exempt.
+    the force of a field, so this test uses the magnetic model only.
     """
-    if model[0] == "harmonic":
-        pytest.skip("the first-harmonic stand-in is not derived from a curl-free field")
     cfg = default_config
-    gamma = model[1]
+    gamma = magnetic_gamma
     rng = np.random.default_rng(cfg.simulation.seed)
     wr = cfg.working_range
     poses = [
