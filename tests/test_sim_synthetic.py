@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 
 from mlrt_design import dynamics as dy
-from mlrt_design.sim import controllers, coupled, plant, runner
+from mlrt_design.sim import controllers, coupled, plant, runner, tables
 
 
 def harmonic_gamma(config, gains=None, phases=None, amplitude=4.4, depth=4.0e-3):
@@ -64,6 +64,7 @@ def clear_caches():
         fn = getattr(plant, name)
         if hasattr(fn, "cache_clear"):
             fn.cache_clear()
+    tables.pose_table.cache_clear()
     runner._siso_trial_function.cache_clear()
     coupled._coupled_trial_function.cache_clear()
     controllers.axis_controller.cache_clear()
