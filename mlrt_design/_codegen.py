@@ -6,6 +6,11 @@ CasADi's virtual machine runs it at a few ns per instruction; the generated C co
 shared object kept in the cache folder ($MLRT_DESIGN_CACHE, else $XDG_CACHE_HOME/mlrt-design,
 else ~/.cache/mlrt-design), so a configuration is compiled once. Without a working compiler
 (or a writable cache) the VM runs the same Function: same numbers, slower.
+
+`compiled_by_key` skips even building the Function when its shared object is cached: the
+key is the caller's description of what the Function computes (e.g. the configuration's
+digest) plus a digest of this package's source, so a code change never loads a stale object.
+Building a large SX graph (the quadrature Γ) costs seconds; loading the object, milliseconds.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ from pathlib import Path
 
 import casadi as ca
 
-__all__ = ["compiled", "cache_dir", "compiler"]
+__all__ = ["compiled", "compiled_by_key", "cache_dir", "compiler", "source_digest"]
 
 _FLAGS = ("-O1", "-fPIC", "-shared")
 
@@ -42,6 +47,59 @@ def compiler() -> str | None:
     return None
 
 
+@functools.lru_cache(maxsize=1)
+def source_digest() -> str:
+    """SHA-256 of every .py file of the mlrt_design package (paths and contents) and casadi's version."""
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256(ca.__version__.encode())
+    for path in sorted(root.rglob("*.py")):
+        h.update(str(path.relative_to(root)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def _compile_source(cc: str, source: Path, target: Path) -> None:
+    """Compile `source` into the shared object `target`, atomically (temp file + rename)."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    # compile next to the target, then rename: other processes never see half a file
+    partial = target.parent / f".{target.name}.{os.getpid()}.tmp"
+    subprocess.run(
+        [cc, *_FLAGS, str(source), "-o", str(partial), "-lm"],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
+    os.replace(partial, target)
+
+
+def compiled_by_key(name: str, key: str, build) -> tuple[ca.Function, str]:
+    """The Function `build()` (named `name`) as compiled C, loaded from the cache without building it
+    when an object for (`name`, `key`, this package's source) exists; else built and compiled.
+
+    Returns (Function, "c"), or (`build()`, "vm") when no compiler or cache folder works.
+    `key` must identify what `build` computes (e.g. `Config.digest()`).
+    """
+    cc = compiler()
+    if cc is None:
+        return build(), "vm"
+    digest = hashlib.sha256("|".join((name, key, source_digest(), cc, *_FLAGS)).encode()).hexdigest()[:24]
+    target = cache_dir() / f"{name}_k{digest}.so"
+    try:
+        if not target.exists():
+            fn = build()
+            if fn.name() != name:
+                raise ValueError(f"build() made casadi.Function {fn.name()!r}, expected {name!r}")
+            with tempfile.TemporaryDirectory() as tmp:
+                source_name = f"{fn.name()}.c"
+                gen = ca.CodeGenerator(source_name, {"with_header": False})
+                gen.add(fn)
+                gen.generate(tmp + os.sep)
+                _compile_source(cc, Path(tmp, source_name), target)
+        return ca.external(name, str(target)), "c"
+    except (OSError, subprocess.SubprocessError, RuntimeError):
+        return build(), "vm"
+
+
 def compiled(fn: ca.Function) -> tuple[ca.Function, str]:
     """(`fn` as compiled C, "c") when a compiler works, else (`fn`, "vm")."""
     cc = compiler()
@@ -58,16 +116,7 @@ def compiled(fn: ca.Function) -> tuple[ca.Function, str]:
             folder = cache_dir()
             target = folder / f"{fn.name()}_{key}.so"
             if not target.exists():
-                folder.mkdir(parents=True, exist_ok=True)
-                # compile next to the target, then rename: other processes never see half a file
-                partial = folder / f".{target.name}.{os.getpid()}.tmp"
-                subprocess.run(
-                    [cc, *_FLAGS, str(Path(tmp, source_name)), "-o", str(partial), "-lm"],
-                    check=True,
-                    capture_output=True,
-                    timeout=300,
-                )
-                os.replace(partial, target)
+                _compile_source(cc, Path(tmp, source_name), target)
         return ca.external(fn.name(), str(target)), "c"
     except (OSError, subprocess.SubprocessError, RuntimeError):
         return fn, "vm"

@@ -31,16 +31,29 @@ __all__ = [
 ]
 
 
+def _warn_vm(name: str) -> None:
+    warnings.warn(
+        f"casadi.Function {name!r} runs in CasADi's virtual machine: no working C compiler "
+        f"(set $CC) or cache folder ({_codegen.cache_dir()}); same results, several times slower",
+        RuntimeWarning,
+        stacklevel=3,
+    )
+
+
 def compile_function(fn: ca.Function) -> tuple[ca.Function, str]:
     """(`fn` compiled to C, "c"), or (`fn`, "vm") with a `RuntimeWarning` when compiling fails."""
     compiled, backend = _codegen.compiled(fn)
     if backend != "c":
-        warnings.warn(
-            f"casadi.Function {fn.name()!r} runs in CasADi's virtual machine: no working C compiler "
-            f"(set $CC) or cache folder ({_codegen.cache_dir()}); same results, several times slower",
-            RuntimeWarning,
-            stacklevel=2,
-        )
+        _warn_vm(fn.name())
+    return compiled, backend
+
+
+def compile_config_function(name: str, config: Config, build) -> tuple[ca.Function, str]:
+    """`build()` (a Function named `name` of `config`) as C; a cached object is loaded without
+    building the graph (`_codegen.compiled_by_key`, keyed by the configuration's digest)."""
+    compiled, backend = _codegen.compiled_by_key(name, config.digest(), build)
+    if backend != "c":
+        _warn_vm(name)
     return compiled, backend
 
 
@@ -48,7 +61,7 @@ def compile_function(fn: ca.Function) -> tuple[ca.Function, str]:
 def _compiled_gamma(config: Config) -> tuple[ca.Function, str]:
     from mlrt_design.magnetics import wrench_matrix_function
 
-    return compile_function(wrench_matrix_function(config))
+    return compile_config_function("wrench_matrix", config, lambda: wrench_matrix_function(config))
 
 
 def compiled_wrench_matrix_function(config: Config) -> ca.Function:
@@ -60,7 +73,7 @@ def compiled_wrench_matrix_function(config: Config) -> ca.Function:
 def _compiled_allocation(config: Config) -> tuple[ca.Function, str]:
     from mlrt_design.magnetics.allocation import allocation_function
 
-    return compile_function(allocation_function(config))
+    return compile_config_function("allocation", config, lambda: allocation_function(config))
 
 
 def compiled_allocation_function(config: Config | None = None) -> tuple[ca.Function, str]:
