@@ -54,3 +54,24 @@ __all__ += [
     "gamma_conditioning",
     "pole_count_rank",
 ]
+
+# pose-space surrogate of Γ: the real-time form of the wrench map (magnetics-surrogate)
+from mlrt_design.magnetics.surrogate import (  # noqa: E402
+    SurrogateSettings,
+    WrenchSurrogate,
+    fast_allocation_function,
+    surrogate_box,
+    wrench_matrix_surrogate,
+    wrench_surrogate,
+    wrench_surrogate_function,
+)
+
+__all__ += [
+    "SurrogateSettings",
+    "WrenchSurrogate",
+    "fast_allocation_function",
+    "surrogate_box",
+    "wrench_matrix_surrogate",
+    "wrench_surrogate",
+    "wrench_surrogate_function",
+]
