@@ -16,6 +16,22 @@ from pathlib import Path
 from mlrt_design.errors import MlrtInputError
 
 
+def check_output_dir(out_dir: str | Path) -> Path:
+    """Make sure `out_dir` is (or can be made) a writable directory, before any long work."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise MlrtInputError(f"`--out` must be a directory; got {str(out)!r}, which is a file")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        raise MlrtInputError(
+            f"`--out` must be a writable directory; got {str(out)!r} ({exc.strerror})"
+        ) from None
+    return out
+
+
 def write_files_atomically(out_dir: str | Path, files: dict[str, bytes]) -> list[Path]:
     """Write `files` (relative path → content) under `out_dir`; returns the final paths."""
     out = Path(out_dir)

@@ -39,9 +39,13 @@ class Figure:
 
 @dataclass(frozen=True)
 class Preformatted:
-    """Text shown verbatim (a configuration file, a version list)."""
+    """Text shown verbatim (a configuration file, a version list).
+
+    With a `summary` the HTML shows it folded (a click unfolds it); Markdown shows it whole.
+    """
 
     text: str
+    summary: str = ""
 
 
 Block = Paragraph | Table | Figure | Preformatted

@@ -15,8 +15,8 @@ body{font-family:-apple-system,'Segoe UI',Roboto,Helvetica,Arial,sans-serif;max-
 margin:2em auto;padding:0 1.2em;color:#1d2329;line-height:1.45}
 h1{font-size:1.7em;margin-bottom:.2em}h2{border-bottom:2px solid #d5dbe1;padding-bottom:.2em;margin-top:1.8em}
 h3{margin-top:1.4em}table{border-collapse:collapse;margin:.6em 0 1em;font-size:.92em}
-th,td{border:1px solid #cfd6dd;padding:.3em .6em;text-align:right}th{background:#eef2f5}
-td:first-child,th:first-child{text-align:left}caption{caption-side:bottom;font-size:.85em;color:#555;
+th,td{border:1px solid #cfd6dd;padding:.3em .6em;text-align:left;vertical-align:top}th{background:#eef2f5}
+td.num,th.num{text-align:right}caption{caption-side:bottom;font-size:.85em;color:#555;
 text-align:left;padding-top:.3em}tr.pass td:first-child{border-left:5px solid #2e8b57}
 tr.fail td{background:#fde8e8}tr.fail td:first-child{border-left:5px solid #c0392b}
 figure{margin:1em 0}figure img{max-width:100%;border:1px solid #e1e6ea}
@@ -33,14 +33,32 @@ def _inline_html(text: str) -> str:
     return re.sub(r"`(.+?)`", r"<code>\1</code>", out)
 
 
+#: a cell that is a number (optionally with a unit or a mark): such columns are right-aligned
+_NUMERIC = re.compile(r"^(✗ )?[−\-+]?(\d[\d.,]*(e[−\-+]?\d+)?|∞|—)(\s?\S{1,12})?$")
+
+
+def numeric_columns(table: Table) -> list[bool]:
+    """Per column: True when every cell is a number (with at most a short unit), e.g. "1.5 kg"."""
+    cols = len(table.headers)
+    return [
+        i > 0 and all(_NUMERIC.match(row[i].strip()) for row in table.rows if i < len(row) and row[i].strip())
+        for i in range(cols)
+    ]
+
+
 def _table_html(table: Table) -> str:
-    head = "".join(f"<th>{_inline_html(h)}</th>" for h in table.headers)
+    numeric = numeric_columns(table)
+
+    def cls(i: int) -> str:
+        return ' class="num"' if i < len(numeric) and numeric[i] else ""
+
+    head = "".join(f"<th{cls(i)}>{_inline_html(h)}</th>" for i, h in enumerate(table.headers))
     rows = []
     for i, row in enumerate(table.rows):
         status = table.status[i] if i < len(table.status) else None
-        cls = "" if status is None else (' class="pass"' if status else ' class="fail"')
-        cells = "".join(f"<td>{_inline_html(c)}</td>" for c in row)
-        rows.append(f"<tr{cls}>{cells}</tr>")
+        cls_row = "" if status is None else (' class="pass"' if status else ' class="fail"')
+        cells = "".join(f"<td{cls(j)}>{_inline_html(c)}</td>" for j, c in enumerate(row))
+        rows.append(f"<tr{cls_row}>{cells}</tr>")
     caption = f"<caption>{_inline_html(table.caption)}</caption>" if table.caption else ""
     return f"<table>{caption}<thead><tr>{head}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
 
@@ -57,7 +75,10 @@ def _block_html(block) -> str:
             f'src="data:image/png;base64,{data}"><figcaption>{_inline_html(block.caption)}</figcaption></figure>'
         )
     if isinstance(block, Preformatted):
-        return f"<pre>{html.escape(block.text)}</pre>"
+        pre = f"<pre>{html.escape(block.text)}</pre>"
+        if block.summary:
+            return f"<details><summary>{_inline_html(block.summary)}</summary>{pre}</details>"
+        return pre
     raise TypeError(f"unknown block {type(block).__name__}")
 
 
@@ -87,7 +108,8 @@ def _table_md(table: Table) -> str:
         return cell.replace("|", "\\|")
 
     lines = ["| " + " | ".join(esc(h) for h in table.headers) + " |"]
-    lines.append("|" + "|".join(":---" if i == 0 else "---:" for i in range(len(table.headers))) + "|")
+    numeric = numeric_columns(table)
+    lines.append("|" + "|".join("---:" if num else ":---" for num in numeric) + "|")
     for i, row in enumerate(table.rows):
         status = table.status[i] if i < len(table.status) else None
         mark = "" if status is None else ("✅ " if status else "❌ ")
@@ -108,7 +130,8 @@ def _block_md(block) -> str:
     if isinstance(block, Figure):
         return f"![{block.caption}]({FIGURE_DIR}/{block.name}.png)\n\n*{block.caption}*"
     if isinstance(block, Preformatted):
-        return "```\n" + block.text.rstrip("\n") + "\n```"
+        lead = f"{block.summary}:\n\n" if block.summary else ""
+        return lead + "```\n" + block.text.rstrip("\n") + "\n```"
     raise TypeError(f"unknown block {type(block).__name__}")
 
 

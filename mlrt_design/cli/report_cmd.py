@@ -1,0 +1,41 @@
+"""`mlrt-design report`: the stability report (the main job).
+
+Runs the design, the design checks and the 32 experiment runs on the configuration and writes
+stability_report.html (self-contained), stability_report.md with figures/*.png and
+results.json into --out (default reports/), all or nothing. Exit 0 when every check passes,
+1 when a design check fails or a run diverges (the report is still written, the failure at its
+top), 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from mlrt_design.cli import add_config_option
+
+    add_config_option(parser)
+    parser.add_argument("--out", metavar="DIR", default="reports", help="output folder (default: reports)")
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+
+    from mlrt_design.cli.paper_cmd import _Progress
+    from mlrt_design.config import load_config
+    from mlrt_design.report import write_report
+
+    config = load_config(args.config)
+    source = f"`{args.config}`" if args.config else "the embedded defaults"
+    outcome = write_report(config, args.out, config_source=source, progress=_Progress(), parallel=None)
+    html = next(p for p in outcome.paths if p.name == "stability_report.html")
+    checks = outcome.data.checks
+    print(f"wrote {len(outcome.paths)} files to {args.out}/ in {outcome.wall_time:.1f} s; open {html}")
+    if outcome.passed:
+        print(f"all {len(checks.checks)} design checks passed")
+    for c in checks.failed:
+        print(f"mlrt-design report: FAILED {c.name}: value {c.value}, limit {c.limit}", file=sys.stderr)
+    for name in outcome.diverged:
+        print(f"mlrt-design report: run diverged: {name}", file=sys.stderr)
+    return 0 if outcome.passed and not outcome.diverged else 1

@@ -1,0 +1,115 @@
+"""Run everything the stability report shows, once, and keep the result objects.
+
+Stages (each timed; the coupling analysis runs in a second process meanwhile): the design checks (`design.run_checks`, which also evaluates Γ's rank
+and conditioning over the working range), the magnetic model's force constants, the
+cross-axis coupling left after allocation (`dynamics.coupling_analysis`) and the experiment
+suite (`sim.run_paper`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from mlrt_design.config import Config
+from mlrt_design.sim import CONTROLLER_NAMES, SCENARIO_NAMES
+
+__all__ = ["ReportData", "collect"]
+
+Progress = Callable[[int, int, str], None]
+
+
+@dataclass
+class ReportData:
+    """Every result the report presents (objects, not numbers copied out of them)."""
+
+    config: Config
+    checks: Any  # design.CheckReport
+    force_constants: Any  # magnetics.force_constants(config) result
+    coupling: Any  # dynamics.CouplingResult
+    paper: Any  # sim.PaperResult
+    timing: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def passed(self) -> bool:
+        return bool(self.checks.ok)
+
+
+def _timed_coupling(config: Config):
+    from mlrt_design.dynamics import coupling_analysis
+
+    t = time.perf_counter()
+    result = coupling_analysis(config)
+    return result, time.perf_counter() - t
+
+
+def collect(
+    config: Config,
+    *,
+    progress: Progress | None = None,
+    controllers: tuple[str, ...] = CONTROLLER_NAMES,
+    scenarios: tuple[str, ...] = SCENARIO_NAMES,
+    parallel: bool | None = False,
+) -> ReportData:
+    """Design, check and simulate `config`; `progress(done, total, label)` is told each stage.
+
+    `controllers`/`scenarios` select a part of the experiment suite (default: all 32 runs).
+    `parallel`: run the coupling analysis (the longest single stage) in a second, spawned
+    process while this one designs and simulates (None: when the machine has more than one
+    CPU). The results are the same either way. Off by default, because a spawned process
+    re-imports the calling script, which then needs an `if __name__ == "__main__":` guard;
+    `mlrt-design report` turns it on.
+    """
+    import concurrent.futures
+    import multiprocessing
+    import os
+
+    from mlrt_design.design import run_checks
+    from mlrt_design.magnetics import force_constants
+    from mlrt_design.sim import run_paper
+
+    if parallel is None:
+        parallel = (os.cpu_count() or 1) > 1
+    timing: dict[str, float] = {}
+    n_runs = len(controllers) * len(scenarios)
+    total = 3 + n_runs
+
+    def stage(done: int, label: str) -> float:
+        if progress is not None:
+            progress(done, total, label)
+        return time.perf_counter()
+
+    pool = (
+        concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+        if parallel
+        else None
+    )
+    try:
+        pending = pool.submit(_timed_coupling, config) if pool is not None else None
+
+        t = stage(0, "design checks")
+        checks = run_checks(config)
+        timing["design_checks"] = time.perf_counter() - t
+
+        t = stage(1, "force constants")
+        constants = force_constants(config)
+        timing["force_constants"] = time.perf_counter() - t
+
+        t = time.perf_counter()
+
+        def suite_progress(done: int, runs: int, label: str) -> None:
+            if progress is not None and done < runs:
+                progress(2 + done, total, label)
+
+        paper = run_paper(config, progress=suite_progress, controllers=controllers, scenarios=scenarios)
+        timing["experiments"] = time.perf_counter() - t
+
+        t = stage(2 + n_runs, "coupling over the working range")
+        coupling, timing["coupling"] = pending.result() if pending is not None else _timed_coupling(config)
+        timing["coupling_wait"] = time.perf_counter() - t
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+    return ReportData(config, checks, constants, coupling, paper, timing)

@@ -1,0 +1,112 @@
+"""Render the report's figures (PNG) from the result objects; each figure comes from the plotting
+modules (`mlrt_design.plotting`) or a result's `.plot()`, drawn once per group of identical axes."""
+
+from __future__ import annotations
+
+from mlrt_design.report.content import AXIS_LABELS, png
+from mlrt_design.report.document import Figure
+
+__all__ = ["render_figures"]
+
+
+def _labels(group: list[str]) -> str:
+    return ", ".join(AXIS_LABELS[a] for a in group)
+
+
+def _for_group(group: list[str]) -> str:
+    if len(group) == 1:
+        return f"axis {AXIS_LABELS[group[0]]}"
+    return f"axes {_labels(group)} (identical normalised loops: their gains are θ times one PID)"
+
+
+def render_figures(data, comparisons) -> dict[str, Figure]:
+    """Every figure of the report, keyed as `content.build_document` expects."""
+    from mlrt_design.report.convergence import plot_comparisons
+    from mlrt_design.report.groups import axis_groups, dob_groups
+    from mlrt_design.sim.results import TABLES
+
+    figs: dict[str, Figure] = {}
+
+    def add(key: str, name: str, fig, caption: str) -> None:
+        figs[key] = Figure(name, png(fig), caption)
+
+    from mlrt_design.plotting.geometry import plot_geometry
+
+    add(
+        "geometry",
+        "geometry",
+        plot_geometry(data.config),
+        "Geometry: the magnet ring's segments with their polarisation, the 24 coils coloured by phase.",
+    )
+
+    designs = data.checks.axes
+    for group in axis_groups(designs):
+        d = designs[group[0]]
+        who = _for_group(group)
+        add(
+            f"bode_{group[0]}",
+            f"bode_{group[0]}",
+            d.plot("bode"),
+            f"Bode plot of the loop gain L, continuous and sampled, {who}.",
+        )
+        add(
+            f"nyquist_{group[0]}",
+            f"nyquist_{group[0]}",
+            d.plot("nyquist"),
+            f"Nyquist plot of L (dashed: negative frequencies), {who}; the circle around −1 has radius 1/Ms.",
+        )
+        add(
+            f"sensitivity_{group[0]}",
+            f"sensitivity_{group[0]}",
+            d.plot("sensitivity"),
+            f"Sensitivity |S| = |1/(1 + L)| and complementary sensitivity |T| = |L/(1 + L)|, {who}.",
+        )
+        add(
+            f"learning_{group[0]}",
+            f"learning_{group[0]}",
+            d.plot("learning"),
+            f"ILC learning factor |Q(1 − N_r·G_ILC)| against frequency, {who}; convergence needs it "
+            "below the line at 1 at every frequency.",
+        )
+    for group in dob_groups(designs):
+        d = designs[group[0]]
+        add(
+            f"dob_{group[0]}",
+            f"dob_{group[0]}",
+            d.plot("dob"),
+            f"Disturbance observer, {'axis' if len(group) == 1 else 'axes'} {_labels(group)}: disturbance → "
+            "position and sensor noise → input, PID alone and with the observer (sampled loops).",
+        )
+    first = designs[next(iter(designs))]
+    add(
+        "sigma_sweep",
+        "dob_sigma_sweep",
+        first.plot("sigma"),
+        "Sampled loop with the observer against σ: phase margin and sensitivity peak, at the configured "
+        "delay and one sample more (the same on every axis: the margins are dimensionless).",
+    )
+    if comparisons:
+        add(
+            "convergence_prediction",
+            "ilc_predicted_vs_simulated",
+            plot_comparisons(comparisons),
+            "ILC convergence per trial: the design's prediction (lines) and the simulated table (circles).",
+        )
+    paper = data.paper
+    for key in paper.table_keys():
+        title = next(t for k, t, _ in TABLES if k == key)
+        add(
+            f"conv_{key}",
+            f"convergence_{key}",
+            paper.plot_convergence(key),
+            f"{title}: e_RMS of every trial, M1–M4.",
+        )
+        for scenario in next(s for k, _, s in TABLES if k == key):
+            if any(r.scenario == scenario for r in paper.runs):
+                add(
+                    f"err_{scenario}",
+                    f"error_{scenario}",
+                    paper.plot_errors(scenario),
+                    f"{scenario}: error against time, M1–M4.",
+                )
+    return figs

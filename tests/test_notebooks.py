@@ -1,0 +1,53 @@
+"""Every notebook in notebooks/ runs top to bottom on the installed package, and is stored small.
+
+Executed with nbclient in a temporary working folder (a notebook that writes files leaves
+nothing in the repository); a cell error fails the test with the cell's traceback.
+"""
+
+import json
+from pathlib import Path
+
+import pytest
+
+NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
+#: stored outputs per notebook [bytes]: a few small figures and tables; more means outputs
+#: were committed that belong in the report (or a figure saved at screen resolution ×4)
+MAX_STORED_OUTPUT = 300_000
+CELL_TIMEOUT = 300  # [s]
+
+
+def _stored_output_bytes(nb: dict) -> int:
+    return sum(len(json.dumps(cell.get("outputs", []))) for cell in nb["cells"])
+
+
+def test_there_are_notebooks():
+    assert NOTEBOOKS, "notebooks/ holds no *.ipynb"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_is_stored_small(path):
+    nb = json.loads(path.read_text(encoding="utf-8"))
+    size = _stored_output_bytes(nb)
+    assert size <= MAX_STORED_OUTPUT, (
+        f"{path.name}: {size} bytes of stored outputs (limit {MAX_STORED_OUTPUT})"
+    )
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_runs(path, tmp_path):
+    import nbformat
+    from nbclient import NotebookClient
+
+    nb = nbformat.read(path, as_version=4)
+    client = NotebookClient(
+        nb, timeout=CELL_TIMEOUT, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
+    )
+    client.execute()
+    errors = [
+        o
+        for cell in nb.cells
+        if cell.cell_type == "code"
+        for o in cell.get("outputs", [])
+        if o.output_type == "error"
+    ]
+    assert not errors
