@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
 __all__ = ["plot_run", "plot_convergence", "plot_errors"]
 
@@ -76,7 +76,11 @@ def plot_convergence(paper, key: str, fig: Figure | None = None) -> Figure:
     from mlrt_design.sim.results import TABLES
 
     scenarios = [s for k, _, ss in TABLES if k == key for s in ss if any(r.scenario == s for r in paper.runs)]
-    fig, axes = _new(fig, 1, max(1, len(scenarios)), (3.6 * max(1, len(scenarios)), 3.4))
+    n = max(1, len(scenarios))
+    fig, axes = _new(fig, 1, n, (3.6 * n + 0.6, 3.4))
+    # room for the y label of the first panel (the default margin is a fraction of the width)
+    fig.subplots_adjust(left=0.75 / (3.6 * n + 0.6), wspace=0.45)
+    plain = FuncFormatter(lambda value, _: f"{value:g}")
     for ax, scenario in zip(axes[0], scenarios, strict=False):
         for r in (r for r in paper.runs if r.scenario == scenario):
             name, factor = _UNITS[r.unit]
@@ -92,6 +96,10 @@ def plot_convergence(paper, key: str, fig: Figure | None = None) -> Figure:
                 )
             ax.set_ylabel(f"e_RMS per trial [{name}]")
         ax.set_yscale("log")
+        # plain numbers at 1, 2, 3, 5, 7 × 10ⁿ: a curve spanning less than a decade still gets labels
+        ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 3.0, 5.0, 7.0)))
+        ax.yaxis.set_major_formatter(plain)
+        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel("trial")
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_title(scenario)
