@@ -151,7 +151,7 @@ def plot_comparisons(comparisons: list[ConvergenceComparison]):
             ax.set_ylabel(f"e_RMS of the trial [{name}]")
         floor = next(c for c in comparisons if c.scenario == scenario)
         ax.axhline(floor.lag_floor * factor, color="0.4", ls=":", lw=1.0, label="median-filter lag floor")
-        ax.set_yscale("log")
+        ax.set_ylim(bottom=0.0)  # linear from 0: the values span less than a decade
         ax.set_xlabel("trial")
         ax.set_title(f"{scenario} (axis {_axis(scenario)})")
         ax.grid(True, which="both", lw=0.3, alpha=0.5)

@@ -8,7 +8,17 @@ from importlib import metadata
 from mlrt_design.config import Config
 
 #: Distributions whose versions a report records.
-TRACKED_DISTRIBUTIONS = ("mlrt-design", "casadi", "control", "numpy", "scipy", "cvxpy", "matplotlib")
+TRACKED_DISTRIBUTIONS = (
+    "mlrt-design",
+    "casadi",
+    "control",
+    "numpy",
+    "scipy",
+    "cvxpy",
+    "matplotlib",
+    "magpylib",
+    "tomli-w",
+)
 
 
 def versions() -> dict[str, str]:
