@@ -91,8 +91,9 @@ def main() -> None:
         ("quadrature Γ", quad, (pose,), 100),
         ("quadrature Γ + allocation", quad_alloc, (pose, wrench), 100),
     ):
-        single, backend = compile_function(fn)
-        batch, _ = compile_function(fn.map(nq))
+        flags = sm.SURROGATE_C_FLAGS if label.startswith("surrogate") else ()
+        single, backend = compile_function(fn, flags)
+        batch, _ = compile_function(fn.map(nq), flags)
         batch_in = (poses[:, :nq],) if len(inputs) == 1 else (poses[:, :nq], wrenches[:, :nq])
         probe = median_us(lambda s=single, a=inputs: s(*a), 3, 5)
         number = max(5, int(100_000 / max(probe, 1.0)))

@@ -58,13 +58,13 @@ def source_digest() -> str:
     return h.hexdigest()
 
 
-def _compile_source(cc: str, source: Path, target: Path) -> None:
+def _compile_source(cc: str, source: Path, target: Path, extra_flags: tuple[str, ...] = ()) -> None:
     """Compile `source` into the shared object `target`, atomically (temp file + rename)."""
     target.parent.mkdir(parents=True, exist_ok=True)
     # compile next to the target, then rename: other processes never see half a file
     partial = target.parent / f".{target.name}.{os.getpid()}.tmp"
     subprocess.run(
-        [cc, *_FLAGS, str(source), "-o", str(partial), "-lm"],
+        [cc, *_FLAGS, *extra_flags, str(source), "-o", str(partial), "-lm"],
         check=True,
         capture_output=True,
         timeout=300,
@@ -72,17 +72,20 @@ def _compile_source(cc: str, source: Path, target: Path) -> None:
     os.replace(partial, target)
 
 
-def compiled_by_key(name: str, key: str, build) -> tuple[ca.Function, str]:
+def compiled_by_key(name: str, key: str, build, extra_flags: tuple[str, ...] = ()) -> tuple[ca.Function, str]:
     """The Function `build()` (named `name`) as compiled C, loaded from the cache without building it
     when an object for (`name`, `key`, this package's source) exists; else built and compiled.
 
     Returns (Function, "c"), or (`build()`, "vm") when no compiler or cache folder works.
-    `key` must identify what `build` computes (e.g. `Config.digest()`).
+    `key` must identify what `build` computes (e.g. `Config.digest()`); `extra_flags` follow
+    the default compiler flags (e.g. "-O3" for a Function whose C is one tight loop).
     """
     cc = compiler()
     if cc is None:
         return build(), "vm"
-    digest = hashlib.sha256("|".join((name, key, source_digest(), cc, *_FLAGS)).encode()).hexdigest()[:24]
+    digest = hashlib.sha256(
+        "|".join((name, key, source_digest(), cc, *_FLAGS, *extra_flags)).encode()
+    ).hexdigest()[:24]
     target = cache_dir() / f"{name}_k{digest}.so"
     try:
         if not target.exists():
@@ -94,14 +97,18 @@ def compiled_by_key(name: str, key: str, build) -> tuple[ca.Function, str]:
                 gen = ca.CodeGenerator(source_name, {"with_header": False})
                 gen.add(fn)
                 gen.generate(tmp + os.sep)
-                _compile_source(cc, Path(tmp, source_name), target)
+                _compile_source(cc, Path(tmp, source_name), target, extra_flags)
         return ca.external(name, str(target)), "c"
     except (OSError, subprocess.SubprocessError, RuntimeError):
         return build(), "vm"
 
 
-def compiled(fn: ca.Function) -> tuple[ca.Function, str]:
-    """(`fn` as compiled C, "c") when a compiler works, else (`fn`, "vm")."""
+def compiled(fn: ca.Function, extra_flags: tuple[str, ...] = ()) -> tuple[ca.Function, str]:
+    """(`fn` as compiled C, "c") when a compiler works, else (`fn`, "vm").
+
+    `extra_flags` follow the default flags (-O1: the generated code of large expression graphs
+    compiles slowly at higher levels and gains little).
+    """
     cc = compiler()
     if cc is None:
         return fn, "vm"
@@ -112,11 +119,11 @@ def compiled(fn: ca.Function) -> tuple[ca.Function, str]:
             gen.add(fn)
             gen.generate(tmp + os.sep)
             source = Path(tmp, source_name).read_bytes()
-            key = hashlib.sha256(source + " ".join((cc, *_FLAGS)).encode()).hexdigest()[:24]
+            key = hashlib.sha256(source + " ".join((cc, *_FLAGS, *extra_flags)).encode()).hexdigest()[:24]
             folder = cache_dir()
             target = folder / f"{fn.name()}_{key}.so"
             if not target.exists():
-                _compile_source(cc, Path(tmp, source_name), target)
+                _compile_source(cc, Path(tmp, source_name), target, extra_flags)
         return ca.external(fn.name(), str(target)), "c"
     except (OSError, subprocess.SubprocessError, RuntimeError):
         return fn, "vm"

@@ -40,9 +40,11 @@ def _warn_vm(name: str) -> None:
     )
 
 
-def compile_function(fn: ca.Function) -> tuple[ca.Function, str]:
-    """(`fn` compiled to C, "c"), or (`fn`, "vm") with a `RuntimeWarning` when compiling fails."""
-    compiled, backend = _codegen.compiled(fn)
+def compile_function(fn: ca.Function, extra_flags: tuple[str, ...] = ()) -> tuple[ca.Function, str]:
+    """(`fn` compiled to C, "c"), or (`fn`, "vm") with a `RuntimeWarning` when compiling fails.
+
+    `extra_flags`: compiler flags after the defaults (e.g. `surrogate.SURROGATE_C_FLAGS`)."""
+    compiled, backend = _codegen.compiled(fn, extra_flags)
     if backend != "c":
         _warn_vm(fn.name())
     return compiled, backend

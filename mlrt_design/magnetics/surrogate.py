@@ -48,6 +48,7 @@ from mlrt_design.magnetics.geometry import _config
 from mlrt_design.magnetics.imperfections import Imperfections
 
 __all__ = [
+    "SURROGATE_C_FLAGS",
     "SurrogateSettings",
     "WrenchSurrogate",
     "surrogate_box",
@@ -57,6 +58,11 @@ __all__ = [
     "fast_allocation_function",
 ]
 
+#: compiler flags for the surrogate's C (pass to `compiled.compile_function`): it is 48 dot
+#: products of length n_basis, which -O3 vectorises once reassociation is allowed (-ffast-math:
+#: the sums change in the last bits, ~1e-15 relative; the code has no NaN/Inf logic to break).
+#: About 3× faster than -O1 (bench_surrogate.py).
+SURROGATE_C_FLAGS = ("-O3", "-ffast-math")
 #: bump when the fitting procedure changes (invalidates the disk cache)
 _VERSION = 1
 _NAMES = ("x", "y", "z", "α", "β", "γ")
@@ -258,7 +264,10 @@ def wrench_surrogate_function(
     basis = _basis_function(model.settings)
     pose = ca.MX.sym("pose", 6)
     s = (2.0 * pose - ca.DM(model.lo + model.hi)) / ca.DM(model.hi - model.lo)
-    vec = ca.mtimes(ca.DM(model.coefficients), basis(s))
+    phi = basis(s)
+    # one dot product per entry: CasADi's generated mtimes is a sparse triple loop with indexed
+    # stores (≈ 160 µs for 48 × 672 at -O1); 48 casadi_dot loops vectorise (SURROGATE_C_FLAGS)
+    vec = ca.vertcat(*(ca.dot(ca.DM(row), phi) for row in model.coefficients))
     gamma = ca.reshape(vec, 6, N_PHASES)
     return ca.Function("wrench_matrix_surrogate", [pose], [gamma], ["pose"], ["gamma"])
 
