@@ -1,9 +1,12 @@
 """Speed of the time-domain validation (issue 4).
 
-1. The whole `paper` suite (32 runs: 28 SISO runs of 24 s at 1 kHz, 4 coupled circle runs):
+1. The whole `paper` suite on the real force map (32 runs: 28 SISO runs of 24 s at 1 kHz, 4 coupled
+   6-DOF circle runs with Γ_true in the plant and Γ_model in the allocation):
    `run_paper` in this process (median of repeats, after one warm-up that compiles and fills
    the caches), and the `mlrt-design paper` command in a fresh process (cold start: imports,
-   design, force-map tables, figures; compiled loops from the disk cache when present).
+   design, force-map tables, figures; compiled loops and force-map tables from the disk cache
+   when present: run once with MLRT_DESIGN_CACHE pointing at an empty folder for the cold time,
+   which is dominated by the field-model fits of `magnetics`).
 2. Per simulated step: the M1 Track1 loop as a straightforward python-control
    `input_output_response` of a discrete `NonlinearIOSystem` (`mlrt_design.sim._reference`,
    the same loop in numpy) against `simulate` (CasADi step function, `mapaccum`, compiled C
@@ -94,6 +97,14 @@ def bench_step(config: Config, repeats: int, trials: int) -> None:
         )
 
 
+def bench_coupled(config: Config, repeats: int) -> None:
+    """Per-step time of the coupled 6-DOF circle loop (Γ_model and Γ_true as pose tables)."""
+    run = simulate(config, "M1", "circle")  # warm-up
+    t_sim = _median_time(lambda: simulate(config, "M1", "circle"), repeats)
+    n = run.time.size
+    print(f"\nM1 circle, coupled 6-DOF, {n} steps: {1e6 * t_sim / n:8.2f} µs/step ({run.info['backend']})")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
@@ -105,6 +116,7 @@ def main() -> None:
     print(f"python {sys.version.split()[0]}, {os.cpu_count()} CPUs; one process, one core used")
     bench_suite(config, args.repeats)
     bench_step(config, args.repeats, args.trials)
+    bench_coupled(config, args.repeats)
 
 
 if __name__ == "__main__":

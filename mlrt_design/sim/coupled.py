@@ -12,6 +12,12 @@ reduction (any Track1/Track2 scenario can run here too). Per controller sample:
    true mass properties) driven by Γ_true(p)·I, currents held over the sample, plus the
    scenario's external wrench, integrated by `rk4_substeps` RK4 steps with Γ_true evaluated
    at every stage.
+
+Γ_model and Γ_true enter as `tables.PoseTable` interpolants of the quadrature Γ (Chebyshev in the
+coordinates the scenario moves, affine in the regulated ones; checked against Γ when built,
+~2e-5 of Γ at the corners of the box, < 1e-6 at the µm/µrad excursions the loops reach) and are *called* from an MX graph,
+never inlined: the step is ~25 µs in C instead of the several ms (and GB of SX) of the quadrature
+Γ pasted into it. `force_map="exact"` calls the quadrature Γ itself (a check, ~10× slower).
 """
 
 from __future__ import annotations
