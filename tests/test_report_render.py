@@ -67,3 +67,24 @@ def test_atomic_writer_rejects_a_file_as_folder(tmp_path):
     target.write_text("x")
     with pytest.raises(MlrtInputError, match="`--out` must be a directory"):
         write_files_atomically(target, {"a.txt": b"1"})
+
+
+def test_numeric_columns_are_right_aligned_text_columns_left():
+    from mlrt_design.report.render import numeric_columns
+
+    table = Table(
+        ("axis", "θ", "K_p", "note"),
+        (("x", "2.5 kg", "1.164e+04 N/m", "a sentence, not a number"), ("α", "0.0077 kg·m²", "∞", "—")),
+    )
+    assert numeric_columns(table) == [False, True, True, False]
+    assert '<td class="num">2.5 kg</td>' in to_html(Document("r", True, [Section("s", "s").add(table)]))
+
+
+def test_check_limits_show_their_sense():
+    from mlrt_design.design import Check
+    from mlrt_design.report.content import limit_text
+
+    assert limit_text(Check("z.pid.phase_margin", True, 68.5, [67.5, 69.5], "")) == "67.5 – 69.5"
+    assert limit_text(Check("z.pid.sampled.phase_margin", True, 64.7, 45.0, "at least the limit")) == "≥ 45"
+    assert limit_text(Check("wrench_map.rank", True, 6, 6, "")) == "≥ 6"
+    assert limit_text(Check("z.ilc.lifted_norm", True, 0.96, 1.0, "largest singular value")) == "< 1"

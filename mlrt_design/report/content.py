@@ -58,6 +58,16 @@ def _units(axis: str) -> tuple[str, str]:
 # -- 1. design checks ---------------------------------------------------------------------------
 
 
+def limit_text(check) -> str:
+    """The check's limit with its sense: "low – high", "≥ x" (margins, rank) or "< x" (norms, |z|)."""
+    limit = check.limit
+    if isinstance(limit, (list, tuple)) and len(limit) == 2:
+        return f"{fmt(limit[0])} – {fmt(limit[1])}"
+    lower = check.name.endswith(("rank", "phase_margin")) or "at least" in check.description
+    return ("≥ " if lower else "< ") + fmt(limit)
+
+
+
 def _check_section(data) -> Section:
     report = data.checks
     sec = Section("Design checks", "checks")
@@ -70,7 +80,7 @@ def _check_section(data) -> Section:
             ),
             Table(
                 ("failing check", "value", "limit", "what it checks"),
-                tuple((c.name, fmt(c.value), fmt(c.limit), c.description) for c in failed),
+                tuple((c.name, fmt(c.value), limit_text(c), c.description) for c in failed),
                 status=tuple(False for _ in failed),
             ),
         )
@@ -98,7 +108,7 @@ def _check_section(data) -> Section:
     rows, status = [], []
     for kind, per_axis in kinds.items():
         first = next(iter(per_axis.values()))
-        cells = [kind, fmt(first.limit)]
+        cells = [kind, limit_text(first)]
         for a in axes:
             c = per_axis.get(a)
             cells.append("—" if c is None else ("" if c.passed else "✗ ") + fmt(c.value))
@@ -109,8 +119,7 @@ def _check_section(data) -> Section:
         Table(
             ("check", "limit", *(AXIS_LABELS[a] for a in axes), "what it checks"),
             tuple(rows),
-            caption="Per-axis checks: the value on each axis (✗ marks a failing axis); a range limit is "
-            "[low, high], any other limit an upper bound (value < limit).",
+            caption="Per-axis checks: the value on each axis (✗ marks a failing axis) against the limit.",
             status=tuple(status),
         )
     )
@@ -118,8 +127,8 @@ def _check_section(data) -> Section:
         sec.add(
             Table(
                 ("check", "value", "limit", "what it checks"),
-                tuple((c.name, fmt(c.value), fmt(c.limit), c.description) for c in global_checks),
-                caption="Checks of the whole machine (rank 6 is required; the condition number is an upper bound).",
+                tuple((c.name, fmt(c.value), limit_text(c), c.description) for c in global_checks),
+                caption="Checks of the whole machine.",
                 status=tuple(c.passed for c in global_checks),
             )
         )
