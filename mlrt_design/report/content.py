@@ -67,7 +67,6 @@ def limit_text(check) -> str:
     return ("≥ " if lower else "< ") + fmt(limit)
 
 
-
 def _check_section(data) -> Section:
     report = data.checks
     sec = Section("Design checks", "checks")
