@@ -449,6 +449,20 @@ def _dob_section(data, figures: dict, groups: list[list[str]]) -> Section:
             "gain saturates at the deadbeat 1/T)."
         )
     )
+    conf = first.configured
+    for label, limit, bound in (
+        (f"PM ≥ {first.min_phase_margin_deg:g}°", conf.max_sigma, "phase-margin"),
+        (f"Ms ≤ {first.max_sensitivity:g}", conf.max_sigma_ms, "sensitivity"),
+    ):
+        if first.sigma > limit:
+            sec.add(
+                Paragraph(
+                    f"**Note:** the configured σ = {first.sigma:g} rad/s is above the largest σ with {label} "
+                    f"({fmt(limit)} rad/s, axis {AXIS_LABELS[first.axis]}): the sampled loop with the observer "
+                    f"is stable (Ms {conf.sampled.sensitivity_peak:.3g}, PM {conf.sampled.phase_margin_deg:.3g}°) "
+                    f"but outside the {bound} bound, which no design check gates."
+                )
+            )
     rows, status = [], []
     for axis, d in designs.items():
         v = d.dob.configured
