@@ -686,6 +686,12 @@ def _experiment_section(data, figures: dict) -> Section:
 # -- 8. provenance -------------------------------------------------------------------------------
 
 
+_STAGE_LABELS = {
+    "coupling": "coupling analysis (run beside the others when in a second process)",
+    "coupling_wait": "waiting for the coupling analysis after the experiments",
+}
+
+
 def _provenance_section(data, prov: dict, generated: str) -> Section:
     sec = Section("Provenance", "provenance")
     rows = tuple((k, v) for k, v in prov["versions"].items())
@@ -701,7 +707,9 @@ def _provenance_section(data, prov: dict, generated: str) -> Section:
         sec.add(
             Paragraph(
                 "Wall time of the stages: "
-                + ", ".join(f"{k.replace('_', ' ')} {v:.1f} s" for k, v in timing.items())
+                + ", ".join(
+                    f"{_STAGE_LABELS.get(k, k.replace('_', ' '))} {v:.1f} s" for k, v in timing.items()
+                )
                 + "."
             )
         )
