@@ -285,9 +285,7 @@ def test_buffered_function_matches_the_plain_call(gamma_fn):
 # -- on the magnetic model --------------------------------------------------------------------
 def test_allocation_on_the_magnetic_model(default_config):
     """allocate() and the compiled kernel on the real Γ, against numpy's pinv and lsq_linear."""
-    magnetics = pytest.importorskip("mlrt_design.magnetics")
-    if not hasattr(magnetics, "wrench_matrix"):
-        pytest.skip("magnetic model not available yet")
+    from mlrt_design import magnetics
     from mlrt_design.magnetics.compiled import allocation_kernel
 
     pose = POSES[1]

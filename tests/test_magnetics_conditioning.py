@@ -148,9 +148,8 @@ def test_force_constants_closed_form_on_the_stand_in(default_config):
 # -- the magnetic model ---------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def magnetics():
-    module = pytest.importorskip("mlrt_design.magnetics", reason="magnetic model not available")
-    if not hasattr(module, "wrench_matrix_function"):
-        pytest.skip("magnetic model not available yet")
+    from mlrt_design import magnetics as module
+
     return module
 
 

@@ -39,16 +39,14 @@ class _Progress:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
 
+    from mlrt_design.cli._paths import require_output_dir
     from mlrt_design.config import load_config
-    from mlrt_design.errors import MlrtInputError, SimulationDiverged
+    from mlrt_design.errors import SimulationDiverged
     from mlrt_design.report.atomic import write_files_atomically
     from mlrt_design.sim import run_paper_suite
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise MlrtInputError(f"`--out` must be a directory; got {str(out)!r}, which is a file")
+    out = require_output_dir(args.out, "--out")  # before the 32 runs, not after them
     config = load_config(args.config)
     paper = run_paper_suite(config, progress=_Progress())
     files = paper.files()

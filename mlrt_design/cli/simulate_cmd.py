@@ -29,14 +29,15 @@ def run(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
 
+    from mlrt_design.cli._paths import require_output_file
     from mlrt_design.config import load_config
     from mlrt_design.errors import MlrtInputError, SimulationDiverged
     from mlrt_design.sim import get_controller, get_scenario, simulate
 
     get_controller(args.controller)  # bad names: one line, exit 2, before any work
     get_scenario(args.scenario)
-    if args.plot is not None and not str(args.plot).lower().endswith(".png"):
-        raise MlrtInputError(f"`--plot` must name a .png file; got {args.plot!r}")
+    if args.plot is not None:
+        require_output_file(args.plot, "--plot", ".png")  # before the run, not after it
     config = load_config(args.config)
     result = simulate(config, args.controller, args.scenario, raise_on_divergence=False)
     if args.json:

@@ -1,0 +1,47 @@
+"""Output paths checked before a command does its work, so a typo costs a second, not a run."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from mlrt_design.errors import MlrtInputError
+
+__all__ = ["require_output_dir", "require_output_file"]
+
+
+def _nearest_existing(path: Path) -> Path:
+    path = path.absolute()
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def require_output_dir(path: str | Path, name: str) -> Path:
+    """`path` as a folder that exists and is writable or can be created; else MlrtInputError naming `name`."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise MlrtInputError(f"`{name}` must be a directory; got {str(path)!r}, which is a file")
+    base = _nearest_existing(path)
+    if not base.is_dir():
+        raise MlrtInputError(f"`{name}` must be a directory; got {str(path)!r}, below the file {str(base)!r}")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise MlrtInputError(
+            f"`{name}` must be a writable directory; got {str(path)!r} ({base} is read-only)"
+        )
+    return path
+
+
+def require_output_file(path: str | Path, name: str, suffix: str) -> Path:
+    """`path` as a file with `suffix` in an existing, writable folder; else MlrtInputError naming `name`."""
+    path = Path(path)
+    if path.suffix.lower() != suffix:
+        raise MlrtInputError(f"`{name}` must name a {suffix} file; got {str(path)!r}")
+    if path.is_dir():
+        raise MlrtInputError(f"`{name}` must be a file; got {str(path)!r}, which is a directory")
+    folder = path.absolute().parent
+    if not folder.is_dir():
+        raise MlrtInputError(f"`{name}` must be in an existing folder; got {str(path)!r}")
+    if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise MlrtInputError(f"`{name}` must be a writable file; got {str(path)!r}")
+    return path
