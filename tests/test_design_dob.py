@@ -17,6 +17,7 @@ from mlrt_design.design import (
     max_sigma,
     observer_from_parameters,
 )
+from mlrt_design.design.loops import measurement_lag
 
 
 @pytest.fixture(scope="module")
@@ -24,8 +25,9 @@ def dob_z():
     return analyse_dob(Config(), "z")
 
 
-def _loop_with_sigma(cfg, sigma, delay, lowpass_hz=0.0):
-    base = loop_parts(cfg, "z", sampled=True, observer=True, delay_samples=delay)
+def _loop_with_sigma(cfg, sigma, delay, lowpass_hz=0.0, lag=None):
+    lag = measurement_lag(cfg) if lag is None else lag  # the loop max_sigma analyses
+    base = loop_parts(cfg, "z", sampled=True, observer=True, delay_samples=delay, lag=lag)
     o = observer_from_parameters(2.5, sigma, lowpass_hz, cfg.observer.velocity_filter_hz, base.dt)
     return loop_gain(dataclasses.replace(base, observer=o))
 
@@ -51,22 +53,35 @@ def test_largest_sigma_for_the_sensitivity_bound(delay):
     assert loop_margins(_loop_with_sigma(cfg, s_max, delay)).stable
 
 
-def test_phase_margin_criterion_never_binds():
-    """The sampled loop's PM stays above 45° for every σ up to the deadbeat limit (σ_d → 1/T), so
-    the PM-based limit is unbounded — the gain margin (Ms) is what σ trades away."""
+def test_phase_margin_criterion_without_lag_never_binds():
+    """Without the median's lag the sampled loop's PM stays above 45° for every σ up to the deadbeat
+    limit (σ_d → 1/T), so that PM-based limit is unbounded — the gain margin (Ms) is what σ trades."""
     cfg = Config()
-    assert max_sigma(cfg, "z", delay_samples=0, min_phase_margin_deg=45.0) == np.inf
-    pms = [loop_margins(_loop_with_sigma(cfg, s, 0)).phase_margin_deg for s in (1e2, 1e3, 1e5)]
+    assert max_sigma(cfg, "z", delay_samples=0, min_phase_margin_deg=45.0, lag=0.0) == np.inf
+    pms = [loop_margins(_loop_with_sigma(cfg, s, 0, lag=0.0)).phase_margin_deg for s in (1e2, 1e3, 1e5)]
     assert min(pms) > 45.0
-    ms = [loop_margins(_loop_with_sigma(cfg, s, 0)).sensitivity_peak for s in (1e2, 1e3, 1e5)]
+    ms = [loop_margins(_loop_with_sigma(cfg, s, 0, lag=0.0)).sensitivity_peak for s in (1e2, 1e3, 1e5)]
     assert ms[0] < ms[1] < ms[2]
+
+
+def test_phase_margin_limit_with_the_median_lag():
+    """With the median's 0.2 ms lag and no computation delay, the loop stays stable for every σ
+    (PM ≥ 0 never binds) but a crossover near the Nyquist frequency appears whose margin drops
+    below 45°: at the reported σ* the PM is ≥ 45° (to the 0.5 % bisection), 3 % above it not."""
+    cfg = Config()
+    assert max_sigma(cfg, "z", delay_samples=0, min_phase_margin_deg=0.0) == np.inf
+    s45 = max_sigma(cfg, "z", delay_samples=0, min_phase_margin_deg=45.0)
+    assert 1e3 < s45 < 1e4
+    assert loop_margins(_loop_with_sigma(cfg, s45, 0)).phase_margin_deg >= 45.0 - 0.5
+    above = loop_margins(_loop_with_sigma(cfg, 1.03 * s45, 0))
+    assert above.stable and above.phase_margin_deg < 45.0
 
 
 def test_observer_step_rejection_matches_bandwidth(dob_z):
     """Time domain: a constant disturbance force on the plant is estimated, u_d → d (no bias), and
     the residual position error decays; the frequency-domain rejection ratio at 0.5 Hz predicts it."""
     cfg = Config()
-    parts = loop_parts(cfg, "z", sampled=True, observer=True)
+    parts = loop_parts(cfg, "z", sampled=True, observer=True, lag=measurement_lag(cfg))
     cl = closed_loop(parts)
     t = np.arange(0, 0.2, parts.dt)
     d = np.ones_like(t)  # 1 N step at t = 0

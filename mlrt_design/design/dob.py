@@ -3,6 +3,12 @@
 The equivalent linear loop with the observer in place, broken at the plant input, is
 L_eq = z^(−n)·[(C + O_y)·G + O_u] (see `loops.loop_gain`), with O_y, O_u the observer's
 transfer functions from the measured position and from the applied input to u_d.
+
+Every sampled loop here includes the measurement lag of the median filter in front of the
+controller (`loops.measurement_lag`, 0.2 ms by default: G's output is q(t_k − τ)), as the
+simulation and the hardware have it. It matters: the observer with a large σ leaves the loop a
+pole near z = −1 (a 500 Hz mode) that a fifth of a sample of extra lag pushes outside the unit
+circle; without it the PM-based σ limit looked unbounded while the simulation diverged.
 """
 
 from __future__ import annotations
@@ -17,7 +23,7 @@ import scipy.optimize as so
 from mlrt_design.config import Config
 from mlrt_design.design._freq import ss_response
 from mlrt_design.design._json import json_safe
-from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts
+from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts, measurement_lag
 from mlrt_design.design.margins import LoopMargins, frequency_grid, loop_margins, phase_margin_fast
 from mlrt_design.design.observer import observer_from_parameters
 from mlrt_design.dynamics import axis_inertia
@@ -51,10 +57,14 @@ def estimate_bandwidth_hz(sigma: float, lowpass_hz: float) -> float:
     return so.brentq(mag, 1e-9, min(sigma, wl)) / (2.0 * np.pi)
 
 
-def _sigma_loop_factory(config: Config, axis: str, delay_samples: int, lowpass_hz: float | None):
+def _sigma_loop_factory(
+    config: Config, axis: str, delay_samples: int, lowpass_hz: float | None, lag: float | None = None
+):
     """σ ↦ (PM [deg], Ms, stable) of the sampled loop with the observer of gain σ (everything
-    else as configured); memoised per σ, so searches and the sweep share their evaluations."""
-    base = loop_parts(config, axis, sampled=True, observer=True, delay_samples=delay_samples)
+    else as configured; lag None: the configured median's); memoised per σ, so searches and the
+    sweep share their evaluations."""
+    lag = measurement_lag(config) if lag is None else float(lag)
+    base = loop_parts(config, axis, sampled=True, observer=True, delay_samples=delay_samples, lag=lag)
     lp = config.observer.lowpass_hz if lowpass_hz is None else lowpass_hz
     theta = float(axis_inertia(config, axis))
     vf = config.observer.velocity_filter_hz
@@ -72,8 +82,8 @@ def _sigma_loop_factory(config: Config, axis: str, delay_samples: int, lowpass_h
 
 
 @functools.lru_cache(maxsize=32)
-def _sigma_margins(config: Config, axis: str, delay_samples: int, lowpass_hz: float):
-    return _sigma_loop_factory(config, axis, delay_samples, lowpass_hz)
+def _sigma_margins(config: Config, axis: str, delay_samples: int, lowpass_hz: float, lag: float):
+    return _sigma_loop_factory(config, axis, delay_samples, lowpass_hz, lag)
 
 
 def _pm_ms(loop, w: np.ndarray) -> tuple[float, float, bool]:
@@ -97,19 +107,27 @@ def max_sigma(
     min_phase_margin_deg: float | None = None,
     max_sensitivity: float | None = None,
     lowpass_hz: float | None = None,
+    lag: float | None = None,
 ) -> float:
     """Largest σ [rad/s] up to which the sampled loop with the observer stays stable and keeps
     PM ≥ `min_phase_margin_deg` [deg] and/or Ms ≤ `max_sensitivity` (each criterion only if given).
 
+    The loop: `delay_samples` of computation delay and the measurement lag `lag` [s] (None: the
+    configured median filter's, `loops.measurement_lag`; 0: the position at the sample instant).
+
     A scan of [1, 10⁶] rad/s in half-decade steps (`SIGMA_GRID`) finds the first failing σ,
     bisection in log σ between it and the previous (passing) step refines it to 0.5 %. Returns 0 if σ = 1 rad/s
-    already fails, inf if no σ in range does (which happens: with the exact discretisation the
+    already fails, inf if no σ in range does (which can happen: with the exact discretisation the
     observer gain σ_d = (1 − e^(−σT))/T saturates at 1/T, the deadbeat observer, so the loop
-    tends to a limit as σ → ∞; the phase margin of these loops stays near its σ = 0 value while
-    the gain margin shrinks, which is why the Ms criterion is the one that binds).
+    tends to a limit as σ → ∞; the phase margin at the 20–40 Hz crossover stays near its σ = 0
+    value while the gain margin at the Nyquist frequency shrinks: a closed-loop pole moves
+    towards z = −1, and whether it leaves the unit circle, i.e. whether the limit is finite,
+    depends on the delay and the lag — with the default 0.2 ms median lag and one sample of
+    delay it does, near σ = 2400 rad/s).
     """
     lp = config.observer.lowpass_hz if lowpass_hz is None else float(lowpass_hz)
-    margins = _sigma_margins(config, axis, int(delay_samples), lp)
+    lag = measurement_lag(config) if lag is None else float(lag)
+    margins = _sigma_margins(config, axis, int(delay_samples), lp, lag)
 
     def ok(log_sigma: float) -> bool:
         pm, ms, stable = margins(float(np.exp(log_sigma)))
@@ -160,7 +178,7 @@ def sigma_sweep(config: Config, axis: str, sigmas=None) -> SigmaSweep:
     delay = config.actuation.computation_delay_samples
     out = []
     for d in (delay, delay + 1):
-        margins = _sigma_margins(config, axis, d, float(config.observer.lowpass_hz))
+        margins = _sigma_margins(config, axis, d, float(config.observer.lowpass_hz), measurement_lag(config))
         out.append(np.array([margins(x) for x in sig]))
     (a, b) = out
     return SigmaSweep(sig, a[:, 0], a[:, 1], a[:, 2].astype(bool), b[:, 0], b[:, 1], b[:, 2].astype(bool))
@@ -173,7 +191,7 @@ class DobVariant:
     lowpass_hz: float
     bandwidth_hz: float
     sampled: LoopMargins  # configured computation delay
-    sampled_one_delay: LoopMargins  # one sample more than configured (also the median filter's lag)
+    sampled_one_delay: LoopMargins  # one sample more than configured
     rejection_ratio: tuple[float, ...]  # |T_dy,DOB| / |T_dy,PID| at REJECTION_FREQUENCIES_HZ (sampled)
     noise_to_input_peak: float  # max |T_nu| with the observer, sampled [N/m or N·m/rad]
     noise_to_input_peak_hz: float
@@ -273,7 +291,7 @@ def _variant(config: Config, axis: str, lowpass_hz: float, w_table: np.ndarray) 
     obs = config.observer
     delay = config.actuation.computation_delay_samples
     pm_min, ms_max = obs.min_phase_margin_deg, obs.max_sensitivity
-    pid_only = loop_parts(config, axis, sampled=True, observer=False)
+    pid_only = loop_parts(config, axis, sampled=True, observer=False, lag=measurement_lag(config))
     o = observer_from_parameters(
         float(axis_inertia(config, axis)), obs.sigma, lowpass_hz, obs.velocity_filter_hz, pid_only.dt
     )
@@ -312,16 +330,17 @@ def analyse_dob(config: Config, axis: str) -> DobAnalysis:
     """The observer analysis of `axis` for `config` (sampled at config.actuation.sample_rate).
 
     "sampled_one_delay" adds one sample to the configured computation delay: with the default
-    delay 0 it is the one-sample-delay case, and also what a 3-sample running median on the
-    measurement does to a smooth signal (it returns the middle, i.e. one-sample-old, value).
+    delay 0 it is the one-sample-delay case. Every sampled loop includes the median filter's lag
+    (`loops.measurement_lag`; a 3-sample median at the control rate would be one more sample).
     """
     obs = config.observer
     w_table = 2 * np.pi * np.asarray(REJECTION_FREQUENCIES_HZ)
     configured = _variant(config, axis, obs.lowpass_hz, w_table)
     study_hz = obs.lowpass_hz if obs.lowpass_hz > 0 else obs.lowpass_study_hz
     study = configured if study_hz == obs.lowpass_hz else _variant(config, axis, study_hz, w_table)
-    parts = loop_parts(config, axis, sampled=True, observer=True)
-    pid_only = loop_parts(config, axis, sampled=True, observer=False)
+    lag = measurement_lag(config)
+    parts = loop_parts(config, axis, sampled=True, observer=True, lag=lag)
+    pid_only = loop_parts(config, axis, sampled=True, observer=False, lag=lag)
     w = frequency_grid(parts.dt, n=400)
     cl, cl_pid = closed_loop(parts), closed_loop(pid_only)
     rej = np.abs(ss_response(cl, w, output=0, input=1))

@@ -8,6 +8,12 @@ Structure (publication Sect. 3; signals in SI):
     y   = G·(u_a + d)                    d: disturbance force/torque at the plant input
 
 Sampled: G is the plant held by ZOH, C the discretised PID, the DOB the discrete observer.
+With a measurement lag τ > 0 (the running median in front of the controller, see
+`measurement_lag`) the sampled plant's output is the position τ before the sample,
+y[k] = q(t_k − τ): with τ = n·T + f·T (0 ≤ f < 1), q(t_k − f·T) = C·e^(−A·fT)·(x[k] − Γ(fT)·p[k−1])
+(exact for the input p = u_a + d held over the sample; one extra state p[k−1]), then n samples
+of shift register. Then "y" (output, and what the PID and the observer see) is that
+measured position.
 The observer receives u_a, the command applied to the plant in the current sample (with a
 delay, the one computed n_d samples earlier, which the controller knows). Continuous: C(s),
 the continuous observer, no delay. `theta_scale` multiplies the plant's θ only (the controller
@@ -24,13 +30,22 @@ from dataclasses import dataclass
 
 import control as ct
 import numpy as np
+import scipy.linalg
 
 from mlrt_design.config import Config
 from mlrt_design.design.observer import continuous_observer, discrete_observer
 from mlrt_design.design.pid import axis_pid, discrete_pid, pid_statespace, sampled_plant
 from mlrt_design.dynamics import axis_inertia
 
-__all__ = ["LoopParts", "loop_parts", "closed_loop", "loop_gain", "CLOSED_LOOP_INPUTS", "CLOSED_LOOP_OUTPUTS"]
+__all__ = [
+    "LoopParts",
+    "loop_parts",
+    "closed_loop",
+    "loop_gain",
+    "measurement_lag",
+    "CLOSED_LOOP_INPUTS",
+    "CLOSED_LOOP_OUTPUTS",
+]
 
 CLOSED_LOOP_INPUTS = ("r", "d", "n")
 CLOSED_LOOP_OUTPUTS = ("y", "u", "u_d", "e")
@@ -38,13 +53,28 @@ CLOSED_LOOP_OUTPUTS = ("y", "u", "u_d", "e")
 
 @dataclass(frozen=True)
 class LoopParts:
-    """The blocks of one loop: plant, PID, optional observer, delay [samples], dt (0 = continuous)."""
+    """The blocks of one loop: plant, PID, optional observer, delay [samples], dt (0 = continuous),
+    and the measurement lag [s] already included in the (sampled) plant's output."""
 
     plant: ct.StateSpace
     controller: ct.StateSpace
     observer: ct.StateSpace | None
     delay: int
     dt: float
+    lag: float = 0.0
+
+
+def measurement_lag(config: Config) -> float:
+    """τ [s]: lag of the running median in front of the controller for a locally monotone signal.
+
+    The median of the last W raw samples (the newest at t_k, sensors at oversampling × the
+    control rate; config.simulation.noise) is the middle one, taken (W − 1)/2 raw samples
+    earlier: τ = (W − 1)/(2·oversampling·f_s). 0 with the filter off (W = 1). Where a window
+    holds a turning point the median is not that sample (the filter is nonlinear); τ is its
+    linear equivalent elsewhere.
+    """
+    noise = config.simulation.noise
+    return (noise.median_window - 1) / (2.0 * noise.oversampling * config.actuation.sample_rate)
 
 
 def loop_parts(
@@ -55,19 +85,30 @@ def loop_parts(
     observer: bool = False,
     delay_samples: int | None = None,
     theta_scale: float = 1.0,
+    lag: float = 0.0,
 ) -> LoopParts:
-    """The blocks of `axis`'s loop for `config` (delay defaults to the config's computation delay)."""
+    """The blocks of `axis`'s loop for `config` (delay defaults to the config's computation delay).
+
+    lag: measurement lag τ [s] of the sampled loop (`measurement_lag(config)` for the median
+    filter the simulation and the hardware have; 0: the position at the sample instant).
+    """
     theta = float(axis_inertia(config, axis)) * theta_scale
     gains = axis_pid(config, axis)
     if sampled:
         ts = config.actuation.sample_time
         n = config.actuation.computation_delay_samples if delay_samples is None else int(delay_samples)
+        lag = float(lag)
+        if not (np.isfinite(lag) and lag >= 0.0):
+            from mlrt_design.errors import MlrtInputError
+
+            raise MlrtInputError(f"`lag` must be a finite measurement lag >= 0 s; got {lag}")
         return LoopParts(
-            _sampled_double_integrator(theta, ts),
+            _lagged_sampled_plant(theta, ts, lag),
             discrete_pid(gains, ts, config.pid.discretization),
             discrete_observer(config, axis) if observer else None,
             n,
             ts,
+            lag,
         )
     plant_c = ct.ss(ct.tf([1.0], [theta, 0.0, 0.0]))
     return LoopParts(
@@ -79,6 +120,41 @@ def loop_parts(
 def _sampled_double_integrator(theta: float, sample_time: float) -> ct.StateSpace:
     """1/(θ s²) held by ZOH and sampled (cached: python-control's sampling is slow in searches)."""
     return sampled_plant(ct.ss(ct.tf([1.0], [theta, 0.0, 0.0])), sample_time, 0)
+
+
+@functools.lru_cache(maxsize=64)
+def _lagged_sampled_plant(theta: float, sample_time: float, lag: float) -> ct.StateSpace:
+    """The ZOH-sampled 1/(θ s²) whose output is the position `lag` [s] before the sample (module
+    docstring): states [x, p[k−1] (if the fractional part f > 0), y-shift register (n)]."""
+    base = _sampled_double_integrator(theta, sample_time)
+    if lag <= 0.0:
+        return base
+    ratio = lag / sample_time
+    n = int(np.floor(ratio + 1e-9))
+    f = ratio - n
+    if f < 1e-9:
+        f = 0.0
+    ad, bd, cd = base.A, base.B, base.C
+    nx = ad.shape[0]
+    if f > 0.0:
+        cont = ct.ss(ct.tf([1.0], [theta, 0.0, 0.0]))
+        m = np.zeros((nx + 1, nx + 1))
+        m[:nx, :nx], m[:nx, nx:] = cont.A, cont.B
+        phi = scipy.linalg.expm(m * f * sample_time)
+        back = np.linalg.inv(phi[:nx, :nx])  # e^(−A·fT)
+        # position fT before the sample: C e^(−A fT) (x[k] − Γ(fT) p[k−1])
+        a = np.block([[ad, np.zeros((nx, 1))], [np.zeros((1, nx + 1))]])
+        b = np.vstack([bd, [[1.0]]])
+        c = np.hstack([cd @ back, -(cd @ back @ phi[:nx, nx:])])
+    else:
+        a, b, c = ad, bd, cd
+    if n:
+        k = a.shape[0]
+        a = np.block([[a, np.zeros((k, n))], [np.zeros((n, k)), np.eye(n, k=-1)]])
+        a[k, :k] = c[0]
+        b = np.vstack([b, np.zeros((n, 1))])
+        c = np.hstack([np.zeros((1, k)), np.eye(n)[-1:]])
+    return ct.ss(a, b, c, np.zeros((1, 1)), sample_time)
 
 
 def _delay_matrices(n: int):

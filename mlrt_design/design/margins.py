@@ -144,9 +144,12 @@ def loop_margins(loop: ct.StateSpace, *, n_grid: int = 400) -> LoopMargins:
     keep = np.isfinite(wp) & (wp > 0)
     pm, wp = pm[keep], wp[keep]
     if pm.size:
-        # python-control reports phase margins in (−180, 180]; fold to the distance from −180°
-        i = int(np.argmin(pm))
-        phase_margin, crossover = float(pm[i]), float(wp[i])
+        # python-control reports phase margins in (−180, 180]; the margin of a crossover is its
+        # distance from −180° either way, |pm| (a crossover whose phase has passed −180° going
+        # round, e.g. +156° near the Nyquist frequency, is 24° from it, not −204°; the loop's
+        # stability is judged from its poles, `stable`)
+        i = int(np.argmin(np.abs(pm)))
+        phase_margin, crossover = float(abs(pm[i])), float(wp[i])
         delay = np.where(pm > 0, np.deg2rad(pm) / wp, 0.0)
         delay_margin = float(np.min(delay))
     else:
@@ -230,8 +233,9 @@ def phase_margin_fast(
 ) -> tuple[float, bool]:
     """(smallest phase margin [deg] over the gain crossovers on grid w, closed-loop stable) — for searches.
 
-    Crossovers located by log-linear interpolation of |L| between grid points; agrees with
-    `loop_margins` to the grid resolution (tested).
+    Crossovers located by log-linear interpolation of |L| between grid points; the margin of
+    each is the distance of its phase from −180° either way, in [0°, 180°], as in `loop_margins`,
+    with which it agrees to the grid resolution (tested).
     """
     a = loop.A - loop.B @ loop.C  # unity negative feedback of a strictly proper L
     poles = np.linalg.eigvals(a)
@@ -244,4 +248,4 @@ def phase_margin_fast(
     lw = np.log(w)
     wc = np.exp(lw[idx] - lm[idx] * (lw[idx + 1] - lw[idx]) / (lm[idx + 1] - lm[idx]))
     phase = np.angle(ss_response(loop, wc), deg=True)
-    return float(np.min(np.mod(phase, 360.0) - 180.0)), stable
+    return float(np.min(np.abs(np.mod(phase, 360.0) - 180.0))), stable

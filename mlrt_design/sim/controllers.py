@@ -106,8 +106,21 @@ class DiscreteLti:
         if self.n_states == 0:
             return np.zeros(0)
         lhs = np.eye(self.n_states) - self.a
-        b = np.linalg.lstsq(lhs, self.b @ np.array([rate * sample_time, 0.0]), rcond=None)[0]
-        return np.linalg.lstsq(lhs, self.b @ np.array([y0, u]) - b, rcond=None)[0]
+        b = _solve(lhs, self.b @ np.array([rate * sample_time, 0.0]))
+        return _solve(lhs, self.b @ np.array([y0, u]) - b)
+
+
+def _solve(lhs: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """lhs⁻¹·rhs by LU (least squares only if lhs is singular).
+
+    The observer's I − A is badly conditioned (~1e11: rows of 1 and of σ_d·c_v ~ 3e5), and
+    the SVD-based least-squares solution left a 2e-7 error along its weak direction: a
+    spurious 4e-7 N u_d transient at the start of every run; LU with pivoting gives ~1e-14.
+    """
+    try:
+        return np.linalg.solve(lhs, rhs)
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(lhs, rhs, rcond=None)[0]
 
 
 @dataclass(frozen=True)
