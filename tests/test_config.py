@@ -92,3 +92,65 @@ def test_cli_unreadable_and_malformed_files(tmp_path, capsys):
     bad.write_text("[mass\n")
     assert main(["config", "--config", str(bad)]) == 2
     assert "valid TOML" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("data", "key", "nyquist"),
+    [
+        ({"pid": {"crossover_hz": 600.0}}, "pid.crossover_hz", 500),
+        ({"observer": {"velocity_filter_hz": 600.0}}, "observer.velocity_filter_hz", 500),
+        ({"observer": {"lowpass_hz": 500.0}}, "observer.lowpass_hz", 500),  # at Nyquist: not below it
+        ({"observer": {"lowpass_study_hz": 800.0}}, "observer.lowpass_study_hz", 500),
+        ({"ilc": {"q_cutoff_hz": 501.0}}, "ilc.q_cutoff_hz", 500),
+        # the limit follows the sample rate: 300 Hz is fine at 1 kHz, not at 500 Hz
+        (
+            {"actuation": {"sample_rate": 500.0}, "observer": {"velocity_filter_hz": 300.0}},
+            "observer.velocity_filter_hz",
+            250,
+        ),
+    ],
+)
+def test_frequencies_above_nyquist_name_the_key(data, key, nyquist):
+    expected = f"`{key}` must be below the Nyquist frequency actuation.sample_rate/2 = {nyquist} Hz"
+    with pytest.raises(ConfigError, match=re.escape(expected)):
+        Config.from_dict(data)
+
+
+def test_frequencies_below_nyquist_are_accepted():
+    cfg = Config.from_dict(
+        {"observer": {"velocity_filter_hz": 499.0, "lowpass_hz": 0.0}, "pid": {"crossover_hz": 100.0}}
+    )
+    assert cfg.observer.velocity_filter_hz == 499.0
+
+
+def test_cli_check_exits_2_on_crossover_above_nyquist(tmp_path, capsys):
+    path = tmp_path / "fast.toml"
+    path.write_text("[pid]\ncrossover_hz = 600\n")
+    assert main(["check", "--config", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "`pid.crossover_hz` must be below the Nyquist frequency actuation.sample_rate/2 = 500 Hz" in err[0]
+
+
+def test_two_segments_per_wavelength_rejected_with_reason():
+    # 28 segments, p = 14: sin(pθ_k) = sin(πk) = 0, an alternating axial ring, not a Halbach one
+    with pytest.raises(
+        ConfigError, match=re.escape("`magnets.n_segments` must be at least 3 segments per")
+    ) as exc:
+        Config.from_dict({"magnets": {"n_segments": 28}})
+    assert ">= 3·magnets.pole_pairs = 42" in str(exc.value) and "sin(πk) = 0" in str(exc.value)
+    assert Config.from_dict({"magnets": {"n_segments": 42}}).magnets.n_segments == 42  # 3 per wavelength
+
+
+def test_angle_range_message_is_readable():
+    with pytest.raises(ConfigError) as exc:
+        Config.from_dict({"coils": {"span": 0.3}})
+    assert str(exc.value) == "`coils.span` must be in (0, π/12 = 15°) [rad]; got 0.3 (17.19°)"
+
+
+def test_trial_period_is_not_a_setting():
+    """The ILC trial is the experiment's period (config.experiments), not a setting that the
+    simulation would ignore; an old file that sets it gets a message saying so."""
+    assert not hasattr(Config().ilc, "trial_period")
+    with pytest.raises(ConfigError, match=re.escape("`ilc.trial_period` is not a setting")):
+        Config.from_dict({"ilc": {"trial_period": 1.5}})

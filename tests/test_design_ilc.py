@@ -10,6 +10,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from mlrt_design.config import Config
+from mlrt_design.config.experiments import TRIAL_PERIODS
 from mlrt_design.design import (
     analyse_ilc,
     axis_pid,
@@ -22,8 +23,12 @@ from mlrt_design.design import (
     sampled_plant,
     trial_samples,
 )
+from mlrt_design.design.ilc import ilc_update, trial_lengths
 from mlrt_design.dynamics import axis_plant
+from mlrt_design.errors import MlrtInputError
 from mlrt_design.sim.controllers import ilc_next
+from mlrt_design.sim.runner import trial_config
+from mlrt_design.sim.scenarios import SCENARIOS
 
 
 def _nr_sampled(cfg: Config, theta_scale: float = 1.0) -> ct.TransferFunction:
@@ -89,15 +94,56 @@ def _circulant_from_tiling(filt, n: int, periods: int = 6) -> np.ndarray:
     return sla.circulant(filt(tiled)[mid : mid + n])  # first column: the periodic impulse response
 
 
-@pytest.mark.parametrize("trial_period", [0.5, 2.0])
-def test_lifted_map_built_another_way(trial_period):
+def test_trial_lengths_are_the_simulated_ones():
+    """The design check's trial lengths are the periods of the simulated scenarios (one source:
+    config.experiments), N = 2000 for Track1/Track2 and 400 for the circle at 1 kHz (BRIEF §4)."""
+    cfg = Config()
+    assert trial_lengths(cfg) == {"track": 2000, "circle": 400}
+    assert {s.period for s in SCENARIOS.values()} == set(TRIAL_PERIODS.values())
+    for s in SCENARIOS.values():
+        assert trial_config(cfg, s.period) is cfg
+    with pytest.raises(MlrtInputError, match="scenario.period"):
+        trial_config(cfg, 1.5)  # a trial the design check does not cover
+    assert trial_lengths(Config().replace(actuation={"sample_rate": 2000.0})) == {
+        "track": 4000,
+        "circle": 800,
+    }
+
+
+def test_lifted_norm_covers_every_trial_length(ilc_z):
+    cfg = Config()
+    by_trial = {x.trial: x for x in ilc_z.lifted}
+    assert {k: x.samples for k, x in by_trial.items()} == {"track": 2000, "circle": 400}
+    for x in ilc_z.lifted:
+        assert x.period_s == TRIAL_PERIODS[x.trial]
+        assert x.norm == lifted_norm(cfg, "z", x.samples)
+        assert x.norm < 1.0
+    assert ilc_z.lifted_norm == max(x.norm for x in ilc_z.lifted)
+    d = ilc_z.to_dict()
+    assert d["lifted_norm"] == ilc_z.lifted_norm
+    assert d["lifted"]["circle"]["samples"] == 400
+
+
+def test_ilc_update_rejects_bad_shapes():
+    cfg = Config()
+    with pytest.raises(MlrtInputError, match="u_prev"):
+        ilc_update(np.zeros(400), np.zeros(2000), cfg)
+    with pytest.raises(MlrtInputError, match="u_prev"):
+        ilc_update(np.zeros(1), np.zeros(1), cfg)
+    with pytest.raises(MlrtInputError, match="n"):
+        lifted_norm(cfg, "z", 1)
+
+
+@pytest.mark.parametrize("trial", ["circle", "track"])
+def test_lifted_map_built_another_way(trial):
     """M = Q(I − G_ILC·N_r) from scipy's filtfilt on a periodic tiling (Q), a sparse circulant
     central difference (G_ILC) and python-control's impulse response (N_r); its largest singular
-    value by a full dense SVD (N = 500) or ARPACK on the dense matrix (N = 2000, where a full SVD
-    costs tens of seconds on a loaded 2-core machine)."""
-    cfg = Config().replace(ilc={"trial_period": trial_period})
-    n = trial_samples(cfg)
-    assert n == round(trial_period * 1000)
+    value by a full dense SVD (circle, N = 400) or ARPACK on the dense matrix (track, N = 2000,
+    where a full SVD costs tens of seconds on a loaded 2-core machine)."""
+    cfg = Config()
+    period = TRIAL_PERIODS[trial]
+    n = trial_samples(cfg, period)
+    assert n == round(period * 1000)
     ts = cfg.actuation.sample_time
     qd = q_filter_discrete(cfg)
     b, a = qd.num[0][0], qd.den[0][0]
@@ -109,7 +155,7 @@ def test_lifted_map_built_another_way(trial_period):
     # times T it is the Markov sequence h[k] of a unit pulse
     nr_mat = sla.toeplitz(np.ravel(h) * ts, np.zeros(n))
     m_ref = q_mat @ (np.eye(n) - g_mat @ nr_mat)
-    m = lifted_ilc_matrix(cfg, "z")
+    m = lifted_ilc_matrix(cfg, "z", n)
     # both are exact linear algebra on the same operator; filtfilt's periodic steady state over
     # 3 trials of a 60 Hz filter has decayed below 1e-12
     np.testing.assert_allclose(m, m_ref, atol=1e-9 * np.abs(m_ref).max())
@@ -117,7 +163,7 @@ def test_lifted_map_built_another_way(trial_period):
         s_ref = np.linalg.svd(m_ref, compute_uv=False)[0]
     else:
         s_ref = spla.svds(m_ref, k=1, return_singular_vectors=False, tol=1e-10)[0]
-    assert lifted_norm(cfg, "z") == pytest.approx(s_ref, rel=1e-6)  # ARPACK tol 1e-8
+    assert lifted_norm(cfg, "z", n) == pytest.approx(s_ref, rel=1e-6)  # ARPACK tol 1e-8
     assert s_ref < 1.0
 
 
@@ -125,12 +171,13 @@ def test_simulation_uses_the_checked_filtering():
     """The simulation's ILC step (sim.controllers.ilc_next) applies exactly the analysed operator."""
     for filtering in ("zero-phase", "causal"):
         cfg = Config().replace(ilc={"filtering": filtering})
-        n = trial_samples(cfg)
-        u = np.random.default_rng(3).standard_normal(n)
-        m = lifted_ilc_matrix(cfg, "z")
-        # the lifted map is Q(u − G N_r u); ilc_next(u, e) = Q(u + G e): compare on e = −N_r u
-        e = -lifted_loop_matrix(cfg, "z") @ u
-        np.testing.assert_allclose(ilc_next(u, e, cfg), m @ u, rtol=1e-10, atol=1e-12)
+        for period in TRIAL_PERIODS.values():
+            n = trial_samples(cfg, period)
+            u = np.random.default_rng(3).standard_normal(n)
+            m = lifted_ilc_matrix(cfg, "z", n)
+            # the lifted map is Q(u − G N_r u); ilc_next(u, e) = Q(u + G e): compare on e = −N_r u
+            e = -lifted_loop_matrix(cfg, "z", n) @ u
+            np.testing.assert_allclose(ilc_next(u, e, cfg), m @ u, rtol=1e-10, atol=1e-12)
 
 
 def test_causal_filtering_norm_matches_sweep():
@@ -158,3 +205,18 @@ def test_predicted_error_ratio_against_iteration():
         assert complex(ilc_error_ratio(cfg, "z", f0, k)[0]) == pytest.approx(complex((e / e0)[0]), rel=1e-9)
         u = q * (u + g * e)
         e = (1.0 - nr) - nr * u
+
+
+def test_lifted_checks_name_each_trial_length():
+    """`<axis>.ilc.lifted_norm` stays the worst over the trial lengths (read by other code); one
+    check per trial length tells them apart."""
+    from mlrt_design.design.analysis import design_axis
+    from mlrt_design.design.checks import _axis_checks
+
+    cfg = Config()
+    d = design_axis(cfg, "z")
+    checks = {c.name: c for c in _axis_checks(cfg, d)}
+    track, circle = checks["z.ilc.lifted_norm.track"], checks["z.ilc.lifted_norm.circle"]
+    assert "N = 2000" in track.description and "N = 400" in circle.description
+    assert checks["z.ilc.lifted_norm"].value == max(track.value, circle.value)
+    assert all(c.passed for c in (track, circle, checks["z.ilc.lifted_norm"]))

@@ -93,11 +93,39 @@ class Config:
                 "under the magnet ring (within one magnet height of its radii)",
                 (self.coils.r_inner, self.coils.r_outer),
             )
+        # frequencies of the sampled controller: a discrete-time filter or loop has no meaning at
+        # or above the Nyquist frequency (Tustin's prewarping of Q breaks down there, the observer's
+        # pole-matched filters alias, the PID tuner cannot place a crossover there)
+        nyquist = 0.5 * self.actuation.sample_rate
+        frequencies = [
+            ("pid.crossover_hz", self.pid.crossover_hz),
+            ("observer.velocity_filter_hz", self.observer.velocity_filter_hz),
+            ("observer.lowpass_study_hz", self.observer.lowpass_study_hz),
+            ("ilc.q_cutoff_hz", self.ilc.q_cutoff_hz),
+        ]
+        if self.observer.lowpass_hz > 0:
+            frequencies.append(("observer.lowpass_hz", self.observer.lowpass_hz))
+        for key, value in frequencies:
+            if not value < nyquist:
+                fail(
+                    key,
+                    f"below the Nyquist frequency actuation.sample_rate/2 = {nyquist:g} Hz"
+                    + (" (or 0 = off)" if key == "observer.lowpass_hz" else ""),
+                    value,
+                )
 
     # -- TOML in and out ---------------------------------------------------------
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Config:
         """Build from a nested dict (a parsed TOML document); missing keys keep defaults."""
+        ilc = data.get("ilc") if isinstance(data, dict) else None
+        if isinstance(ilc, dict) and "trial_period" in ilc:
+            raise ConfigError(
+                "`ilc.trial_period` is not a setting (removed): an ILC trial is one period of the "
+                "experiment's reference, 2 s for Track1/Track2 and 0.4 s for the circle "
+                "(mlrt_design.config.experiments.TRIAL_PERIODS), and the design check covers both; "
+                "delete the key"
+            )
         return from_dict(cls, data)
 
     def to_dict(self) -> dict[str, Any]:

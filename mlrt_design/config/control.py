@@ -91,7 +91,12 @@ class ObserverSettings:
 
 @dataclass(frozen=True)
 class IlcSettings:
-    """Iterative learning control, ILC term (Eq. 18)."""
+    """Iterative learning control, ILC term (Eq. 18).
+
+    The trial length is not a setting: the ILC stores one period of the repeated reference, 2 s
+    for Track1/Track2 and 0.4 s for the circle (`mlrt_design.config.experiments.TRIAL_PERIODS`,
+    shared by the simulation and the design check, which checks every one of them).
+    """
 
     q_cutoff_hz: float = 60.0
     """cut-off of the second-order low-pass Q [Hz]"""
@@ -103,8 +108,6 @@ class IlcSettings:
     """derivative learning gain k_id [s]"""
     filtering: IlcFiltering = "zero-phase"
     """how Q and G_ILC act on a stored trial: zero-phase (forward–backward) or causal"""
-    trial_period: float = 2.0
-    """duration of one trial of the repeated trajectory [s]"""
     plant_range: float = 0.3
     """relative ±range of θ over which convergence is checked for robustness [-]"""
 
@@ -113,7 +116,6 @@ class IlcSettings:
         v.positive("ilc.q_damping", self.q_damping)
         v.finite("ilc.k_p", self.k_p)
         v.finite("ilc.k_d", self.k_d)
-        v.positive("ilc.trial_period", self.trial_period)
         v.in_range("ilc.plant_range", self.plant_range, 0.0, 1.0, closed=False)
 
 

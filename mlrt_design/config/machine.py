@@ -58,6 +58,15 @@ class MagnetRing:
                 self.n_segments,
                 "every pole pair needs the same number of segments",
             )
+        if self.n_segments < 3 * self.pole_pairs:
+            v.fail(
+                "magnets.n_segments",
+                f"at least 3 segments per wavelength, >= 3·magnets.pole_pairs = {3 * self.pole_pairs}",
+                self.n_segments,
+                "the Halbach pattern B_r·(sin(pθ_k)·e_θ + cos(pθ_k)·e_z), θ_k = 2πk/n_segments, has "
+                "no tangential segment with 2 per wavelength (sin(πk) = 0: an alternating axial ring, "
+                "not a Halbach one) and is uniformly axial with 1 (no torque about z); default 4",
+            )
 
 
 @dataclass(frozen=True)
@@ -82,7 +91,7 @@ class CoilSet:
     """winding sense of coils q = 0, 1, 2 of a phase (series connection) [-]"""
 
     def __post_init__(self):
-        v.in_range("coils.span", self.span, 0.0, COIL_PITCH, closed=False)
+        v.in_range("coils.span", self.span, 0.0, COIL_PITCH, closed=False, angle=True)
         v.positive("coils.r_inner", self.r_inner)
         if self.r_outer <= self.r_inner:
             v.fail("coils.r_outer", f"> coils.r_inner = {self.r_inner}", self.r_outer)

@@ -9,10 +9,12 @@ import numpy as np
 import scipy.optimize as so
 
 from mlrt_design.config import Config
+from mlrt_design.config.experiments import TRIAL_PERIODS
 from mlrt_design.design._freq import ss_response
 from mlrt_design.design._json import json_safe
 from mlrt_design.design.convergence import _factor, ilc_error_ratio, lifted_norm, reference_response
 from mlrt_design.design.dob import DobAnalysis, analyse_dob
+from mlrt_design.design.ilc import trial_lengths
 from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts
 from mlrt_design.design.margins import LoopMargins, frequency_grid, loop_margins, step_overshoot
 from mlrt_design.design.pid import DISCRETIZATIONS, PidGains, axis_pid, discrete_pid
@@ -22,6 +24,7 @@ __all__ = [
     "PidAnalysis",
     "IlcAnalysis",
     "IlcNorm",
+    "LiftedNorm",
     "AxisDesign",
     "analyse_pid",
     "analyse_ilc",
@@ -188,6 +191,19 @@ def _norm(config, axis, f, *, sampled, observer=False, theta_scale=1.0) -> tuple
 
 
 @dataclass(frozen=True)
+class LiftedNorm:
+    """σ̄ of the lifted trial-to-trial map over one trial of an experiment's repeated reference."""
+
+    trial: str  # "track" (Track1/Track2) or "circle" (config.experiments.TRIAL_PERIODS)
+    period_s: float
+    samples: int
+    norm: float
+
+    def to_dict(self) -> dict:
+        return {"period_s": self.period_s, "samples": self.samples, "norm": self.norm}
+
+
+@dataclass(frozen=True)
 class IlcAnalysis:
     """ILC convergence of one axis (Theorem 1): learning factor, norms, lifted norm, plant family."""
 
@@ -196,7 +212,8 @@ class IlcAnalysis:
     continuous: IlcNorm
     sampled: IlcNorm
     sampled_with_dob: IlcNorm
-    lifted_norm: float
+    lifted_norm: float  # the worst of `lifted`
+    lifted: tuple[LiftedNorm, ...]  # one per trial length the experiments use
     family_scales: tuple[float, ...]
     family_continuous: tuple[float, ...]
     family_sampled: tuple[float, ...]
@@ -216,6 +233,7 @@ class IlcAnalysis:
                 "sampled": self.sampled.to_dict(),
                 "sampled_with_dob": self.sampled_with_dob.to_dict(),
                 "lifted_norm": self.lifted_norm,
+                "lifted": {x.trial: x.to_dict() for x in self.lifted},
                 "plant_family": {
                     "theta_scale": list(self.family_scales),
                     "convergence_norm": list(self.family_continuous),
@@ -240,8 +258,10 @@ def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
     """ILC convergence of `axis`: ‖·‖∞ continuous, sampled (PID and PID + DOB loops), lifted, family.
 
     Dense grid: 3000 log-spaced points from 1 mHz to 10 kHz (continuous) or to Nyquist
-    (sampled), the maximum refined by a bounded scalar search. The predicted error is at the
-    trial (fundamental) frequency 1/trial_period after k = 0 … n_trials − 1 updates.
+    (sampled), the maximum refined by a bounded scalar search. The lifted norm for every trial
+    length the experiments use (`ilc.trial_lengths`: 2000 and 400 samples at 1 kHz; `lifted_norm`
+    is the worst). The predicted error is at the Track1/Track2 trial (fundamental) frequency
+    1/2 s after k = 0 … n_trials − 1 updates.
     """
     ts = config.actuation.sample_time
     f_c = np.geomspace(1e-3, 1e4, 3000)
@@ -254,7 +274,11 @@ def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
     fam_c = tuple(_norm(config, axis, f_c, sampled=False, theta_scale=s)[0].norm for s in scales)
     fam_s = tuple(_norm(config, axis, f_s, sampled=True, theta_scale=s)[0].norm for s in scales)
     trials = config.simulation.n_trials
-    f0 = 1.0 / config.ilc.trial_period
+    f0 = 1.0 / TRIAL_PERIODS["track"]
+    lifted = tuple(
+        LiftedNorm(name, TRIAL_PERIODS[name], n, lifted_norm(config, axis, n))
+        for name, n in trial_lengths(config).items()
+    )
     ratio = tuple(float(abs(ilc_error_ratio(config, axis, [f0], k)[0])) for k in range(trials))
     f_plot = np.geomspace(1e-2, 0.5 / ts * (1 - 1e-9), 800)
     return IlcAnalysis(
@@ -263,7 +287,8 @@ def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
         continuous=cont,
         sampled=samp,
         sampled_with_dob=samp_dob,
-        lifted_norm=lifted_norm(config, axis),
+        lifted_norm=max(x.norm for x in lifted),
+        lifted=lifted,
         family_scales=scales,
         family_continuous=fam_c,
         family_sampled=fam_s,

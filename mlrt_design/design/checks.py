@@ -163,7 +163,20 @@ def _axis_checks(config: Config, d: AxisDesign) -> list[Check]:
             f"{a}.ilc.lifted_norm",
             d.ilc.lifted_norm,
             ilc_max,
-            "largest singular value of the lifted trial-to-trial map (one trial, configured filtering)",
+            "largest singular value of the lifted trial-to-trial map (configured filtering), the worst "
+            "over the trial lengths of the experiments ("
+            + ", ".join(f"{x.trial} N = {x.samples}" for x in d.ilc.lifted)
+            + ")",
+        ),
+        *(
+            _below(
+                f"{a}.ilc.lifted_norm.{x.trial}",
+                x.norm,
+                ilc_max,
+                f"largest singular value of the lifted trial-to-trial map over one {x.trial} trial "
+                f"({x.period_s:g} s, N = {x.samples} samples)",
+            )
+            for x in d.ilc.lifted
         ),
         _below(
             f"{a}.ilc.plant_family",

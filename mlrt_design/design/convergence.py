@@ -18,7 +18,7 @@ import scipy.sparse.linalg as spla
 from mlrt_design import _validate as v
 from mlrt_design.config import Config
 from mlrt_design.design._freq import impulse, ss_response
-from mlrt_design.design.ilc import _g_resp, _q_resp, ilc_update, ilc_update_adjoint, trial_samples
+from mlrt_design.design.ilc import _g_resp, _q_resp, ilc_update, ilc_update_adjoint
 from mlrt_design.design.loops import closed_loop, loop_parts
 from mlrt_design.dynamics import AXES, axis_inertia
 
@@ -99,38 +99,42 @@ def ilc_error_ratio(
     return rho + lam**trials * (1.0 - rho)
 
 
-def _lifted_impulse(config: Config, axis: str, observer: bool, theta_scale: float) -> np.ndarray:
+def _lifted_impulse(config: Config, axis: str, n: int, observer: bool, theta_scale: float) -> np.ndarray:
+    v.positive_int("n", n, minimum=2)
     closed = _closed(config, axis, True, bool(observer), float(theta_scale))
-    return impulse(closed, trial_samples(config), output=0, input=0)
+    return impulse(closed, n, output=0, input=0)
 
 
-def lifted_loop_matrix(config: Config, axis: str, *, observer: bool = False, theta_scale: float = 1.0):
-    """Lifted N_r of one trial: the N×N lower-triangular Toeplitz matrix of its Markov parameters.
-
-    Each trial starts from rest (the standard lifted ILC model); N = trial_samples(config).
+def lifted_loop_matrix(
+    config: Config, axis: str, n: int, *, observer: bool = False, theta_scale: float = 1.0
+) -> np.ndarray:
+    """Lifted N_r of one trial of `n` samples: the n×n lower-triangular Toeplitz matrix of its
+    Markov parameters. Each trial starts from rest (the standard lifted ILC model); the
+    experiments' n are `ilc.trial_lengths(config)`.
     """
-    h = _lifted_impulse(config, axis, observer, theta_scale)
+    h = _lifted_impulse(config, axis, n, observer, theta_scale)
     return sla.toeplitz(h, np.zeros_like(h))
 
 
-def lifted_ilc_matrix(config: Config, axis: str, *, observer: bool = False, theta_scale: float = 1.0):
+def lifted_ilc_matrix(
+    config: Config, axis: str, n: int, *, observer: bool = False, theta_scale: float = 1.0
+) -> np.ndarray:
     """The lifted trial-to-trial map M = Q(I − G_ILC·N_r) of the ILC input, built with `ilc_update`.
 
     Column j is `ilc_update(δ_j, −N_r δ_j)`: Δu_{k+1} = M Δu_k exactly for the operator the
-    simulation applies. Shape (N, N). (Dense; `lifted_norm` works matrix-free.)
+    simulation applies on an n-sample trial. Shape (n, n). (Dense; `lifted_norm` works matrix-free.)
     """
-    n_r = lifted_loop_matrix(config, axis, observer=observer, theta_scale=theta_scale)
+    n_r = lifted_loop_matrix(config, axis, n, observer=observer, theta_scale=theta_scale)
     return ilc_update(np.eye(n_r.shape[0]), -n_r, config)
 
 
-def lifted_operator(config: Config, axis: str, *, observer: bool = False, theta_scale: float = 1.0):
-    """M = Q(I − G_ILC·N_r) as a matrix-free `scipy.sparse.linalg.LinearOperator`.
+def lifted_operator(config: Config, axis: str, n: int, *, observer: bool = False, theta_scale: float = 1.0):
+    """M = Q(I − G_ILC·N_r) of an n-sample trial as a matrix-free `scipy.sparse.linalg.LinearOperator`.
 
     matvec x ↦ ilc_update(x, −N_r x) (N_r x by FFT convolution with the Markov parameters);
     rmatvec from `ilc_update_adjoint`. Agrees with `lifted_ilc_matrix` (tested).
     """
-    h = _lifted_impulse(config, axis, observer, theta_scale)
-    n = h.size
+    h = _lifted_impulse(config, axis, n, observer, theta_scale)
     h_spec = np.fft.rfft(h, 2 * n)
 
     def nr(x):
@@ -148,8 +152,10 @@ def lifted_operator(config: Config, axis: str, *, observer: bool = False, theta_
 
 
 @functools.lru_cache(maxsize=32)
-def _lifted_norm_cached(config: Config, theta: float, axis: str, observer: bool, theta_scale: float) -> float:
-    op = lifted_operator(config, axis, observer=observer, theta_scale=theta_scale)
+def _lifted_norm_cached(
+    config: Config, theta: float, axis: str, n: int, observer: bool, theta_scale: float
+) -> float:
+    op = lifted_operator(config, axis, n, observer=observer, theta_scale=theta_scale)
     v0 = np.ones(op.shape[0]) / np.sqrt(op.shape[0])
     # σ̄ by Lanczos bidiagonalisation (ARPACK) on the matrix-free operator; a full SVD of the dense
     # 2000×2000 map gives the same value (tested) at ~100× the cost.
@@ -157,11 +163,15 @@ def _lifted_norm_cached(config: Config, theta: float, axis: str, observer: bool,
     return float(s[0])
 
 
-def lifted_norm(config: Config, axis: str, *, observer: bool = False, theta_scale: float = 1.0) -> float:
-    """Largest singular value of the lifted trial-to-trial map M (monotonic convergence iff < 1).
+def lifted_norm(
+    config: Config, axis: str, n: int, *, observer: bool = False, theta_scale: float = 1.0
+) -> float:
+    """Largest singular value of the lifted trial-to-trial map M of an n-sample trial (monotonic
+    convergence in the 2-norm iff < 1); the experiments' n are `ilc.trial_lengths(config)`.
 
-    Cached per (config, θ of the axis): axes of equal θ share one computation.
+    Cached per (config, θ of the axis, n): axes of equal θ share one computation.
     """
+    v.positive_int("n", n, minimum=2)
     theta = float(axis_inertia(config, axis))
     first = next(a for a in AXES if float(axis_inertia(config, a)) == theta)
-    return _lifted_norm_cached(config, theta, first, bool(observer), float(theta_scale))
+    return _lifted_norm_cached(config, theta, first, int(n), bool(observer), float(theta_scale))

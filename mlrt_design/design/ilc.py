@@ -1,7 +1,9 @@
 """Iterative learning control (Eq. 18–25): Q filter, G_ILC, the trial update and its lifted form.
 
-Trial update (Eq. 18): u_k = Q·(u_{k−1} + G_ILC·e_{k−1}) on the N = round(trial_period·f_s)
-samples of a stored trial.
+Trial update (Eq. 18): u_k = Q·(u_{k−1} + G_ILC·e_{k−1}) on the N samples of a stored trial,
+N = round(period·f_s) for the period of the repeated reference: the trial lengths of the
+experiments are `trial_lengths(config)` (2000 for Track1/Track2, 400 for the circle at 1 kHz;
+from `mlrt_design.config.experiments`, which the simulation's scenarios use as well).
 
 - Q: the second-order low-pass ω_q²/(s² + 2ζω_q s + ω_q²) (config.ilc.q_cutoff_hz, q_damping),
   discretised by Tustin with prewarping at ω_q (cut-off kept exactly; |Q_d| ≤ 1 for ζ ≥ 1/√2).
@@ -26,11 +28,13 @@ import functools
 import control as ct
 import numpy as np
 
-from mlrt_design.config import Config
+from mlrt_design import _validate as v
+from mlrt_design.config import Config, experiments
 from mlrt_design.errors import MlrtInputError
 
 __all__ = [
     "trial_samples",
+    "trial_lengths",
     "q_filter",
     "q_filter_discrete",
     "q_response",
@@ -40,9 +44,16 @@ __all__ = [
 ]
 
 
-def trial_samples(config: Config) -> int:
-    """N, the samples of one trial: round(config.ilc.trial_period · sample_rate)."""
-    return int(round(config.ilc.trial_period * config.actuation.sample_rate))
+def trial_samples(config: Config, period: float) -> int:
+    """N, the samples of one trial of `period` [s]: round(period · config.actuation.sample_rate)."""
+    v.positive("period", period)
+    return experiments.trial_samples(period, config.actuation.sample_rate)
+
+
+def trial_lengths(config: Config) -> dict[str, int]:
+    """N of every repeated trajectory the experiments run, by name: {"track": 2000, "circle": 400}
+    at 1 kHz (`mlrt_design.config.experiments.TRIAL_PERIODS`); the design check covers each."""
+    return experiments.trial_lengths(config.actuation.sample_rate)
 
 
 def q_filter(config: Config) -> ct.TransferFunction:
@@ -119,19 +130,18 @@ def ilc_update(u_prev: np.ndarray, e_prev: np.ndarray, config: Config) -> np.nda
 
     u_prev: ILC signal of the previous trial (added to the PID loop's reference) [m or rad],
     e_prev: tracking error x_d − x of the previous trial [m or rad]; both of shape (N,) or
-    (N, m) (m trials or signals along axis 1, operated on independently), N = trial_samples,
-    sampled at config.actuation.sample_rate. Filtering and edge handling: module docstring.
-    Returns u_k, same shape.
+    (N, m) (m trials or signals along axis 1, operated on independently), N >= 2 the samples of
+    one trial (the experiments' N: `trial_lengths`), sampled at config.actuation.sample_rate.
+    Filtering and edge handling: module docstring. Returns u_k, same shape.
     """
     u = np.asarray(u_prev, dtype=float)
     e = np.asarray(e_prev, dtype=float)
-    n = trial_samples(config)
-    if u.shape != e.shape or u.ndim not in (1, 2) or u.shape[0] != n:
+    if u.shape != e.shape or u.ndim not in (1, 2) or u.shape[0] < 2:
         raise MlrtInputError(
-            f"`u_prev` and `e_prev` must have the same shape (N,) or (N, m) with N = {n} "
-            f"(one trial of {config.ilc.trial_period} s at {config.actuation.sample_rate} Hz); "
-            f"got {u.shape} and {e.shape}"
+            "`u_prev` and `e_prev` must have the same shape (N,) or (N, m), N >= 2 samples of one "
+            f"trial at {config.actuation.sample_rate:g} Hz; got {u.shape} and {e.shape}"
         )
+    n = u.shape[0]
     if not (np.all(np.isfinite(u)) and np.all(np.isfinite(e))):
         raise MlrtInputError("`u_prev` and `e_prev` must be finite")
     q, g = _bins(config.ilc, config.actuation.sample_time, n)
@@ -146,7 +156,7 @@ def ilc_update_adjoint(y: np.ndarray, config: Config) -> tuple[np.ndarray, np.nd
 
     Used by the matrix-free lifted norm; circulant operators have conjugate bin gains as adjoints.
     """
-    n = trial_samples(config)
+    n = np.shape(y)[0]
     q, g = _bins(config.ilc, config.actuation.sample_time, n)
     spec = np.conj(q) * np.fft.rfft(np.asarray(y, dtype=float), axis=0)
     return np.fft.irfft(spec, n=n, axis=0), np.fft.irfft(np.conj(g) * spec, n=n, axis=0)

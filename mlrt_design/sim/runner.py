@@ -13,13 +13,16 @@ the same realisation for M1–M4, so the four controllers are compared on identi
 from __future__ import annotations
 
 import functools
+import math
 import time as _time
 from collections.abc import Callable
 
 import numpy as np
 
 from mlrt_design._codegen import compiled
+from mlrt_design._validate import fail
 from mlrt_design.config import Config
+from mlrt_design.config.experiments import TRIAL_PERIODS
 from mlrt_design.errors import SimulationDiverged
 from mlrt_design.sim import metrics
 from mlrt_design.sim._kernels import trial_function
@@ -75,10 +78,12 @@ def _siso_trial_function(config: Config, axis: str, n: int, use_force_map: bool)
     return trial, layout, backend
 
 
-@functools.lru_cache(maxsize=16)
 def trial_config(config: Config, period: float) -> Config:
-    """`config` with config.ilc.trial_period = `period` [s] (the ILC stores one trial of the scenario)."""
-    return config.replace(ilc={"trial_period": period})
+    """`config` for the ILC of a `period`-s trial: the ILC operator takes N from the stored trial, and
+    `period` must be one of config.experiments.TRIAL_PERIODS, the trial lengths the design check covers."""
+    if not any(math.isclose(period, p, rel_tol=1e-12) for p in TRIAL_PERIODS.values()):
+        fail("scenario.period", "one of config.experiments.TRIAL_PERIODS " + str(TRIAL_PERIODS), period)
+    return config
 
 
 def _bound(config: Config, unit: str) -> float:

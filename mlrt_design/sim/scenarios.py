@@ -17,6 +17,7 @@ from scipy import signal
 
 from mlrt_design._validate import one_of
 from mlrt_design.config import Config
+from mlrt_design.config.experiments import CIRCLE_OMEGA, TRACK_OMEGA  # shared with the design check
 
 __all__ = [
     "SCENARIOS",
@@ -34,9 +35,7 @@ __all__ = [
 TRACK1_CENTRE = 3.0e-3  # z_d centre [m] (publication: 3 mm)
 TRACK1_AMPLITUDE = 0.5e-3  # [m]
 TRACK2_AMPLITUDE = 0.1  # [rad]
-TRACK_OMEGA = math.pi  # [rad/s]: period 2 s
 CIRCLE_RADIUS = 0.6e-3  # [m]
-CIRCLE_OMEGA = 5.0 * math.pi  # [rad/s]: period 0.4 s
 
 
 @dataclass(frozen=True)
