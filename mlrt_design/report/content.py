@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 import math
 
+from mlrt_design.config.experiments import TRIAL_PERIODS
 from mlrt_design.report.document import Document, Figure, Paragraph, Preformatted, Section, Table
 
 __all__ = ["build_document", "png", "AXIS_LABELS"]
@@ -207,7 +208,8 @@ def _config_section(data, config_source: str) -> Section:
         (
             "ILC",
             f"Q: 2nd-order low-pass {cfg.ilc.q_cutoff_hz:g} Hz, ζ = {cfg.ilc.q_damping:g}; "
-            f"G_ILC = {cfg.ilc.k_p:g} + {cfg.ilc.k_d:g}·s; trial {cfg.ilc.trial_period:g} s",
+            f"G_ILC = {cfg.ilc.k_p:g} + {cfg.ilc.k_d:g}·s; a trial is one reference period "
+            f"({', '.join(f'{k} {v:g} s' for k, v in TRIAL_PERIODS.items())})",
             "publication",
         ),
     ]
@@ -555,12 +557,16 @@ def _ilc_section(data, figures: dict, groups: list[list[str]], comparisons) -> S
     cfg = data.config
     limit = cfg.checks.ilc_norm_max
     sec = Section("ILC convergence", "ilc")
+    lifted = ", ".join(
+        f"{x.trial} {x.period_s:g} s = {x.samples} samples" for x in next(iter(designs.values())).ilc.lifted
+    )
     sec.add(
         Paragraph(
             "Theorem 1: the trial-to-trial error map contracts when ‖Q(1 − N_r·G_ILC)‖∞ < 1. The learning "
             f"factor is evaluated on a dense grid for the continuous loop, the sampled loop and the sampled "
             f"loop with the observer (M4); the lifted norm is the largest singular value of the map over one "
-            f"{cfg.ilc.trial_period:g} s trial ({cfg.ilc.filtering} filtering, the one the simulation uses); "
+            f"trial of each repeated reference ({lifted}; {cfg.ilc.filtering} filtering, the one the "
+            "simulation uses); "
             f"the plant family scales θ by 1 ± {cfg.ilc.plant_range:g}."
         )
     )
@@ -575,7 +581,7 @@ def _ilc_section(data, figures: dict, groups: list[list[str]], comparisons) -> S
                 f"{i.continuous.norm:.4f} at {i.continuous.peak_hz:.3g} Hz",
                 f"{i.sampled.norm:.4f} at {i.sampled.peak_hz:.3g} Hz",
                 f"{i.sampled_with_dob.norm:.4f} at {i.sampled_with_dob.peak_hz:.3g} Hz",
-                f"{i.lifted_norm:.4f}",
+                " / ".join(f"{x.norm:.4f}" for x in i.lifted),
                 f"{family:.4f}",
                 f"{i.predicted_ratio[-1]:.4f}",
             )
@@ -588,7 +594,7 @@ def _ilc_section(data, figures: dict, groups: list[list[str]], comparisons) -> S
                 "continuous ‖·‖∞ (peak)",
                 "sampled ‖·‖∞ (peak)",
                 "sampled + DOB ‖·‖∞ (peak)",
-                "lifted σ̄",
+                "lifted σ̄ (" + " / ".join(x.trial for x in next(iter(designs.values())).ilc.lifted) + ")",
                 "plant family max",
                 f"predicted e/e_0 after {designs[next(iter(designs))].ilc.trials} trials",
             ),

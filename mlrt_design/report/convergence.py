@@ -84,7 +84,6 @@ def convergence_comparisons(config: Config, paper) -> list[ConvergenceComparison
     out = []
     for axis, scenario in TRACK_AXES:
         scen = get_scenario(scenario)
-        cfg = config.replace(ilc={"trial_period": scen.period})
         f0 = 1.0 / scen.period
         for learner, baseline, observer in _PAIRS:
             try:
@@ -96,7 +95,7 @@ def convergence_comparisons(config: Config, paper) -> list[ConvergenceComparison
             e0 = float(base.trial_e_rms[-1])
             trials = len(run.trial_e_rms)
             predicted = tuple(
-                float(abs(ilc_error_ratio(cfg, axis, [f0], k, observer=observer)[0]) * e0)
+                float(abs(ilc_error_ratio(config, axis, [f0], k, observer=observer)[0]) * e0)
                 for k in range(trials)
             )
             out.append(
