@@ -19,6 +19,7 @@ from mlrt_design.design import (
     lifted_ilc_matrix,
     lifted_loop_matrix,
     lifted_norm,
+    measurement_lag,
     q_filter_discrete,
     sampled_plant,
     trial_samples,
@@ -32,12 +33,13 @@ from mlrt_design.sim.scenarios import SCENARIOS
 
 
 def _nr_sampled(cfg: Config, theta_scale: float = 1.0) -> ct.TransferFunction:
-    """N_r = CG/(1 + CG) of the sampled PID loop, built with python-control (not design.loops)."""
+    """N_r = CG/(1 + CG) of the sampled PID loop, built with python-control (not design.loops):
+    the ZOH plant measured through the median filter's lag, as the simulation measures it."""
     ts = cfg.actuation.sample_time
     plant = axis_plant(cfg, "z") * (1.0 / theta_scale)
     loop = ct.series(
         discrete_pid(axis_pid(cfg, "z"), ts, cfg.pid.discretization),
-        sampled_plant(plant, ts, cfg.actuation.computation_delay_samples),
+        sampled_plant(plant, ts, cfg.actuation.computation_delay_samples, measurement_lag(cfg)),
     )
     return ct.feedback(loop, 1)
 

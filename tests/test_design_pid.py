@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mlrt_design.config import Config
-from mlrt_design.design import PidGains, axis_pid, discrete_pid, sampled_plant, tune_pid
+from mlrt_design.design import PidGains, axis_pid, discrete_pid, measurement_lag, sampled_plant, tune_pid
 from mlrt_design.design.margins import loop_margins
 from mlrt_design.dynamics import axis_plant
 from mlrt_design.errors import MlrtInputError
@@ -55,7 +55,7 @@ def test_gains_scale_with_theta(default_config):
 
 
 @pytest.mark.parametrize(
-    ("method", "delay"), [("tustin", 0), ("zoh", 1), ("forward-euler", 0), ("backward-euler", 1)]
+    ("method", "delay"), [("tustin", 0), ("zoh", 1), ("forward-euler", 1), ("backward-euler", 0)]
 )
 def test_sampled_tuning_meets_targets_on_sampled_loop(method, delay):
     """tune_for = "sampled": the sampled loop (ZOH plant, delay, discretised PID) has 68.5° at 21 Hz."""
@@ -65,7 +65,8 @@ def test_sampled_tuning_meets_targets_on_sampled_loop(method, delay):
     g = axis_pid(cfg, "z")
     ts = cfg.actuation.sample_time
     # the loop assembled here with python-control's series, not the design's loop code
-    loop = ct.series(discrete_pid(g, ts, method), sampled_plant(axis_plant(cfg, "z"), ts, delay))
+    lag = measurement_lag(cfg)  # the median filter's 0.2 ms, which the sampled tuning includes
+    loop = ct.series(discrete_pid(g, ts, method), sampled_plant(axis_plant(cfg, "z"), ts, delay, lag))
     m = loop_margins(loop)
     assert m.phase_margin_deg == pytest.approx(68.5, abs=1e-4)  # FRD interpolation ~1e-6 relative
     assert m.crossover_hz == pytest.approx(21.0, rel=1e-5)
@@ -78,7 +79,7 @@ def test_sampled_tuning_meets_targets_on_sampled_loop(method, delay):
     # and it is not the continuous design: that one misses the targets when sampled
     g_c = axis_pid(cfg.replace(pid={"tune_for": "continuous"}), "z")
     m_c = loop_margins(
-        ct.series(discrete_pid(g_c, ts, method), sampled_plant(axis_plant(cfg, "z"), ts, delay))
+        ct.series(discrete_pid(g_c, ts, method), sampled_plant(axis_plant(cfg, "z"), ts, delay, lag))
     )
     # (forward Euler comes closest: its half-sample lead cancels the hold's lag, PM 68.497° at 20.69 Hz)
     assert abs(m_c.phase_margin_deg - 68.5) > 0.5 or abs(m_c.crossover_hz / 21.0 - 1) > 0.01
@@ -161,8 +162,49 @@ def test_axis_gains_equal_direct_tuning(tune_for):
             68.5,
             sample_time=cfg.actuation.sample_time if sampled else None,
             discretization=cfg.pid.discretization,
+            lag=measurement_lag(cfg) if sampled else 0.0,
         )
         g = axis_pid(cfg, axis)
         # the bisection on ki runs the same relative steps (its bracket scales with θ): 1e-9
         for name in ("kp", "ki", "kd", "tf"):
             assert getattr(g, name) == pytest.approx(getattr(direct, name), rel=1e-9), name
+
+
+def test_sampled_tuning_refuses_targets_beyond_the_phase_a_filtered_pid_can_add():
+    """Backward Euler (its derivative lags half a sample), one sample of delay and the median's
+    0.2 ms: the sampled loop needs more lead at 21 Hz than kd·s/(tf·s + 1) with tf = 1/(10·ω_c)
+    gives with kp > 0 — an error naming the targets, not gains with a negative kp."""
+    cfg = Config().replace(
+        pid={"tune_for": "sampled", "discretization": "backward-euler"},
+        actuation={"computation_delay_samples": 1},
+    )
+    with pytest.raises(MlrtInputError, match=r"`pid` targets \(21.0 Hz, 68.5°\) cannot be met"):
+        axis_pid(cfg, "z")
+
+
+@pytest.mark.parametrize("lag_samples", [0.0, 0.2, 1.0, 1.7])
+def test_lagged_sampled_plant_matches_a_simulation_of_the_held_input(lag_samples):
+    """sampled_plant(..., lag): y[k] = q(t_k − τ) for a held input, checked against scipy's exact
+    simulation of the continuous plant (lsim with the ZOH input) read at t_k − τ. A plant with
+    two real poles and a zero, so neither a double integrator nor a symmetric case; tolerance
+    1e-9 of the output's peak: both are exact (matrix exponentials), only rounding differs."""
+    import scipy.signal
+
+    ts = 1e-3
+    plant = ct.tf([30.0, 900.0], [1.0, 80.0, 1500.0])
+    lag = lag_samples * ts
+    pd = sampled_plant(plant, ts, 0, lag)
+    rng = np.random.default_rng(3)
+    u = rng.standard_normal(40)
+    _, y_d = ct.forced_response(pd, T=np.arange(40) * ts, U=u)
+    fine = 200  # points per sample: lsim's ZOH ('zoh' interp) is exact at each point
+    t = np.arange(40 * fine) * (ts / fine)
+    u_held = np.repeat(u, fine)
+    num, den = plant.num[0][0], plant.den[0][0]
+    _, y_c, _ = scipy.signal.lsim((num, den), u_held, t, interp=False)
+    shift = int(round(lag_samples * fine))
+    k = np.arange(40)
+    idx = k * fine - shift
+    ok = idx >= 0
+    ref = y_c[idx[ok]]
+    assert np.max(np.abs(y_d[ok] - ref)) <= 1e-9 * np.max(np.abs(ref))

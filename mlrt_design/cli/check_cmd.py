@@ -27,8 +27,10 @@ def _fmt(x) -> str:
     return str(x)
 
 
-def format_table(report) -> str:
-    """The readable summary: per-axis key numbers, then every check with PASS/FAIL."""
+def format_table(report, lag_s: float | None = None) -> str:
+    """The readable summary: per-axis key numbers, then every check with PASS/FAIL.
+
+    lag_s: the sampled loops' measurement lag [s] (`design.measurement_lag`), for the table title."""
     lines = []
     head = f"{'axis':<6} {'fc [Hz]':>8} {'PM [°]':>7} {'PM_s [°]':>8} {'fc_s [Hz]':>9} {'DOB [Hz]':>8} "
     head += f"{'DOB st.':>7} {'ILC':>7} {'ILC_s':>7} {'lifted':>7}"
@@ -41,7 +43,7 @@ def format_table(report) -> str:
             f"{d.ilc.sampled.norm:7.4f} {d.ilc.lifted_norm:7.4f}"
         )
     lines.append("")
-    lines.extend(_method_table(report))
+    lines.extend(_method_table(report, lag_s))
     lines.append("")
     lines.extend(_dob_table(report))
     lines.append("")
@@ -63,13 +65,14 @@ def _db(x: float) -> str:
     return f"{x:7.2f}" if x == x and abs(x) != float("inf") else f"{'inf' if x > 0 else '-inf':>7}"
 
 
-def _method_table(report) -> list[str]:
+def _method_table(report, lag_s: float | None = None) -> list[str]:
     """Sampled margins of one axis's PID for every discretisation method (the other axes are θ-scaled)."""
     axis = "z" if "z" in report.axes else next(iter(report.axes))
     pid = report.axes[axis].pid
+    lag = "" if lag_s is None else f", median-filter lag {1e3 * lag_s:.2g} ms"
     lines = [
         f"PID loop of axis {axis}, continuous and sampled by each method "
-        f"(same gains, {pid.delay_samples} samples delay; configured: {pid.discretization})",
+        f"(same gains, {pid.delay_samples} samples delay{lag}; configured: {pid.discretization})",
         f"{'method':<15} {'fc [Hz]':>8} {'PM [°]':>7} {'GM+ [dB]':>8} {'GM- [dB]':>8} {'Ms':>6} {'Mt':>6} "
         f"{'DM [ms]':>7} {'OS [%]':>7}",
     ]
@@ -110,14 +113,14 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from mlrt_design.config import load_config
-    from mlrt_design.design import run_checks
+    from mlrt_design.design import measurement_lag, run_checks
 
     config = load_config(args.config)
     report = run_checks(config)
     if args.json:
         print(json.dumps(report.to_dict(), indent=2, allow_nan=False))
     else:
-        print(format_table(report))
+        print(format_table(report, measurement_lag(config)))
     for c in report.failed:
         print(
             f"mlrt-design check: FAILED {c.name}: value {_fmt(c.value)}, limit {_fmt(c.limit)} ({c.description})",

@@ -57,9 +57,9 @@ from mlrt_design.design.pid import (
     axis_pid,
     discrete_pid,
     pid_statespace,
-    sampled_plant,
     tune_pid,
 )
+from mlrt_design.design.sampling import lagged_output, measurement_lag, sampled_plant
 
 __all__ = [
     "AxisDesign",
@@ -110,6 +110,8 @@ __all__ = [
     "q_response",
     "reference_response",
     "sampled_plant",
+    "lagged_output",
+    "measurement_lag",
     "trial_samples",
     "tune_pid",
     "velocity_estimator",

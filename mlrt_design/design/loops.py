@@ -30,11 +30,11 @@ from dataclasses import dataclass
 
 import control as ct
 import numpy as np
-import scipy.linalg
 
 from mlrt_design.config import Config
 from mlrt_design.design.observer import continuous_observer, discrete_observer
-from mlrt_design.design.pid import axis_pid, discrete_pid, pid_statespace, sampled_plant
+from mlrt_design.design.pid import axis_pid, discrete_pid, pid_statespace
+from mlrt_design.design.sampling import lagged_output, measurement_lag
 from mlrt_design.dynamics import axis_inertia
 
 __all__ = [
@@ -64,19 +64,6 @@ class LoopParts:
     lag: float = 0.0
 
 
-def measurement_lag(config: Config) -> float:
-    """τ [s]: lag of the running median in front of the controller for a locally monotone signal.
-
-    The median of the last W raw samples (the newest at t_k, sensors at oversampling × the
-    control rate; config.simulation.noise) is the middle one, taken (W − 1)/2 raw samples
-    earlier: τ = (W − 1)/(2·oversampling·f_s). 0 with the filter off (W = 1). Where a window
-    holds a turning point the median is not that sample (the filter is nonlinear); τ is its
-    linear equivalent elsewhere.
-    """
-    noise = config.simulation.noise
-    return (noise.median_window - 1) / (2.0 * noise.oversampling * config.actuation.sample_rate)
-
-
 def loop_parts(
     config: Config,
     axis: str,
@@ -85,19 +72,19 @@ def loop_parts(
     observer: bool = False,
     delay_samples: int | None = None,
     theta_scale: float = 1.0,
-    lag: float = 0.0,
+    lag: float | None = None,
 ) -> LoopParts:
     """The blocks of `axis`'s loop for `config` (delay defaults to the config's computation delay).
 
-    lag: measurement lag τ [s] of the sampled loop (`measurement_lag(config)` for the median
-    filter the simulation and the hardware have; 0: the position at the sample instant).
+    lag: measurement lag τ [s] of the sampled loop; None (default): `measurement_lag(config)`,
+    the median filter the simulation and the hardware have; 0: the position at the sample instant.
     """
     theta = float(axis_inertia(config, axis)) * theta_scale
     gains = axis_pid(config, axis)
     if sampled:
         ts = config.actuation.sample_time
         n = config.actuation.computation_delay_samples if delay_samples is None else int(delay_samples)
-        lag = float(lag)
+        lag = measurement_lag(config) if lag is None else float(lag)
         if not (np.isfinite(lag) and lag >= 0.0):
             from mlrt_design.errors import MlrtInputError
 
@@ -117,44 +104,10 @@ def loop_parts(
 
 
 @functools.lru_cache(maxsize=64)
-def _sampled_double_integrator(theta: float, sample_time: float) -> ct.StateSpace:
-    """1/(θ s²) held by ZOH and sampled (cached: python-control's sampling is slow in searches)."""
-    return sampled_plant(ct.ss(ct.tf([1.0], [theta, 0.0, 0.0])), sample_time, 0)
-
-
-@functools.lru_cache(maxsize=64)
 def _lagged_sampled_plant(theta: float, sample_time: float, lag: float) -> ct.StateSpace:
-    """The ZOH-sampled 1/(θ s²) whose output is the position `lag` [s] before the sample (module
-    docstring): states [x, p[k−1] (if the fractional part f > 0), y-shift register (n)]."""
-    base = _sampled_double_integrator(theta, sample_time)
-    if lag <= 0.0:
-        return base
-    ratio = lag / sample_time
-    n = int(np.floor(ratio + 1e-9))
-    f = ratio - n
-    if f < 1e-9:
-        f = 0.0
-    ad, bd, cd = base.A, base.B, base.C
-    nx = ad.shape[0]
-    if f > 0.0:
-        cont = ct.ss(ct.tf([1.0], [theta, 0.0, 0.0]))
-        m = np.zeros((nx + 1, nx + 1))
-        m[:nx, :nx], m[:nx, nx:] = cont.A, cont.B
-        phi = scipy.linalg.expm(m * f * sample_time)
-        back = np.linalg.inv(phi[:nx, :nx])  # e^(−A·fT)
-        # position fT before the sample: C e^(−A fT) (x[k] − Γ(fT) p[k−1])
-        a = np.block([[ad, np.zeros((nx, 1))], [np.zeros((1, nx + 1))]])
-        b = np.vstack([bd, [[1.0]]])
-        c = np.hstack([cd @ back, -(cd @ back @ phi[:nx, nx:])])
-    else:
-        a, b, c = ad, bd, cd
-    if n:
-        k = a.shape[0]
-        a = np.block([[a, np.zeros((k, n))], [np.zeros((n, k)), np.eye(n, k=-1)]])
-        a[k, :k] = c[0]
-        b = np.vstack([b, np.zeros((n, 1))])
-        c = np.hstack([np.zeros((1, k)), np.eye(n)[-1:]])
-    return ct.ss(a, b, c, np.zeros((1, 1)), sample_time)
+    """1/(θ s²) held by ZOH, sampled, its output `lag` [s] before the sample (`sampling.lagged_output`;
+    cached: python-control's sampling is slow inside searches)."""
+    return lagged_output(ct.tf([1.0], [theta, 0.0, 0.0]), sample_time, lag)
 
 
 def _delay_matrices(n: int):

@@ -35,6 +35,8 @@ import numpy as np
 from mlrt_design import _validate as v
 from mlrt_design.config import Config
 from mlrt_design.design._freq import ss_response
+from mlrt_design.design.sampling import measurement_lag, sampled_plant
+from mlrt_design.design.sampling import siso_plant as _plant_ss
 from mlrt_design.dynamics import AXES, axis_inertia
 from mlrt_design.errors import MlrtInputError
 
@@ -187,34 +189,14 @@ class _Loop:
         return bool(np.all(np.abs(poles) < 1))
 
 
-def _plant_ss(plant) -> ct.StateSpace:
-    if not isinstance(plant, (ct.TransferFunction, ct.StateSpace)):
-        raise MlrtInputError(f"`plant` must be a python-control LTI system; got {type(plant).__name__}")
-    if plant.ninputs != 1 or plant.noutputs != 1 or not plant.isctime():
-        raise MlrtInputError("`plant` must be a continuous-time SISO system")
-    sys = ct.ss(plant)
-    if np.any(sys.D != 0):
-        raise MlrtInputError("`plant` must be strictly proper")
-    return sys
-
-
-def sampled_plant(plant, sample_time: float, delay_samples: int = 0) -> ct.StateSpace:
-    """The plant held by ZOH and sampled, followed by `delay_samples` samples of pure delay."""
-    v.positive("sample_time", sample_time)
-    v.positive_int("delay_samples", delay_samples, minimum=0)
-    pd = ct.sample_system(_plant_ss(plant), sample_time, "zoh")
-    if delay_samples:
-        delay = ct.tf([1.0], [1.0] + [0.0] * delay_samples, sample_time)
-        pd = ct.ss(ct.series(ct.ss(delay), pd))
-    return pd
-
-
-def _build_loop(plant, tf: float, sample_time: float | None, method: str, delay_samples: int) -> _Loop:
+def _build_loop(
+    plant, tf: float, sample_time: float | None, method: str, delay_samples: int, lag: float = 0.0
+) -> _Loop:
     a, b, cb, db = _basis_matrices(tf)
     if sample_time is None:
         return _Loop(_plant_ss(plant), ct.ss(a, b, cb, db), 0.0)
     return _Loop(
-        sampled_plant(plant, sample_time, delay_samples),
+        sampled_plant(plant, sample_time, delay_samples, lag),
         _discrete_basis(tf, sample_time, method),
         sample_time,
     )
@@ -240,6 +222,7 @@ def tune_pid(
     sample_time: float | None = None,
     discretization: str = "zoh",
     delay_samples: int = 0,
+    lag: float = 0.0,
 ) -> PidGains:
     """Tune C(s) so the loop has gain crossover `crossover_hz` [Hz] and phase margin `phase_margin_deg` [deg].
 
@@ -248,7 +231,8 @@ def tune_pid(
     ω_c the single gain crossover, and the sensitivity peaks ≤ `max_sensitivity` (Ms) and
     ≤ `max_complementary_sensitivity` (Mt) — see the module docstring for why.
     With `sample_time` [s] the *sampled* loop (ZOH plant, controller discretised by
-    `discretization`, `delay_samples` samples of delay) meets the targets instead.
+    `discretization`, `delay_samples` samples of delay, output measured `lag` [s] before the
+    sample: `sampling.sampled_plant`) meets the targets instead.
     Raises `MlrtInputError` if no gains meet the targets and bounds (e.g. with ki = 0 the
     peaks already exceed the bounds, or the phase lead needed is beyond a filtered PID).
     """
@@ -263,7 +247,7 @@ def tune_pid(
             f"`crossover_hz` must be below the Nyquist frequency {0.5 / sample_time:g} Hz; got {crossover_hz}"
         )
     tf = 1.0 / (filter_ratio * wc)
-    loop = _build_loop(plant, tf, sample_time, discretization, delay_samples)
+    loop = _build_loop(plant, tf, sample_time, discretization, delay_samples, lag)
 
     p_c, b_c = loop.responses(np.array([wc]))
     target = -np.exp(1j * np.deg2rad(phase_margin_deg)) / p_c[0]  # C(jω_c) giving L = 1∠(φ_m − 180°)
@@ -330,6 +314,7 @@ def _unit_pid(config: Config) -> PidGains:
         sample_time=config.actuation.sample_time if sampled else None,
         discretization=pid.discretization,
         delay_samples=config.actuation.computation_delay_samples if sampled else 0,
+        lag=measurement_lag(config) if sampled else 0.0,
     )
 
 
