@@ -126,3 +126,21 @@ def test_plots(report, tmp_path):
         fig = d.plot(kind=kind)
         assert isinstance(fig, Figure)
         fig.savefig(tmp_path / f"{kind}.png", dpi=60)
+
+
+def test_observer_sensitivity_advisory_follows_the_bound():
+    """The publication's σ = 1000 rad/s leaves the sampled observer loop with Ms above
+    observer.max_sensitivity: reported as an advisory note, not a failed gate; a σ below the
+    design's own Ms-limited σ clears it (the limit is computed, not assumed here)."""
+    from mlrt_design.design import run_checks
+
+    cfg = Config()
+    report = run_checks(cfg)
+    advisories = [n for n in report.notes if n.startswith("advisory: the sampled observer loop")]
+    ms = report.axes["z"].dob.configured.sampled.sensitivity_peak
+    assert (ms > cfg.observer.max_sensitivity) == bool(advisories)
+    assert report.ok  # an advisory never fails the gate
+    limit = report.axes["z"].dob.configured.max_sigma_ms
+    calm = run_checks(cfg.replace(observer={"sigma": 0.9 * limit}))
+    assert calm.axes["z"].dob.configured.sampled.sensitivity_peak <= cfg.observer.max_sensitivity
+    assert not [n for n in calm.notes if n.startswith("advisory: the sampled observer loop")]

@@ -221,6 +221,22 @@ def _condition_number(result) -> float:
     raise AttributeError("gamma_conditioning result has no condition-number attribute")
 
 
+def _advisories(config: Config, designs: dict) -> list[str]:
+    """Findings that do not fail the gate (it holds the issue's design conditions: stability,
+    margins targets, convergence, rank) but that a reader of the numbers must see."""
+    ms_max = config.observer.max_sensitivity
+    over = [a for a in AXES if designs[a].dob.configured.sampled.sensitivity_peak > ms_max]
+    if not over:
+        return []
+    d = designs[over[0]].dob.configured
+    return [
+        f"advisory: the sampled observer loop's sensitivity peak Ms = {d.sampled.sensitivity_peak:.2f} "
+        f"(gain margin {d.sampled.gain_margin_upper_db:.1f} dB) exceeds observer.max_sensitivity = {ms_max:g} "
+        f"on axes {', '.join(over)}; σ ≤ {d.max_sigma_ms:.0f} rad/s would keep Ms ≤ {ms_max:g} "
+        f"(σ = {config.observer.sigma:g} rad/s is the publication's value; observer.lowpass_hz > 0 also lowers Ms)"
+    ]
+
+
 def run_checks(config: Config) -> CheckReport:
     """Design every axis and evaluate every design condition (the `mlrt-design check` gate)."""
     designs = design_all_axes(config)
@@ -229,4 +245,5 @@ def run_checks(config: Config) -> CheckReport:
         checks.extend(_axis_checks(config, designs[axis]))
     wrench, data, notes = _wrench_map_checks(config)
     checks.extend(wrench)
+    notes = [*notes, *_advisories(config, designs)]
     return CheckReport(tuple(checks), designs, data, config.digest(), tuple(notes))
