@@ -127,19 +127,27 @@ def _observer_blocks(parts: LoopParts):
     return o.A, o.B[:, :1], o.B[:, 1:], o.C, float(o.D[0, 0])
 
 
-def closed_loop(parts: LoopParts) -> ct.StateSpace:
-    """The closed loop: inputs (r, d, n), outputs (y, u, u_d, e = r − y); states plant, PID, DOB, delay."""
+def _layout(parts: LoopParts):
+    """Blocks of the loop and the state layout [plant, PID, observer, delay] both assemblies share:
+    (plant A, B, C), (PID A, B, C, D), observer blocks, (n_states, n_observer, n_delay), slices."""
     p, c = parts.plant, parts.controller
-    ap, bp, cp = p.A, p.B, p.C
-    ac, bc, cc, dc = c.A, c.B, c.C, float(c.D[0, 0])
-    ao, boy, bou, co, doy = _observer_blocks(parts)
-    n_p, n_c, n_o, n_d = ap.shape[0], ac.shape[0], ao.shape[0], parts.delay
+    ap, ac = p.A, c.A
+    observer = _observer_blocks(parts)
+    n_p, n_c, n_o, n_d = ap.shape[0], ac.shape[0], observer[0].shape[0], parts.delay
     nx = n_p + n_c + n_o + n_d
-    ip, ic, io, idl = (
+    slices = (
         slice(0, n_p),
         slice(n_p, n_p + n_c),
         slice(n_p + n_c, n_p + n_c + n_o),
         slice(nx - n_d, nx),
+    )
+    return (ap, p.B, p.C), (ac, c.B, c.C, float(c.D[0, 0])), observer, (nx, n_o, n_d), slices
+
+
+def closed_loop(parts: LoopParts) -> ct.StateSpace:
+    """The closed loop: inputs (r, d, n), outputs (y, u, u_d, e = r − y); states plant, PID, DOB, delay."""
+    (ap, bp, cp), (ac, bc, cc, dc), (ao, boy, bou, co, doy), (nx, n_o, n_d), (ip, ic, io, idl) = _layout(
+        parts
     )
     # y = cp xp;  u = cc xc + dc (r − y − n) − co xo − doy (y + n)
     u_x = np.zeros((1, nx))
@@ -190,17 +198,8 @@ def loop_gain(parts: LoopParts) -> ct.StateSpace:
     L = z^(−n_d)·[(C + O_y)·G + O_u] (observer on) or z^(−n_d)·C·G; 1 + L = 0 are the
     closed-loop poles. Margins of this L are the margins of the loop at the plant input.
     """
-    p, c = parts.plant, parts.controller
-    ap, bp, cp = p.A, p.B, p.C
-    ac, bc, cc, dc = c.A, c.B, c.C, float(c.D[0, 0])
-    ao, boy, bou, co, doy = _observer_blocks(parts)
-    n_p, n_c, n_o, n_d = ap.shape[0], ac.shape[0], ao.shape[0], parts.delay
-    nx = n_p + n_c + n_o + n_d
-    ip, ic, io, idl = (
-        slice(0, n_p),
-        slice(n_p, n_p + n_c),
-        slice(n_p + n_c, n_p + n_c + n_o),
-        slice(nx - n_d, nx),
+    (ap, bp, cp), (ac, bc, cc, dc), (ao, boy, bou, co, doy), (nx, n_o, n_d), (ip, ic, io, idl) = _layout(
+        parts
     )
     if n_d:
         ad, bd, cd = _delay_matrices(n_d)
