@@ -5,25 +5,14 @@ Run: python benchmarks/bench_dynamics.py
 
 from __future__ import annotations
 
-import statistics
 import time
 
 import numpy as np
+from _timing import median_us
 
 from mlrt_design import _codegen
 from mlrt_design import dynamics as dy
 from mlrt_design.config import Config
-
-
-def median_us(fn, repeat: int = 7, number: int = 200) -> float:
-    """Median over `repeat` runs of the mean time of `number` calls [µs]."""
-    runs = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(number):
-            fn()
-        runs.append((time.perf_counter() - t0) / number * 1e6)
-    return statistics.median(runs)
 
 
 def main() -> None:

@@ -13,26 +13,15 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import tempfile
 import time
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
+from _timing import median_us
 
 from mlrt_design.config import Config
-
-
-def median_us(fn, repeat: int, number: int) -> float:
-    """Median over `repeat` runs of the mean time of `number` calls [µs]."""
-    runs = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(number):
-            fn()
-        runs.append((time.perf_counter() - t0) / number * 1e6)
-    return statistics.median(runs)
 
 
 def source_size(fn: ca.Function) -> int:
