@@ -17,10 +17,9 @@ def _envelope(t: np.ndarray, y: np.ndarray, bins: int = 1500) -> tuple[np.ndarra
     same as the full trace's at screen resolution, with a fraction of the points."""
     if y.size <= 2 * bins:
         return t, y
-    n = y.size // bins
-    yb = y[: n * bins].reshape(bins, n)
-    tb = t[: n * bins].reshape(bins, n)[:, [0, -1]]
-    lo, hi = yb.min(axis=1), yb.max(axis=1)
+    starts = np.linspace(0, y.size, bins + 1).astype(int)  # every sample in one bin, none dropped
+    lo, hi = np.minimum.reduceat(y, starts[:-1]), np.maximum.reduceat(y, starts[:-1])
+    tb = np.column_stack([t[starts[:-1]], t[starts[1:] - 1]])
     return tb.reshape(-1), np.column_stack([lo, hi]).reshape(-1)
 
 
