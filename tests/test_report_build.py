@@ -12,6 +12,7 @@ import importlib
 import json
 import re
 
+import numpy as np
 import pytest
 
 from mlrt_design.config import Config
@@ -142,3 +143,35 @@ def test_predicted_and_simulated_convergence_side_by_side(report):
         assert c["predicted_trial_e_rms"][0] == pytest.approx(c["e0"], rel=1e-12)
         assert c["predicted_trial_e_rms"][-1] < c["predicted_trial_e_rms"][0]
     assert 'id="fig-ilc_predicted_vs_simulated"' in page
+
+
+def test_clean_convergence_agrees_with_the_prediction(report):
+    """In the clean configuration (the analysed linear loop) simulation and prediction agree per trial.
+
+    Tolerance 1 % on trials 2–N, that of tests/test_sim_evidence.py (same configuration): what
+    remains there is the start from rest (trial 1 is ~1.7 % off its periodic steady state at the
+    defaults, learned away to ~0.2 % later) and rounding, so 1 % leaves a margin of ~5× while a
+    wrong λ, ρ∞ or e_0 (or the default runs put in by mistake: 40–500 % off) fails it.
+    """
+    _, outcome, page, results = report
+    text = _text(page)
+    worst = 0.0
+    for c in results["ilc_convergence"]:
+        clean = c["clean"]
+        predicted = np.array(clean["predicted_trial_e_rms"])
+        simulated = np.array(clean["simulated_trial_e_rms"])
+        deviation = simulated / predicted - 1.0
+        assert clean["relative_deviation"] == pytest.approx(list(deviation), rel=1e-12)
+        assert clean["max_relative_deviation_after_first_trial"] == np.max(np.abs(deviation[1:]))
+        assert np.all(np.abs(deviation[1:]) < 0.01)
+        assert abs(deviation[0]) < 0.05  # trial 1 starts at rest (see above): a few % at most
+        # the error falls trial by trial: not a flat curve matched by a flat prediction
+        assert simulated[-1] < 0.7 * simulated[0]
+        # the default table adds noise, lag and mismatch to the analysed loop: more error, never less
+        assert c["simulated_trial_e_rms"][-1] > simulated[-1]
+        assert c["last_trial_excess_over_clean"] == pytest.approx(
+            c["simulated_trial_e_rms"][-1] - simulated[-1]
+        )
+        worst = max(worst, clean["max_relative_deviation_after_first_trial"])
+    # the page states the measured agreement, computed from the same runs
+    assert f"within {100 * worst:.2g} %" in text

@@ -624,6 +624,56 @@ def _ilc_section(data, figures: dict, groups: list[list[str]], comparisons) -> S
                 "no learning from the measurement can go below; sensor noise and force ripple add to it."
             )
         )
+        clean = [c for c in comparisons if c.clean is not None]
+        if clean:
+            worst = max(clean, key=lambda c: c.clean.max_deviation_after_first)
+            first = max(clean, key=lambda c: abs(c.clean.relative_deviation[0]))
+            sub.add(
+                Paragraph(
+                    "The same comparison on the loop the design analyses (left column of the figure): no sensor "
+                    "noise, median window 1 (no lag), no plant mismatch, the design model θ·Ẍ = u + f_d as the "
+                    "plant, and the prediction from that configuration. There the simulation follows the "
+                    f"prediction within {100 * worst.clean.max_deviation_after_first:.2g} % "
+                    f"(max |simulated/predicted − 1| over trials 2–{len(worst.clean.simulated)} of M3 and M4 on "
+                    f"both tracks; largest for {worst.controller} on {worst.scenario}); trial 1 is off by up to "
+                    f"{100 * abs(first.clean.relative_deviation[0]):.2g} % because the table starts at rest, not "
+                    "in the periodic steady state the prediction assumes. The gap between the two columns is "
+                    "what the default table adds to the analysed loop: sensor noise, the median filter's lag, "
+                    "the plant mismatch and the true force map."
+                )
+            )
+            rows = []
+            for c in clean:
+                name, factor = DISPLAY_UNITS[c.unit]
+                rows.append(
+                    (
+                        c.scenario,
+                        c.controller,
+                        f"{100 * c.clean.max_deviation_after_first:.3g} %",
+                        f"{100 * c.clean.relative_deviation[0]:.3g} %".replace("-", "−"),
+                        f"{fmt(c.clean.simulated[-1] * factor)} {name}",
+                        f"{fmt(c.simulated[-1] * factor)} {name}",
+                        f"{fmt((c.simulated[-1] - c.clean.simulated[-1]) * factor)} {name}",
+                        f"{fmt(c.lag_floor * factor)} {name}",
+                    )
+                )
+            sub.add(
+                Table(
+                    (
+                        "track",
+                        "controller",
+                        "clean: max |sim/pred − 1|, trials ≥ 2",
+                        "clean: trial 1 sim/pred − 1",
+                        "last trial e_RMS, clean",
+                        "last trial e_RMS, default",
+                        "default − clean",
+                        "lag floor τ·RMS(ẋ_d)",
+                    ),
+                    tuple(rows),
+                    caption="Prediction against simulation in the clean configuration, and what the default "
+                    "table adds at the last trial.",
+                )
+            )
         for scenario in dict.fromkeys(c.scenario for c in comparisons):
             cs = [c for c in comparisons if c.scenario == scenario]
             name, factor = DISPLAY_UNITS[cs[0].unit]

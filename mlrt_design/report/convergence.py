@@ -11,6 +11,13 @@ ILC see the median-filtered measurement, which lags the true position by τ = (W
 samples (W the median window). Learning drives the measured error down, so the true error
 tends to the lag itself, τ·ẋ_d, whose RMS over a trial is `lag_floor` = τ·RMS(ẋ_d): a floor no
 learning from the measurement can go below. Sensor noise adds to it.
+
+The clean comparison removes what the prediction leaves out: the same runs in `clean_config`
+(no sensor noise, median window 1, no plant mismatch — the replacements of
+tests/test_sim_evidence.py) on the design model (`force_map=False`), so the simulated loop is
+the analysed linear loop, and the prediction from the same configuration. The two then differ
+only by the start of a run (the table starts at rest, not in the periodic steady state; trial
+1) and by rounding; `relative_deviation` = simulated/predicted − 1 per trial.
 """
 
 from __future__ import annotations
@@ -21,12 +28,63 @@ import numpy as np
 
 from mlrt_design.config import Config
 
-__all__ = ["ConvergenceComparison", "convergence_comparisons", "lag_floor", "measurement_lag", "TRACK_AXES"]
+__all__ = [
+    "CLEAN_REPLACEMENTS",
+    "CleanComparison",
+    "ConvergenceComparison",
+    "clean_config",
+    "convergence_comparisons",
+    "lag_floor",
+    "measurement_lag",
+    "TRACK_AXES",
+]
 
 #: undisturbed experiment of each tracked axis
 TRACK_AXES: tuple[tuple[str, str], ...] = (("z", "track1-none"), ("gamma", "track2-none"))
 #: (learning controller, its no-learning counterpart, observer in the loop)
 _PAIRS = (("M3", "M1", False), ("M4", "M2", True))
+#: the clean configuration's `simulation` replacements (those of tests/test_sim_evidence.py)
+CLEAN_REPLACEMENTS = {
+    "noise": {"position": 0.0, "angle": 0.0, "median_window": 1},
+    "mismatch": {"remanence": 0.0, "polarization_angle": 0.0, "turns": 0.0, "mass": 0.0, "inertia": 0.0},
+}
+
+
+def clean_config(config: Config) -> Config:
+    """`config` with `CLEAN_REPLACEMENTS` merged into its simulation section (the rest kept)."""
+    sim = config.to_dict()["simulation"]
+    return config.replace(simulation={k: {**sim[k], **v} for k, v in CLEAN_REPLACEMENTS.items()})
+
+
+@dataclass(frozen=True)
+class CleanComparison:
+    """The same comparison in `clean_config` on the design model (module docstring) [SI]."""
+
+    e0: float
+    predicted: tuple[float, ...]
+    simulated: tuple[float, ...]
+
+    @property
+    def relative_deviation(self) -> tuple[float, ...]:
+        """simulated/predicted − 1 per trial [-]."""
+        return tuple(s / p - 1.0 for s, p in zip(self.simulated, self.predicted, strict=True))
+
+    @property
+    def max_deviation_after_first(self) -> float:
+        """max |simulated/predicted − 1| over trials 2… (trial 1 starts at rest) [-]."""
+        return max(abs(d) for d in self.relative_deviation[1:])
+
+    def to_dict(self) -> dict:
+        return {
+            "simulation_replacements": CLEAN_REPLACEMENTS,
+            "force_map": False,
+            "e0": self.e0,
+            "predicted_trial_e_rms": list(self.predicted),
+            "simulated_trial_e_rms": list(self.simulated),
+            "relative_deviation": list(self.relative_deviation),
+            "first_trial_relative_deviation": self.relative_deviation[0],
+            "max_relative_deviation_after_first_trial": self.max_deviation_after_first,
+        }
 
 
 @dataclass(frozen=True)
@@ -43,9 +101,10 @@ class ConvergenceComparison:
     predicted: tuple[float, ...]
     simulated: tuple[float, ...]
     lag_floor: float
+    clean: CleanComparison | None = None
 
     def to_dict(self) -> dict:
-        return {
+        out = {
             "axis": self.axis,
             "scenario": self.scenario,
             "controller": self.controller,
@@ -57,6 +116,11 @@ class ConvergenceComparison:
             "simulated_trial_e_rms": list(self.simulated),
             "measurement_lag_floor": self.lag_floor,
         }
+        if self.clean is not None:
+            out["clean"] = self.clean.to_dict()
+            # what the default table adds (noise, median lag, mismatch, force map) at the last trial
+            out["last_trial_excess_over_clean"] = self.simulated[-1] - self.clean.simulated[-1]
+        return out
 
 
 def measurement_lag(config: Config) -> float:
@@ -76,11 +140,37 @@ def lag_floor(config: Config, scenario) -> float:
     return float(measurement_lag(config) * np.sqrt(np.mean(rate**2)))
 
 
-def convergence_comparisons(config: Config, paper) -> list[ConvergenceComparison]:
-    """Comparisons for M3 and M4 on every undisturbed track present in `paper` (a PaperResult)."""
+def _predicted(config: Config, axis: str, f0: float, observer: bool, e0: float, trials: int):
     from mlrt_design.design import ilc_error_ratio
+
+    return tuple(
+        float(abs(ilc_error_ratio(config, axis, [f0], k, observer=observer)[0]) * e0) for k in range(trials)
+    )
+
+
+def _clean(config: Config, axis: str, scenario: str, f0: float, learner: str, baseline: str, observer: bool):
+    """CleanComparison of one pair, or None when a clean run diverges."""
+    from mlrt_design.sim import simulate
+
+    run, base = (
+        simulate(config, c, scenario, force_map=False, raise_on_divergence=False) for c in (learner, baseline)
+    )
+    if run.diverged or base.diverged:
+        return None
+    e0 = float(base.trial_e_rms[-1])
+    predicted = _predicted(config, axis, f0, observer, e0, len(run.trial_e_rms))
+    return CleanComparison(e0, predicted, tuple(float(x) for x in run.trial_e_rms))
+
+
+def convergence_comparisons(config: Config, paper, *, clean: bool = True) -> list[ConvergenceComparison]:
+    """Comparisons for M3 and M4 on every undisturbed track present in `paper` (a PaperResult).
+
+    clean: also run each pair in `clean_config(config)` on the design model (8 short runs,
+    about 0.1 s each) and attach the clean comparison.
+    """
     from mlrt_design.sim import get_scenario
 
+    ideal = clean_config(config) if clean else None
     out = []
     for axis, scenario in TRACK_AXES:
         scen = get_scenario(scenario)
@@ -93,11 +183,6 @@ def convergence_comparisons(config: Config, paper) -> list[ConvergenceComparison
             if run.diverged or base.diverged:
                 continue
             e0 = float(base.trial_e_rms[-1])
-            trials = len(run.trial_e_rms)
-            predicted = tuple(
-                float(abs(ilc_error_ratio(config, axis, [f0], k, observer=observer)[0]) * e0)
-                for k in range(trials)
-            )
             out.append(
                 ConvergenceComparison(
                     axis=axis,
@@ -107,54 +192,92 @@ def convergence_comparisons(config: Config, paper) -> list[ConvergenceComparison
                     unit=run.unit,
                     frequency_hz=f0,
                     e0=e0,
-                    predicted=predicted,
+                    predicted=_predicted(config, axis, f0, observer, e0, len(run.trial_e_rms)),
                     simulated=tuple(float(x) for x in run.trial_e_rms),
                     lag_floor=lag_floor(config, scen),
+                    clean=None
+                    if ideal is None
+                    else _clean(ideal, axis, scenario, f0, learner, baseline, observer),
                 )
             )
     return out
 
 
 def plot_comparisons(comparisons: list[ConvergenceComparison]):
-    """One panel per track: predicted (line) and simulated (markers) e_RMS per trial, M3 and M4."""
+    """Predicted (lines) and simulated (markers) e_RMS per trial, M3 and M4: one row per track.
+
+    Left column the clean configuration (when the comparisons carry it), right column the
+    default one with the median-filter lag floor and, for scale, the clean simulation of M3
+    (what the default table adds to the analysed loop is the gap to it).
+    """
     from matplotlib.figure import Figure
 
     from mlrt_design.sim.results import DISPLAY_UNITS
 
     scenarios = list(dict.fromkeys(c.scenario for c in comparisons))
-    fig = Figure(figsize=(4.6 * max(1, len(scenarios)), 3.6), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, max(1, len(scenarios)), squeeze=False)[0])
-    colours = {"M3": "tab:green", "M4": "tab:red"}
-    for ax, scenario in zip(axes, scenarios, strict=False):
-        for c in (c for c in comparisons if c.scenario == scenario):
-            name, factor = DISPLAY_UNITS[c.unit]
-            k = np.arange(1, len(c.simulated) + 1)
-            colour = colours.get(c.controller, "k")
-            ax.plot(
-                k,
-                np.array(c.predicted) * factor,
-                "-",
-                color=colour,
-                lw=1.2,
-                label=f"{c.controller} predicted",
-            )
-            ax.plot(
-                k,
-                np.array(c.simulated) * factor,
-                "o",
-                color=colour,
-                ms=4,
-                mfc="none",
-                label=f"{c.controller} simulated",
-            )
+    with_clean = any(c.clean is not None for c in comparisons)
+    columns = ("clean", "default") if with_clean else ("default",)
+    rows = max(1, len(scenarios))
+    fig = Figure(figsize=(4.8 * len(columns), 3.3 * rows), layout="constrained")
+    grid = fig.subplots(rows, len(columns), squeeze=False)
+    # M3 and M4 nearly coincide in the clean loop: different line and marker styles keep both visible
+    styles = {"M3": ("tab:green", "-", "o", 5), "M4": ("tab:red", "--", "s", 3)}
+    titles = {"clean": "clean: no noise, no lag, no mismatch", "default": "default configuration"}
+    for r, scenario in enumerate(scenarios):
+        cs = [c for c in comparisons if c.scenario == scenario]
+        name, factor = DISPLAY_UNITS[cs[0].unit]
+        for ax, column in zip(grid[r], columns, strict=True):
+            for c in cs:
+                if column == "clean" and c.clean is None:
+                    continue
+                predicted, simulated = (
+                    (c.clean.predicted, c.clean.simulated)
+                    if column == "clean"
+                    else (c.predicted, c.simulated)
+                )
+                k = np.arange(1, len(simulated) + 1)
+                colour, line, marker, size = styles.get(c.controller, ("k", "-", "o", 4))
+                ax.plot(
+                    k,
+                    np.array(predicted) * factor,
+                    line,
+                    color=colour,
+                    lw=1.2,
+                    label=f"{c.controller} predicted",
+                )
+                ax.plot(
+                    k,
+                    np.array(simulated) * factor,
+                    marker,
+                    color=colour,
+                    ms=size,
+                    mfc="none",
+                    ls="none",
+                    label=f"{c.controller} simulated",
+                )
+            if column == "default":
+                ax.axhline(
+                    cs[0].lag_floor * factor, color="0.4", ls=":", lw=1.0, label="median-filter lag floor"
+                )
+                ref = next((c for c in cs if c.clean is not None), None)
+                if ref is not None:
+                    ax.plot(
+                        np.arange(1, len(ref.clean.simulated) + 1),
+                        np.array(ref.clean.simulated) * factor,
+                        "-",
+                        color="0.6",
+                        lw=2.5,
+                        alpha=0.5,
+                        label=f"{ref.controller} simulated, clean (left column)",
+                    )
+            ax.set_ylim(bottom=0.0)  # linear from 0: the values span about a decade at most
+            ax.set_xlabel("trial")
             ax.set_ylabel(f"e_RMS of the trial [{name}]")
-        floor = next(c for c in comparisons if c.scenario == scenario)
-        ax.axhline(floor.lag_floor * factor, color="0.4", ls=":", lw=1.0, label="median-filter lag floor")
-        ax.set_ylim(bottom=0.0)  # linear from 0: the values span less than a decade
-        ax.set_xlabel("trial")
-        ax.set_title(f"{scenario} (axis {_axis(scenario)})")
-        ax.grid(True, which="both", lw=0.3, alpha=0.5)
-        ax.legend(fontsize=7)
+            ax.set_title(f"{scenario} (axis {_axis(scenario)}), {titles[column]}", fontsize=9)
+            ax.grid(True, which="both", lw=0.3, alpha=0.5)
+    # one legend under the panels (the default panel has every entry): none covers a curve
+    handles, labels = grid[0][-1].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(6, len(labels)), fontsize=8)
     return fig
 
 
