@@ -90,7 +90,9 @@ def render_figures(data, comparisons) -> dict[str, Figure]:
             "convergence_prediction",
             "ilc_predicted_vs_simulated",
             plot_comparisons(comparisons),
-            "ILC convergence per trial: the design's prediction (lines) and the simulated table (circles).",
+            "ILC convergence per trial, design prediction (lines) and simulation (markers). Left: clean "
+            "configuration (no noise, no median lag, no mismatch, design-model plant); right: the default "
+            "configuration.",
         )
     paper = data.paper
     for key in paper.table_keys():
