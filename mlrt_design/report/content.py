@@ -609,7 +609,7 @@ def _ilc_section(data, figures: dict, groups: list[list[str]], comparisons) -> S
         if key in figures:
             sec.add(figures[key])
     if comparisons:
-        from mlrt_design.report.convergence import measurement_lag
+        from mlrt_design.design.sampling import measurement_lag
         from mlrt_design.sim.results import DISPLAY_UNITS
 
         sub = Section("Predicted and simulated convergence", "ilc-convergence")

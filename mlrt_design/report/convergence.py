@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mlrt_design.config import Config
+from mlrt_design.design.sampling import measurement_lag
 
 __all__ = [
     "CLEAN_REPLACEMENTS",
@@ -121,12 +122,6 @@ class ConvergenceComparison:
             # what the default table adds (noise, median lag, mismatch, force map) at the last trial
             out["last_trial_excess_over_clean"] = self.simulated[-1] - self.clean.simulated[-1]
         return out
-
-
-def measurement_lag(config: Config) -> float:
-    """τ [s]: the median filter's lag of a smooth signal, (W − 1)/2 raw sensor samples."""
-    noise = config.simulation.noise
-    return (noise.median_window - 1) / 2 / (noise.oversampling * config.actuation.sample_rate)
 
 
 def lag_floor(config: Config, scenario) -> float:
