@@ -154,3 +154,21 @@ def test_trial_period_is_not_a_setting():
     assert not hasattr(Config().ilc, "trial_period")
     with pytest.raises(ConfigError, match=re.escape("`ilc.trial_period` is not a setting")):
         Config.from_dict({"ilc": {"trial_period": 1.5}})
+
+
+def test_dumped_toml_documents_every_key_and_loads_back(tmp_path):
+    """`mlrt-design config` output: each key has its definition's docstring (with its unit)
+    as a comment above it, short arrays sit on one line, and the file loads back to the same
+    configuration (comments are ignored by TOML)."""
+    import re
+
+    text = Config().to_toml()
+    lines = text.splitlines()
+    keys = [i for i, line in enumerate(lines) if re.match(r"^[A-Za-z0-9_]+ = ", line)]
+    assert len(keys) > 60
+    undocumented = [lines[i] for i in keys if not lines[i - 1].startswith("# ")]
+    assert undocumented == []
+    assert "# mover mass m [kg]" in lines and "winding_signs = [1, -1, 1]" in lines
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    assert load_config(path) == Config()

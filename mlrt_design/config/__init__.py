@@ -138,7 +138,9 @@ class Config:
             "# mlrt-design configuration. SI units: m, rad, s, kg, A, T, Hz where named *_hz.\n"
             "# Every key is optional in a file you load; missing keys take these defaults.\n\n"
         )
-        return header + tomli_w.dumps(self.to_dict())
+        from mlrt_design.config._docs import commented_toml
+
+        return header + commented_toml(Config, tomli_w.dumps(self.to_dict()))
 
     def replace(self, **sections: Any) -> Config:
         """A copy with whole sections or `section={"key": value}` updates replaced."""
