@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import ScalarFormatter
 
 __all__ = ["plot_pid", "plot_dob", "plot_sigma_sweep", "plot_learning_factor"]
 
@@ -157,12 +158,35 @@ def plot_sigma_sweep(dob, fig: Figure | None = None) -> Figure:
     """A `DobAnalysis`: sampled-loop PM and Ms against the observer gain σ, with the bounds and limits."""
     fig, axes = _new(fig, 2, 1, (7.0, 6.0), sharex=True)
     sw, c = dob.sweep, dob.configured
-    for pm, ms, ls, label in (
-        (sw.phase_margin_deg, sw.sensitivity_peak, "-", "configured delay"),
-        (sw.phase_margin_deg_delay_1, sw.sensitivity_peak_delay_1, "--", "one more sample of delay"),
+    sigma = np.asarray(sw.sigma, dtype=float)
+    for pm, ms, stable, ls, label in (
+        (sw.phase_margin_deg, sw.sensitivity_peak, sw.stable, "-", "configured delay"),
+        (
+            sw.phase_margin_deg_delay_1,
+            sw.sensitivity_peak_delay_1,
+            sw.stable_delay_1,
+            "--",
+            "one more sample of delay",
+        ),
     ):
-        axes[0, 0].semilogx(sw.sigma, pm, color=_DOB, ls=ls, label=label)
-        axes[1, 0].loglog(sw.sigma, ms, color=_DOB, ls=ls, label=label)
+        # margins of an unstable closed loop mean nothing: drawn only where it is stable, the
+        # unstable σ marked on the axis
+        unstable = ~np.asarray(stable, dtype=bool)
+        pm_s = np.where(unstable, np.nan, np.asarray(pm, dtype=float))
+        ms_s = np.where(unstable, np.nan, np.asarray(ms, dtype=float))
+        axes[0, 0].semilogx(sigma, pm_s, color=_DOB, ls=ls, label=label)
+        axes[1, 0].loglog(sigma, ms_s, color=_DOB, ls=ls, label=label)
+        if unstable.any():
+            for ax in axes[:, 0]:
+                ax.plot(
+                    sigma[unstable],
+                    np.full(int(unstable.sum()), 0.02),
+                    "x",
+                    color=_DOB,
+                    ms=6,
+                    transform=ax.get_xaxis_transform(),
+                    label=f"unstable ({label})" if ax is axes[0, 0] else None,
+                )
     axes[0, 0].axhline(
         dob.min_phase_margin_deg, color="k", lw=0.8, label=f"PM bound {dob.min_phase_margin_deg:g}°"
     )
@@ -174,6 +198,8 @@ def plot_sigma_sweep(dob, fig: Figure | None = None) -> Figure:
             axes[1, 0].plot([limit], [dob.max_sensitivity], "o", color="k", ms=5)
     axes[0, 0].set_ylabel("phase margin [deg]")
     axes[1, 0].set_ylabel("Ms [-]")
+    axes[1, 0].yaxis.set_major_formatter(ScalarFormatter())
+    axes[1, 0].yaxis.set_minor_formatter(ScalarFormatter())
     axes[1, 0].set_xlabel(
         f"observer gain σ [rad/s] (dotted: configured σ = {dob.sigma:g}; dots: largest σ with Ms ≤ bound)"
     )
