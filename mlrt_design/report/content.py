@@ -736,6 +736,31 @@ def _experiment_section(data, figures: dict) -> Section:
             if f"err_{scenario}" in figures:
                 sub.add(figures[f"err_{scenario}"])
         sec.subsections.append(sub)
+    step_cfg = data.config.simulation.step
+    step = paper.step_table(step_interval=(step_cfg.start, step_cfg.end))
+    if step is not None:
+        from mlrt_design.sim.results import RECOVERY_FACTOR, STEP_TABLE_TITLE
+
+        sub = Section(STEP_TABLE_TITLE, "exp-step")
+        sub.add(
+            Paragraph(
+                f"The step ({step_cfg.force:g} N on z, {step_cfg.torque:g} N·m on γ) acts from "
+                f"{step_cfg.start:g} s to {step_cfg.end:g} s, inside trial 3, so the last-trial indices "
+                "above do not see it. This table shows where it does: e_max_all, the largest error after "
+                "the first 0.5 s, and the recovery times after the step's onset and removal — the time "
+                f"until |e| stays below {RECOVERY_FACTOR:g} × the same controller's e_M without "
+                "disturbance (after removal: to the end of the run)."
+            )
+        )
+        header, rows = step
+        sub.add(
+            Table(
+                tuple(header),
+                tuple(tuple(r) for r in rows),
+                caption=f"{STEP_TABLE_TITLE}: step experiments, M1–M4.",
+            )
+        )
+        sec.subsections.append(sub)
     return sec
 
 

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SimulationResult", "PaperResult", "DISPLAY_UNITS"]
+__all__ = ["SimulationResult", "PaperResult", "DISPLAY_UNITS", "STEP_SCENARIOS", "STEP_TABLE_TITLE"]
 
 #: SI unit → (display unit, factor) of the publication's tables
 DISPLAY_UNITS: dict[str, tuple[str, float]] = {"m": ("µm", 1e6), "rad": ("mrad", 1e3)}
@@ -103,14 +103,36 @@ TABLES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("circle", "Circle (x–y), contour error", ("circle",)),
 )
 
+#: the step experiments of the step-rejection table (not in TABLES: no convergence figure of its own)
+STEP_SCENARIOS: tuple[str, ...] = ("track1-step", "track2-step")
+STEP_TABLE_TITLE = "Step rejection (whole run after 0.5 s)"
+#: recovery threshold = this factor × e_M of the same controller's "none" experiment
+RECOVERY_FACTOR = 2.0
+
+
+def _settle_time(error: np.ndarray, time: np.ndarray, start: float, end: float, threshold: float, h: float):
+    """Time [s] after `start` from which |error| < threshold up to `end` (0 if never reached), or None
+    if |error| ≥ threshold on the last sample before `end` (not recovered inside the window)."""
+    mask = (time >= start - 0.5 * h) & (time < end - 0.5 * h)
+    t, above = time[mask], np.abs(error[mask]) >= threshold
+    if not above.any():
+        return 0.0
+    last = int(np.flatnonzero(above)[-1])
+    return None if last == len(t) - 1 else float(t[last] + h - start)
+
 
 @dataclass(frozen=True)
 class PaperResult:
-    """All 32 runs (M1–M4 × the eight experiments) and the publication-style tables."""
+    """All 32 runs (M1–M4 × the eight experiments) and the publication-style tables.
+
+    step_interval: (start, end) [s] of the step disturbance (config.simulation.step); when it is
+    None the step-rejection table has no recovery-time columns.
+    """
 
     runs: tuple[SimulationResult, ...]
     wall_time: float = 0.0
     config_digest: str = ""
+    step_interval: tuple[float, float] | None = None
 
     @property
     def diverged(self) -> tuple[SimulationResult, ...]:
@@ -158,7 +180,64 @@ class PaperResult:
         return header, rows
 
     def table_keys(self) -> list[str]:
+        """Keys of the publication's tables present (one convergence figure each); not the step table."""
         return [k for k, _, s in TABLES if any(r.scenario in s for r in self.runs)]
+
+    def step_table(
+        self, step_interval: tuple[float, float] | None = None
+    ) -> tuple[list[str], list[list[str]]] | None:
+        """(header, rows) of the step-rejection table, or None when no step experiment ran.
+
+        The last-trial indices miss the step (applied at t_on, removed at t_off, both in trial 3),
+        so per step experiment: e_max_all [µm or mrad], the largest |e| after the first 0.5 s; and,
+        when the step interval is known (argument, else `self.step_interval`) and the same
+        controller's "none" experiment ran, two recovery times [s] with the threshold
+        e_thr = 2·e_M(none) (e_M over the last trial, noise included):
+          on  = t₁ − t_on,  t₁ the earliest time with |e(t)| < e_thr for all t in [t₁, t_off);
+          off = t₂ − t_off, t₂ the earliest time with |e(t)| < e_thr for all t in [t₂, end of run).
+        A cell reads "not recovered" if |e| ≥ e_thr on the last sample of that window (for "off":
+        the error stays above e_thr to the end of the run, e.g. ILC replaying the learned step).
+        """
+        present = [s for s in STEP_SCENARIOS if any(r.scenario == s for r in self.runs)]
+        if not present:
+            return None
+        interval = step_interval if step_interval is not None else self.step_interval
+        header = ["controller"]
+        for s in present:
+            name = DISPLAY_UNITS[next(r.unit for r in self.runs if r.scenario == s)][0]
+            header.append(f"{s} e_max_all [{name}]")
+            if interval is not None:
+                header += [f"{s} recovery after onset [s]", f"{s} recovery after removal [s]"]
+        rows = []
+        for c in self._controllers():
+            row = [c]
+            for s in present:
+                r = self.get(c, s)
+                factor = DISPLAY_UNITS[r.unit][1]
+                if r.diverged:
+                    row += [f"diverged at t = {r.diverged_at:.3f} s"] + ["—"] * (2 if interval else 0)
+                    continue
+                row.append(f"{r.e_max_all * factor:.3f}")
+                if interval is not None:
+                    row += self._recovery_cells(r, s.replace("-step", "-none"), interval)
+            rows.append(row)
+        return header, rows
+
+    def _recovery_cells(self, run: SimulationResult, none: str, interval: tuple[float, float]) -> list[str]:
+        try:
+            base = self.get(run.controller, none)
+        except KeyError:
+            return ["—", "—"]
+        if base.diverged:
+            return ["—", "—"]
+        threshold = RECOVERY_FACTOR * base.e_max
+        t_on, t_off = interval
+        t_end = float(run.time[-1]) + run.sample_time
+        cells = []
+        for start, end in ((t_on, t_off), (t_off, t_end)):
+            settle = _settle_time(run.error, run.time, start, end, threshold, run.sample_time)
+            cells.append("not recovered" if settle is None else f"{settle:.3f}")
+        return cells
 
     def to_markdown(self) -> str:
         """The tables as Markdown (rows M1–M4; e_RMS and e_M per experiment)."""
@@ -175,14 +254,35 @@ class PaperResult:
             lines += [f"## {title}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
             lines += ["| " + " | ".join(row) + " |" for row in rows]
             lines.append("")
+        step = self.step_table()
+        if step is not None:
+            header, rows = step
+            lines += [
+                f"## {STEP_TABLE_TITLE}",
+                "",
+                "The step is applied and removed inside trial 3, so the last-trial indices above do not "
+                "see it; e_max_all is the largest error after the first 0.5 s. Recovery: time until "
+                f"|e| stays below {RECOVERY_FACTOR:g} × the controller's e_M without disturbance.",
+                "",
+                "| " + " | ".join(header) + " |",
+                "|" + "---|" * len(header),
+            ]
+            lines += ["| " + " | ".join(row) + " |" for row in rows]
+            lines.append("")
         lines.append(
             f"Suite wall time {self.wall_time:.1f} s; configuration sha256 {self.config_digest[:12]}."
         )
         return "\n".join(lines) + "\n"
 
     def to_csv(self, key: str) -> str:
-        """Table `key` as CSV (same layout as the Markdown table)."""
-        header, rows = self.table(key)
+        """Table `key` (or "step", the step-rejection table) as CSV (same layout as the Markdown table)."""
+        if key == "step":
+            step = self.step_table()
+            if step is None:
+                raise KeyError("step: no step experiment in this suite")
+            header, rows = step
+        else:
+            header, rows = self.table(key)
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
         writer.writerow(header)
@@ -208,6 +308,8 @@ class PaperResult:
         files = {"tables.md": self.to_markdown().encode(), "runs.json": self.to_json().encode()}
         for key in self.table_keys():
             files[f"{key}.csv"] = self.to_csv(key).encode()
+        if self.step_table() is not None:
+            files["step.csv"] = self.to_csv("step").encode()
         for name, fig in self.figures().items():
             buf = _io.BytesIO()
             fig.savefig(buf, format="png", dpi=dpi)
