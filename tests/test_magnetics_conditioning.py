@@ -233,3 +233,22 @@ def test_geometry_figure_shows_every_segment_and_coil(default_config, magnetics)
     expected = sorted(f"{i}{s}" for i in range(1, 9) for s in ("+", "−", "+"))
     assert labels == expected
     assert section.get_xlabel() == "r [mm]" and section.get_ylabel() == "z [mm]"
+
+
+def test_turn_sweep_is_the_svd_of_the_scaled_model(default_config):
+    """turn_sweep: at each sampled (gap, γ) the singular values equal numpy's SVD of
+    diag(1,1,1,1/r_c,1/r_c,1/r_c)·wrench_matrix(pose) (an independent evaluation path: the numpy
+    wrapper of the model vs the mapped compiled Function); 1e-9 relative — the same model, rounding only."""
+    from mlrt_design.magnetics import turn_sweep, wrench_matrix
+    from mlrt_design.magnetics.conditioning import torque_radius, wrench_scaling
+
+    sweep = turn_sweep(default_config, samples=8)
+    assert sweep.singular_values.shape == (3, 8, 6)
+    scale = wrench_scaling(torque_radius(default_config))
+    for g, k in ((0, 0), (1, 3), (2, 7)):
+        pose = (0.0, 0.0, sweep.gaps[g], 0.0, 0.0, sweep.gamma[k])
+        ref = np.linalg.svd(scale @ wrench_matrix(pose, default_config), compute_uv=False)
+        np.testing.assert_allclose(sweep.singular_values[g, k], ref, rtol=1e-9)
+    assert np.all(sweep.condition_number >= 1.0)
+    json.dumps(sweep.to_dict(), allow_nan=False)
+    assert sweep.gamma[-1] < 2 * np.pi / default_config.magnets.pole_pairs

@@ -37,9 +37,11 @@ from mlrt_design.magnetics.compiled import compiled_allocation_function  # noqa:
 from mlrt_design.magnetics.conditioning import (  # noqa: E402
     ForceConstants,
     GammaConditioning,
+    TurnSweep,
     force_constants,
     gamma_conditioning,
     pole_count_rank,
+    turn_sweep,
 )
 
 __all__ += [
@@ -53,6 +55,8 @@ __all__ += [
     "force_constants",
     "gamma_conditioning",
     "pole_count_rank",
+    "TurnSweep",
+    "turn_sweep",
 ]
 
 # pose-space surrogate of Γ: the real-time form of the wrench map (magnetics-surrogate)

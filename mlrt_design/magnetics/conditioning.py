@@ -57,6 +57,8 @@ __all__ = [
     "torque_radius",
     "wrench_scaling",
     "working_range_poses",
+    "TurnSweep",
+    "turn_sweep",
 ]
 
 #: Singular values below this fraction of the largest count as zero (numerical rank).
@@ -387,6 +389,56 @@ def gamma_conditioning(
         nominal_pose=nominal,
         pole_rule=rule,
     )
+
+
+# -- Γ along the turn --------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class TurnSweep:
+    """Singular values of the scaled Γ_s over one electrical period of the turn γ, at several gaps
+    (x = y = α = β = 0): how the map's authority and conditioning vary as the table turns."""
+
+    gamma: np.ndarray
+    """turn angles γ [rad], one electrical period 2π/p from 0 (n,)"""
+    gaps: np.ndarray
+    """air gaps z [m] (g,)"""
+    singular_values: np.ndarray
+    """σ(Γ_s) (g, n, 6), descending [N/A] (torques divided by `torque_radius`)"""
+    torque_radius: float
+    """r_c [m] of the scaling"""
+
+    @property
+    def condition_number(self) -> np.ndarray:
+        """κ(Γ_s) (g, n) [-]."""
+        return self.singular_values[..., 0] / self.singular_values[..., -1]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "gamma_rad": self.gamma.tolist(),
+            "gaps_m": self.gaps.tolist(),
+            "singular_values": self.singular_values.tolist(),
+            "condition_number": self.condition_number.tolist(),
+            "torque_radius_m": self.torque_radius,
+        }
+
+
+def turn_sweep(
+    config: Config, *, samples: int = 2 * TURN_SAMPLES, wrench_matrix: ca.Function | None = None
+) -> TurnSweep:
+    """Γ_s = diag(1, 1, 1, 1/r_c, 1/r_c, 1/r_c)·Γ at `samples` turns over 2π/p, at the working
+    range's smallest, nominal and largest gap; its singular values by SVD (one mapped Γ call)."""
+    from mlrt_design.magnetics.allocation import resolve_wrench_matrix_function
+
+    if not isinstance(config, Config):
+        v.fail("config", "a mlrt_design.config.Config", type(config).__name__)
+    v.positive_int("samples", samples, minimum=2)
+    wr = config.working_range
+    gaps = np.array(sorted({wr.gap_min, wr.nominal_gap, wr.gap_max}))
+    gamma = np.arange(samples) * (2.0 * math.pi / config.magnets.pole_pairs) / samples
+    poses = np.array([(0.0, 0.0, z, 0.0, 0.0, t) for z in gaps for t in gamma])
+    gammas = evaluate_gamma(resolve_wrench_matrix_function(config, wrench_matrix), poses)
+    radius = torque_radius(config)
+    sv = np.linalg.svd(wrench_scaling(radius) @ gammas, compute_uv=False)
+    return TurnSweep(gamma, gaps, sv.reshape(gaps.size, samples, 6), radius)
 
 
 # -- force constants ----------------------------------------------------------------------

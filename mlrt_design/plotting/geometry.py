@@ -19,7 +19,7 @@ from matplotlib.path import Path
 
 from mlrt_design.config import N_PHASES, Config
 
-__all__ = ["plot_geometry"]
+__all__ = ["plot_geometry", "plot_turn_sweep"]
 
 MM = 1e3  # m → mm
 _UP, _DOWN, _SIDE = "#d62728", "#1f77b4", "#d9d9d9"
@@ -231,4 +231,35 @@ def plot_geometry(config: Config | None = None, fig: Figure | None = None) -> Fi
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("y [mm]")
     _section_view(axes[2], config)
+    return fig
+
+
+def plot_turn_sweep(sweep, fig: Figure | None = None) -> Figure:
+    """A `magnetics.TurnSweep`: the six singular values of the scaled Γ over one electrical
+    period of the turn (nominal gap), and the condition number at every gap of the sweep."""
+    fig = fig if fig is not None else Figure(figsize=(10.0, 3.8))
+    ax_sv, ax_k = fig.subplots(1, 2)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.16, top=0.86, wspace=0.28)
+    deg = np.degrees(sweep.gamma)
+    nominal = int(np.argmin(np.abs(sweep.gaps - np.median(sweep.gaps))))
+    for k in range(sweep.singular_values.shape[-1]):
+        ax_sv.plot(deg, sweep.singular_values[nominal, :, k], lw=1.4, label=f"σ{k + 1}")
+    ax_sv.set_xlabel("turn γ [deg] (one electrical period)")
+    ax_sv.set_ylabel("singular value of Γ_s [N/A]")
+    ax_sv.set_ylim(bottom=0.0)
+    ax_sv.set_title(
+        f"σ(Γ_s) at the {1e3 * sweep.gaps[nominal]:.2g} mm gap "
+        f"(torques / r_c = {1e3 * sweep.torque_radius:.0f} mm)",
+        fontsize=10,
+    )
+    ax_sv.legend(fontsize=8, ncol=3)
+    for g, gap in enumerate(sweep.gaps):
+        ax_k.plot(deg, sweep.condition_number[g], lw=1.4, label=f"z = {1e3 * gap:.2g} mm")
+    ax_k.set_xlabel("turn γ [deg] (one electrical period)")
+    ax_k.set_ylabel("condition number κ(Γ_s) [-]")
+    ax_k.set_ylim(bottom=1.0)
+    ax_k.set_title("κ = σ1/σ6 at x = y = α = β = 0", fontsize=10)
+    ax_k.legend(fontsize=8)
+    for ax in (ax_sv, ax_k):
+        ax.grid(True, lw=0.3, alpha=0.6)
     return fig

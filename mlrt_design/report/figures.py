@@ -38,6 +38,17 @@ def render_figures(data, comparisons) -> dict[str, Figure]:
         plot_geometry(data.config),
         "Geometry: the magnet ring's segments with their polarisation, the 24 coils coloured by phase.",
     )
+    from mlrt_design.magnetics import turn_sweep
+    from mlrt_design.plotting.geometry import plot_turn_sweep
+
+    add(
+        "conditioning",
+        "gamma_turn_sweep",
+        plot_turn_sweep(turn_sweep(data.config)),
+        "Γ as the table turns: singular values of Γ_s (torques divided by the coils' mean radius) over "
+        "one electrical period at the nominal gap, and the condition number at the smallest, nominal and "
+        "largest gap.",
+    )
 
     designs = data.checks.axes
     for group in axis_groups(designs):
