@@ -745,7 +745,7 @@ def _experiment_section(data, figures: dict) -> Section:
         sub.add(
             Paragraph(
                 f"The step ({step_cfg.force:g} N on z, {step_cfg.torque:g} N·m on γ) acts from "
-                f"{step_cfg.start:g} s to {step_cfg.end:g} s, inside trial 3, so the last-trial indices "
+                f"{step_cfg.start:g} s to {step_cfg.end:g} s, before the last trial, so the last-trial indices "
                 "above do not see it. This table shows where it does: e_max_all, the largest error after "
                 "the first 0.5 s, and the recovery times after the step's onset and removal — the time "
                 f"until |e| stays below {RECOVERY_FACTOR:g} × the same controller's e_M without "

@@ -188,7 +188,7 @@ class PaperResult:
     ) -> tuple[list[str], list[list[str]]] | None:
         """(header, rows) of the step-rejection table, or None when no step experiment ran.
 
-        The last-trial indices miss the step (applied at t_on, removed at t_off, both in trial 3),
+        The last-trial indices miss the step (applied at t_on, removed at t_off, default 5 s and 6 s),
         so per step experiment: e_max_all [µm or mrad], the largest |e| after the first 0.5 s; and,
         when the step interval is known (argument, else `self.step_interval`) and the same
         controller's "none" experiment ran, two recovery times [s] with the threshold
@@ -260,9 +260,15 @@ class PaperResult:
             lines += [
                 f"## {STEP_TABLE_TITLE}",
                 "",
-                "The step is applied and removed inside trial 3, so the last-trial indices above do not "
-                "see it; e_max_all is the largest error after the first 0.5 s. Recovery: time until "
-                f"|e| stays below {RECOVERY_FACTOR:g} × the controller's e_M without disturbance.",
+                "The step acts before the last trial, so the last-trial indices above do not see it; "
+                "e_max_all is the largest error after the first 0.5 s."
+                + (
+                    f" Step from {self.step_interval[0]:g} s to {self.step_interval[1]:g} s; recovery: time "
+                    f"until |e| stays below {RECOVERY_FACTOR:g} × the controller's e_M without disturbance "
+                    "(after removal: to the end of the run)."
+                    if self.step_interval is not None
+                    else ""
+                ),
                 "",
                 "| " + " | ".join(header) + " |",
                 "|" + "---|" * len(header),
