@@ -279,7 +279,12 @@ def run_paper(
         runs.append(simulate(config, c, s, raise_on_divergence=False))
     if progress is not None:
         progress(len(jobs), len(jobs), "done")
-    return PaperResult(tuple(runs), _time.perf_counter() - start, config.digest())
+    return PaperResult(
+        tuple(runs),
+        _time.perf_counter() - start,
+        config.digest(),
+        step_interval=(config.simulation.step.start, config.simulation.step.end),
+    )
 
 
 #: the name the report and the issue use for `run_paper`
