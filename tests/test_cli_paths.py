@@ -4,7 +4,7 @@ import pytest
 
 import mlrt_design.sim as sim
 from mlrt_design.cli import main
-from mlrt_design.cli._paths import require_output_dir, require_output_file
+from mlrt_design.cli._paths import require_output_file
 from mlrt_design.errors import MlrtInputError
 
 
@@ -30,16 +30,6 @@ def test_bad_output_path_exits_2_before_running(tmp_path, capsys, monkeypatch, a
     assert main([a.format(tmp=tmp_path) for a in argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"`{option}`" in err[0], err
-
-
-def test_require_output_dir_accepts_a_new_folder_and_refuses_a_file(tmp_path):
-    assert require_output_dir(tmp_path / "new" / "deeper", "--out") == tmp_path / "new" / "deeper"
-    f = tmp_path / "f"
-    f.write_text("")
-    with pytest.raises(MlrtInputError, match="`--out` must be a directory"):
-        require_output_dir(f, "--out")
-    with pytest.raises(MlrtInputError, match="below the file"):
-        require_output_dir(f / "sub", "--out")
 
 
 def test_require_output_file_checks_suffix_folder_and_kind(tmp_path):

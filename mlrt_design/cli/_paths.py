@@ -1,4 +1,6 @@
-"""Output paths checked before a command does its work, so a typo costs a second, not a run."""
+"""Output files checked before a command does its work, so a typo costs a second, not a run.
+
+(Output folders: `mlrt_design.report.atomic.check_output_dir`, which the writers use too.)"""
 
 from __future__ import annotations
 
@@ -7,29 +9,7 @@ from pathlib import Path
 
 from mlrt_design.errors import MlrtInputError
 
-__all__ = ["require_output_dir", "require_output_file"]
-
-
-def _nearest_existing(path: Path) -> Path:
-    path = path.absolute()
-    while not path.exists() and path != path.parent:
-        path = path.parent
-    return path
-
-
-def require_output_dir(path: str | Path, name: str) -> Path:
-    """`path` as a folder that exists and is writable or can be created; else MlrtInputError naming `name`."""
-    path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise MlrtInputError(f"`{name}` must be a directory; got {str(path)!r}, which is a file")
-    base = _nearest_existing(path)
-    if not base.is_dir():
-        raise MlrtInputError(f"`{name}` must be a directory; got {str(path)!r}, below the file {str(base)!r}")
-    if not os.access(base, os.W_OK | os.X_OK):
-        raise MlrtInputError(
-            f"`{name}` must be a writable directory; got {str(path)!r} ({base} is read-only)"
-        )
-    return path
+__all__ = ["require_output_file"]
 
 
 def require_output_file(path: str | Path, name: str, suffix: str) -> Path:

@@ -40,13 +40,12 @@ class _Progress:
 
 def run(args: argparse.Namespace) -> int:
 
-    from mlrt_design.cli._paths import require_output_dir
     from mlrt_design.config import load_config
     from mlrt_design.errors import SimulationDiverged
-    from mlrt_design.report.atomic import write_files_atomically
+    from mlrt_design.report.atomic import check_output_dir, write_files_atomically
     from mlrt_design.sim import run_paper_suite
 
-    out = require_output_dir(args.out, "--out")  # before the 32 runs, not after them
+    out = check_output_dir(args.out)  # before the 32 runs, not after them
     config = load_config(args.config)
     paper = run_paper_suite(config, progress=_Progress())
     files = paper.files()
