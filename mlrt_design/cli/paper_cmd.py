@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -19,27 +18,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-class _Progress:
-    """A one-line progress bar on stderr (redrawn in place on a terminal, one line per step otherwise)."""
-
-    def __init__(self, stream=None, width: int = 28):
-        stream = stream if stream is not None else sys.stderr
-        self.stream, self.width, self.start = stream, width, time.perf_counter()
-        self.tty = bool(getattr(stream, "isatty", lambda: False)())
-
-    def __call__(self, done: int, total: int, label: str) -> None:
-        filled = int(round(self.width * done / max(total, 1)))
-        bar = "#" * filled + "-" * (self.width - filled)
-        line = f"[{bar}] {done:2d}/{total} {time.perf_counter() - self.start:5.1f} s  {label}"
-        if self.tty:
-            self.stream.write("\r" + line.ljust(80) + ("\n" if done == total else ""))
-        else:
-            self.stream.write(line + "\n")
-        self.stream.flush()
-
-
 def run(args: argparse.Namespace) -> int:
 
+    from mlrt_design.cli._progress import Progress
     from mlrt_design.config import load_config
     from mlrt_design.errors import SimulationDiverged
     from mlrt_design.report.atomic import check_output_dir, write_files_atomically
@@ -47,7 +28,7 @@ def run(args: argparse.Namespace) -> int:
 
     out = check_output_dir(args.out)  # before the 32 runs, not after them
     config = load_config(args.config)
-    paper = run_paper_suite(config, progress=_Progress())
+    paper = run_paper_suite(config, progress=Progress())
     files = paper.files()
     write_files_atomically(out, files)  # all or nothing; MlrtInputError if not writable
     print(paper.to_json() if args.json else paper.to_markdown(), end="" if not args.json else "\n")

@@ -22,13 +22,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import sys
 
-    from mlrt_design.cli.paper_cmd import _Progress
+    from mlrt_design.cli._progress import Progress
     from mlrt_design.config import load_config
     from mlrt_design.report import write_report
 
     config = load_config(args.config)
     source = f"`{args.config}`" if args.config else "the embedded defaults"
-    outcome = write_report(config, args.out, config_source=source, progress=_Progress(), parallel=None)
+    outcome = write_report(config, args.out, config_source=source, progress=Progress(), parallel=None)
     html = next(p for p in outcome.paths if p.name == "stability_report.html")
     checks = outcome.data.checks
     print(f"wrote {len(outcome.paths)} files to {args.out}/ in {outcome.wall_time:.1f} s; open {html}")
