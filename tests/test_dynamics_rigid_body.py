@@ -18,33 +18,12 @@ from mlrt_design.errors import MlrtInputError
 
 
 def harmonic_gamma(config, amplitude=10.0, depth=4.0e-3):
-    """First-harmonic Γ: each coil feels exp(−k·gap)·(sin(pφ) e_θ + cos(pφ) e_z) per ampere.
+    """First-harmonic Γ: each coil feels exp(−k·gap)·(sin(pφ) e_θ + cos(pφ) e_z) per ampere
+    (`test_sim_synthetic.harmonic_gamma` without per-coil errors). Not the machine's field
+    model — a smooth, pose-dependent, full-rank stand-in with the same symmetry."""
+    from test_sim_synthetic import harmonic_gamma as stand_in
 
-    φ is the coil centre's azimuth in the mover frame, k = p / r̄ the ring's wavenumber at the
-    coils' mean radius r̄; torque is r × F about the pose origin. Not the machine's field
-    model — a smooth, pose-dependent, full-rank stand-in with the same symmetry.
-    """
-    p = config.magnets.pole_pairs
-    radius = 0.5 * (config.coils.r_inner + config.coils.r_outer)
-    k = p / radius
-    pose = ca.SX.sym("pose", 6)
-    rot = dy.rotation_matrix(pose[3], pose[4], pose[5])
-    columns = []
-    for i in range(8):
-        column = ca.SX.zeros(6)
-        for q, sign in enumerate(config.coils.winding_signs):
-            phi = i * math.pi / 4 + q * math.pi / 12
-            centre = ca.DM([radius * math.cos(phi), radius * math.sin(phi), -depth])
-            d = ca.mtimes(rot.T, centre - pose[0:3])  # coil centre in the mover frame
-            phi_m = ca.atan2(d[1], d[0])
-            scale = sign * amplitude * ca.exp(k * d[2])
-            force_m = scale * ca.vertcat(
-                -ca.sin(phi_m) * ca.sin(p * phi_m), ca.cos(phi_m) * ca.sin(p * phi_m), ca.cos(p * phi_m)
-            )
-            force = ca.mtimes(rot, force_m)
-            column += ca.vertcat(force, ca.cross(ca.mtimes(rot, d), force))
-        columns.append(column)
-    return ca.Function("wrench_matrix", [pose], [ca.horzcat(*columns)], ["pose"], ["gamma"])
+    return stand_in(config, amplitude=amplitude, depth=depth)
 
 
 @pytest.fixture(scope="module")
