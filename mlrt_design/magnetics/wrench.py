@@ -43,6 +43,18 @@ def rotation_matrix_sym(alpha, beta, gamma):
     return ca.mtimes(rz, ca.mtimes(ry, rx))
 
 
+def _reaction_wrench(rot, arm_m, b_m, current: np.ndarray, phase: np.ndarray):
+    """Γ (6×8) from the field at the nodes (Eq. 1, 4): the wrench on the mover is minus the sum over
+    each phase's nodes of dF = J·dV × B and r × dF (torque about the pose origin). Works in the
+    mover frame: J·dV (`current`, n×3 stator frame) is rotated in, B (`b_m`, 3×n) stays, and the
+    sums are rotated back once per phase. `arm_m` (3×n): node positions from the pose origin."""
+    j_m = ca.mtimes(rot.T, ca.DM(current.T))
+    df_m = ca.cross(j_m, b_m)  # force on the coil per node, mover frame
+    dt_m = ca.cross(arm_m, df_m)
+    p = _incidence(phase)
+    return ca.vertcat(-ca.mtimes(rot, ca.mtimes(df_m, p)), -ca.mtimes(rot, ca.mtimes(dt_m, p)))
+
+
 def _incidence(phase: np.ndarray) -> ca.DM:
     rows = np.arange(len(phase))
     mat = sparse.csc_matrix((np.ones(len(phase)), (rows, phase)), shape=(len(phase), N_PHASES))
@@ -185,14 +197,8 @@ def wrench_matrix_function(
     arm = ca.DM(positions.T) - ca.repmat(t, 1, n)  # 3×n, stator frame
     arm_m = ca.mtimes(rot.T, arm)  # node positions in the mover frame
     b_m = node_field(arm_m, ca.DM(coef), ca.DM(np.stack([r_c, z_c, h_r, h_z])))
-    # work in the mover frame: J·dV rotated in, B stays; the force is rotated back once per phase
-    j_m = ca.mtimes(rot.T, ca.DM(current.T))
-    df_m = ca.cross(j_m, b_m)  # force on the coil per node, mover frame
-    dt_m = ca.cross(arm_m, df_m)
-    p = _incidence(phase)
-    f = -ca.mtimes(rot, ca.mtimes(df_m, p))
-    tq = -ca.mtimes(rot, ca.mtimes(dt_m, p))
-    return ca.Function("wrench_matrix", [pose], [ca.vertcat(f, tq)], ["pose"], ["gamma"])
+    gamma = _reaction_wrench(rot, arm_m, b_m, current, phase)
+    return ca.Function("wrench_matrix", [pose], [gamma], ["pose"], ["gamma"])
 
 
 @functools.lru_cache(maxsize=16)
@@ -210,13 +216,8 @@ def reference_wrench_function(
     arm = ca.DM(nodes.positions.T) - ca.repmat(pose[0:3], 1, n)
     arm_m = ca.mtimes(rot.T, arm)
     b_m = field.map(n)(arm_m)
-    j_m = ca.mtimes(rot.T, ca.DM(nodes.current.T))
-    df_m = ca.cross(j_m, b_m)
-    dt_m = ca.cross(arm_m, df_m)
-    p = _incidence(nodes.phase)
-    f = -ca.mtimes(rot, ca.mtimes(df_m, p))
-    tq = -ca.mtimes(rot, ca.mtimes(dt_m, p))
-    return ca.Function("wrench_matrix_reference", [pose], [ca.vertcat(f, tq)], ["pose"], ["gamma"])
+    gamma = _reaction_wrench(rot, arm_m, b_m, nodes.current, nodes.phase)
+    return ca.Function("wrench_matrix_reference", [pose], [gamma], ["pose"], ["gamma"])
 
 
 @functools.lru_cache(maxsize=16)
