@@ -6,7 +6,7 @@ report and the CLI sit on top. Subpackages are imported on demand.
 """
 
 from mlrt_design.config import Config, load_config
-from mlrt_design.errors import ConfigError, DesignCheckError, MlrtInputError, SimulationDiverged
+from mlrt_design.errors import ConfigError, MlrtInputError, SimulationDiverged
 
 __version__ = "0.1.0"
 
@@ -14,7 +14,6 @@ __all__ = [
     "Config",
     "load_config",
     "ConfigError",
-    "DesignCheckError",
     "MlrtInputError",
     "SimulationDiverged",
     "__version__",

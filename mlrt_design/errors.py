@@ -15,10 +15,6 @@ class ConfigError(MlrtInputError):
     """A configuration value, key or file is invalid."""
 
 
-class DesignCheckError(RuntimeError):
-    """A design condition failed (the CLI maps this to exit code 1)."""
-
-
 class SimulationDiverged(RuntimeError):
     """A time-domain run left its bounded region (unstable loop)."""
 

@@ -7,7 +7,8 @@ import pytest
 
 from mlrt_design.config import Config
 from mlrt_design.sim import run_paper
-from mlrt_design.sim.results import STEP_TABLE_TITLE, _settle_time
+from mlrt_design.sim.results import _settle_time
+from mlrt_design.sim.scenarios import STEP_TABLE_TITLE
 
 
 @pytest.fixture(scope="module")

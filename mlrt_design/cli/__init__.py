@@ -13,7 +13,7 @@ import importlib
 import os
 import sys
 
-from mlrt_design.errors import DesignCheckError, MlrtInputError, SimulationDiverged
+from mlrt_design.errors import MlrtInputError, SimulationDiverged
 
 #: command name → (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -59,9 +59,6 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except SimulationDiverged as exc:
         print(f"mlrt-design {args.command}: {exc}", file=sys.stderr)
-        return 1
-    except DesignCheckError as exc:
-        print(f"mlrt-design {args.command}: design check failed: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"mlrt-design {args.command}: interrupted", file=sys.stderr)

@@ -72,7 +72,7 @@ def plot_run(result, fig: Figure | None = None) -> Figure:
 
 def plot_convergence(paper, key: str, fig: Figure | None = None) -> Figure:
     """Per-trial e_RMS of M1–M4 for every experiment of table `key` (one panel each)."""
-    from mlrt_design.sim.results import TABLES
+    from mlrt_design.sim.scenarios import TABLES
 
     scenarios = [s for k, _, ss in TABLES if k == key for s in ss if any(r.scenario == s for r in paper.runs)]
     n = max(1, len(scenarios))

@@ -708,7 +708,7 @@ def _ilc_section(data, figures: dict, groups: list[list[str]], comparisons) -> S
 
 
 def _experiment_section(data, figures: dict) -> Section:
-    from mlrt_design.sim.results import TABLES
+    from mlrt_design.sim.scenarios import TABLES
 
     paper = data.paper
     sec = Section("Experiments", "experiments")
@@ -739,7 +739,7 @@ def _experiment_section(data, figures: dict) -> Section:
     step_cfg = data.config.simulation.step
     step = paper.step_table(step_interval=(step_cfg.start, step_cfg.end))
     if step is not None:
-        from mlrt_design.sim.results import RECOVERY_FACTOR, STEP_TABLE_TITLE
+        from mlrt_design.sim.scenarios import RECOVERY_FACTOR, STEP_TABLE_TITLE
 
         sub = Section(STEP_TABLE_TITLE, "exp-step")
         sub.add(

@@ -23,7 +23,7 @@ def render_figures(data, comparisons) -> dict[str, Figure]:
     """Every figure of the report, keyed as `content.build_document` expects."""
     from mlrt_design.report.convergence import plot_comparisons
     from mlrt_design.report.groups import axis_groups, dob_groups
-    from mlrt_design.sim.results import TABLES
+    from mlrt_design.sim.scenarios import TABLES
 
     figs: dict[str, Figure] = {}
 

@@ -11,7 +11,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SimulationResult", "PaperResult", "DISPLAY_UNITS", "STEP_SCENARIOS", "STEP_TABLE_TITLE"]
+from mlrt_design.sim.scenarios import RECOVERY_FACTOR, STEP_SCENARIOS, STEP_TABLE_TITLE, TABLES
+
+__all__ = ["SimulationResult", "PaperResult", "DISPLAY_UNITS"]
 
 #: SI unit → (display unit, factor) of the publication's tables
 DISPLAY_UNITS: dict[str, tuple[str, float]] = {"m": ("µm", 1e6), "rad": ("mrad", 1e3)}
@@ -90,24 +92,6 @@ class SimulationResult:
         from mlrt_design.plotting.simulation import plot_run
 
         return plot_run(self, fig=fig)
-
-
-#: table layout of the publication: (title, scenarios as columns)
-TABLES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
-    (
-        "track1",
-        "Track1 (z), tracking error",
-        ("track1-none", "track1-step", "track1-complex", "track1-polyfoam"),
-    ),
-    ("track2", "Track2 (γ), tracking error", ("track2-none", "track2-step", "track2-complex")),
-    ("circle", "Circle (x–y), contour error", ("circle",)),
-)
-
-#: the step experiments of the step-rejection table (not in TABLES: no convergence figure of its own)
-STEP_SCENARIOS: tuple[str, ...] = ("track1-step", "track2-step")
-STEP_TABLE_TITLE = "Step rejection (whole run after 0.5 s)"
-#: recovery threshold = this factor × e_M of the same controller's "none" experiment
-RECOVERY_FACTOR = 2.0
 
 
 def _settle_time(error: np.ndarray, time: np.ndarray, start: float, end: float, threshold: float, h: float):

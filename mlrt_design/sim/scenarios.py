@@ -30,6 +30,10 @@ __all__ = [
     "disturbance_weights",
     "held_disturbance",
     "foam_random_force",
+    "TABLES",
+    "STEP_SCENARIOS",
+    "STEP_TABLE_TITLE",
+    "RECOVERY_FACTOR",
 ]
 
 TRACK1_CENTRE = 3.0e-3  # z_d centre [m] (publication: 3 mm)
@@ -199,3 +203,21 @@ def foam_random_force(n_samples: int, config: Config, rng: np.random.Generator) 
     coloured = signal.sosfilt(sos, white)[lead:]
     rms = float(np.sqrt(np.mean(coloured**2)))
     return coloured * (foam.random_rms / rms) if rms > 0 else coloured
+
+
+#: table layout of the publication: (title, scenarios as columns)
+TABLES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    (
+        "track1",
+        "Track1 (z), tracking error",
+        ("track1-none", "track1-step", "track1-complex", "track1-polyfoam"),
+    ),
+    ("track2", "Track2 (γ), tracking error", ("track2-none", "track2-step", "track2-complex")),
+    ("circle", "Circle (x–y), contour error", ("circle",)),
+)
+
+#: the step experiments of the step-rejection table (not in TABLES: no convergence figure of its own)
+STEP_SCENARIOS: tuple[str, ...] = ("track1-step", "track2-step")
+STEP_TABLE_TITLE = "Step rejection (whole run after 0.5 s)"
+#: recovery threshold = this factor × e_M of the same controller's "none" experiment
+RECOVERY_FACTOR = 2.0
