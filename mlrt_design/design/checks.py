@@ -11,7 +11,7 @@ the working range (`mlrt_design.magnetics.gamma_conditioning`).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 from mlrt_design.config import Config
 from mlrt_design.design._json import json_safe
@@ -24,10 +24,11 @@ __all__ = ["Check", "CheckReport", "run_checks", "design_all_axes", "json_safe"]
 
 @dataclass(frozen=True)
 class Check:
-    """One design condition: `passed` when `value` meets `limit`.
+    """One design condition: `passed` when `value` meets `limit` in the sense `sense`.
 
-    limit: the bound the description names (upper for norms and |z|, lower for margins and rank),
-    or a [low, high] range.
+    limit: the bound the description names, or a [low, high] range; sense: how `value` must
+    relate to it ("<" for norms and |z|, ">=" for margins and rank, "in" for a closed range),
+    set where the check is made so that no reader has to guess it from the name.
     """
 
     name: str
@@ -35,6 +36,7 @@ class Check:
     value: Any
     limit: Any
     description: str
+    sense: Literal["<", "<=", ">", ">=", "in"]
 
     def to_dict(self) -> dict:
         return {
@@ -43,11 +45,12 @@ class Check:
             "value": self.value,
             "limit": self.limit,
             "description": self.description,
+            "sense": self.sense,
         }
 
 
 def _below(name: str, value: float, limit: float, description: str) -> Check:
-    return Check(name, bool(value < limit), float(value), float(limit), description)
+    return Check(name, bool(value < limit), float(value), float(limit), description, "<")
 
 
 @dataclass(frozen=True)
@@ -120,6 +123,7 @@ def _axis_checks(config: Config, d: AxisDesign) -> list[Check]:
             float(pm),
             [target - tol, target + tol],
             f"phase margin [deg] of the {d.pid.tuned_for} PID loop (the one tuned) within ±{tol}° of the target",
+            "in",
         ),
         Check(
             f"{a}.pid.sampled.phase_margin",
@@ -128,6 +132,7 @@ def _axis_checks(config: Config, d: AxisDesign) -> list[Check]:
             float(lim.sampled_phase_margin_min_deg),
             f"phase margin [deg] of the sampled PID loop ({config.pid.discretization}, "
             f"{config.actuation.computation_delay_samples} samples delay) at least the limit",
+            ">=",
         ),
         _below(
             f"{a}.pid.sampled_stable",
@@ -194,7 +199,16 @@ def _wrench_map_checks(config: Config) -> tuple[list[Check], dict | None, list[s
     except ImportError as exc:
         note = f"wrench map not checked: mlrt_design.magnetics.gamma_conditioning unavailable ({exc})"
         return (
-            [Check("wrench_map.rank", False, None, 6, "Γ full rank 6 over the working range (" + note + ")")],
+            [
+                Check(
+                    "wrench_map.rank",
+                    False,
+                    None,
+                    6,
+                    "Γ full rank 6 over the working range (" + note + ")",
+                    ">=",
+                )
+            ],
             None,
             [note],
         )
@@ -203,7 +217,7 @@ def _wrench_map_checks(config: Config) -> tuple[list[Check], dict | None, list[s
     rank = int(result.rank)
     cond = float(_condition_number(result))
     checks = [
-        Check("wrench_map.rank", bool(rank >= 6), rank, 6, "smallest rank of Γ over the working range"),
+        Check("wrench_map.rank", bool(rank >= 6), rank, 6, "smallest rank of Γ over the working range", ">="),
         _below(
             "wrench_map.condition_number",
             cond,
