@@ -17,7 +17,7 @@ import pytest
 
 from mlrt_design.config import Config
 from mlrt_design.report import write_report
-from mlrt_design.report.content import fmt
+from mlrt_design.report.document import number_text as fmt
 
 collect_module = importlib.import_module("mlrt_design.report.collect")
 

@@ -1,9 +1,12 @@
 """Run everything the stability report shows, once, and keep the result objects.
 
-Stages (each timed; the coupling analysis runs in a second process meanwhile): the design checks (`design.run_checks`, which also evaluates Γ's rank
-and conditioning over the working range), the magnetic model's force constants, the
-cross-axis coupling left after allocation (`dynamics.coupling_analysis`) and the experiment
-suite (`sim.run_paper`).
+Stages (each timed; the coupling analysis runs in a second process meanwhile): the design
+checks (`design.run_checks`, which also evaluates Γ's rank and conditioning over the working
+range), the magnetic model's force constants, its measured accuracy and Γ over one electrical
+turn, the experiment suite (`sim.run_paper`), the predicted-against-simulated ILC convergence
+(its own clean runs), the cross-axis coupling left after allocation
+(`dynamics.coupling_analysis`) and the provenance. After `collect` nothing is designed,
+analysed or simulated: the report's sections only select and convert these results.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ from typing import Any
 from mlrt_design.config import Config
 from mlrt_design.sim import CONTROLLER_NAMES, SCENARIO_NAMES
 
-__all__ = ["ReportData", "collect"]
+__all__ = ["ReportData", "collect", "last_trial_windows"]
 
 Progress = Callable[[int, int, str], None]
 
@@ -31,10 +34,28 @@ class ReportData:
     coupling: Any  # dynamics.CouplingResult
     paper: Any  # sim.PaperResult
     timing: dict[str, float] = field(default_factory=dict)
+    comparisons: list = field(default_factory=list)  # report.convergence.ConvergenceComparison
+    turn_sweep: Any = None  # magnetics.turn_sweep(config) result
+    field_accuracy: Any = None  # report.accuracy.FieldAccuracy
+    provenance: dict = field(default_factory=dict)  # report.provenance.provenance(config)
+    windows: dict[str, tuple[float, float]] = field(default_factory=dict)  # last_trial_windows
+    step_table: Any = None  # PaperResult.step_table(step interval): (header, rows) or None
 
     @property
     def passed(self) -> bool:
         return bool(self.checks.ok)
+
+
+def last_trial_windows(config: Config) -> dict[str, tuple[float, float]]:
+    """Scenario name → (start, end) [s] of its last trial, where the indices are taken:
+    ((n − 1)·period, n·period) with n the scenario's trial count in `config`."""
+    from mlrt_design.sim.scenarios import SCENARIOS
+
+    out = {}
+    for name, scenario in SCENARIOS.items():
+        n = scenario.n_trials(config)
+        out[name] = ((n - 1) * scenario.period, n * scenario.period)
+    return out
 
 
 def _timed_coupling(config: Config):
@@ -67,14 +88,17 @@ def collect(
     import os
 
     from mlrt_design.design import run_checks
-    from mlrt_design.magnetics import force_constants
+    from mlrt_design.magnetics import force_constants, turn_sweep
+    from mlrt_design.report.accuracy import field_accuracy
+    from mlrt_design.report.convergence import convergence_comparisons
+    from mlrt_design.report.provenance import provenance
     from mlrt_design.sim import run_paper
 
     if parallel is None:
         parallel = (os.cpu_count() or 1) > 1
     timing: dict[str, float] = {}
     n_runs = len(controllers) * len(scenarios)
-    total = 3 + n_runs
+    total = 4 + n_runs
 
     def stage(done: int, label: str) -> float:
         if progress is not None:
@@ -95,6 +119,8 @@ def collect(
 
         t = stage(1, "force constants")
         constants = force_constants(config)
+        sweep = turn_sweep(config)
+        accuracy = field_accuracy(config, constants.pose)
         timing["force_constants"] = time.perf_counter() - t
 
         t = time.perf_counter()
@@ -104,12 +130,31 @@ def collect(
                 progress(2 + done, total, label)
 
         paper = run_paper(config, progress=suite_progress, controllers=controllers, scenarios=scenarios)
+        step = config.simulation.step
+        step_table = paper.step_table(step_interval=(step.start, step.end))
         timing["experiments"] = time.perf_counter() - t
 
-        t = stage(2 + n_runs, "coupling over the working range")
+        t = stage(2 + n_runs, "ILC convergence, predicted and simulated")
+        comparisons = convergence_comparisons(config, paper)
+        timing["ilc_convergence"] = time.perf_counter() - t
+
+        t = stage(3 + n_runs, "coupling over the working range")
         coupling, timing["coupling"] = pending.result() if pending is not None else _timed_coupling(config)
         timing["coupling_wait"] = time.perf_counter() - t
     finally:
         if pool is not None:
             pool.shutdown(cancel_futures=True)
-    return ReportData(config, checks, constants, coupling, paper, timing)
+    return ReportData(
+        config,
+        checks,
+        constants,
+        coupling,
+        paper,
+        timing,
+        comparisons=comparisons,
+        turn_sweep=sweep,
+        field_accuracy=accuracy,
+        provenance=provenance(config),
+        windows=last_trial_windows(config),
+        step_table=step_table,
+    )

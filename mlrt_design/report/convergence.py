@@ -102,6 +102,8 @@ class ConvergenceComparison:
     predicted: tuple[float, ...]
     simulated: tuple[float, ...]
     lag_floor: float
+    lag: float = 0.0
+    """τ: the median filter's lag of the measurement behind the true position [s]"""
     clean: CleanComparison | None = None
 
     def to_dict(self) -> dict:
@@ -116,6 +118,7 @@ class ConvergenceComparison:
             "predicted_trial_e_rms": list(self.predicted),
             "simulated_trial_e_rms": list(self.simulated),
             "measurement_lag_floor": self.lag_floor,
+            "measurement_lag": self.lag,
         }
         if self.clean is not None:
             out["clean"] = self.clean.to_dict()
@@ -190,6 +193,7 @@ def convergence_comparisons(config: Config, paper, *, clean: bool = True) -> lis
                     predicted=_predicted(config, axis, f0, observer, e0, len(run.trial_e_rms)),
                     simulated=tuple(float(x) for x in run.trial_e_rms),
                     lag_floor=lag_floor(config, scen),
+                    lag=measurement_lag(config),
                     clean=None
                     if ideal is None
                     else _clean(ideal, axis, scenario, f0, learner, baseline, observer),

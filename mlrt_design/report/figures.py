@@ -1,12 +1,25 @@
-"""Render the report's figures (PNG) from the result objects; each figure comes from the plotting
-modules (`mlrt_design.plotting`) or a result's `.plot()`, drawn once per group of identical axes."""
+"""Draw the report's figures (PNG) from the collected result objects; each figure comes from the
+plotting modules (`mlrt_design.plotting`) or a result's `.plot()`, drawn once per group of
+identical axes. Drawing only: every curve is already in the results."""
 
 from __future__ import annotations
 
-from mlrt_design.report.content import AXIS_LABELS, png
-from mlrt_design.report.document import Figure
+import io
 
-__all__ = ["render_figures"]
+from mlrt_design.report.document import Figure
+from mlrt_design.report.labels import AXIS_LABELS
+
+__all__ = ["render_figures", "png", "DPI"]
+
+#: figure resolution [dpi]: sharp at the report's width, a few tens of kB per figure
+DPI = 90
+
+
+def png(fig) -> bytes:
+    """A matplotlib Figure as PNG bytes (no metadata, so the bytes depend only on the drawing)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
+    return buf.getvalue()
 
 
 def _labels(group: list[str]) -> str:
@@ -19,7 +32,7 @@ def _for_group(group: list[str]) -> str:
     return f"axes {_labels(group)} (identical normalised loops: their gains are θ times one PID)"
 
 
-def render_figures(data, comparisons) -> dict[str, Figure]:
+def render_figures(data) -> dict[str, Figure]:
     """Every figure of the report, keyed as `content.build_document` expects."""
     from mlrt_design.report.convergence import plot_comparisons
     from mlrt_design.report.groups import axis_groups, dob_groups
@@ -30,21 +43,20 @@ def render_figures(data, comparisons) -> dict[str, Figure]:
     def add(key: str, name: str, fig, caption: str) -> None:
         figs[key] = Figure(name, png(fig), caption)
 
-    from mlrt_design.plotting.geometry import plot_geometry
+    from mlrt_design.plotting.geometry import plot_geometry, plot_turn_sweep
+    from mlrt_design.report.sections_machine import coil_count
 
     add(
         "geometry",
         "geometry",
         plot_geometry(data.config),
-        "Geometry: the magnet ring's segments with their polarisation, the 24 coils coloured by phase.",
+        f"Geometry: the magnet ring's {data.config.magnets.n_segments} segments with their polarisation, "
+        f"the {coil_count()} coils coloured by phase.",
     )
-    from mlrt_design.magnetics import turn_sweep
-    from mlrt_design.plotting.geometry import plot_turn_sweep
-
     add(
         "conditioning",
         "gamma_turn_sweep",
-        plot_turn_sweep(turn_sweep(data.config)),
+        plot_turn_sweep(data.turn_sweep),
         "Γ as the table turns: singular values of Γ_s (torques divided by the coils' mean radius) over "
         "one electrical period at the nominal gap, and the condition number at the smallest, nominal and "
         "largest gap.",
@@ -96,11 +108,11 @@ def render_figures(data, comparisons) -> dict[str, Figure]:
         "Sampled loop with the observer against σ: phase margin and sensitivity peak, at the configured "
         "delay and one sample more (the same on every axis: the margins are dimensionless).",
     )
-    if comparisons:
+    if data.comparisons:
         add(
             "convergence_prediction",
             "ilc_predicted_vs_simulated",
-            plot_comparisons(comparisons),
+            plot_comparisons(data.comparisons),
             "ILC convergence per trial, design prediction (lines) and simulation (markers). Left: clean "
             "configuration (no noise, no median lag, no mismatch, design-model plant); right: the default "
             "configuration.",

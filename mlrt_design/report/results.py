@@ -2,7 +2,8 @@
 
 Top-level keys: `ok` (every design check passed), `checks` (name, passed, value, limit,
 description), `design` (the `mlrt-design check --json` document: per-axis PID, DOB, ILC and the
-wrench map), `force_constants`, `coupling`, `ilc_convergence` (predicted and simulated per-trial
+wrench map), `force_constants`, `field_accuracy` (the field model against the exact field at the
+quadrature nodes), `coupling`, `ilc_convergence` (predicted and simulated per-trial
 e_RMS), `experiments` (the 32 runs as `mlrt-design paper --json` gives them), `provenance`
 (config SHA-256, versions), `generated` (UTC time), `timing` (stage wall times [s]) and `files`
 (the report's own files, so a later report replaces exactly these).
@@ -18,8 +19,8 @@ __all__ = ["results_dict", "VOLATILE_KEYS"]
 VOLATILE_KEYS = frozenset({"generated", "timing", "versions", "wall_time", "backend", "files"})
 
 
-def results_dict(data, comparisons, prov: dict, *, generated: str, files: list[str]) -> dict:
-    """The JSON document of a report (see the module docstring)."""
+def results_dict(data, *, generated: str, files: list[str]) -> dict:
+    """The JSON document of a report (see the module docstring) from the collected `data`."""
     design = data.checks.to_dict()
     experiments = data.paper.to_dict()
     constants = data.force_constants
@@ -30,10 +31,11 @@ def results_dict(data, comparisons, prov: dict, *, generated: str, files: list[s
             "checks": design["checks"],
             "design": design,
             "force_constants": constants.to_dict() if hasattr(constants, "to_dict") else constants,
+            "field_accuracy": None if data.field_accuracy is None else data.field_accuracy.to_dict(),
             "coupling": data.coupling.to_dict(),
-            "ilc_convergence": [c.to_dict() for c in comparisons],
+            "ilc_convergence": [c.to_dict() for c in data.comparisons],
             "experiments": experiments,
-            "provenance": prov,
+            "provenance": data.provenance,
             "generated": generated,
             "timing": dict(data.timing),
             "files": files,

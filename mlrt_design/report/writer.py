@@ -33,27 +33,27 @@ class ReportOutcome:
 def build_report_files(
     data: ReportData, *, config_source: str = "embedded defaults", generated: str | None = None
 ) -> dict[str, bytes]:
-    """The report's files (relative path → bytes) from collected data."""
+    """The report's files (relative path → bytes) from collected data.
+
+    Draws the figures, builds the document's view-models and renders them; runs no design,
+    analysis or simulation (everything shown is in `data`, see `collect`).
+    """
     from mlrt_design.report.content import build_document
-    from mlrt_design.report.convergence import convergence_comparisons
     from mlrt_design.report.figures import render_figures
-    from mlrt_design.report.provenance import provenance
     from mlrt_design.report.render import FIGURE_DIR, to_html, to_markdown
     from mlrt_design.report.results import results_dict
 
     if generated is None:
         generated = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     t = time.perf_counter()
-    comparisons = convergence_comparisons(data.config, data.paper)
-    prov = provenance(data.config)
-    figures = render_figures(data, comparisons)
+    figures = render_figures(data)
     data.timing["figures"] = time.perf_counter() - t
-    doc = build_document(data, figures, comparisons, prov, generated=generated, config_source=config_source)
+    doc = build_document(data, figures, generated=generated, config_source=config_source)
     files: dict[str, bytes] = {f"{FIGURE_DIR}/{fig.name}.png": fig.png for fig in doc.figures()}
     names = [*REPORT_FILES, *files]
     files["stability_report.html"] = to_html(doc).encode()
     files["stability_report.md"] = to_markdown(doc).encode()
-    results = results_dict(data, comparisons, prov, generated=generated, files=names)
+    results = results_dict(data, generated=generated, files=names)
     files["results.json"] = (
         json.dumps(results, indent=1, allow_nan=False, ensure_ascii=False) + "\n"
     ).encode()

@@ -1,0 +1,95 @@
+"""How closely the fitted field model (`magnetics.field`) reproduces Magpylib's exact field,
+measured where the force is integrated: at the coils' quadrature nodes at the nominal pose.
+
+The reference is the full ring summed segment by segment with Magpylib's `CylinderSegment`
+(exact closed form), an independent route: the model itself samples one reference segment and
+assembles the ring by FFT convolution. The report states these measured figures instead of a
+remembered one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mlrt_design.config import Config
+
+__all__ = ["FieldAccuracy", "field_accuracy"]
+
+#: nodes sampled (fixed seed): the relative RMS over 400 nodes is stable to a few % of itself
+_SAMPLES = 400
+
+
+@dataclass(frozen=True)
+class FieldAccuracy:
+    """Field model against the exact field at `n_points` coil nodes, table at `pose`.
+
+    rms_relative: RMS of |B_model − B_exact| over RMS |B_exact| [-]; max_relative: the largest
+    component error over max |B_exact| [-]; harmonics / coefficients: the model's size.
+    """
+
+    rms_relative: float
+    max_relative: float
+    n_points: int
+    pose: tuple[float, ...]
+    harmonics: int
+    coefficients: int
+
+    def to_dict(self) -> dict:
+        return {
+            "rms_relative": self.rms_relative,
+            "max_relative": self.max_relative,
+            "n_points": self.n_points,
+            "pose": list(self.pose),
+            "harmonics": self.harmonics,
+            "coefficients": self.coefficients,
+        }
+
+
+def field_accuracy(config: Config, pose) -> FieldAccuracy:
+    """Measure the field model's error at the quadrature nodes (module docstring).
+
+    Parameters
+    ----------
+    config : Config
+        Machine parameters (ring, coils, quadrature).
+    pose : array_like, shape (6,)
+        Table pose x, y, z [m], α, β, γ [rad]; the nominal pose of the force constants.
+
+    Returns
+    -------
+    FieldAccuracy
+    """
+    import magpylib
+
+    from mlrt_design.magnetics import coil_nodes, field_model, flux_density, magnet_segments
+    from mlrt_design.magnetics.geometry import rotation_matrix
+
+    pose = np.asarray(pose, dtype=float)
+    nodes = coil_nodes(config).positions
+    pick = np.random.default_rng(0).choice(len(nodes), size=min(_SAMPLES, len(nodes)), replace=False)
+    points = nodes[np.sort(pick)]
+    ring = magpylib.Collection(
+        [
+            magpylib.magnet.CylinderSegment(
+                polarization=s.polarization,
+                dimension=(s.r_inner, s.r_outer, s.height, np.degrees(s.phi_start), np.degrees(s.phi_end)),
+                position=(0.0, 0.0, s.z_bottom + 0.5 * s.height),
+            )
+            for s in magnet_segments(config)
+        ]
+    )
+    rot = rotation_matrix(*pose[3:])
+    exact = ring.getB((points - pose[:3]) @ rot) @ rot.T
+    model = flux_density(points, pose, config)
+    err = model - exact
+    fitted = field_model(config)
+    return FieldAccuracy(
+        rms_relative=float(np.sqrt(np.mean(err**2) / np.mean(exact**2))),
+        max_relative=float(np.max(np.abs(err)) / np.max(np.abs(exact))),
+        n_points=len(points),
+        pose=tuple(float(x) for x in pose),
+        harmonics=len(fitted.harmonics),
+        coefficients=fitted.n_coefficients,
+    )
