@@ -108,7 +108,13 @@ def test_columns_align_by_cell_type_not_by_the_look_of_the_text():
     table = Table(
         ("axis", "θ", "K_p", "note", "looks numeric"),
         (
-            (Text("x"), Quantity(2.5, "kg"), Quantity(1.164e4, "N/m"), Text("a sentence"), Text("12 samples")),
+            (
+                Text("x"),
+                Quantity(2.5, "kg"),
+                Quantity(1.164e4, "N/m"),
+                Text("a sentence"),
+                Text("12 samples"),
+            ),
             (Text("α"), Quantity(0.0077, "kg·m²"), Quantity(float("inf")), Text("—"), Text("∞")),
         ),
     )
