@@ -4,9 +4,12 @@
 >>> outcome = write_report(Config(), "reports")   # stability_report.html/.md, figures/, results.json
 >>> outcome.passed, outcome.paths
 
-`collect` runs everything once (`ReportData`), `build_document` lays it out, `render` turns it
-into self-contained HTML and Markdown, `write_files_atomically` puts the files in place all or
-nothing.
+Three layers: `collect` runs every design, analysis and simulation once (`ReportData`); the
+sections (`content.build_document`) select values from those results and convert them into
+typed view-models (`document.Quantity`, `Limit`, `CheckView`, typed table cells, `Prose`); the
+Jinja2 templates under templates/ word the prose and lay out the page, rendered to
+self-contained HTML (autoescaped) and Markdown from the same document. `write_files_atomically`
+puts the files in place all or nothing.
 """
 
 from mlrt_design.report.collect import ReportData, collect

@@ -221,7 +221,7 @@ def plot_comparisons(comparisons: list[ConvergenceComparison]):
     grid = fig.subplots(rows, len(columns), squeeze=False)
     # M3 and M4 nearly coincide in the clean loop: different line and marker styles keep both visible
     styles = {"M3": ("tab:green", "-", "o", 5), "M4": ("tab:red", "--", "s", 3)}
-    titles = {"clean": "clean: no noise, no lag, no mismatch", "default": "default configuration"}
+    titles = {"clean": "clean: no noise, no lag, no mismatch", "default": "the report's configuration"}
     for r, scenario in enumerate(scenarios):
         cs = [c for c in comparisons if c.scenario == scenario]
         name, factor = DISPLAY_UNITS[cs[0].unit]

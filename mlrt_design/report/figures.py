@@ -114,7 +114,7 @@ def render_figures(data) -> dict[str, Figure]:
             "ilc_predicted_vs_simulated",
             plot_comparisons(data.comparisons),
             "ILC convergence per trial, design prediction (lines) and simulation (markers). Left: clean "
-            "configuration (no noise, no median lag, no mismatch, design-model plant); right: the default "
+            "configuration (no noise, no median lag, no mismatch, design-model plant); right: the report's "
             "configuration.",
         )
     paper = data.paper

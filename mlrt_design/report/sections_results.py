@@ -63,12 +63,12 @@ def convergence_subsection(data, figures: dict) -> Section | None:
                     "clean: max |sim/pred − 1|, trials ≥ 2",
                     "clean: trial 1 sim/pred − 1",
                     "last trial e_RMS, clean",
-                    "last trial e_RMS, default",
-                    "default − clean",
+                    "last trial e_RMS, configured",
+                    "configured − clean",
                     "lag floor τ·RMS(ẋ_d)",
                 ),
                 tuple(rows),
-                caption="Prediction against simulation in the clean configuration, and what the default "
+                caption="Prediction against simulation in the clean configuration, and what the configured "
                 "table adds at the last trial.",
             )
         )
