@@ -25,6 +25,17 @@ _MARGIN_HEAD = (
 )
 
 
+_SUPERSCRIPT = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
+
+
+def _power_text(x: float, unit: str) -> str:
+    """An exact power of ten as "10⁶ unit"; any other number as a `Quantity` shows it."""
+    exponent = round(math.log10(x)) if x > 0 else 0
+    if x > 0 and x == 10.0**exponent:
+        return f"10{str(exponent).translate(_SUPERSCRIPT)} {unit}"
+    return str(Quantity(x, unit))
+
+
 def _ms(seconds: float) -> Quantity:
     """A time [s] shown in ms (∞ stays ∞)."""
     return Quantity(seconds * 1e3 if math.isfinite(seconds) else seconds)
@@ -153,7 +164,7 @@ def dob_section(data, figures: dict, groups: list[list[str]]) -> Section:
                 "bandwidth": Quantity(first.bandwidth_hz, "Hz"),
                 "pm_min": Quantity(first.min_phase_margin_deg, "°"),
                 "ms_max": Quantity(first.max_sensitivity),
-                "sigma_search_max": Quantity(SIGMA_SEARCH_MAX, "rad/s", 3),
+                "sigma_search_max": _power_text(SIGMA_SEARCH_MAX, "rad/s"),
             },
         )
     )

@@ -6,6 +6,7 @@ from __future__ import annotations
 from mlrt_design.report.document import Prose, Quantity, Section, Table, Text
 from mlrt_design.report.labels import AXIS_LABELS
 from mlrt_design.report.publication import CITATION
+from mlrt_design.sim import CONTROLLERS
 from mlrt_design.sim.results import DISPLAY_UNITS
 from mlrt_design.sim.scenarios import RECOVERY_FACTOR, STEP_TABLE_TITLE, TABLES
 
@@ -22,7 +23,8 @@ def convergence_subsection(data, figures: dict) -> Section | None:
     if not comparisons:
         return None
     sub = Section("Predicted and simulated convergence", "ilc-convergence")
-    sub.add(Prose("convergence", {"lag": Quantity(comparisons[0].lag * 1e3, "ms", 3)}))
+    pairs = list(dict.fromkeys((c.baseline, c.controller) for c in comparisons))
+    sub.add(Prose("convergence", {"lag": Quantity(comparisons[0].lag * 1e3, "ms", 3), "pairs": pairs}))
     clean = [c for c in comparisons if c.clean is not None]
     if clean:
         worst = max(clean, key=lambda c: c.clean.max_deviation_after_first)
@@ -136,6 +138,7 @@ def experiment_section(data, figures: dict) -> Section:
             "experiments",
             {
                 "citation": CITATION,
+                "controllers": [(c.name, c.label) for c in CONTROLLERS.values()],
                 "track": [Quantity(t, "s", 3) for t in windows["track1-none"]],
                 "circle": [Quantity(t, "s", 3) for t in windows["circle"]],
             },
