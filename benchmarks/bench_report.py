@@ -2,9 +2,13 @@
 
     python benchmarks/bench_report.py            # 3 runs with the on-disk caches as they are
     python benchmarks/bench_report.py --cold     # 1 run with an empty cache (fresh machine)
+    python benchmarks/bench_report.py --render   # collect once, then time the rendering alone
 
 Each run is the console command in a fresh process (imports included) writing into a
-temporary folder; prints every wall time, the median and the target ratio.
+temporary folder; prints every wall time, the median and the target ratio. --render collects
+the default configuration once in this process and times `build_report_files` (figures drawn,
+view-models built, templates rendered; nothing computed) --runs times: the share of the
+report's wall time that presentation costs.
 """
 
 from __future__ import annotations
@@ -35,11 +39,46 @@ def one_run(env: dict[str, str]) -> float:
     return wall
 
 
+def render_runs(runs: int) -> None:
+    from mlrt_design.config import Config
+    from mlrt_design.report import build_report_files, collect
+    from mlrt_design.report.content import build_document
+    from mlrt_design.report.figures import render_figures
+    from mlrt_design.report.render import to_html, to_markdown
+
+    start = time.perf_counter()
+    data = collect(Config(), parallel=None)
+    collect_s = time.perf_counter() - start
+    total, figures, documents = [], [], []
+    for _ in range(runs):
+        t = time.perf_counter()
+        build_report_files(data, generated="bench")
+        total.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        drawn = render_figures(data)
+        figures.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        doc = build_document(data, drawn, generated="bench", config_source="bench")
+        to_html(doc), to_markdown(doc)
+        documents.append(time.perf_counter() - t)
+    med = statistics.median
+    print(f"collect (design, checks, {len(data.paper.runs)} runs, coupling) {collect_s:.1f} s, once")
+    print(
+        f"build_report_files median {med(total):.2f} s over {runs} runs: figures {med(figures):.2f} s, "
+        f"view-models + templates {med(documents) * 1e3:.0f} ms"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cold", action="store_true", help="one run with an empty MLRT_DESIGN_CACHE")
     parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--render", action="store_true", help="time the rendering of collected data alone")
     args = parser.parse_args()
+    if args.render:
+        os.environ.setdefault("MPLBACKEND", "Agg")
+        render_runs(args.runs)
+        return
     env = dict(os.environ, MPLBACKEND="Agg")
     if args.cold:
         with tempfile.TemporaryDirectory() as cache:
