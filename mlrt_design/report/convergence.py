@@ -102,6 +102,8 @@ class ConvergenceComparison:
     predicted: tuple[float, ...]
     simulated: tuple[float, ...]
     lag_floor: float
+    lag: float = 0.0
+    """τ: the median filter's lag of the measurement behind the true position [s]"""
     clean: CleanComparison | None = None
 
     def to_dict(self) -> dict:
@@ -116,6 +118,7 @@ class ConvergenceComparison:
             "predicted_trial_e_rms": list(self.predicted),
             "simulated_trial_e_rms": list(self.simulated),
             "measurement_lag_floor": self.lag_floor,
+            "measurement_lag": self.lag,
         }
         if self.clean is not None:
             out["clean"] = self.clean.to_dict()
@@ -190,6 +193,7 @@ def convergence_comparisons(config: Config, paper, *, clean: bool = True) -> lis
                     predicted=_predicted(config, axis, f0, observer, e0, len(run.trial_e_rms)),
                     simulated=tuple(float(x) for x in run.trial_e_rms),
                     lag_floor=lag_floor(config, scen),
+                    lag=measurement_lag(config),
                     clean=None
                     if ideal is None
                     else _clean(ideal, axis, scenario, f0, learner, baseline, observer),
@@ -217,7 +221,7 @@ def plot_comparisons(comparisons: list[ConvergenceComparison]):
     grid = fig.subplots(rows, len(columns), squeeze=False)
     # M3 and M4 nearly coincide in the clean loop: different line and marker styles keep both visible
     styles = {"M3": ("tab:green", "-", "o", 5), "M4": ("tab:red", "--", "s", 3)}
-    titles = {"clean": "clean: no noise, no lag, no mismatch", "default": "default configuration"}
+    titles = {"clean": "clean: no noise, no lag, no mismatch", "default": "the report's configuration"}
     for r, scenario in enumerate(scenarios):
         cs = [c for c in comparisons if c.scenario == scenario]
         name, factor = DISPLAY_UNITS[cs[0].unit]
