@@ -17,7 +17,8 @@ from mlrt_design.config import Config
 from mlrt_design.dynamics import axis_inertia
 from mlrt_design.sim._kernels import hermite, new_raw_samples
 from mlrt_design.sim.controllers import axis_controller
-from mlrt_design.sim.plant import AxisForceMap, true_config
+from mlrt_design.sim.plant import AxisForceMap
+from mlrt_design.sim.truth import true_config
 
 
 def _limit(i_hold: np.ndarray, i_cmd: np.ndarray, limit: float) -> tuple[float, np.ndarray]:

@@ -1,4 +1,4 @@
-"""The sampled-data controllers M1–M4 (publication Sect. 3, BRIEF §3), as per-sample kernels.
+"""The sampled-data controllers M1–M4 (publication Sect. 3, Eq. 17–18), as per-sample kernels.
 
 Every term comes from the design package, so the simulated controller is the analysed one
 by construction: the PID is `design.discrete_pid(design.axis_pid(...))` (discretised with
@@ -90,12 +90,12 @@ class DiscreteLti:
         y = ca.mtimes(ca.DM(self.c), x) + ca.mtimes(ca.DM(self.d), u)
         return y, ca.mtimes(ca.DM(self.a), x) + ca.mtimes(ca.DM(self.b), u)
 
-    def rest_state(self, u: np.ndarray) -> np.ndarray:
-        """The state at rest under the constant input `u` (least squares if (I − A) is singular)."""
-        if self.n_states == 0:
-            return np.zeros(0)
-        lhs = np.eye(self.n_states) - self.a
-        return np.linalg.lstsq(lhs, self.b @ np.asarray(u, dtype=float), rcond=None)[0]
+    def rest_state_with_output(self, target: float) -> np.ndarray:
+        """A state at rest under zero input (x = A·x) with output C·x = `target` (an integrator's
+        direction: the PID carrying a constant load at zero error); least squares."""
+        lhs = np.vstack([np.eye(self.n_states) - self.a, self.c])
+        rhs = np.concatenate([np.zeros(self.n_states), [target]])
+        return np.linalg.lstsq(lhs, rhs, rcond=None)[0]
 
     def ramp_state(self, y0: float, rate: float, sample_time: float, u: float = 0.0) -> np.ndarray:
         """The state of an observer-like system (inputs [y, u]) that has long seen the ramp y = y0 + rate·t.

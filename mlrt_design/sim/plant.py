@@ -1,16 +1,12 @@
-"""The "true" table of a validation run (BRIEF §5): its force map, mass properties, noise.
+"""The single-axis view of the simulated table: its force map along one axis, and the sensor noise.
 
-The allocation uses the design model Γ_model(p) = `magnetics.wrench_matrix_function(config)`;
-the true table realises Γ_true(p) = the same model with seeded magnetisation and winding
-errors (`magnetics.Imperfections`, magnitudes config.simulation.mismatch), drawn once per
-configuration: one physical table, the same in every run, so its ripple repeats every trial.
-
-For the SISO experiments the mismatch is mapped onto the tracked axis a along the
-trajectory p(q) (only q moves; the other coordinates sit at the nominal pose): the
-allocation's minimum-norm currents I = Γ_model⁺(p̂)[:, a]·u + Γ_model⁺(p̂)[:, z]·m·g, and
-the force the table feels along a, Γ_true(p)[a, :]·I. Both are smooth functions of one
-coordinate, stored as Chebyshev interpolants (converged to 1e-7 relative: force errors of µN, far below the ripple) so the
-per-sample loop evaluates them as short polynomials.
+For the single-axis experiments (Track1 on z, Track2 on γ, Sect. 4) the mismatch between the
+allocation's Γ_model and the table's Γ_true (`truth.SimulatedTable`) is mapped onto the tracked
+axis a along the trajectory p(q) (only q moves; the other coordinates sit at the nominal pose):
+the allocation's minimum-norm currents (Eq. 6) I = Γ_model⁺(p̂)[:, a]·u + Γ_model⁺(p̂)[:, z]·m·g,
+and the force the table feels along a, Γ_true(p)[a, :]·I. Both are smooth functions of one
+coordinate, stored as Chebyshev interpolants (converged to 1e-7 relative: force errors of µN,
+far below the ripple) so the per-sample loop evaluates them as short polynomials.
 """
 
 from __future__ import annotations
@@ -22,110 +18,12 @@ import casadi as ca
 import numpy as np
 
 from mlrt_design.config import N_PHASES, Config
-from mlrt_design.dynamics import AXES, axis_inertia
+from mlrt_design.dynamics import AXES
 from mlrt_design.sim._kernels import ChebyshevTable, chebyshev_table_batched, new_raw_samples
-from mlrt_design.sim.tables import cached_arrays, gamma_batch, magnetic_config
+from mlrt_design.sim.tables import axis_pose, cached_arrays, coordinate_range, gamma_batch
+from mlrt_design.sim.truth import SimulatedTable
 
-__all__ = [
-    "AxisForceMap",
-    "axis_force_map",
-    "axis_pose",
-    "coordinate_range",
-    "model_wrench_function",
-    "true_wrench_function",
-    "true_config",
-    "true_inertia",
-    "sensor_noise",
-]
-
-
-def true_config(config: Config) -> Config:
-    """`config` with the true mover's mass properties (config.simulation.mismatch.mass, .inertia)."""
-    mm = config.simulation.mismatch
-    mass = config.mass
-    return config.replace(
-        mass={
-            "mass": mass.mass * (1.0 + mm.mass),
-            "inertia_x": mass.inertia_x * (1.0 + mm.inertia),
-            "inertia_y": mass.inertia_y * (1.0 + mm.inertia),
-            "inertia_z": mass.inertia_z * (1.0 + mm.inertia),
-        }
-    )
-
-
-def true_inertia(config: Config, axis: str) -> float:
-    """θ of the true table's `axis` [kg or kg·m²] (the design's θ times 1 + mismatch)."""
-    return axis_inertia(true_config(config), axis)
-
-
-def model_wrench_function(config: Config) -> ca.Function:
-    """Γ_model(pose): the allocation's force map (the design model), "pose" → "gamma" (6×8)."""
-    return _model_gamma(magnetic_config(config))
-
-
-@functools.lru_cache(maxsize=4)
-def _model_gamma(config: Config) -> ca.Function:
-    from mlrt_design.magnetics import wrench_matrix_function
-
-    return wrench_matrix_function(config)
-
-
-def _mismatch_is_zero(config: Config) -> bool:
-    mm = config.simulation.mismatch
-    return mm.remanence == 0.0 and mm.polarization_angle == 0.0 and mm.turns == 0.0
-
-
-def true_wrench_function(config: Config) -> ca.Function:
-    """Γ_true(pose): the force map of the simulated table, with the seeded imperfections."""
-    return _true_gamma(magnetic_config(config))
-
-
-def uses_default_gamma() -> bool:
-    """Whether `model_wrench_function`/`true_wrench_function` are this module's own (tests may put
-    a synthetic Γ in their place; tables built from those are not stored on disk)."""
-    return model_wrench_function is _DEFAULT_FUNCTIONS[0] and true_wrench_function is _DEFAULT_FUNCTIONS[1]
-
-
-@functools.lru_cache(maxsize=4)
-def _true_gamma(config: Config) -> ca.Function:
-    if _mismatch_is_zero(config):
-        return _model_gamma(config)
-    from mlrt_design.magnetics import Imperfections, wrench_matrix_function
-
-    mm = config.simulation.mismatch
-    rng = np.random.default_rng(np.random.SeedSequence([config.simulation.seed, 1]))
-    imperfections = Imperfections.sample(
-        config,
-        rng,
-        remanence=mm.remanence,
-        polarization_angle=mm.polarization_angle,
-        turns=mm.turns,
-    )
-    return wrench_matrix_function(config, imperfections=imperfections)
-
-
-_DEFAULT_FUNCTIONS = (model_wrench_function, true_wrench_function)
-
-
-def axis_pose(config: Config, axis: str, q: float) -> np.ndarray:
-    """The pose (6,) of a SISO experiment on `axis` at coordinate q: nominal elsewhere."""
-    pose = np.zeros(6)
-    pose[2] = config.working_range.nominal_gap
-    pose[AXES.index(axis)] = q
-    return pose
-
-
-def coordinate_range(config: Config, axis: str) -> tuple[float, float]:
-    """Range of the force-map tables of `axis`: the working range plus half its width again."""
-    wr = config.working_range
-    if axis == "z":
-        half = 0.5 * (wr.gap_max - wr.gap_min)
-        return wr.gap_min - half, wr.gap_max + half
-    if axis == "gamma":
-        return -1.5 * wr.turn_max, 1.5 * wr.turn_max
-    if axis in ("x", "y"):
-        return -1.5 * wr.xy_max, 1.5 * wr.xy_max
-    return -1.5 * wr.tilt_max, 1.5 * wr.tilt_max
+__all__ = ["AxisForceMap", "axis_force_map", "sensor_noise"]
 
 
 @dataclass(frozen=True)
@@ -166,9 +64,10 @@ class AxisForceMap:
 
 
 @functools.lru_cache(maxsize=16)
-def axis_force_map(config: Config, axis: str) -> AxisForceMap:
-    """Tables of the allocation and the realised force along `axis` (cached per configuration, in
-    memory and on disk: `tables.cached_arrays`); Γ evaluated batched in compiled C."""
+def axis_force_map(config: Config, axis: str, table: SimulatedTable) -> AxisForceMap:
+    """Tables of the allocation (`table.model_gamma`) and the realised force (`table.true_gamma`)
+    along `axis`, with the other coordinates at the nominal pose of `config` (cached in memory, and
+    on disk when `table.store`: `tables.cached_arrays`); Γ evaluated batched in compiled C."""
     a = AXES.index(axis)
     low, high = coordinate_range(config, axis)
 
@@ -176,11 +75,11 @@ def axis_force_map(config: Config, axis: str) -> AxisForceMap:
         return np.stack([axis_pose(config, axis, float(x)) for x in q])
 
     def alloc(q: np.ndarray) -> np.ndarray:
-        pinv = np.linalg.pinv(gamma_batch(model_wrench_function(config), poses(q)))  # (n, 8, 6)
+        pinv = np.linalg.pinv(gamma_batch(table.gamma("model"), poses(q)))  # (n, 8, 6)
         return pinv[:, :, a] if a == 2 else np.concatenate([pinv[:, :, a], pinv[:, :, 2]], axis=1)
 
     def realised(q: np.ndarray) -> np.ndarray:
-        return gamma_batch(true_wrench_function(config), poses(q))[:, a, :]
+        return gamma_batch(table.gamma("true"), poses(q))[:, a, :]
 
     def build() -> dict[str, np.ndarray]:
         out = {}
@@ -190,7 +89,7 @@ def axis_force_map(config: Config, axis: str) -> AxisForceMap:
             out[name + "_error"] = np.array(table.error_estimate)
         return out
 
-    arrays = cached_arrays(f"axis_{axis}", config, build, use_disk=uses_default_gamma())
+    arrays = cached_arrays(f"axis_{axis}", config, build, use_disk=table.store)
     tables = [
         ChebyshevTable(float(low), float(high), arrays[name], float(arrays[name + "_error"]))
         for name in ("allocation", "realised")

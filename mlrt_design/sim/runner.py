@@ -1,99 +1,42 @@
-"""Run one controller on one experiment, or the publication's whole suite (32 runs).
+"""Run a plan, one controller on one experiment, or the publication's whole suite (32 runs).
 
-A run is a sequence of trials (one reference period each). Each trial is one call of the
-closed-loop step function mapped over the trial's samples (`casadi.Function.mapaccum`, the
-CasADi virtual machine: no Python in the per-sample path); between trials the ILC update of
-Eq. 18 runs on the stored trial (M3, M4) and the divergence bounds are checked.
-
-Random elements (all from config.simulation.seed): the true table's force-map errors (one
-draw per configuration), and per experiment the sensor noise and the foam's random force —
-the same realisation for M1–M4, so the four controllers are compared on identical data.
+A run is a sequence of trials (one reference period each). Each trial is one call of the plan's
+trial function (the closed-loop step mapped over the trial's samples with
+`casadi.Function.mapaccum`: no Python in the per-sample path); between trials the divergence
+bounds are checked and the plan's learning law (Eq. 18 for M3, M4) computes the next ILC input
+from the stored trial. `run_plan` is the one trial loop for every plan (single axis, design model,
+coupled 6-DOF); `simulate` is `run_plan(build_plan(...))`.
 """
 
 from __future__ import annotations
 
-import functools
-import math
 import time as _time
 from collections.abc import Callable
 
 import numpy as np
 
-from mlrt_design._codegen import compiled
-from mlrt_design._validate import fail
 from mlrt_design.config import Config
-from mlrt_design.config.experiments import TRIAL_PERIODS
 from mlrt_design.errors import SimulationDiverged
 from mlrt_design.sim import metrics
-from mlrt_design.sim._kernels import trial_function
-from mlrt_design.sim.controllers import (
-    CONTROLLER_NAMES,
-    ControllerSpec,
-    axis_controller,
-    get_controller,
-    ilc_next,
-)
-from mlrt_design.sim.plant import axis_force_map, sensor_noise
+from mlrt_design.sim.controllers import CONTROLLER_NAMES, get_controller
+from mlrt_design.sim.plan import RunPlan, build_plan
 from mlrt_design.sim.results import PaperResult, SimulationResult
-from mlrt_design.sim.scenarios import (
-    SCENARIO_NAMES,
-    Scenario,
-    disturbance_weights,
-    foam_random_force,
-    get_scenario,
-    held_disturbance,
-    reference,
-    reference_rate,
-)
-from mlrt_design.sim.siso import siso_initial_state, siso_step_function
+from mlrt_design.sim.scenarios import SCENARIO_NAMES, get_scenario
 
-__all__ = ["simulate", "run_paper", "run_paper_suite", "scenario_rngs", "samples_per_trial"]
+__all__ = ["simulate", "run_plan", "run_paper", "run_paper_suite", "divergence_message"]
 
-_AXIS_INDEX = {"z": 2, "gamma": 5}
+#: a sample counts as at the current limit when the scale s of the limit is below 1 by more than this
+_LIMIT_TOL = 1e-12
 
 
-def samples_per_trial(config: Config, scenario: Scenario) -> int:
-    """Samples of one trial (one reference period) at config.actuation.sample_rate."""
-    return int(round(scenario.period * config.actuation.sample_rate))
+def divergence_message(controller: str, scenario: str, time: float, reason: str) -> str:
+    """The one message of a diverged run (raised or returned): "… diverged at t = … s (reason)"."""
+    return f"{controller} {scenario}: diverged at t = {time:.3f} s ({reason})"
 
 
-def scenario_rngs(config: Config, scenario: Scenario) -> tuple[np.random.Generator, np.random.Generator]:
-    """(noise, foam) generators of `scenario`, derived from config.simulation.seed."""
-    ss = np.random.SeedSequence([config.simulation.seed, 2, SCENARIO_NAMES.index(scenario.name)])
-    noise, foam = ss.spawn(2)
-    return np.random.default_rng(noise), np.random.default_rng(foam)
-
-
-@functools.lru_cache(maxsize=16)
-def _siso_trial_function(config: Config, axis: str, n: int, use_force_map: bool):
-    """The trial function of `axis` (every controller and scenario of it): step mapped over n samples."""
-    ctrl = axis_controller(config, axis)
-    fmap = axis_force_map(config, axis) if use_force_map else None
-    step, layout = siso_step_function(config, axis, ctrl, fmap)
-    trial = trial_function(step, n)
-    if config.simulation.codegen:
-        trial, backend = compiled(trial)
-    else:
-        backend = "vm"
-    return trial, layout, backend
-
-
-def trial_config(config: Config, period: float) -> Config:
-    """`config` for the ILC of a `period`-s trial: the ILC operator takes N from the stored trial, and
-    `period` must be one of config.experiments.TRIAL_PERIODS, the trial lengths the design check covers."""
-    if not any(math.isclose(period, p, rel_tol=1e-12) for p in TRIAL_PERIODS.values()):
-        fail("scenario.period", "one of config.experiments.TRIAL_PERIODS " + str(TRIAL_PERIODS), period)
-    return config
-
-
-def _bound(config: Config, unit: str) -> float:
-    div = config.simulation.divergence
-    return div.translation if unit == "m" else div.rotation
-
-
-def _check_divergence(error: np.ndarray, t: np.ndarray, bound: float) -> float | None:
-    """Time of the first sample whose |error| exceeds `bound` or is not finite; None if none."""
-    bad = ~np.isfinite(error) | (np.abs(error) > bound)
+def _first_divergence(scaled_error: np.ndarray, t: np.ndarray) -> float | None:
+    """Time of the first sample whose error, in units of its bound, exceeds 1 or is not finite."""
+    bad = ~np.isfinite(scaled_error) | (scaled_error > 1.0)
     if not np.any(bad):
         return None
     return float(t[int(np.argmax(bad))])
@@ -106,7 +49,7 @@ def _check_saturation(limit_factor: np.ndarray, t: np.ndarray, history: np.ndarr
     An unstable loop on current-limited amplifiers settles into a limit cycle in which the limit
     is active on a large share of the samples (every second one for the Nyquist-frequency
     oscillation of too large an observer gain); a stable loop saturates only in short transients."""
-    flags = np.concatenate([history, np.asarray(limit_factor) < 1.0 - 1e-12]).astype(float)
+    flags = np.concatenate([history, np.asarray(limit_factor) < 1.0 - _LIMIT_TOL]).astype(float)
     csum = np.concatenate([[0.0], np.cumsum(flags)])
     end = np.arange(history.size, flags.size) + 1  # windows ending at each new sample
     counts = csum[end] - csum[np.maximum(end - window, 0)]
@@ -116,116 +59,97 @@ def _check_saturation(limit_factor: np.ndarray, t: np.ndarray, history: np.ndarr
     return None, flags[-window:]
 
 
-def _diverged(spec: ControllerSpec, scenario: Scenario, t_div: float, raise_on_divergence: bool, **kw):
-    message = (
-        f"{spec.name} {scenario.name}: diverged at t = {t_div:.3f} s "
-        f"(tracking error beyond config.simulation.divergence, or the loop held at the current limit)"
-    )
-    if raise_on_divergence:
-        raise SimulationDiverged(message, time=t_div)
-    return SimulationResult(
-        controller=spec.name,
-        scenario=scenario.name,
-        unit=scenario.unit,
-        e_rms=None,
-        e_max=None,
-        trial_e_rms=tuple(kw.get("trial_e_rms", ())),
-        e_max_all=None,
-        sample_time=1.0,
-        samples_per_trial=0,
-        model=kw.get("model", ""),
-        diverged_at=t_div,
-    )
+def run_plan(plan: RunPlan, *, raise_on_divergence: bool = True) -> SimulationResult:
+    """Run `plan` trial by trial (see the module docstring).
 
+    Parameters
+    ----------
+    plan : RunPlan
+        From `build_plan`.
+    raise_on_divergence : bool, default True
+        Raise `SimulationDiverged` when the tracking error leaves the plan's bounds
+        (config.simulation.divergence) or the loop is held at the current limit; False returns a
+        result with `diverged_at` [s] and the same message in ``info["divergence"]``.
 
-def _run_siso(
-    config: Config, spec: ControllerSpec, scenario: Scenario, use_force_map: bool, raise_on_divergence: bool
-) -> SimulationResult:
-    fs = config.actuation.sample_rate
-    h = 1.0 / fs
-    n = samples_per_trial(config, scenario)
-    trials = scenario.n_trials(config)
-    total = n * trials
-    t = np.arange(total) * h
-    axis_row = _AXIS_INDEX[scenario.axis]
-    ref = reference(scenario, t, config)[axis_row]
-    rng_noise, rng_foam = scenario_rngs(config, scenario)
-    noise = sensor_noise(config, total, rng_noise, (scenario.axis,))[0]
-    held = held_disturbance(scenario, t, config)
-    foam = (
-        foam_random_force(total, config, rng_foam)
-        if scenario.disturbance == "polyfoam"
-        else np.zeros(total + 1)
-    )
-    trial_fn, _, backend = _siso_trial_function(config, scenario.axis, n, use_force_map)
-    ctrl = axis_controller(config, scenario.axis)
-    switches = np.array([[float(spec.dc)], *([w] for w in disturbance_weights(scenario))]) * np.ones(n)
-    v0 = (
-        float(reference_rate(scenario, 0.0, config)[axis_row])
-        if config.simulation.start_on_reference
-        else 0.0
-    )
-    x = siso_initial_state(config, scenario.axis, spec, ctrl, float(ref[0]), v0)
-    bound = _bound(config, scenario.unit)
-    model = "siso-force-map" if use_force_map else "siso-design-model"
-
-    ilc_config = trial_config(config, scenario.period)
-    outs = []
-    max_sat = int(round(config.simulation.divergence.saturation_time * fs))
+    Returns
+    -------
+    SimulationResult
+        Indices over the last trial, the per-trial e_RMS and the time series.
+    """
+    n, trials = plan.samples_per_trial, plan.n_trials
+    t, ref = plan.time, plan.reference
+    signals, outputs = plan.step.signals, plan.step.outputs
+    x = plan.initial_state
+    u_ilc = np.zeros((len(plan.axes), n))
     sat_run = np.zeros(0)
-    u_ilc = np.zeros(n)
-    trial_rms = []
+    outs, trial_rms = [], []
     for k in range(trials):
         sl = slice(k * n, (k + 1) * n)
-        w = np.vstack(
-            [
-                ref[sl],
-                u_ilc,
-                t[sl],
-                held[sl],
-                foam[k * n : (k + 1) * n],
-                foam[k * n + 1 : (k + 1) * n + 1],
-                switches,
-                noise[:, sl],
-            ]
+        x_end, out = plan.trial_function(x, signals.pack(plan.trial_signals(k, u_ilc), n))
+        out = outputs.unpack(out.full())
+        t_div = _first_divergence(
+            np.max(np.abs(ref[:, sl] - out["position"]) / plan.bounds[:, None], axis=0), t[sl]
         )
-        x_end, out = trial_fn(x, w)
-        out = out.full()
-        error = ref[sl] - out[0]
-        t_div = _check_divergence(error, t[sl], bound)
-        t_sat, sat_run = _check_saturation(out[5], t[sl], sat_run, max_sat)
-        if t_div is None or (t_sat is not None and t_sat < t_div):
+        reason = "tracking error beyond config.simulation.divergence"
+        t_sat, sat_run = _check_saturation(out["limit_factor"][0], t[sl], sat_run, plan.saturation_window)
+        if t_sat is not None and (t_div is None or t_sat < t_div):
             t_div = t_sat
+            reason = "current limit active on over a quarter of config.simulation.divergence.saturation_time"
         if t_div is not None:
-            return _diverged(spec, scenario, t_div, raise_on_divergence, trial_e_rms=trial_rms, model=model)
-        trial_rms.append(metrics.rms(error))
+            return _diverged(plan, t_div, reason, trial_rms, raise_on_divergence)
+        trial_rms.append(metrics.rms(plan.tracking_error(ref[:, sl], out["position"])))
         outs.append(out)
         x = x_end.full().ravel()
-        if spec.ilc:
-            u_ilc = ilc_next(u_ilc, ref[sl] - out[1], ilc_config)
-    out = np.hstack(outs)
-    error = ref - out[0]
+        if plan.learning is not None:
+            u_ilc = plan.learning.update(u_ilc, ref[:, sl] - out["measured"])
+    series = {name: np.hstack([o[name] for o in outs]) for name in outputs.names}
+    error = plan.tracking_error(ref, series["position"])
+    h = plan.sample_time
     last = slice((trials - 1) * n, trials * n)
-    after = metrics.window(t, 0.5, np.inf, h)
+    info = {}
+    if "currents" in series:
+        info["max_current"] = float(np.max(np.abs(series["currents"])))
+    info["backend"] = plan.backend
+    info.update(plan.info)
     return SimulationResult(
-        controller=spec.name,
-        scenario=scenario.name,
-        unit=scenario.unit,
+        controller=plan.controller.name,
+        scenario=plan.scenario.name,
+        unit=plan.scenario.unit,
         e_rms=metrics.rms(error[last]),
         e_max=metrics.max_abs(error[last]),
         trial_e_rms=tuple(trial_rms),
-        e_max_all=metrics.max_abs(error[after]),
+        e_max_all=metrics.max_abs(error[metrics.window(t, 0.5, np.inf, h)]),
         sample_time=h,
         samples_per_trial=n,
-        model=model,
-        limit_fraction=float(np.mean(out[5] < 1.0 - 1e-12)),
+        model=plan.model,
+        limit_fraction=float(np.mean(series["limit_factor"][0] < 1.0 - _LIMIT_TOL)),
         time=t,
-        reference=ref,
-        position=out[0],
-        measured=out[1],
-        u_applied=out[3],
+        reference=plan.shown(ref),
+        position=plan.shown(series["position"]),
+        measured=plan.shown(series["measured"]),
+        u_applied=plan.shown(series["u_applied"]),
         error=error,
-        info={"backend": backend},
+        info=info,
+    )
+
+
+def _diverged(plan: RunPlan, t_div: float, reason: str, trial_rms: list, raise_on_divergence: bool):
+    message = divergence_message(plan.controller.name, plan.scenario.name, t_div, f"{plan.model}: {reason}")
+    if raise_on_divergence:
+        raise SimulationDiverged(message, time=t_div)
+    return SimulationResult(
+        controller=plan.controller.name,
+        scenario=plan.scenario.name,
+        unit=plan.scenario.unit,
+        e_rms=None,
+        e_max=None,
+        trial_e_rms=tuple(trial_rms),
+        e_max_all=None,
+        sample_time=plan.sample_time,
+        samples_per_trial=plan.samples_per_trial,
+        model=plan.model,
+        diverged_at=t_div,
+        info={"divergence": message},
     )
 
 
@@ -237,22 +161,34 @@ def simulate(
     force_map: bool = True,
     raise_on_divergence: bool = True,
 ) -> SimulationResult:
-    """Run `controller` (M1–M4) on `scenario` (one of `SCENARIO_NAMES`) on the true table.
+    """Run `controller` (M1–M4) on `scenario` (one of `SCENARIO_NAMES`) on the simulated table.
 
-    force_map: SISO experiments only — True runs the axis with the true table's force map,
-    allocation and current limit mapped onto it (`plant.axis_force_map`); False runs the design
-    model θ·Ẍ = u + f_d itself (for comparisons with the frequency-domain analysis). The circle
-    always runs the coupled 6-DOF model. Raises `SimulationDiverged` (message "diverged at
-    t = … s") when the tracking error leaves config.simulation.divergence, unless
-    `raise_on_divergence` is False (then the result carries `diverged_at`).
+    Parameters
+    ----------
+    config : Config
+        The configuration.
+    controller, scenario : str
+        Names as in `CONTROLLER_NAMES`, `SCENARIO_NAMES`.
+    force_map : bool, default True
+        Single-axis experiments: True runs the axis with the true table's force map, allocation and
+        current limit mapped onto it (`plant.axis_force_map`); False runs the design model
+        θ·Ẍ = u + f_d itself (for comparisons with the frequency-domain analysis). The circle always
+        runs the coupled 6-DOF model.
+    raise_on_divergence : bool, default True
+        Raise `SimulationDiverged` (message "… diverged at t = … s (…)") when the tracking error
+        leaves config.simulation.divergence; False returns the result with `diverged_at`.
+
+    Returns
+    -------
+    SimulationResult
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Sect. 3 (Eq. 17–18) and Sect. 4.
     """
-    spec = get_controller(controller)
-    scen = get_scenario(scenario)
-    if scen.coupled:
-        from mlrt_design.sim.coupled import run_coupled
-
-        return run_coupled(config, spec, scen, raise_on_divergence=raise_on_divergence)
-    return _run_siso(config, spec, scen, force_map, raise_on_divergence)
+    coupled = get_scenario(scenario).coupled
+    plan = build_plan(config, controller, scenario, force_map="table" if coupled else force_map)
+    return run_plan(plan, raise_on_divergence=raise_on_divergence)
 
 
 def run_paper(
@@ -287,5 +223,5 @@ def run_paper(
     )
 
 
-#: the name the report and the issue use for `run_paper`
+#: the name the report uses for `run_paper`
 run_paper_suite = run_paper

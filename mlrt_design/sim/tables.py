@@ -11,7 +11,10 @@ interpolants of Γ with an a-posteriori error check against Γ itself, as the SI
   Γ(p) ≈ Σ_b T_b(s(p_M)) · (C_b0 + Σ_k C_bk · (p_k − p̄_k)),  k ∉ M,
   the affine part from central differences of step `REGULATED_HALF_WIDTH` about the nominal
   pose p̄ (the secant over the box the regulated coordinates stay in).
-- the SISO tables of `plant.axis_force_map` (1-D Chebyshev along the tracked axis).
+- the single-axis tables of `plant.axis_force_map` (1-D Chebyshev along the tracked axis).
+
+The Γ functions come in with a `truth.SimulatedTable` (the configuration's own, or one a caller
+supplies); this module computes nothing from Γ beyond the tables.
 
 Γ is evaluated for all nodes at once (`gamma_batch`: the C code mapped over the nodes), and
 tables are stored on disk (`mlrt_design._codegen.cache_dir()`/tables, keyed by the magnetic
@@ -34,13 +37,15 @@ import numpy as np
 from mlrt_design import _codegen
 from mlrt_design.config import Config
 from mlrt_design.dynamics import AXES
+from mlrt_design.sim.truth import SimulatedTable, magnetic_config
 
 __all__ = [
     "PoseTable",
     "pose_table",
     "gamma_batch",
-    "magnetic_config",
     "cached_arrays",
+    "axis_pose",
+    "coordinate_range",
     "REGULATED_HALF_WIDTH",
 ]
 
@@ -56,20 +61,25 @@ TABLE_TOLERANCE = 1e-7
 AFFINE_TOLERANCE = 1e-3
 
 
-def magnetic_config(config: Config) -> Config:
-    """The part of `config` the force maps depend on: geometry, quadrature, working range, and the
-    true table's imperfections (simulation.seed, simulation.mismatch); defaults elsewhere.
+def axis_pose(config: Config, axis: str, q: float) -> np.ndarray:
+    """The pose (6,) of a single-axis experiment on `axis` at coordinate q: nominal elsewhere."""
+    pose = np.zeros(6)
+    pose[2] = config.working_range.nominal_gap
+    pose[AXES.index(axis)] = q
+    return pose
 
-    Runs that differ only in controller, noise or scenario settings share one Γ and one table.
-    """
-    d = config.to_dict()
-    return Config().replace(
-        magnets=d["magnets"],
-        coils=d["coils"],
-        quadrature=d["quadrature"],
-        working_range=d["working_range"],
-        simulation={"seed": d["simulation"]["seed"], "mismatch": d["simulation"]["mismatch"]},
-    )
+
+def coordinate_range(config: Config, axis: str) -> tuple[float, float]:
+    """Range [m or rad] of the force-map tables of `axis`: the working range plus half its width again."""
+    wr = config.working_range
+    if axis == "z":
+        half = 0.5 * (wr.gap_max - wr.gap_min)
+        return wr.gap_min - half, wr.gap_max + half
+    if axis == "gamma":
+        return -1.5 * wr.turn_max, 1.5 * wr.turn_max
+    if axis in ("x", "y"):
+        return -1.5 * wr.xy_max, 1.5 * wr.xy_max
+    return -1.5 * wr.tilt_max, 1.5 * wr.tilt_max
 
 
 @functools.lru_cache(maxsize=8)
@@ -87,12 +97,13 @@ def gamma_batch(fn: ca.Function, poses: np.ndarray) -> np.ndarray:
 
 @functools.lru_cache(maxsize=1)
 def _source_hash() -> str:
-    """Hash of the sources the tables depend on (the magnetic model and this module)."""
+    """Hash of the sources the tables depend on (the magnetic model, the true table and this module)."""
     import mlrt_design
 
     root = Path(mlrt_design.__file__).parent
     h = hashlib.sha256()
-    for path in sorted((root / "magnetics").glob("*.py")) + [Path(__file__), root / "sim" / "plant.py"]:
+    own = [Path(__file__), root / "sim" / "plant.py", root / "sim" / "truth.py"]
+    for path in sorted((root / "magnetics").glob("*.py")) + own:
         h.update(path.read_bytes())
     return h.hexdigest()[:16]
 
@@ -295,22 +306,19 @@ def _from_arrays(a: dict) -> PoseTable:
 
 
 @functools.lru_cache(maxsize=16)
-def pose_table(config: Config, which: str, moving: tuple[str, ...]) -> PoseTable:
-    """`PoseTable` of Γ_model (`which` = "model") or Γ_true ("true") with Chebyshev coordinates
-    `moving` over `plant.coordinate_range`, the others affine about the nominal pose."""
-    from mlrt_design.sim import plant
+def pose_table(config: Config, which: str, moving: tuple[str, ...], table: SimulatedTable) -> PoseTable:
+    """`PoseTable` of `table`'s Γ_model (`which` = "model") or Γ_true ("true") with Chebyshev
+    coordinates `moving` over `coordinate_range`, the others affine about the nominal pose.
 
+    Stored on disk (`cached_arrays`) only when `table.store` (the configuration's own Γ)."""
     idx = tuple(AXES.index(a) for a in moving)
-    ranges = [plant.coordinate_range(config, a) for a in moving]
-    nominal = plant.axis_pose(config, "z", config.working_range.nominal_gap)
-    default = plant.uses_default_gamma()
+    ranges = [coordinate_range(config, a) for a in moving]
+    nominal = axis_pose(config, "z", config.working_range.nominal_gap)
 
     def build():
-        gamma = (
-            plant.model_wrench_function(config) if which == "model" else plant.true_wrench_function(config)
-        )
+        gamma = table.gamma(which)
         rng = np.random.default_rng(np.random.SeedSequence([config.simulation.seed, 3, *idx]))
         return _build_pose_table(gamma, idx, [r[0] for r in ranges], [r[1] for r in ranges], nominal, rng)
 
     kind = f"pose_{which}_{'_'.join(moving)}"
-    return _from_arrays(cached_arrays(kind, config, build, use_disk=default))
+    return _from_arrays(cached_arrays(kind, config, build, use_disk=table.store))

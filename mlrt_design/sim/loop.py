@@ -1,0 +1,289 @@
+"""The sampled LPIDDC loop, one controller sample as a CasADi Function, for any plant part.
+
+One call of the step function advances the loop by one sample h (Sect. 3, Eq. 17), on every
+controlled axis at once:
+
+1. measure: the sensors sample the true position `oversampling` times per controller sample,
+   each raw sample with its own noise; y = median of the last `median_window` raw samples
+   (the newest taken at t_k);
+2. control: e = (r_k + u_ILC,k) − y, u_PID from the discretised PID, u_d from the discrete
+   observer, u_net = u_PID − dc_on·u_d (Eq. 17; the observer always runs, M2 and M4 switch it in);
+3. delay u_net by `delay_samples` samples;
+4. the plant part (`siso.AxisPlant` for one axis, `coupled.CoupledPlant` for the 6-DOF table):
+   allocation with the current limit, giving the scale s ∈ [0, 1], the applied command s·u and
+   the right-hand side of the mover with the inputs held over [t_k, t_k + h];
+5. `rk4_substeps` RK4 steps of the mover, the observer fed the applied s·u, and the sensors' raw
+   samples after the sample (Hermite-interpolated true position plus noise).
+
+Inputs and outputs are named: the per-sample input column is packed from a dict of named signals
+by a `Layout` (`signals`), and the outputs are named rows (`outputs`), so the trial runner never
+indexes by position. The measurement and controller, observer and sensor pieces are SX Functions;
+a plant part that calls other Functions (the coupled table's Γ) is assembled as an MX graph.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from mlrt_design.config import Config
+from mlrt_design.sim._kernels import median, new_raw_samples, rk4, sensor_buffer_next
+from mlrt_design.sim.controllers import AxisController
+
+__all__ = ["LoopSettings", "Layout", "StepFunction", "step_function", "initial_state", "SCALAR_SIGNALS"]
+
+#: the per-sample scalar signals every loop reads (after "reference" and "ilc", one row per axis):
+#: time [s], held (step) disturbance [N or N·m], the foam's random force at both sample ends [N],
+#: and the 0/1 switches of the DC term and of the state-dependent disturbances
+SCALAR_SIGNALS: tuple[str, ...] = (
+    "time",
+    "held",
+    "foam_start",
+    "foam_end",
+    "dc_on",
+    "complex_on",
+    "foam_on",
+)
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """The sampled-data settings of a loop: sample time h [s], the median filter's window and the
+    sensor's raw samples per controller sample, RK4 steps per sample, computation delay [samples]."""
+
+    sample_time: float
+    median_window: int
+    oversampling: int
+    rk4_substeps: int
+    delay_samples: int
+
+    @classmethod
+    def from_config(cls, config: Config) -> LoopSettings:
+        noise = config.simulation.noise
+        return cls(
+            config.actuation.sample_time,
+            noise.median_window,
+            noise.oversampling,
+            config.simulation.rk4_substeps,
+            config.actuation.computation_delay_samples,
+        )
+
+    @property
+    def n_noise(self) -> int:
+        """Raw samples per controller sample that reach the median window (one noise value each)."""
+        return new_raw_samples(self.median_window, self.oversampling)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Named blocks of rows of a column vector, in order: ((name, rows), ...)."""
+
+    blocks: tuple[tuple[str, int], ...]
+
+    @property
+    def size(self) -> int:
+        return sum(n for _, n in self.blocks)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(name for name, _ in self.blocks)
+
+    def slices(self) -> dict[str, slice]:
+        out, start = {}, 0
+        for name, n in self.blocks:
+            out[name] = slice(start, start + n)
+            start += n
+        return out
+
+    def __getitem__(self, name: str) -> slice:
+        return self.slices()[name]
+
+    def pack(self, values: Mapping[str, object], n: int) -> np.ndarray:
+        """(size, n) array of the named values: each a scalar, an (n,) row or a (rows, n) block."""
+        missing = [name for name in self.names if name not in values]
+        extra = [name for name in values if name not in self.names]
+        if missing or extra:
+            raise KeyError(f"signals missing {missing}, unknown {extra}")
+        out = np.empty((self.size, n))
+        for (name, rows), sl in zip(self.blocks, self.slices().values(), strict=True):
+            value = np.asarray(values[name], dtype=float)
+            out[sl] = np.broadcast_to(value.reshape(rows, n) if value.ndim else value, (rows, n))
+        return out
+
+    def unpack(self, array: np.ndarray) -> dict[str, np.ndarray]:
+        """The named blocks of a (size, n) array (views)."""
+        return {name: array[sl] for name, sl in self.slices().items()}
+
+
+@dataclass(frozen=True)
+class StepFunction:
+    """x[k+1], out[k] = function(x[k], w[k]) and the layouts of x (`state`), w (`signals`), out (`outputs`)."""
+
+    function: ca.Function
+    state: Layout
+    signals: Layout
+    outputs: Layout
+
+
+def state_layout(settings: LoopSettings, controllers: tuple[AxisController, ...]) -> Layout:
+    """Plant (q then q̇, 2 per axis), raw-sample windows, PID, observer states (axis after axis), and
+    the delay line (oldest command first, one value per axis)."""
+    n = len(controllers)
+    return Layout(
+        (
+            ("plant", 2 * n),
+            ("median", n * settings.median_window),
+            ("pid", sum(c.pid.n_states for c in controllers)),
+            ("observer", sum(c.observer.n_states for c in controllers)),
+            ("delay", n * settings.delay_samples),
+        )
+    )
+
+
+def _blocks(vector, sizes: list[int], start: int) -> list:
+    out = []
+    for n in sizes:
+        out.append(vector[start : start + n])
+        start += n
+    return out
+
+
+def step_function(settings: LoopSettings, controllers: tuple[AxisController, ...], plant) -> StepFunction:
+    """The closed-loop step of `plant` (a plant part, see the module docstring) under `controllers`
+    (one `AxisController` per axis of the plant, in the plant's order).
+
+    Signals (per sample): "reference", "ilc" (one row per axis) [m, rad], `SCALAR_SIGNALS`, the plant
+    part's own `extra_signals`, "noise" (axis after axis, `settings.n_noise` values each) [m, rad].
+    Outputs (values at t_k, before the step): "position", "measured", "u_net", "u_applied", "u_d"
+    (one row per axis) [m, rad, N, N·m], "limit_factor" (the s of the current limit), then the plant
+    part's `extra_outputs`.
+    """
+    n = len(controllers)
+    if n != plant.n_axes:
+        raise ValueError(f"{plant.n_axes} axes in the plant, {n} controllers")
+    h, n_w, n_noise = settings.sample_time, settings.median_window, settings.n_noise
+    state = state_layout(settings, controllers)
+    signals = Layout(
+        (("reference", n), ("ilc", n), *((s, 1) for s in SCALAR_SIGNALS), *plant.extra_signals)
+        + (("noise", n * n_noise),)
+    )
+    outputs = Layout(
+        tuple((name, n) for name in ("position", "measured", "u_net", "u_applied", "u_d"))
+        + (("limit_factor", 1), *plant.extra_outputs)
+    )
+    xs, ws = state.slices(), signals.slices()
+    n_pid = [c.pid.n_states for c in controllers]
+    n_obs = [c.observer.n_states for c in controllers]
+
+    # --- SX piece: measurement and the axis controllers (Eq. 17), delay line
+    x = ca.SX.sym("state", state.size)
+    w = ca.SX.sym("w", signals.size)
+    r, v_ilc, dc_on = w[ws["reference"]], w[ws["ilc"]], w[ws["dc_on"]]
+    windows = [[x[xs["median"].start + i * n_w + j] for j in range(n_w)] for i in range(n)]
+    y = ca.vertcat(*[median(b) if n_w > 1 else b[0] for b in windows])
+    pid_states = _blocks(x, n_pid, xs["pid"].start)
+    obs_states = _blocks(x, n_obs, xs["observer"].start)
+    u_net, u_d, pid_next = [], [], []
+    for i, c in enumerate(controllers):
+        e = r[i] + v_ilc[i] - y[i]
+        u_pid, xp_next = c.pid.step(pid_states[i], e)
+        pid_next.append(xp_next)
+        u_d.append(dc_on * (ca.mtimes(ca.DM(c.observer.c), obs_states[i]) + c.observer.d[0, 0] * y[i]))
+        u_net.append(u_pid - u_d[i])
+    u_net, u_d = ca.vertcat(*u_net), ca.vertcat(*u_d)
+    if settings.delay_samples:
+        delay = ca.reshape(x[xs["delay"]], n, settings.delay_samples)
+        u_cmd = delay[:, 0]
+        delay_next = ca.reshape(ca.horzcat(delay[:, 1:], u_net), n * settings.delay_samples, 1)
+    else:
+        u_cmd, delay_next = u_net, ca.SX(0, 1)
+    control = ca.Function(
+        "loop_control",
+        [x, w],
+        [y, u_cmd, u_net, u_d, ca.vertcat(*pid_next), delay_next],
+        ["state", "w"],
+        ["y", "u_cmd", "u_net", "u_d", "pid_next", "delay_next"],
+    )
+
+    # --- SX piece: the observers, fed the measurement and the applied command
+    y_s, u_s = ca.SX.sym("y", n), ca.SX.sym("u_applied", n)
+    obs_next = [
+        ca.mtimes(ca.DM(c.observer.a), obs_states[i])
+        + ca.mtimes(ca.DM(c.observer.b), ca.vertcat(y_s[i], u_s[i]))
+        for i, c in enumerate(controllers)
+    ]
+    observer = ca.Function(
+        "loop_observer",
+        [x, y_s, u_s],
+        [ca.vertcat(*obs_next)],
+        ["state", "y", "u_applied"],
+        ["observer_next"],
+    )
+
+    # --- SX piece: the sensors' raw-sample windows after the sample
+    p_next = ca.SX.sym("plant_next", 2 * n)
+    noise = w[ws["noise"]]
+    median_next = []
+    for i in range(n):
+        fresh = [noise[i * n_noise + j] for j in range(n_noise)]
+        median_next += sensor_buffer_next(
+            windows[i], x[i], x[n + i], p_next[i], p_next[n + i], h, settings.oversampling, fresh
+        )
+    sensors = ca.Function(
+        "loop_sensors",
+        [x, p_next, w],
+        [ca.vertcat(*median_next)],
+        ["state", "plant_next", "w"],
+        ["median_next"],
+    )
+
+    # --- one sample in the plant part's symbol type (SX: all inlined; MX: calls of the pieces)
+    xm = plant.symbol.sym("state", state.size)
+    wm = plant.symbol.sym("w", signals.size)
+    y_m, u_cmd_m, u_net_m, u_d_m, pid_m, delay_m = control(xm, wm)
+    s_m, u_app_m, rhs, extra = plant.actuate(y_m, u_cmd_m, wm, ws)
+    plant_m = xm[xs["plant"]]
+    plant_next = rk4(rhs, plant_m, wm[ws["time"]], h, settings.rk4_substeps)
+    x_next = ca.vertcat(plant_next, sensors(xm, plant_next, wm), pid_m, observer(xm, y_m, u_app_m), delay_m)
+    out = ca.vertcat(plant_m[0:n], y_m, u_net_m, u_app_m, u_d_m, s_m, *extra)
+    fn = ca.Function(plant.name, [xm, wm], [x_next, out], ["state", "w"], ["state_next", "out"])
+    return StepFunction(fn, state, signals, outputs)
+
+
+def initial_state(
+    settings: LoopSettings,
+    controllers: tuple[AxisController, ...],
+    position: np.ndarray,
+    rate: np.ndarray,
+    u_rest: np.ndarray,
+    dc: bool,
+) -> np.ndarray:
+    """The loop at `position` [m, rad] moving at `rate` [m/s, rad/s] (one value per axis).
+
+    Sensor windows on the ramp, PID at rest (e = 0), each observer as after a long ramp at `rate`
+    (its estimate D̂ = 0), delay line full of `u_rest` [N, N·m], the net input at rest: nonzero
+    only where the loop itself carries a load (the weight on z without gravity feed-forward, held
+    by the observer's estimate with DC on, by the PID's integrator with DC off).
+    """
+    position, rate, u_rest = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (position, rate, u_rest))
+    state = state_layout(settings, controllers)
+    sl = state.slices()
+    x = np.zeros(state.size)
+    x[sl["plant"]] = np.concatenate([position, rate])
+    dt_raw = settings.sample_time / settings.oversampling
+    offsets = dt_raw * np.arange(1 - settings.median_window, 1)  # raw samples up to t = 0, oldest first
+    x[sl["median"]] = (position[:, None] + rate[:, None] * offsets[None, :]).reshape(-1)
+    pid_start, obs_start = sl["pid"].start, sl["observer"].start
+    for i, c in enumerate(controllers):
+        if u_rest[i] and not dc:
+            x[pid_start : pid_start + c.pid.n_states] = c.pid.rest_state_with_output(u_rest[i])
+        x[obs_start : obs_start + c.observer.n_states] = c.observer.ramp_state(
+            position[i], rate[i], settings.sample_time, u_rest[i]
+        )
+        pid_start += c.pid.n_states
+        obs_start += c.observer.n_states
+    x[sl["delay"]] = np.tile(u_rest, settings.delay_samples)  # oldest first, axis after axis
+    return x

@@ -1,0 +1,335 @@
+"""A run resolved once: everything one controller on one experiment needs, built from the configuration.
+
+`build_plan(config, controller, scenario)` reads the configuration in this one place and returns a
+`RunPlan`: sample time, trial length and count, the reference per axis, the disturbance signals,
+the seeded sensor-noise and foam sequences, the plant part (single axis with its force-map tables,
+the design model, or the coupled 6-DOF table with its pose tables) and the controllers compiled
+into one trial function, the initial state, the divergence bounds and the learning law.
+`runner.run_plan` runs any plan through one trial loop.
+
+Random elements (all from config.simulation.seed): the true table's force-map errors (one draw per
+configuration, `truth`), and per experiment the sensor noise and the foam's random force — the
+same realisation for M1–M4, so the four controllers are compared on identical data.
+
+A Monte-Carlo sample passes its own `truth.SimulatedTable` (`table=`); a learning law replaces
+`plan.learning` (``dataclasses.replace``). The plant is compiled into `trial_function`: change it
+through `build_plan`, not by replacing fields.
+
+Before anything is allocated, `build_plan` estimates the run's memory and time (`run_size`) and
+refuses, naming `simulation.n_trials` or `simulation.circle_trials`, a run whose arrays would exceed
+`MEMORY_FRACTION` of the physical memory or whose estimated time exceeds `TIME_CEILING`.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from mlrt_design._codegen import compiled
+from mlrt_design._validate import fail, one_of
+from mlrt_design.config import Config
+from mlrt_design.dynamics import AXES
+from mlrt_design.sim import metrics
+from mlrt_design.sim._kernels import trial_function
+from mlrt_design.sim.controllers import ControllerSpec, axis_controller, get_controller
+from mlrt_design.sim.coupled import CoupledPlant, coupled_gamma_functions, coupled_table_info
+from mlrt_design.sim.learning import Eq18Learning, LearningLaw
+from mlrt_design.sim.loop import LoopSettings, StepFunction, initial_state, step_function
+from mlrt_design.sim.plant import axis_force_map, sensor_noise
+from mlrt_design.sim.scenarios import (
+    CIRCLE_RADIUS,
+    SCENARIO_NAMES,
+    Scenario,
+    disturbance_weights,
+    foam_random_force,
+    get_scenario,
+    held_disturbance,
+    reference,
+    reference_rate,
+)
+from mlrt_design.sim.siso import AxisPlant, rest_input
+from mlrt_design.sim.truth import SimulatedTable, default_table
+
+__all__ = [
+    "RunPlan",
+    "build_plan",
+    "run_size",
+    "scenario_rngs",
+    "samples_per_trial",
+    "MEMORY_FRACTION",
+    "TIME_CEILING",
+]
+
+#: share of the physical memory a run's arrays may take
+MEMORY_FRACTION = 0.5
+#: longest estimated run time accepted [s] (one day)
+TIME_CEILING = 86400.0
+#: rough cost per simulated sample [s] (compiled C on one core of a small machine, about twice the
+#: measured medians so the estimate errs long): single-axis loop, coupled 6-DOF loop
+SECONDS_PER_SAMPLE = {"siso": 4e-6, "coupled": 1e-4}
+
+
+def samples_per_trial(config: Config, scenario: Scenario) -> int:
+    """Samples of one trial (one reference period) at config.actuation.sample_rate."""
+    return int(round(scenario.period * config.actuation.sample_rate))
+
+
+def scenario_rngs(config: Config, scenario: Scenario) -> tuple[np.random.Generator, np.random.Generator]:
+    """(noise, foam) generators of `scenario`, derived from config.simulation.seed."""
+    ss = np.random.SeedSequence([config.simulation.seed, 2, SCENARIO_NAMES.index(scenario.name)])
+    noise, foam = ss.spawn(2)
+    return np.random.default_rng(noise), np.random.default_rng(foam)
+
+
+@dataclass(frozen=True, eq=False)
+class RunPlan:
+    """One controller on one experiment, resolved (see the module docstring).
+
+    axes: the loop's axes (("z",), ("gamma",) or `dynamics.AXES`); time (n_total,) [s]; reference
+    (n_axes, n_total) [m, rad]; held (n_total,) [N or N·m], foam (n_total + 1,) [N]: the
+    disturbance sequences; noise (n_axes·n_noise, n_total) [m, rad]: the raw-sample noise;
+    switches: the per-run 0/1 signals (DC term, disturbance kinds, disturbed axis); step: the
+    per-sample Function and its named layouts, trial_function: it mapped over one trial (backend
+    "c" or "vm"); bounds (n_axes,): divergence bounds [m, rad]; saturation_window [samples];
+    learning: the law between trials (None: no ILC); info: facts about the plant for the result.
+    """
+
+    controller: ControllerSpec
+    scenario: Scenario
+    model: str
+    axes: tuple[str, ...]
+    sample_time: float
+    samples_per_trial: int
+    n_trials: int
+    time: np.ndarray = field(repr=False)
+    reference: np.ndarray = field(repr=False)
+    held: np.ndarray = field(repr=False)
+    foam: np.ndarray = field(repr=False)
+    noise: np.ndarray = field(repr=False)
+    switches: dict[str, float]
+    step: StepFunction = field(repr=False)
+    trial_function: ca.Function = field(repr=False)
+    backend: str
+    initial_state: np.ndarray = field(repr=False)
+    bounds: np.ndarray
+    saturation_window: int
+    learning: LearningLaw | None
+    info: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    def trial_signals(self, k: int, u_ilc: np.ndarray) -> dict[str, np.ndarray | float]:
+        """The named per-sample signals of trial k (0-based) with ILC input `u_ilc` (n_axes, N)."""
+        n = self.samples_per_trial
+        sl = slice(k * n, (k + 1) * n)
+        return {
+            "reference": self.reference[:, sl],
+            "ilc": u_ilc,
+            "time": self.time[sl],
+            "held": self.held[sl],
+            "foam_start": self.foam[k * n : (k + 1) * n],
+            "foam_end": self.foam[k * n + 1 : (k + 1) * n + 1],
+            **self.switches,
+            "noise": self.noise[:, sl],
+        }
+
+    def tracking_error(self, reference: np.ndarray, position: np.ndarray) -> np.ndarray:
+        """The experiment's error [m, rad]: the contour error for the circle, r − x on the tracked axis."""
+        if self.scenario.track == "circle":
+            return metrics.contour_error(position[0], position[1], CIRCLE_RADIUS)
+        row = self.axes.index(self.scenario.axis)
+        return reference[row] - position[row]
+
+    def shown(self, rows: np.ndarray) -> np.ndarray:
+        """The rows a result keeps: x and y (2, n) for the circle, the tracked axis (n,) otherwise."""
+        if self.scenario.track == "circle":
+            return rows[[self.axes.index("x"), self.axes.index("y")]]
+        return rows[self.axes.index(self.scenario.axis)]
+
+
+def _physical_memory() -> float:
+    """Bytes of physical memory (8 GiB if the system does not say)."""
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, OSError, ValueError):
+        return 8.0 * 2**30
+
+
+def run_size(config: Config, scenario: Scenario, coupled: bool) -> tuple[float, float]:
+    """(bytes, seconds): estimated peak memory of a run's arrays and its run time.
+
+    Per sample: the full reference pose (6 rows), time, step and foam rows, the raw-sample noise
+    (drawn, then scaled: twice), the trial outputs stored and joined (twice), the error series.
+    """
+    n_axes = 6 if coupled else 1
+    noise = config.simulation.noise
+    n_noise = min(noise.median_window, noise.oversampling)
+    out_rows = 5 * n_axes + 1 + (8 if coupled else 0)
+    rows = 6 + 3 + 2 * n_axes * n_noise + 2 * out_rows + 2
+    total = samples_per_trial(config, scenario) * scenario.n_trials(config)
+    return 8.0 * rows * total, SECONDS_PER_SAMPLE["coupled" if coupled else "siso"] * total
+
+
+def _check_run_size(config: Config, scenario: Scenario, coupled: bool) -> None:
+    size, seconds = run_size(config, scenario, coupled)
+    budget = MEMORY_FRACTION * _physical_memory()
+    if size <= budget and seconds <= TIME_CEILING:
+        return
+    name = "simulation.circle_trials" if scenario.track == "circle" else "simulation.n_trials"
+    trials = scenario.n_trials(config)
+    fit = int(trials * min(budget / size, TIME_CEILING / seconds))
+    fail(
+        name,
+        f"at most {max(fit, 1)} for {scenario.name} (a run's arrays may take {MEMORY_FRACTION:g} of the "
+        f"physical memory, {budget / 2**30:.1f} GiB, and its estimated time at most {TIME_CEILING / 3600:g} h; "
+        f"{trials} trials need {size / 2**30:.3g} GiB and about {seconds / 3600:.3g} h)",
+        trials,
+    )
+
+
+@functools.lru_cache(maxsize=16)
+def _siso_loop(config: Config, axis: str, use_force_map: bool, table: SimulatedTable, n: int):
+    """(step, trial function, backend, info) of `axis` (shared by every controller and experiment)."""
+    ctrl = axis_controller(config, axis)
+    fmap = axis_force_map(config, axis, table) if use_force_map else None
+    step = step_function(
+        LoopSettings.from_config(config), (ctrl,), AxisPlant.build(config, axis, fmap, table)
+    )
+    return (step, *_trial(config, step, n), {})
+
+
+@functools.lru_cache(maxsize=8)
+def _coupled_loop(config: Config, moving: tuple[str, ...], force_map: str, table: SimulatedTable, n: int):
+    model_gamma, true_gamma = coupled_gamma_functions(config, moving, force_map, table)
+    ctrls = tuple(axis_controller(config, a) for a in AXES)
+    plant = CoupledPlant.build(config, model_gamma, true_gamma, table)
+    step = step_function(LoopSettings.from_config(config), ctrls, plant)
+    info = {
+        "force_map": coupled_table_info(config, moving, table)
+        if force_map == "table"
+        else "exact quadrature Γ"
+    }
+    return (step, *_trial(config, step, n), info)
+
+
+def _trial(config: Config, step: StepFunction, n: int) -> tuple[ca.Function, str]:
+    trial = trial_function(step.function, n)
+    if config.simulation.codegen:
+        return compiled(trial)
+    return trial, "vm"
+
+
+def build_plan(
+    config: Config,
+    controller: str,
+    scenario: str,
+    *,
+    force_map: bool | str = True,
+    coupled: bool | None = None,
+    table: SimulatedTable | None = None,
+) -> RunPlan:
+    """Resolve `controller` (M1–M4) on `scenario` (one of `SCENARIO_NAMES`) into a `RunPlan`.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (read here, and only here, for the run).
+    controller, scenario : str
+        Names as in `CONTROLLER_NAMES`, `SCENARIO_NAMES`.
+    force_map : bool or str, default True
+        Single-axis runs: True, the true table's force map along the axis (allocation and current
+        limit mapped onto it, `plant.axis_force_map`); False, the design model θ·q̈ = u + f_d.
+        Coupled runs: True or "table", Γ as pose tables (`tables.PoseTable`); "exact", the
+        quadrature Γ itself at every evaluation (a check, ~10× slower).
+    coupled : bool, optional
+        Run on the coupled 6-DOF table; default: when the experiment needs it (the circle).
+    table : SimulatedTable, optional
+        The simulated table (Γ_model, Γ_true, mass properties); default `truth.default_table(config)`.
+
+    Returns
+    -------
+    RunPlan
+        Run it with `run_plan`.
+
+    Raises
+    ------
+    MlrtInputError
+        Unknown names, a `force_map` the plant does not take, or a run too large to hold in
+        memory or to finish within `TIME_CEILING` (naming simulation.n_trials or circle_trials).
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Sect. 3 (Eq. 17–18) and Sect. 4.
+    """
+    spec = get_controller(controller)
+    scen = get_scenario(scenario)
+    coupled = scen.coupled if coupled is None else bool(coupled)
+    if coupled:
+        force_map = {True: "table"}.get(force_map, force_map)
+        one_of("force_map", force_map, ("table", "exact"))
+    elif not isinstance(force_map, bool):
+        fail("force_map", "True or False for a single-axis run", force_map)
+    if scen.coupled and not coupled:
+        fail("coupled", f"True for {scen.name} (it moves x and y)", coupled)
+    _check_run_size(config, scen, coupled)
+    table = default_table(config) if table is None else table
+
+    h = config.actuation.sample_time
+    n = samples_per_trial(config, scen)
+    trials = scen.n_trials(config)
+    total = n * trials
+    t = np.arange(total) * h
+    pose = reference(scen, t, config)
+    rate = reference_rate(scen, 0.0, config) if config.simulation.start_on_reference else np.zeros(6)
+    axes = AXES if coupled else (scen.axis,)
+    rows = [AXES.index(a) for a in axes]
+    rng_noise, rng_foam = scenario_rngs(config, scen)
+    noise = sensor_noise(config, total, rng_noise, axes).reshape(-1, total)
+    held = held_disturbance(scen, t, config)
+    foam = (
+        foam_random_force(total, config, rng_foam) if scen.disturbance == "polyfoam" else np.zeros(total + 1)
+    )
+    complex_on, foam_on = disturbance_weights(scen)
+    switches = {"dc_on": float(spec.dc), "complex_on": complex_on, "foam_on": foam_on}
+    if coupled:
+        moving = ("x", "y") if scen.axis == "xy" else (scen.axis,)
+        step, trial_fn, backend, info = _coupled_loop(config, moving, force_map, table, n)
+        switches.update(on_z=float(scen.axis == "z"), on_gamma=float(scen.axis == "gamma"))
+        model = "coupled-6dof"
+    else:
+        step, trial_fn, backend, info = _siso_loop(config, scen.axis, force_map, table, n)
+        model = "siso-force-map" if force_map else "siso-design-model"
+    div = config.simulation.divergence
+    return RunPlan(
+        controller=spec,
+        scenario=scen,
+        model=model,
+        axes=axes,
+        sample_time=h,
+        samples_per_trial=n,
+        n_trials=trials,
+        time=t,
+        reference=pose[rows],
+        held=held,
+        foam=foam,
+        noise=noise,
+        switches=switches,
+        step=step,
+        trial_function=trial_fn,
+        backend=backend,
+        initial_state=initial_state(
+            LoopSettings.from_config(config),
+            tuple(axis_controller(config, a) for a in axes),
+            pose[rows, 0],
+            rate[rows],
+            rest_input(config, axes),
+            spec.dc,
+        ),
+        bounds=np.array([div.translation if a in ("x", "y", "z") else div.rotation for a in axes]),
+        saturation_window=int(round(div.saturation_time * config.actuation.sample_rate)),
+        learning=Eq18Learning(config) if spec.ilc else None,
+        info=info,
+    )

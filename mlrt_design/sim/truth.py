@@ -1,0 +1,154 @@
+"""The simulated ("true") table of a validation run: its force maps and mass properties.
+
+The allocation uses the design model Γ_model(p) = `magnetics.wrench_matrix_function(config)`
+(Eq. 1–6); the simulated table realises Γ_true(p), the same model with seeded magnetisation
+and winding errors (`magnetics.Imperfections`, magnitudes config.simulation.mismatch) drawn once
+per configuration — one physical table, the same in every run, so its ripple repeats every
+trial — and moves with the mass properties of config.mass times 1 + mismatch.mass / .inertia.
+
+`SimulatedTable` holds those parts. `default_table(config)` is the one the configuration
+describes; a caller (a Monte-Carlo sample, a test with a synthetic Γ) passes its own to
+`build_plan(..., table=...)` instead.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from mlrt_design.config import Config
+
+__all__ = [
+    "SimulatedTable",
+    "default_table",
+    "model_wrench_function",
+    "true_wrench_function",
+    "true_config",
+    "magnetic_config",
+]
+
+
+@dataclass(frozen=True)
+class SimulatedTable:
+    """Force maps and mass properties of the simulated table.
+
+    mass [kg], inertia (I_x, I_y, I_z) [kg·m²]: the simulated mover's; model_gamma, true_gamma:
+    "pose" (6) → "gamma" (6×8) Functions [N/A, N·m/A] of the allocation's model and of the
+    simulated table, or None for the ones of `magnetics` (the magnetic part of a configuration,
+    `magnetic_config`: Γ_model and the seeded Γ_true, built on first use only, so that a run whose
+    interpolation tables are on disk never builds the field model). Tables built from Γs given
+    here are not stored on disk (`store`): the disk key is the configuration's.
+    """
+
+    mass: float
+    inertia: tuple[float, float, float]
+    model_gamma: ca.Function | None = None
+    true_gamma: ca.Function | None = None
+    magnetics: Config | None = None
+
+    @property
+    def store(self) -> bool:
+        """Whether tables of this table's Γ may be stored on disk under the configuration's key."""
+        return self.model_gamma is None and self.true_gamma is None
+
+    def gamma(self, which: str) -> ca.Function:
+        """Γ_model (`which` = "model") or Γ_true ("true")."""
+        given = self.model_gamma if which == "model" else self.true_gamma
+        if given is not None:
+            return given
+        if self.magnetics is None:
+            raise ValueError(f"`SimulatedTable` has no {which} Γ and no magnetics configuration to build it")
+        return _model_gamma(self.magnetics) if which == "model" else _true_gamma(self.magnetics)
+
+    def mass_config(self, config: Config) -> Config:
+        """`config` with this table's mass properties (what the rigid body and θ_true read)."""
+        ix, iy, iz = self.inertia
+        return config.replace(mass={"mass": self.mass, "inertia_x": ix, "inertia_y": iy, "inertia_z": iz})
+
+
+def magnetic_config(config: Config) -> Config:
+    """The part of `config` the force maps depend on: geometry, quadrature, working range, and the
+    true table's imperfections (simulation.seed, simulation.mismatch); defaults elsewhere.
+
+    Runs that differ only in controller, noise or scenario settings share one Γ and one table.
+    """
+    d = config.to_dict()
+    return Config().replace(
+        magnets=d["magnets"],
+        coils=d["coils"],
+        quadrature=d["quadrature"],
+        working_range=d["working_range"],
+        simulation={"seed": d["simulation"]["seed"], "mismatch": d["simulation"]["mismatch"]},
+    )
+
+
+def true_config(config: Config) -> Config:
+    """`config` with the true mover's mass properties (config.simulation.mismatch.mass, .inertia)."""
+    mm = config.simulation.mismatch
+    mass = config.mass
+    return config.replace(
+        mass={
+            "mass": mass.mass * (1.0 + mm.mass),
+            "inertia_x": mass.inertia_x * (1.0 + mm.inertia),
+            "inertia_y": mass.inertia_y * (1.0 + mm.inertia),
+            "inertia_z": mass.inertia_z * (1.0 + mm.inertia),
+        }
+    )
+
+
+def model_wrench_function(config: Config) -> ca.Function:
+    """Γ_model(pose): the allocation's force map (the design model), "pose" → "gamma" (6×8)."""
+    return _model_gamma(magnetic_config(config))
+
+
+def true_wrench_function(config: Config) -> ca.Function:
+    """Γ_true(pose): the force map of the simulated table, with the seeded imperfections."""
+    return _true_gamma(magnetic_config(config))
+
+
+def default_table(
+    config: Config, *, model_gamma: ca.Function | None = None, true_gamma: ca.Function | None = None
+) -> SimulatedTable:
+    """The simulated table `config` describes (mismatched mass properties; Γ_model and the seeded
+    Γ_true of its magnetic part), or with `model_gamma`/`true_gamma` in place of those Γs."""
+    truth = true_config(config).mass
+    return SimulatedTable(
+        truth.mass,
+        (truth.inertia_x, truth.inertia_y, truth.inertia_z),
+        model_gamma,
+        true_gamma,
+        magnetic_config(config),
+    )
+
+
+@functools.lru_cache(maxsize=4)
+def _model_gamma(config: Config) -> ca.Function:
+    from mlrt_design.magnetics import wrench_matrix_function
+
+    return wrench_matrix_function(config)
+
+
+def _mismatch_is_zero(config: Config) -> bool:
+    mm = config.simulation.mismatch
+    return mm.remanence == 0.0 and mm.polarization_angle == 0.0 and mm.turns == 0.0
+
+
+@functools.lru_cache(maxsize=4)
+def _true_gamma(config: Config) -> ca.Function:
+    if _mismatch_is_zero(config):
+        return _model_gamma(config)
+    from mlrt_design.magnetics import Imperfections, wrench_matrix_function
+
+    mm = config.simulation.mismatch
+    rng = np.random.default_rng(np.random.SeedSequence([config.simulation.seed, 1]))
+    imperfections = Imperfections.sample(
+        config,
+        rng,
+        remanence=mm.remanence,
+        polarization_angle=mm.polarization_angle,
+        turns=mm.turns,
+    )
+    return wrench_matrix_function(config, imperfections=imperfections)
