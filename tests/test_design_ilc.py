@@ -28,7 +28,6 @@ from mlrt_design.design.ilc import ilc_update, trial_lengths
 from mlrt_design.dynamics import axis_plant
 from mlrt_design.errors import MlrtInputError
 from mlrt_design.sim.controllers import ilc_next
-from mlrt_design.sim.runner import trial_config
 from mlrt_design.sim.scenarios import SCENARIOS
 
 
@@ -102,10 +101,6 @@ def test_trial_lengths_are_the_simulated_ones():
     cfg = Config()
     assert trial_lengths(cfg) == {"track": 2000, "circle": 400}
     assert {s.period for s in SCENARIOS.values()} == set(TRIAL_PERIODS.values())
-    for s in SCENARIOS.values():
-        assert trial_config(cfg, s.period) is cfg
-    with pytest.raises(MlrtInputError, match="scenario.period"):
-        trial_config(cfg, 1.5)  # a trial the design check does not cover
     assert trial_lengths(Config().replace(actuation={"sample_rate": 2000.0})) == {
         "track": 4000,
         "circle": 800,

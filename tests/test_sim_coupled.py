@@ -14,10 +14,9 @@ import numpy as np
 import pytest
 
 from mlrt_design.config import Config
-from mlrt_design.sim import get_controller, get_scenario, simulate
-from mlrt_design.sim.coupled import run_coupled
-from mlrt_design.sim.plant import model_wrench_function
+from mlrt_design.sim import build_plan, default_table, run_plan, simulate
 from mlrt_design.sim.tables import REGULATED_HALF_WIDTH, gamma_batch, pose_table
+from mlrt_design.sim.truth import model_wrench_function
 
 QUIET = {"noise": {"position": 0.0, "angle": 0.0}, "n_trials": 3}
 NO_MISMATCH = {"remanence": 0.0, "polarization_angle": 0.0, "turns": 0.0, "inertia": 0.0}
@@ -34,7 +33,7 @@ def test_pose_table_is_the_quadrature_gamma(moving):
     those products shrink 100×: below 1e-6.
     """
     cfg = Config()
-    table = pose_table(cfg, "model", moving)
+    table = pose_table(cfg, "model", moving, default_table(cfg))
     rng = np.random.default_rng(7)
     for scale, tol in ((1.0, 1e-4), (0.1, 1e-6)):
         poses = np.tile(table.nominal, (16, 1))
@@ -54,9 +53,8 @@ def test_circle_on_tables_and_on_the_quadrature_gamma_agree():
     evaluation: the trajectories agree within 1e-3 of the contour error (the tables' 1e-6 force
     error, acting on a loop that tracks within ~10 µm, moves the table by far less)."""
     cfg = Config().replace(simulation={"circle_trials": 2})
-    spec, scen = get_controller("M1"), get_scenario("circle")
-    table = run_coupled(cfg, spec, scen)
-    exact = run_coupled(cfg, spec, scen, force_map="exact")
+    table = run_plan(build_plan(cfg, "M1", "circle", force_map="table"))
+    exact = run_plan(build_plan(cfg, "M1", "circle", force_map="exact"))
     assert table.e_max > 1e-6  # a real tracking error, not a trivially zero one
     assert np.max(np.abs(table.position - exact.position)) < 1e-3 * table.e_max
     assert table.e_rms == pytest.approx(exact.e_rms, rel=1e-3)
@@ -73,7 +71,7 @@ def test_coupled_6dof_and_siso_track1_agree(controller, scenario):
     """
     cfg = Config().replace(simulation=QUIET)
     siso = simulate(cfg, controller, scenario)
-    coupled = run_coupled(cfg, get_controller(controller), get_scenario(scenario))
+    coupled = run_plan(build_plan(cfg, controller, scenario, coupled=True))
     assert siso.model == "siso-force-map" and coupled.model == "coupled-6dof"
     assert np.allclose(coupled.trial_e_rms[1:], siso.trial_e_rms[1:], rtol=0.01, atol=0)
     assert coupled.e_max == pytest.approx(siso.e_max, rel=0.01)
@@ -96,6 +94,6 @@ def test_coupled_6dof_and_siso_track2_agree(mismatch, rtol):
     """
     cfg = Config().replace(simulation={**QUIET, "mismatch": mismatch})
     siso = simulate(cfg, "M1", "track2-none")
-    coupled = run_coupled(cfg, get_controller("M1"), get_scenario("track2-none"))
+    coupled = run_plan(build_plan(cfg, "M1", "track2-none", coupled=True))
     assert np.allclose(coupled.trial_e_rms[1:], siso.trial_e_rms[1:], rtol=rtol, atol=0)
     assert coupled.e_max == pytest.approx(siso.e_max, rel=10 * rtol)

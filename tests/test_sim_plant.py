@@ -1,5 +1,6 @@
-"""The simulated table (BRIEF §5) on the synthetic Γ of `test_sim_synthetic`: integration accuracy,
-the allocation's decoupling, force-map ripple that repeats every trial.
+"""The simulated table on the synthetic Γ of `test_sim_synthetic`: integration accuracy, the
+allocation's decoupling, force-map ripple that repeats every trial. The synthetic Γ is passed to
+the runs as their `SimulatedTable` (nothing is patched).
 
 The synthetic Γ isolates these properties of the simulation from the field model; the agreement
 of the coupled 6-DOF loop with the SISO reduction on the machine's own Γ is in
@@ -8,26 +9,24 @@ test_sim_coupled.py.
 
 import numpy as np
 import pytest
-from test_sim_synthetic import clear_caches, use_synthetic_gamma
+from test_sim_synthetic import synthetic_table
 
 from mlrt_design.config import Config
-from mlrt_design.sim import simulate
+from mlrt_design.sim import build_plan, run_plan
 
 QUIET = {"noise": {"position": 0.0, "angle": 0.0, "median_window": 1}}
 PERFECT = {"remanence": 0.0, "polarization_angle": 0.0, "turns": 0.0, "mass": 0.0, "inertia": 0.0}
 
 
-@pytest.fixture
-def synthetic(monkeypatch):
-    def use(config, mismatch=True):
-        return use_synthetic_gamma(monkeypatch, config, mismatch=mismatch)
-
-    yield use
-    monkeypatch.undo()
-    clear_caches()  # nothing built on the stand-in outlives the test
+def simulate(config, controller, scenario, *, mismatch=True, force_map=True):
+    """`sim.simulate` on the synthetic table of `config`."""
+    plan = build_plan(
+        config, controller, scenario, force_map=force_map, table=synthetic_table(config, mismatch)
+    )
+    return run_plan(plan)
 
 
-def test_rk4_between_samples_is_converged(synthetic):
+def test_rk4_between_samples_is_converged():
     """One RK4 step per 1 ms sample against 16: the trajectories agree to 1e-4 of the tracking error.
 
     The plant's fastest dynamics is the closed loop (≈ 21 Hz crossover, poles below 1 kHz), so
@@ -35,13 +34,12 @@ def test_rk4_between_samples_is_converged(synthetic):
     from the reference; the complex disturbance (sin 4πt, z-dependent terms) is smooth too.
     """
     cfg = Config().replace(simulation={**QUIET, "n_trials": 2})
-    synthetic(cfg)
     one = simulate(cfg, "M4", "track1-complex")
     fine = simulate(cfg.replace(simulation={"rk4_substeps": 16}), "M4", "track1-complex")
     assert np.max(np.abs(one.position - fine.position)) < 1e-4 * one.e_max
 
 
-def test_allocation_decouples_a_perfect_table_up_to_the_in_sample_stiffness(synthetic):
+def test_allocation_decouples_a_perfect_table_up_to_the_in_sample_stiffness():
     """With Γ_true = Γ_model, no noise and no mass error the force-map run is the design-model run
     except for one physical effect the design model leaves out, predicted here in closed form.
 
@@ -55,9 +53,8 @@ def test_allocation_decouples_a_perfect_table_up_to_the_in_sample_stiffness(synt
     from mlrt_design.design import axis_pid, pid_statespace
 
     cfg = Config().replace(simulation={**QUIET, "n_trials": 2, "mismatch": PERFECT})
-    synthetic(cfg, mismatch=False)
-    table = simulate(cfg, "M1", "track1-none")
-    design = simulate(cfg, "M1", "track1-none", force_map=False)
+    table = simulate(cfg, "M1", "track1-none", mismatch=False)
+    design = simulate(cfg, "M1", "track1-none", mismatch=False, force_map=False)
     assert table.model == "siso-force-map" and design.model == "siso-design-model"
     last = slice(-table.samples_per_trial, None)
     diff = np.max(np.abs(table.position[last] - design.position[last]))
@@ -67,15 +64,13 @@ def test_allocation_decouples_a_perfect_table_up_to_the_in_sample_stiffness(synt
     assert diff == pytest.approx(predicted, rel=0.05)
 
 
-def test_force_map_mismatch_is_a_ripple_that_repeats_every_trial(synthetic):
+def test_force_map_mismatch_is_a_ripple_that_repeats_every_trial():
     """The true table's force errors depend on position only: M1 tracks the same error every trial
     (after the start), and M3 learns it away — the ILC exists for exactly this."""
     cfg = Config().replace(simulation={**QUIET, "n_trials": 6})
-    synthetic(cfg)
     m1 = simulate(cfg, "M1", "track2-none")
     perfect = cfg.replace(simulation={"mismatch": PERFECT})
-    synthetic(perfect, mismatch=False)
-    m1_perfect = simulate(perfect, "M1", "track2-none")
+    m1_perfect = simulate(perfect, "M1", "track2-none", mismatch=False)
     ripple = m1.error - m1_perfect.error
     n = m1.samples_per_trial
     trials = ripple.reshape(-1, n)[1:]

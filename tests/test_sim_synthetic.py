@@ -3,18 +3,20 @@
 `harmonic_gamma` has the machine's layout (8 phases of 3 coils, alternating winding signs,
 p pole pairs) and a first-harmonic field exp(−k·depth)·(sin(pφ) e_θ + cos(pφ) e_z), k = p/r̄,
 with per-coil gain and phase errors for a "true" table. Its amplitude gives about 3.5 N/A of
-vertical force and 0.28 N·m/A of torque about z per phase at the 3 mm gap (BRIEF §6's
-estimate), so currents and the ±4 A limit are of the machine's order. `use_synthetic_gamma`
-puts it in place of `plant.model_wrench_function`/`true_wrench_function`.
+vertical force and 0.28 N·m/A of torque about z per phase at the 3 mm gap (the order of the
+default machine's Γ), so currents and the ±4 A limit are of the machine's order.
+`synthetic_table` passes it to a run as its `SimulatedTable` (`build_plan(..., table=...)`).
 """
 
+import functools
 import math
+import types
 
 import casadi as ca
 import numpy as np
 
 from mlrt_design import dynamics as dy
-from mlrt_design.sim import controllers, coupled, plant, runner, tables
+from mlrt_design.sim import SimulatedTable, default_table
 
 
 def harmonic_gamma(config, gains=None, phases=None, amplitude=4.4, depth=4.0e-3):
@@ -54,29 +56,16 @@ def imperfect_gamma(config, seed=1):
     )
 
 
-_CACHED = ("model_wrench_function", "true_wrench_function", "axis_force_map")
-_AXIS_FORCE_MAP = plant.axis_force_map.__wrapped__  # uncached, taken before any patching
+@functools.lru_cache(maxsize=4)
+def _stand_ins(magnets, coils):
+    """(stand-in, imperfect twin) for the geometry `magnets`, `coils`: one pair per geometry, so
+    the runs of a test share their tables and compiled Γ."""
+    geometry = types.SimpleNamespace(magnets=magnets, coils=coils)
+    return harmonic_gamma(geometry), imperfect_gamma(geometry)
 
 
-def clear_caches():
-    """Empty every cache of the simulation that can hold a force map."""
-    for name in _CACHED:
-        fn = getattr(plant, name)
-        if hasattr(fn, "cache_clear"):
-            fn.cache_clear()
-    tables.pose_table.cache_clear()
-    runner._siso_trial_function.cache_clear()
-    coupled._coupled_trial_function.cache_clear()
-    controllers.axis_controller.cache_clear()
-
-
-def use_synthetic_gamma(monkeypatch, config, mismatch=True):
-    """Replace the force maps of the simulation by the stand-in (model) and its imperfect twin (truth)."""
-    clear_caches()
-    model = harmonic_gamma(config)
-    truth = imperfect_gamma(config) if mismatch else model
-    monkeypatch.setattr(plant, "model_wrench_function", lambda cfg: model)
-    monkeypatch.setattr(plant, "true_wrench_function", lambda cfg: truth)
-    monkeypatch.setattr(plant, "axis_force_map", _AXIS_FORCE_MAP)
-    monkeypatch.setattr(runner, "axis_force_map", _AXIS_FORCE_MAP)
-    return model, truth
+def synthetic_table(config, mismatch=True) -> SimulatedTable:
+    """The simulated table of `config` with the stand-in as Γ_model and its imperfect twin as Γ_true
+    (or the stand-in itself without `mismatch`); mass properties from `config`."""
+    model, truth = _stand_ins(config.magnets, config.coils)
+    return default_table(config, model_gamma=model, true_gamma=truth if mismatch else model)
