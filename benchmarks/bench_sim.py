@@ -1,4 +1,4 @@
-"""Speed of the time-domain validation (issue 4).
+"""Speed of the time-domain validation.
 
 1. The whole `paper` suite on the real force map (32 runs: 28 SISO runs of 24 s at 1 kHz, 4 coupled
    6-DOF circle runs with Γ_true in the plant and Γ_model in the allocation):
@@ -29,11 +29,9 @@ import control as ct
 import numpy as np
 
 from mlrt_design.config import Config
-from mlrt_design.sim import get_scenario, run_paper, simulate
+from mlrt_design.sim import build_plan, default_table, run_paper, simulate
 from mlrt_design.sim._reference import m1_reference_system
-from mlrt_design.sim.plant import axis_force_map, sensor_noise
-from mlrt_design.sim.runner import scenario_rngs
-from mlrt_design.sim.scenarios import reference, reference_rate
+from mlrt_design.sim.plant import axis_force_map
 
 
 def _median_time(fn, repeats: int) -> float:
@@ -59,25 +57,18 @@ def bench_suite(config: Config, repeats: int) -> None:
     print(f"`mlrt-design paper` fresh process, tables + 11 figures  : {command:6.2f} s")
 
 
-def _reference_inputs(config: Config, trials: int):
-    scenario = get_scenario("track1-none")
-    n = trials * int(round(scenario.period * config.actuation.sample_rate))
-    t = np.arange(n) * config.actuation.sample_time
-    ref = reference(scenario, t, config)[2]
-    noise = sensor_noise(config, n, scenario_rngs(config, scenario)[0], ("z",))[0]
-    u = np.vstack([ref, np.zeros(n), noise])
-    v0 = reference_rate(scenario, 0.0, config)[2]
-    noise_cfg = config.simulation.noise
-    dt_raw = config.actuation.sample_time / noise_cfg.oversampling
-    window = ref[0] + v0 * dt_raw * np.arange(1 - noise_cfg.median_window, 1)
-    x0 = np.concatenate([[ref[0], v0], window, np.zeros(2)])
-    return t, u, x0
+def _reference_inputs(config: Config):
+    """Time, inputs and start state of the python-control loop: the run plan's own signals."""
+    plan = build_plan(config, "M1", "track1-none")
+    u = np.vstack([plan.reference[0], plan.held, plan.noise])
+    return plan.time, u, plan.initial_state
 
 
 def bench_step(config: Config, repeats: int, trials: int) -> None:
     cfg = config.replace(simulation={"n_trials": trials})
-    system = m1_reference_system(cfg, "z", axis_force_map(cfg, "z"))
-    t, u, x0 = _reference_inputs(cfg, trials)
+    system = m1_reference_system(cfg, "z", axis_force_map(cfg, "z", default_table(cfg)))
+    t, u, x0 = _reference_inputs(cfg)
+    x0 = x0[: system.nstates]
     n = t.size
     t_ref = _median_time(lambda: ct.input_output_response(system, t, u, x0), max(1, repeats // 2))
     response = ct.input_output_response(system, t, u, x0)

@@ -4,8 +4,9 @@ The same sampled-data loop as `siso.siso_step_function` for the PID-only control
 scenarios without state-dependent disturbances (none, step), written the obvious way: a
 discrete `ct.NonlinearIOSystem` whose update function does one controller sample in numpy
 (median of the raw-sample window, the design's discrete PID, the allocation with the current
-limit, RK4 of the plant), run by `ct.input_output_response`. It serves as an independent
-check of the CasADi loop (tests) and as the speed baseline of benchmarks/bench_sim.py.
+limit, RK4 of the plant), run by `ct.input_output_response`. It is the independent check of
+the CasADi loop in tests/test_sim_reference.py and the speed baseline of benchmarks/bench_sim.py.
+On z only: it holds the weight as the z loop does (the γ loop's holding currents are left out).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 
 from mlrt_design.config import Config
 from mlrt_design.dynamics import axis_inertia
+from mlrt_design.errors import MlrtInputError
 from mlrt_design.sim._kernels import hermite, new_raw_samples
 from mlrt_design.sim.controllers import axis_controller
 from mlrt_design.sim.plant import AxisForceMap
@@ -36,10 +38,14 @@ def _limit(i_hold: np.ndarray, i_cmd: np.ndarray, limit: float) -> tuple[float, 
 def m1_reference_system(config: Config, axis: str, force_map: AxisForceMap | None) -> ct.NonlinearIOSystem:
     """The M1 loop on `axis` as a discrete python-control system (dt = sample time).
 
-    Inputs: reference, held disturbance, then the raw-sample noise (as in `siso.INPUT_NAMES`
-    without the ILC, time, foam and switch rows); outputs: true and measured position.
-    States: q, q̇, the raw-sample window, the PID states.
+    Inputs: reference, held disturbance, then the raw-sample noise (the "reference", "held" and
+    "noise" signals of the single-axis loop); outputs: true and measured position. States: q, q̇,
+    the raw-sample window, the PID states (the first states of the loop's, `loop.state_layout`).
     """
+    if axis != "z":
+        raise MlrtInputError(
+            f"`axis` must be 'z' (the reference loop holds the weight as on z); got {axis!r}"
+        )
     sim = config.simulation
     h = config.actuation.sample_time
     pid = axis_controller(config, axis).pid
