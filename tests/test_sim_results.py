@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mlrt_design.config import Config
-from mlrt_design.sim import run_paper
+from mlrt_design.sim import build_plan, run_paper, run_plan
 from mlrt_design.sim.results import _settle_time
 from mlrt_design.sim.scenarios import STEP_TABLE_TITLE
 
@@ -58,3 +58,31 @@ def test_observer_rejects_the_step(paper):
     assert float(rows["M2"][1]) < float(rows["M1"][1])
     assert float(rows["M4"][1]) < float(rows["M3"][1])
     assert float(rows["M2"][2]) < float(rows["M1"][2])
+
+
+def test_results_show_themselves_and_convert_to_pandas(paper):
+    """`_repr_html_` shows the numbers in display units; `to_pandas` holds the same numbers (SI)."""
+    run = paper.get("M2", "track1-step")
+    page = run._repr_html_()
+    assert "<table>" in page and "e_RMS, last trial [µm]" in page
+    assert f"{run.e_rms * 1e6:.4g}" in page
+    frame = run.to_pandas()
+    assert list(frame.columns) == ["time", "reference", "position", "measured", "u_applied", "error"]
+    assert len(frame) == run.time.size
+    assert np.sqrt(np.mean(frame["error"].to_numpy()[-run.samples_per_trial :] ** 2)) == pytest.approx(
+        run.e_rms, rel=1e-12
+    )
+    table = paper.to_pandas()
+    assert len(table) == len(paper.runs) == 8
+    row = table[(table.controller == "M2") & (table.scenario == "track1-step")].iloc[0]
+    assert row.e_rms == run.e_rms and row.trials == 4 and not row.diverged
+    suite = paper._repr_html_()
+    assert suite.count("<table>") == 2  # the Track1 table and the step-rejection table
+    assert paper.table("track1")[1][1][1] in suite  # M2's e_RMS cell as in the Markdown table
+
+
+def test_circle_series_have_x_and_y_columns():
+    cfg = Config().replace(simulation={"circle_trials": 1})
+    frame = run_plan(build_plan(cfg, "M1", "circle")).to_pandas()
+    assert {"reference_x", "reference_y", "position_x", "position_y", "error"} <= set(frame.columns)
+    assert np.hypot(frame.reference_x, frame.reference_y).to_numpy() == pytest.approx(0.6e-3, rel=1e-12)

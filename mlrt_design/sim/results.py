@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import csv
+import html
 import io
 import json
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -21,6 +21,23 @@ DISPLAY_UNITS: dict[str, tuple[str, float]] = {"m": ("µm", 1e6), "rad": ("mrad"
 
 def _opt(x: float | None) -> float | None:
     return None if x is None else float(x)
+
+
+def _pandas():
+    """pandas, imported on first use (an optional dependency of the result objects)."""
+    try:
+        import pandas
+    except ImportError as exc:  # pragma: no cover - pandas is in the dev environment
+        raise ImportError("to_pandas() needs pandas: python -m pip install pandas") from exc
+    return pandas
+
+
+def _html_table(header: list[str], rows: list[list[str]], caption: str = "") -> str:
+    """A small HTML table of already formatted cells (escaped)."""
+    cap = f"<caption>{html.escape(caption)}</caption>" if caption else ""
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>" for row in rows)
+    return f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
 @dataclass(frozen=True)
@@ -81,11 +98,50 @@ class SimulationResult:
         """One human-readable line (display units µm or mrad)."""
         name, factor = DISPLAY_UNITS[self.unit]
         if self.diverged:
-            return f"{self.controller} {self.scenario}: diverged at t = {self.diverged_at:.3f} s"
-        return (
+            return self.info.get(
+                "divergence", f"{self.controller} {self.scenario}: diverged at t = {self.diverged_at:.3f} s"
+            )
+        line = (
             f"{self.controller} {self.scenario}: e_RMS = {self.e_rms * factor:.4g} {name}, "
-            f"e_M = {self.e_max * factor:.4g} {name}, largest after 0.5 s = {self.e_max_all * factor:.4g} {name}"
+            f"e_M = {self.e_max * factor:.4g} {name}"
         )
+        if self.e_max_all is not None:
+            line += f", largest after 0.5 s = {self.e_max_all * factor:.4g} {name}"
+        return line
+
+    def to_pandas(self):
+        """The time series as a `pandas.DataFrame`: one row per sample, columns "time" [s] and
+        reference, position, measured [m or rad], u_applied [N or N·m], error [m or rad] (for the
+        circle x and y columns: "reference_x", "reference_y", …). Empty for a diverged run."""
+        pd = _pandas()
+        columns = {"time": self.time}
+        for name in ("reference", "position", "measured", "u_applied", "error"):
+            values = np.asarray(getattr(self, name))
+            if values.ndim == 2:
+                columns.update({f"{name}_{axis}": row for axis, row in zip("xy", values, strict=True)})
+            else:
+                columns[name] = values
+        return pd.DataFrame(columns)
+
+    def _repr_html_(self) -> str:
+        """The key numbers with units, as a small table (Jupyter's rich display)."""
+        name, factor = DISPLAY_UNITS[self.unit]
+        rows = [["controller", self.controller], ["experiment", self.scenario], ["plant model", self.model]]
+        if self.diverged:
+            rows.append(["diverged at", f"{self.diverged_at:.3f} s"])
+        else:
+            rows += [
+                [f"e_RMS, last trial [{name}]", f"{self.e_rms * factor:.4g}"],
+                [f"e_M, last trial [{name}]", f"{self.e_max * factor:.4g}"],
+                [
+                    f"largest |e| after 0.5 s [{name}]",
+                    "—" if self.e_max_all is None else f"{self.e_max_all * factor:.4g}",
+                ],
+                ["current limit active [% of samples]", f"{100 * self.limit_fraction:.3g}"],
+            ]
+        trials = ", ".join(f"{x * factor:.4g}" for x in self.trial_e_rms)
+        rows.append([f"per-trial e_RMS [{name}]", trials or "—"])
+        return _html_table(["", "value"], rows, caption=f"{self.controller} on {self.scenario}")
 
     def plot(self, fig=None):
         """Error against time and the per-trial e_RMS (matplotlib Figure)."""
@@ -137,6 +193,41 @@ class PaperResult:
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=2, allow_nan=False)
+
+    def to_pandas(self):
+        """One row per run as a `pandas.DataFrame` (SI units: the "unit" column, m or rad):
+        controller, scenario, unit, e_rms, e_max, e_max_all, trials, diverged, diverged_at [s],
+        model, limit_fraction."""
+        pd = _pandas()
+        keys = ("controller", "scenario", "unit", "e_rms", "e_max", "e_max_all")
+        rows = [
+            {
+                **{k: getattr(r, k) for k in keys},
+                "trials": len(r.trial_e_rms),
+                "diverged": r.diverged,
+                "diverged_at": r.diverged_at,
+                "model": r.model,
+                "limit_fraction": r.limit_fraction,
+            }
+            for r in self.runs
+        ]
+        return pd.DataFrame(
+            rows, columns=[*keys, "trials", "diverged", "diverged_at", "model", "limit_fraction"]
+        )
+
+    def _repr_html_(self) -> str:
+        """The publication's tables (µm, mrad) and the step-rejection table (Jupyter's rich display)."""
+        parts = [
+            _html_table(*self.table(key), caption=next(t for k, t, _ in TABLES if k == key))
+            for key in self.table_keys()
+        ]
+        step = self.step_table()
+        if step is not None:
+            parts.append(_html_table(*step, caption=STEP_TABLE_TITLE))
+        parts.append(
+            f"<p>{len(self.runs)} runs, {len(self.diverged)} diverged; wall time {self.wall_time:.1f} s.</p>"
+        )
+        return "".join(parts)
 
     def _controllers(self) -> list[str]:
         return list(dict.fromkeys(r.controller for r in self.runs))
@@ -315,8 +406,3 @@ class PaperResult:
         from mlrt_design.plotting.simulation import plot_errors
 
         return plot_errors(self, scenario, fig=fig)
-
-
-def finite_or_none(x: float) -> float | None:
-    """x as a float, or None if it is not finite (no NaN reaches a table)."""
-    return float(x) if math.isfinite(x) else None

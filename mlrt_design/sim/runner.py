@@ -106,6 +106,7 @@ def run_plan(plan: RunPlan, *, raise_on_divergence: bool = True) -> SimulationRe
     error = plan.tracking_error(ref, series["position"])
     h = plan.sample_time
     last = slice((trials - 1) * n, trials * n)
+    after = metrics.window(t, 0.5, np.inf, h)  # empty for a run of one 0.4 s circle trial
     info = {}
     if "currents" in series:
         info["max_current"] = float(np.max(np.abs(series["currents"])))
@@ -118,7 +119,7 @@ def run_plan(plan: RunPlan, *, raise_on_divergence: bool = True) -> SimulationRe
         e_rms=metrics.rms(error[last]),
         e_max=metrics.max_abs(error[last]),
         trial_e_rms=tuple(trial_rms),
-        e_max_all=metrics.max_abs(error[metrics.window(t, 0.5, np.inf, h)]),
+        e_max_all=metrics.max_abs(error[after]) if np.any(after) else None,
         sample_time=h,
         samples_per_trial=n,
         model=plan.model,

@@ -1,0 +1,91 @@
+"""The run plan: resolved once, parts replaceable (learning law, simulated table), run-size guard,
+named signals, one divergence message."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from mlrt_design.config import Config
+from mlrt_design.errors import MlrtInputError, SimulationDiverged
+from mlrt_design.sim import build_plan, run_plan, simulate
+from mlrt_design.sim.learning import Eq18Learning
+from mlrt_design.sim.loop import Layout
+from mlrt_design.sim.plan import run_size
+
+SHORT = {"n_trials": 3, "circle_trials": 2}
+
+
+class ZeroLaw:
+    """A learning law that learns nothing, recording what it is given."""
+
+    def __init__(self):
+        self.calls = []
+
+    def update(self, u_prev, e_prev):
+        self.calls.append((u_prev.shape, e_prev.shape))
+        return np.zeros_like(u_prev)
+
+
+@pytest.mark.parametrize("scenario", ["track1-none", "circle"])
+def test_learning_law_is_a_replaceable_part(scenario):
+    """M3 with a law that learns nothing is M1 (same signals, DC off both): identical per-trial
+    e_RMS, to the bit; the law sees one (n_axes, N) input and error per completed trial. With the
+    default law put back explicitly the run is the plain M3 run, and it differs from M1."""
+    cfg = Config().replace(simulation=SHORT)
+    m1 = simulate(cfg, "M1", scenario)
+    plan = build_plan(cfg, "M3", scenario)
+    law = ZeroLaw()
+    flat = run_plan(dataclasses.replace(plan, learning=law))
+    assert flat.trial_e_rms == m1.trial_e_rms
+    shape = (len(plan.axes), plan.samples_per_trial)
+    assert law.calls == [(shape, shape)] * plan.n_trials
+    learned = run_plan(dataclasses.replace(plan, learning=Eq18Learning(cfg)))
+    assert learned.trial_e_rms == simulate(cfg, "M3", scenario).trial_e_rms
+    assert learned.trial_e_rms[-1] < m1.trial_e_rms[-1]  # and the law does learn here
+
+
+@pytest.mark.parametrize(("key", "scenario"), [("n_trials", "track1-none"), ("circle_trials", "circle")])
+def test_a_run_too_large_is_refused_before_anything_is_allocated(key, scenario):
+    """10⁸ trials of 2000 samples would need tens of TiB; the plan refuses it naming the setting,
+    at once (an attempt to allocate would raise MemoryError or take minutes)."""
+    cfg = Config().replace(simulation={key: 100_000_000})
+    with pytest.raises(MlrtInputError, match=f"`simulation.{key}` must be at most"):
+        build_plan(cfg, "M1", scenario)
+
+
+def test_run_size_estimate_covers_the_plans_arrays():
+    """The estimate is an upper bound of what the plan holds (reference, signals, noise) plus the
+    outputs a run keeps (twice: per trial and joined), and grows linearly with the trials."""
+    cfg = Config().replace(simulation=SHORT)
+    for scenario in ("track1-polyfoam", "circle"):
+        plan = build_plan(cfg, "M4", scenario)
+        held = sum(a.nbytes for a in (plan.time, plan.reference, plan.held, plan.foam, plan.noise))
+        kept = 2 * 8 * plan.step.outputs.size * plan.time.size
+        coupled = plan.model == "coupled-6dof"
+        size, seconds = run_size(cfg, plan.scenario, coupled)
+        assert held + kept <= size < 3 * (held + kept)
+        longer = cfg.replace(simulation={"n_trials": 6, "circle_trials": 4})
+        assert run_size(longer, plan.scenario, coupled) == pytest.approx((2 * size, 2 * seconds), rel=1e-12)
+
+
+def test_signals_are_packed_by_name():
+    layout = Layout((("reference", 1), ("time", 1), ("noise", 2)))
+    packed = layout.pack({"time": np.arange(3.0), "reference": 0.5, "noise": np.ones((2, 3))}, 3)
+    assert np.array_equal(packed, [[0.5] * 3, [0.0, 1.0, 2.0], [1.0] * 3, [1.0] * 3])
+    with pytest.raises(KeyError, match="missing"):
+        layout.pack({"time": 0.0, "noise": 0.0}, 3)
+
+
+def test_one_divergence_message_raised_or_returned():
+    """A loop that is unstable at the sampled level (observer bandwidth beyond the limit with one
+    sample of delay) diverges in its first trial; the raised and the returned message are one."""
+    cfg = Config().replace(
+        observer={"sigma": 3000.0}, actuation={"computation_delay_samples": 1}, simulation={"n_trials": 1}
+    )
+    with pytest.raises(SimulationDiverged, match="diverged at t = ") as raised:
+        simulate(cfg, "M2", "track1-none")
+    returned = simulate(cfg, "M2", "track1-none", raise_on_divergence=False)
+    assert returned.diverged and returned.diverged_at == raised.value.time
+    assert returned.info["divergence"] == str(raised.value)
+    assert returned.summary() == str(raised.value)
