@@ -97,7 +97,7 @@ def _circulant_from_tiling(filt, n: int, periods: int = 6) -> np.ndarray:
 
 def test_trial_lengths_are_the_simulated_ones():
     """The design check's trial lengths are the periods of the simulated scenarios (one source:
-    config.experiments), N = 2000 for Track1/Track2 and 400 for the circle at 1 kHz (BRIEF §4)."""
+    config.experiments), N = 2000 for Track1/Track2 and 400 for the circle at 1 kHz (Sect. 4)."""
     cfg = Config()
     assert trial_lengths(cfg) == {"track": 2000, "circle": 400}
     assert {s.period for s in SCENARIOS.values()} == set(TRIAL_PERIODS.values())

@@ -1,4 +1,4 @@
-"""The experiments of BRIEF §4: names, indices, references, disturbances, seeded randomness."""
+"""The publication's experiments (Sect. 4): names, indices, references, disturbances, seeded randomness."""
 
 import math
 
@@ -60,7 +60,7 @@ def _force(axis, q, t, kind):
 
 
 def test_complex_disturbances_evaluate_the_formulas():
-    # hand evaluation of BRIEF §4.3 at z = 3.2 mm, t = 0.3 s (z_p in mm, arccot(x) = atan(1/x) for x > 0)
+    # hand evaluation of the complex disturbance (Sect. 4) at z = 3.2 mm, t = 0.3 s (z_p in mm, arccot(x) = atan(1/x) for x > 0)
     zp, t = 3.2, 0.3
     f_ref = math.sin(2 * zp) + math.sin(4 * math.pi * t) + math.atan(1 / zp) + math.exp(-zp)
     assert _force("z", zp * 1e-3, t, "complex") == pytest.approx(f_ref, rel=1e-14)

@@ -34,12 +34,12 @@ from mlrt_design._codegen import compiled
 from mlrt_design._validate import fail, one_of
 from mlrt_design.config import Config
 from mlrt_design.dynamics import AXES
-from mlrt_design.sim import metrics
 from mlrt_design.sim._kernels import trial_function
 from mlrt_design.sim.controllers import ControllerSpec, axis_controller, get_controller
 from mlrt_design.sim.coupled import CoupledPlant, coupled_gamma_functions, coupled_table_info
 from mlrt_design.sim.learning import Eq18Learning, LearningLaw
 from mlrt_design.sim.loop import LoopSettings, StepFunction, initial_state, step_function
+from mlrt_design.sim.metrics import contour_error
 from mlrt_design.sim.plant import axis_force_map, sensor_noise
 from mlrt_design.sim.scenarios import (
     CIRCLE_RADIUS,
@@ -139,7 +139,7 @@ class RunPlan:
     def tracking_error(self, reference: np.ndarray, position: np.ndarray) -> np.ndarray:
         """The experiment's error [m, rad]: the contour error for the circle, r − x on the tracked axis."""
         if self.scenario.track == "circle":
-            return metrics.contour_error(position[0], position[1], CIRCLE_RADIUS)
+            return contour_error(position[0], position[1], CIRCLE_RADIUS)
         row = self.axes.index(self.scenario.axis)
         return reference[row] - position[row]
 

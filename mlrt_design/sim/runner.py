@@ -17,8 +17,8 @@ import numpy as np
 
 from mlrt_design.config import Config
 from mlrt_design.errors import SimulationDiverged
-from mlrt_design.sim import metrics
 from mlrt_design.sim.controllers import CONTROLLER_NAMES, get_controller
+from mlrt_design.sim.metrics import max_abs, rms, window
 from mlrt_design.sim.plan import RunPlan, build_plan
 from mlrt_design.sim.results import PaperResult, SimulationResult
 from mlrt_design.sim.scenarios import SCENARIO_NAMES, get_scenario
@@ -97,7 +97,7 @@ def run_plan(plan: RunPlan, *, raise_on_divergence: bool = True) -> SimulationRe
             reason = "current limit active on over a quarter of config.simulation.divergence.saturation_time"
         if t_div is not None:
             return _diverged(plan, t_div, reason, trial_rms, raise_on_divergence)
-        trial_rms.append(metrics.rms(plan.tracking_error(ref[:, sl], out["position"])))
+        trial_rms.append(rms(plan.tracking_error(ref[:, sl], out["position"])))
         outs.append(out)
         x = x_end.full().ravel()
         if plan.learning is not None:
@@ -106,7 +106,7 @@ def run_plan(plan: RunPlan, *, raise_on_divergence: bool = True) -> SimulationRe
     error = plan.tracking_error(ref, series["position"])
     h = plan.sample_time
     last = slice((trials - 1) * n, trials * n)
-    after = metrics.window(t, 0.5, np.inf, h)  # empty for a run of one 0.4 s circle trial
+    after = window(t, 0.5, np.inf, h)  # empty for a run of one 0.4 s circle trial
     info = {}
     if "currents" in series:
         info["max_current"] = float(np.max(np.abs(series["currents"])))
@@ -116,10 +116,10 @@ def run_plan(plan: RunPlan, *, raise_on_divergence: bool = True) -> SimulationRe
         controller=plan.controller.name,
         scenario=plan.scenario.name,
         unit=plan.scenario.unit,
-        e_rms=metrics.rms(error[last]),
-        e_max=metrics.max_abs(error[last]),
+        e_rms=rms(error[last]),
+        e_max=max_abs(error[last]),
         trial_e_rms=tuple(trial_rms),
-        e_max_all=metrics.max_abs(error[after]) if np.any(after) else None,
+        e_max_all=max_abs(error[after]) if np.any(after) else None,
         sample_time=h,
         samples_per_trial=n,
         model=plan.model,

@@ -1,4 +1,4 @@
-"""The publication's experiments (Sect. 4, BRIEF §4): references and external disturbances.
+"""The publication's experiments (Sect. 4): references and external disturbances.
 
 Every disturbance is a force (Track1, N) or torque (Track2, N·m) on the table, the f_d of
 θ·Ẍ = u + f_d (Eq. 7), evaluated from the *true* state inside the plant's integration.
@@ -44,7 +44,7 @@ CIRCLE_RADIUS = 0.6e-3  # [m]
 
 @dataclass(frozen=True)
 class Scenario:
-    """One experiment of BRIEF §4.
+    """One experiment of the publication (Sect. 4).
 
     name: CLI name; index: the publication's scenario number (1 none, 2 step, 3 complex,
     4 polyfoam; 0 for the circle); track: "track1", "track2" or "circle"; disturbance:
@@ -128,7 +128,7 @@ def reference_rate(scenario: Scenario, t: float, config: Config) -> np.ndarray:
 
 
 def _complex_force(z, t):
-    """F_dis = sin(2 z_p) + sin(4πt) + arccot(z_p) + e^(−z_p) [N], z_p = z in mm (BRIEF §4.3)."""
+    """F_dis = sin(2 z_p) + sin(4πt) + arccot(z_p) + e^(−z_p) [N], z_p = z in mm (Sect. 4, the complex disturbance)."""
     zp = 1e3 * z
     # arccot(x) = π/2 − atan(x): the branch continuous through 0, equal to atan(1/x) for x > 0
     return ca.sin(2.0 * zp) + ca.sin(4.0 * math.pi * t) + (0.5 * math.pi - ca.atan(zp)) + ca.exp(-zp)
