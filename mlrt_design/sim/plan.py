@@ -69,9 +69,9 @@ __all__ = [
 MEMORY_FRACTION = 0.5
 #: longest estimated run time accepted [s] (one day)
 TIME_CEILING = 86400.0
-#: rough cost per simulated sample [s] (compiled C on one core of a small machine, about twice the
-#: measured medians so the estimate errs long): single-axis loop, coupled 6-DOF loop
-SECONDS_PER_SAMPLE = {"siso": 4e-6, "coupled": 1e-4}
+#: rough cost per simulated sample [s], about twice the slowest median measured with compiled C on a
+#: shared two-core machine (single axis 2.5–4.3 µs, coupled 6-DOF 28–53 µs), so the estimate errs long
+SECONDS_PER_SAMPLE = {"siso": 1e-5, "coupled": 1e-4}
 
 
 def samples_per_trial(config: Config, scenario: Scenario) -> int:
@@ -191,22 +191,29 @@ def _check_run_size(config: Config, scenario: Scenario, coupled: bool) -> None:
 
 
 @functools.lru_cache(maxsize=16)
-def _siso_loop(config: Config, axis: str, use_force_map: bool, table: SimulatedTable, n: int):
+def _siso_loop(
+    config: Config, settings: LoopSettings, axis: str, use_force_map: bool, table: SimulatedTable, n: int
+):
     """(step, trial function, backend, info) of `axis` (shared by every controller and experiment)."""
     ctrl = axis_controller(config, axis)
     fmap = axis_force_map(config, axis, table) if use_force_map else None
-    step = step_function(
-        LoopSettings.from_config(config), (ctrl,), AxisPlant.build(config, axis, fmap, table)
-    )
+    step = step_function(settings, (ctrl,), AxisPlant.build(config, axis, fmap, table))
     return (step, *_trial(config, step, n), {})
 
 
 @functools.lru_cache(maxsize=8)
-def _coupled_loop(config: Config, moving: tuple[str, ...], force_map: str, table: SimulatedTable, n: int):
+def _coupled_loop(
+    config: Config,
+    settings: LoopSettings,
+    moving: tuple[str, ...],
+    force_map: str,
+    table: SimulatedTable,
+    n: int,
+):
     model_gamma, true_gamma = coupled_gamma_functions(config, moving, force_map, table)
     ctrls = tuple(axis_controller(config, a) for a in AXES)
     plant = CoupledPlant.build(config, model_gamma, true_gamma, table)
-    step = step_function(LoopSettings.from_config(config), ctrls, plant)
+    step = step_function(settings, ctrls, plant)
     info = {
         "force_map": coupled_table_info(config, moving, table)
         if force_map == "table"
@@ -277,7 +284,8 @@ def build_plan(
     _check_run_size(config, scen, coupled)
     table = default_table(config) if table is None else table
 
-    h = config.actuation.sample_time
+    settings = LoopSettings.from_config(config)
+    h = settings.sample_time
     n = samples_per_trial(config, scen)
     trials = scen.n_trials(config)
     total = n * trials
@@ -296,11 +304,11 @@ def build_plan(
     switches = {"dc_on": float(spec.dc), "complex_on": complex_on, "foam_on": foam_on}
     if coupled:
         moving = ("x", "y") if scen.axis == "xy" else (scen.axis,)
-        step, trial_fn, backend, info = _coupled_loop(config, moving, force_map, table, n)
+        step, trial_fn, backend, info = _coupled_loop(config, settings, moving, force_map, table, n)
         switches.update(on_z=float(scen.axis == "z"), on_gamma=float(scen.axis == "gamma"))
         model = "coupled-6dof"
     else:
-        step, trial_fn, backend, info = _siso_loop(config, scen.axis, force_map, table, n)
+        step, trial_fn, backend, info = _siso_loop(config, settings, scen.axis, force_map, table, n)
         model = "siso-force-map" if force_map else "siso-design-model"
     div = config.simulation.divergence
     return RunPlan(
@@ -321,7 +329,7 @@ def build_plan(
         trial_function=trial_fn,
         backend=backend,
         initial_state=initial_state(
-            LoopSettings.from_config(config),
+            settings,
             tuple(axis_controller(config, a) for a in axes),
             pose[rows, 0],
             rate[rows],
