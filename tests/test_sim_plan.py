@@ -89,3 +89,15 @@ def test_one_divergence_message_raised_or_returned():
     assert returned.diverged and returned.diverged_at == raised.value.time
     assert returned.info["divergence"] == str(raised.value)
     assert returned.summary() == str(raised.value)
+
+
+def test_bad_plan_options_are_input_errors():
+    cfg = Config()
+    with pytest.raises(MlrtInputError, match="`force_map` must be True or False"):
+        build_plan(cfg, "M1", "track1-none", force_map="exact")
+    with pytest.raises(MlrtInputError, match="`force_map` must be one of"):
+        build_plan(cfg, "M1", "circle", force_map=False)
+    with pytest.raises(MlrtInputError, match="`coupled` must be True for circle"):
+        build_plan(cfg, "M1", "circle", coupled=False)
+    with pytest.raises(MlrtInputError, match="`controller` must be one of"):
+        build_plan(cfg, "M5", "circle")

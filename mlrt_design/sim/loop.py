@@ -23,8 +23,9 @@ a plant part that calls other Functions (the coupled table's Γ) is assembled as
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import casadi as ca
 import numpy as np
@@ -33,7 +34,16 @@ from mlrt_design.config import Config
 from mlrt_design.sim._kernels import median, new_raw_samples, rk4, sensor_buffer_next
 from mlrt_design.sim.controllers import AxisController
 
-__all__ = ["LoopSettings", "Layout", "StepFunction", "step_function", "initial_state", "SCALAR_SIGNALS"]
+__all__ = [
+    "LoopSettings",
+    "Layout",
+    "PlantPart",
+    "StepFunction",
+    "step_function",
+    "state_layout",
+    "initial_state",
+    "SCALAR_SIGNALS",
+]
 
 #: the per-sample scalar signals every loop reads (after "reference" and "ilc", one row per axis):
 #: time [s], held (step) disturbance [N or N·m], the foam's random force at both sample ends [N],
@@ -118,6 +128,28 @@ class Layout:
         return {name: array[sl] for name, sl in self.slices().items()}
 
 
+class PlantPart(Protocol):
+    """What `step_function` needs of a plant part (`siso.AxisPlant`, `coupled.CoupledPlant`).
+
+    n_axes: controlled axes; symbol: ca.SX (everything inlined) or ca.MX (the part calls other
+    Functions); name: of the step Function; extra_signals, extra_outputs: the part's own named
+    per-sample inputs and outputs ((name, rows), ...).
+    """
+
+    n_axes: int
+    symbol: type
+    name: str
+    extra_signals: tuple[tuple[str, int], ...]
+    extra_outputs: tuple[tuple[str, int], ...]
+
+    def actuate(
+        self, y: Any, u_cmd: Any, w: Any, signals: dict[str, slice]
+    ) -> tuple[Any, Any, Callable, list]:
+        """(s, applied command s·u, rhs(state, t) of the mover's (q, q̇), extra outputs) for the
+        measurement y and the delayed command u_cmd (columns of n_axes) and the sample's inputs w."""
+        ...
+
+
 @dataclass(frozen=True)
 class StepFunction:
     """x[k+1], out[k] = function(x[k], w[k]) and the layouts of x (`state`), w (`signals`), out (`outputs`)."""
@@ -151,15 +183,32 @@ def _blocks(vector, sizes: list[int], start: int) -> list:
     return out
 
 
-def step_function(settings: LoopSettings, controllers: tuple[AxisController, ...], plant) -> StepFunction:
-    """The closed-loop step of `plant` (a plant part, see the module docstring) under `controllers`
-    (one `AxisController` per axis of the plant, in the plant's order).
+def step_function(
+    settings: LoopSettings, controllers: tuple[AxisController, ...], plant: PlantPart
+) -> StepFunction:
+    """The closed-loop step x[k+1], out[k] = F(x[k], w[k]) of `plant` under `controllers` (Eq. 17).
 
-    Signals (per sample): "reference", "ilc" (one row per axis) [m, rad], `SCALAR_SIGNALS`, the plant
-    part's own `extra_signals`, "noise" (axis after axis, `settings.n_noise` values each) [m, rad].
-    Outputs (values at t_k, before the step): "position", "measured", "u_net", "u_applied", "u_d"
-    (one row per axis) [m, rad, N, N·m], "limit_factor" (the s of the current limit), then the plant
-    part's `extra_outputs`.
+    Parameters
+    ----------
+    settings : LoopSettings
+        Sample time, median filter, sensor oversampling, RK4 steps, computation delay.
+    controllers : tuple of AxisController
+        One per axis of the plant, in the plant's order.
+    plant : PlantPart
+        The allocation and the mover (see the module docstring).
+
+    Returns
+    -------
+    StepFunction
+        The Function and its layouts. Signals (per sample): "reference", "ilc" (one row per axis)
+        [m, rad], `SCALAR_SIGNALS`, the plant part's `extra_signals`, "noise" (axis after axis,
+        `settings.n_noise` values each) [m, rad]. Outputs (values at t_k, before the step):
+        "position", "measured", "u_net", "u_applied", "u_d" (one row per axis) [m, rad, N, N·m],
+        "limit_factor" (the s of the current limit), then the plant part's `extra_outputs`.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Sect. 3, Eq. 17.
     """
     n = len(controllers)
     if n != plant.n_axes:
@@ -261,12 +310,27 @@ def initial_state(
     u_rest: np.ndarray,
     dc: bool,
 ) -> np.ndarray:
-    """The loop at `position` [m, rad] moving at `rate` [m/s, rad/s] (one value per axis).
+    """The state (layout `state_layout`) of the loop at `position` moving at `rate`.
 
     Sensor windows on the ramp, PID at rest (e = 0), each observer as after a long ramp at `rate`
-    (its estimate D̂ = 0), delay line full of `u_rest` [N, N·m], the net input at rest: nonzero
-    only where the loop itself carries a load (the weight on z without gravity feed-forward, held
-    by the observer's estimate with DC on, by the PID's integrator with DC off).
+    (its estimate D̂ = 0), the delay line full of `u_rest`.
+
+    Parameters
+    ----------
+    settings : LoopSettings
+    controllers : tuple of AxisController
+    position, rate : array_like, shape (n_axes,)
+        [m, rad] and [m/s, rad/s].
+    u_rest : array_like, shape (n_axes,)
+        Net controller input at rest [N, N·m]: nonzero only where the loop itself carries a load
+        (the weight on z without gravity feed-forward), held by the observer's estimate when `dc`,
+        by the PID's integrator otherwise.
+    dc : bool
+        Whether the observer's u_d enters the command (M2, M4).
+
+    Returns
+    -------
+    ndarray, shape (state size,)
     """
     position, rate, u_rest = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (position, rate, u_rest))
     state = state_layout(settings, controllers)
