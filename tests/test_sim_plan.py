@@ -2,6 +2,7 @@
 named signals, one divergence message."""
 
 import dataclasses
+import types
 
 import numpy as np
 import pytest
@@ -43,6 +44,8 @@ def test_learning_law_is_a_replaceable_part(scenario):
     learned = run_plan(dataclasses.replace(plan, learning=Eq18Learning(cfg)))
     assert learned.trial_e_rms == simulate(cfg, "M3", scenario).trial_e_rms
     assert learned.trial_e_rms[-1] < m1.trial_e_rms[-1]  # and the law does learn here
+    with pytest.raises(MlrtInputError, match="`learning.update` must return"):
+        run_plan(dataclasses.replace(plan, learning=types.SimpleNamespace(update=lambda u, e: u[0])))
 
 
 @pytest.mark.parametrize(("key", "scenario"), [("n_trials", "track1-none"), ("circle_trials", "circle")])

@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 
 from mlrt_design.config import Config
-from mlrt_design.errors import SimulationDiverged
+from mlrt_design.errors import MlrtInputError, SimulationDiverged
 from mlrt_design.sim.controllers import CONTROLLER_NAMES, get_controller
 from mlrt_design.sim.metrics import max_abs, rms, window
 from mlrt_design.sim.plan import RunPlan, build_plan
@@ -101,7 +101,12 @@ def run_plan(plan: RunPlan, *, raise_on_divergence: bool = True) -> SimulationRe
         outs.append(out)
         x = x_end.full().ravel()
         if plan.learning is not None:
-            u_ilc = plan.learning.update(u_ilc, ref[:, sl] - out["measured"])
+            u_ilc = np.asarray(plan.learning.update(u_ilc, ref[:, sl] - out["measured"]), dtype=float)
+            if u_ilc.shape != (len(plan.axes), n):
+                raise MlrtInputError(
+                    f"`learning.update` must return the next ILC input of shape {(len(plan.axes), n)}; "
+                    f"got shape {u_ilc.shape}"
+                )
     series = {name: np.hstack([o[name] for o in outs]) for name in outputs.names}
     error = plan.tracking_error(ref, series["position"])
     h = plan.sample_time

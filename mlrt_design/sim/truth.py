@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from mlrt_design.config import Config
+from mlrt_design.errors import MlrtInputError
 
 __all__ = [
     "SimulatedTable",
@@ -60,7 +61,9 @@ class SimulatedTable:
         if given is not None:
             return given
         if self.magnetics is None:
-            raise ValueError(f"`SimulatedTable` has no {which} Γ and no magnetics configuration to build it")
+            raise MlrtInputError(
+                f"`SimulatedTable.{which}_gamma` must be a Function when `magnetics` is None; got None"
+            )
         return _model_gamma(self.magnetics) if which == "model" else _true_gamma(self.magnetics)
 
     def mass_config(self, config: Config) -> Config:
