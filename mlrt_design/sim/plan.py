@@ -183,7 +183,7 @@ def _check_run_size(config: Config, scenario: Scenario, coupled: bool) -> None:
     fit = int(trials * min(budget / size, TIME_CEILING / seconds))
     fail(
         name,
-        f"at most {max(fit, 1)} for {scenario.name} (a run's arrays may take {MEMORY_FRACTION:g} of the "
+        f"at most {max(fit, 1)} for {scenario.name} (a run's arrays may take {MEMORY_FRACTION:.0%} of the "
         f"physical memory, {budget / 2**30:.1f} GiB, and its estimated time at most {TIME_CEILING / 3600:g} h; "
         f"{trials} trials need {size / 2**30:.3g} GiB and about {seconds / 3600:.3g} h)",
         trials,
