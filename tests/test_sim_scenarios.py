@@ -55,7 +55,9 @@ def test_references_are_the_publications():
 
 def _force(axis, q, t, kind):
     qs, ts = ca.SX.sym("q"), ca.SX.sym("t")
-    expr = external_force(axis, CFG, qs, 0.0, ts, 0.0, 0.0, float(kind == "complex"), float(kind == "foam"))
+    expr = external_force(
+        axis, CFG.simulation.polyfoam, qs, 0.0, ts, 0.0, 0.0, float(kind == "complex"), float(kind == "foam")
+    )
     return float(ca.Function("f", [qs, ts], [expr])(q, t))
 
 

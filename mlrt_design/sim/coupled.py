@@ -27,6 +27,7 @@ import casadi as ca
 
 from mlrt_design._validate import one_of
 from mlrt_design.config import Config
+from mlrt_design.config.simulation import Polyfoam
 from mlrt_design.dynamics import rigid_body_function
 from mlrt_design.sim._kernels import limit_currents
 from mlrt_design.sim.scenarios import external_force
@@ -67,8 +68,8 @@ class CoupledPlant:
 
     model_gamma, true_gamma: "pose" → 6×8 Functions; body: the true mover's rigid-body Function
     (state, currents, external wrench → state rate); hold [N]: the weight held by the allocation
-    (m·g with gravity feed-forward, else 0); current_limit [A]; sample_time [s]; disturbances:
-    the configuration whose polyfoam parameters `scenarios.external_force` reads.
+    (m·g with gravity feed-forward, else 0); current_limit [A]; sample_time [s]; polyfoam: the
+    foam block's parameters (config.simulation.polyfoam).
     """
 
     model_gamma: ca.Function
@@ -77,7 +78,7 @@ class CoupledPlant:
     hold: float
     current_limit: float
     sample_time: float
-    disturbances: Config
+    polyfoam: Polyfoam
 
     n_axes: ClassVar[int] = 6
     symbol: ClassVar[type] = ca.MX
@@ -98,7 +99,7 @@ class CoupledPlant:
             hold,
             config.actuation.current_limit,
             config.actuation.sample_time,
-            config,
+            config.simulation.polyfoam,
         )
 
     def _allocation(self) -> ca.Function:
@@ -137,7 +138,7 @@ class CoupledPlant:
             )
         )
         foam = foam0 + (foam1 - foam0) * (ti - t0) / self.sample_time
-        cfg = self.disturbances
+        cfg = self.polyfoam
         ext = ca.vertcat(
             0,
             0,

@@ -18,6 +18,7 @@ from scipy import signal
 from mlrt_design._validate import one_of
 from mlrt_design.config import Config
 from mlrt_design.config.experiments import CIRCLE_OMEGA, TRACK_OMEGA  # shared with the design check
+from mlrt_design.config.simulation import Polyfoam
 
 __all__ = [
     "SCENARIOS",
@@ -148,9 +149,8 @@ def _complex_torque(g, t):
     return 0.6 * bracket  # the publication's 600 N·mm per unit
 
 
-def _foam_force(z, zdot, f_random, config: Config):
+def _foam_force(z, zdot, f_random, foam: Polyfoam):
     """Contact force of the polyfoam block on the table along z [N] (negative: pushes down)."""
-    foam = config.simulation.polyfoam
     depth = z - foam.contact_height
     elastic = ca.fmax(0.0, foam.stiffness * depth + foam.damping * zdot)
     return -ca.if_else(depth > 0.0, elastic + f_random, 0.0)
@@ -161,15 +161,15 @@ def disturbance_weights(scenario: Scenario) -> tuple[float, float]:
     return float(scenario.disturbance == "complex"), float(scenario.disturbance == "polyfoam")
 
 
-def external_force(axis: str, config: Config, q, qdot, t, held, f_random, complex_on, foam_on):
+def external_force(axis: str, polyfoam: Polyfoam, q, qdot, t, held, f_random, complex_on, foam_on):
     """f_d on `axis` ("z" [N] or "gamma" [N·m]) as a CasADi expression, at true position q, rate qdot, time t.
 
-    held: the per-sample, piecewise-constant part (the step); f_random: the foam's random
+    polyfoam: the foam block's parameters (config.simulation.polyfoam); held: the per-sample, piecewise-constant part (the step); f_random: the foam's random
     force at time t [N]; complex_on, foam_on: 0/1 switches (numbers or SX) of the complex
     disturbance and of the polyfoam contact (z only).
     """
     if axis == "z":
-        return held + complex_on * _complex_force(q, t) + foam_on * _foam_force(q, qdot, f_random, config)
+        return held + complex_on * _complex_force(q, t) + foam_on * _foam_force(q, qdot, f_random, polyfoam)
     if axis == "gamma":
         return held + complex_on * _complex_torque(q, t)
     return held

@@ -24,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from mlrt_design.config import Config
+from mlrt_design.config.simulation import Polyfoam
 from mlrt_design.dynamics import axis_inertia
 from mlrt_design.sim._kernels import limit_currents
 from mlrt_design.sim.controllers import AxisController, ControllerSpec
@@ -73,8 +74,8 @@ class AxisPlant:
     """Plant part of one axis: the force map (None: the design model), the true mover and f_d.
 
     hold [N]: the weight held by the allocation (`hold_force`); theta [kg or kg·m²], weight [N]:
-    the simulated table's θ and, on z, m_true·g; current_limit [A]; disturbances: the
-    configuration whose polyfoam parameters `scenarios.external_force` reads.
+    the simulated table's θ and, on z, m_true·g; current_limit [A]; polyfoam: the foam block's
+    parameters (config.simulation.polyfoam).
     """
 
     axis: str
@@ -84,7 +85,7 @@ class AxisPlant:
     weight: float
     current_limit: float
     sample_time: float
-    disturbances: Config
+    polyfoam: Polyfoam
 
     n_axes: ClassVar[int] = 1
     symbol: ClassVar[type] = ca.SX
@@ -106,7 +107,7 @@ class AxisPlant:
             weight,
             config.actuation.current_limit,
             config.actuation.sample_time,
-            config,
+            config.simulation.polyfoam,
         )
 
     def actuate(self, y, u_cmd, w, signals: dict[str, slice]):
@@ -129,9 +130,7 @@ class AxisPlant:
 
         def rhs(state, ti):
             foam = foam0 + (foam1 - foam0) * (ti - t0) / h
-            f_d = external_force(
-                axis, self.disturbances, state[0], state[1], ti, held, foam, complex_on, foam_on
-            )
+            f_d = external_force(axis, self.polyfoam, state[0], state[1], ti, held, foam, complex_on, foam_on)
             force = magnetic(state[0]) - self.weight + f_d
             return ca.vertcat(state[1], force / self.theta)
 
