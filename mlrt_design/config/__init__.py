@@ -105,6 +105,8 @@ class Config:
         ]
         if self.observer.lowpass_hz > 0:
             frequencies.append(("observer.lowpass_hz", self.observer.lowpass_hz))
+        if self.ilc.band_hz > 0:
+            frequencies.append(("ilc.band_hz", self.ilc.band_hz))
         for key, value in frequencies:
             if not value < nyquist:
                 fail(

@@ -9,6 +9,8 @@ from mlrt_design import _validate as v
 
 Discretization = Literal["zoh", "tustin", "forward-euler", "backward-euler"]
 IlcFiltering = Literal["zero-phase", "causal"]
+IlcLaw = Literal["pd", "norm-optimal", "constrained"]
+ILC_LAWS: tuple[str, ...] = ("pd", "norm-optimal", "constrained")
 
 
 @dataclass(frozen=True)
@@ -110,6 +112,31 @@ class IlcSettings:
     """how Q and G_ILC act on a stored trial: zero-phase (forward–backward) or causal"""
     plant_range: float = 0.3
     """relative ±range of θ over which convergence is checked for robustness [-]"""
+    law: IlcLaw = "pd"
+    """learning law M3 and M4 run and `check` gates: "pd" (Eq. 18, G_ILC·z^lead, gated by the
+    sampled ∞-norm over the plant family), "norm-optimal" or "constrained" (lifted laws, gated by
+    the lifted map's largest singular value over the plant family)"""
+    lead: int = 0
+    """samples of lead ℓ of the PD learning function L = (k_ip + k_id·δ)·z^ℓ, applied to the
+    stored trial (a phase lead ωℓT that offsets the loop's lag) [samples] (0: the publication's
+    Eq. 18)"""
+    band_hz: float = 0.0
+    """upper edge of the band [0, band_hz] in which the PD synthesis maximises the learning
+    speed [Hz]; 0: the experiments' significant harmonics
+    (`mlrt_design.config.experiments.LEARNING_BAND_HZ`)"""
+    synthesis_margin: float = 0.1
+    """margin the PD synthesis keeps below 1 for the sampled ∞-norm and the lifted largest
+    singular value over the plant family [-] (0.1: every family member contracts by ≥ 10 %
+    per trial at its worst frequency)"""
+    noise_gain_max: float = 2.0
+    """bound the PD synthesis keeps on the learning's noise gain: the ratio of the stationary
+    tracking error's standard deviation with and without learning for non-repetitive
+    (trial-to-trial random) error, worst frequency and family member [-]
+    (`design.ilc_synthesis.noise_gain`; √2 is the least any law with λ = 0 at 0 Hz can have)"""
+    converged_error_max: float = 0.01
+    """bound the PD synthesis keeps on the converged error ratio |e_∞/e_0| = |1 − Q|/|1 − Q + Q·L·N_r|
+    in the band, worst family member [-] (without it the learning factor is made small by a Q
+    that forgets, not by learning)"""
 
     def __post_init__(self):
         v.positive("ilc.q_cutoff_hz", self.q_cutoff_hz)
@@ -117,6 +144,12 @@ class IlcSettings:
         v.finite("ilc.k_p", self.k_p)
         v.finite("ilc.k_d", self.k_d)
         v.in_range("ilc.plant_range", self.plant_range, 0.0, 1.0, closed=False)
+        v.one_of("ilc.law", self.law, ILC_LAWS)
+        v.positive_int("ilc.lead", self.lead, minimum=0)
+        v.non_negative("ilc.band_hz", self.band_hz)
+        v.in_range("ilc.synthesis_margin", self.synthesis_margin, 0.0, 1.0, closed=False)
+        v.in_range("ilc.noise_gain_max", self.noise_gain_max, 1.0, float("inf"), closed=False)
+        v.in_range("ilc.converged_error_max", self.converged_error_max, 0.0, 1.0, closed=False)
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,15 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["TRACK_OMEGA", "CIRCLE_OMEGA", "TRIAL_PERIODS", "trial_samples", "trial_lengths"]
+__all__ = [
+    "TRACK_OMEGA",
+    "CIRCLE_OMEGA",
+    "TRIAL_PERIODS",
+    "HARMONIC_FRACTION",
+    "LEARNING_BAND_HZ",
+    "trial_samples",
+    "trial_lengths",
+]
 
 TRACK_OMEGA = math.pi
 """angular frequency of the Track1 and Track2 references [rad/s] (period 2 s)"""
@@ -28,6 +36,26 @@ TRIAL_PERIODS: dict[str, float] = {
     "track": 2.0 * math.pi / TRACK_OMEGA,
     "circle": 2.0 * math.pi / CIRCLE_OMEGA,
 }
+
+
+#: a harmonic is significant when its amplitude is at least this fraction of the largest
+#: non-constant harmonic of the same signal (−60 dB) [-]
+HARMONIC_FRACTION = 1e-3
+
+LEARNING_BAND_HZ = 5.5
+"""Upper edge of the band [0, 5.5 Hz] that holds the experiments' significant harmonics [Hz].
+
+The repetitive signals the ILC learns are the references and the complex disturbances (the
+step occurs once per run and the polyfoam's force is random: neither repeats from trial to
+trial). Along the reference, one trial of each is periodic in the trial period, so its
+spectrum is harmonics of 0.5 Hz (Track1/Track2) or 2.5 Hz (circle). The highest harmonic of
+amplitude ≥ `HARMONIC_FRACTION` × the largest: Track1's force, 2.0 Hz; the references, 0.5 and
+2.5 Hz; Track2's torque, 5.5 Hz (its e^(−10γ) and atan(20γ) terms fall off slowest; 0.11 % of
+the largest harmonic there, 0.036 % at 6.5 Hz). The tracking error these cause falls off
+faster still (by the loop's disturbance-to-position gain), so the force spectrum is the
+conservative measure. tests/test_design_ilc_synthesis.py re-derives the value from the
+simulation's disturbance expressions (`design.ilc_synthesis.significant_band_hz`).
+"""
 
 
 def trial_samples(period: float, sample_rate: float) -> int:

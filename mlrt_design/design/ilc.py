@@ -7,8 +7,10 @@ from `mlrt_design.config.experiments`, which the simulation's scenarios use as w
 
 - Q: the second-order low-pass ω_q²/(s² + 2ζω_q s + ω_q²) (config.ilc.q_cutoff_hz, q_damping),
   discretised by Tustin with prewarping at ω_q (cut-off kept exactly; |Q_d| ≤ 1 for ζ ≥ 1/√2).
-- G_ILC = k_ip + k_id·s with s a difference: central (e[n+1] − e[n−1])/(2T) for "zero-phase",
-  backward (e[n] − e[n−1])/T for "causal".
+- G_ILC = (k_ip + k_id·s)·z^ℓ with s a difference: central (e[n+1] − e[n−1])/(2T) for
+  "zero-phase", backward (e[n] − e[n−1])/T for "causal", and ℓ = config.ilc.lead samples of
+  lead, (z^ℓ e)[n] = e[n + ℓ] (0 in the publication's Eq. 18; a phase lead ωℓT that offsets the
+  loop's lag, possible because the update acts on the stored previous trial).
 - filtering "zero-phase": Q applied forward then backward (magnitude |Q_d|², phase 0);
   "causal": Q_d applied once.
 - Edge handling (both modes): the stored trial is treated as one period of a periodic signal
@@ -94,13 +96,15 @@ def _q_resp(ilc, sample_time: float, f: np.ndarray, sampled: bool) -> np.ndarray
 
 def _g_resp(ilc, sample_time: float, f: np.ndarray, sampled: bool) -> np.ndarray:
     w = 2.0 * np.pi * f
+    # the lead z^ℓ is e^{jωℓT} in both: ℓ samples of the stored trial, a time advance ℓT
+    lead = np.exp(1j * w * ilc.lead * sample_time) if ilc.lead else 1.0
     if not sampled:
-        return ilc.k_p + ilc.k_d * 1j * w
+        return (ilc.k_p + ilc.k_d * 1j * w) * lead
     if ilc.filtering == "zero-phase":
         deriv = 1j * np.sin(w * sample_time) / sample_time
     else:
         deriv = (1.0 - np.exp(-1j * w * sample_time)) / sample_time
-    return ilc.k_p + ilc.k_d * deriv + 0j
+    return (ilc.k_p + ilc.k_d * deriv) * lead + 0j
 
 
 def q_response(config: Config, frequencies_hz, *, sampled: bool = True) -> np.ndarray:
@@ -113,7 +117,8 @@ def q_response(config: Config, frequencies_hz, *, sampled: bool = True) -> np.nd
 
 
 def g_ilc_response(config: Config, frequencies_hz, *, sampled: bool = True) -> np.ndarray:
-    """G_ILC = k_ip + k_id·s at `frequencies_hz` [Hz]; sampled: s → the configured difference."""
+    """G_ILC = (k_ip + k_id·s)·e^{sℓT} at `frequencies_hz` [Hz]; sampled: s → the configured
+    difference, e^{sℓT} → z^ℓ (ℓ = config.ilc.lead)."""
     f = np.asarray(frequencies_hz, dtype=float)
     return _g_resp(config.ilc, config.actuation.sample_time, f, sampled)
 
@@ -126,7 +131,7 @@ def _bins(ilc_settings, sample_time: float, n: int) -> tuple[np.ndarray, np.ndar
 
 
 def ilc_update(u_prev: np.ndarray, e_prev: np.ndarray, config: Config) -> np.ndarray:
-    """One trial update of Eq. 18: u_k = Q·(u_{k−1} + G_ILC·e_{k−1}).
+    """One trial update of Eq. 18: u_k = Q·(u_{k−1} + G_ILC·e_{k−1}), G_ILC with its lead z^ℓ.
 
     u_prev: ILC signal of the previous trial (added to the PID loop's reference) [m or rad],
     e_prev: tracking error x_d − x of the previous trial [m or rad]; both of shape (N,) or
