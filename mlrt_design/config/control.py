@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 from mlrt_design import _validate as v
+from mlrt_design.config.learning import ConstrainedSettings, NormOptimalSettings
 
 Discretization = Literal["zoh", "tustin", "forward-euler", "backward-euler"]
 IlcFiltering = Literal["zero-phase", "causal"]
@@ -110,6 +111,10 @@ class IlcSettings:
     """how Q and G_ILC act on a stored trial: zero-phase (forward–backward) or causal"""
     plant_range: float = 0.3
     """relative ±range of θ over which convergence is checked for robustness [-]"""
+    norm_optimal: NormOptimalSettings = field(default_factory=NormOptimalSettings)
+    """weights of the norm-optimal law (law = "norm-optimal"; the constrained law's cost too)"""
+    constrained: ConstrainedSettings = field(default_factory=ConstrainedSettings)
+    """command bound and QP of the constrained law (law = "constrained")"""
 
     def __post_init__(self):
         v.positive("ilc.q_cutoff_hz", self.q_cutoff_hz)

@@ -1,0 +1,70 @@
+"""Parameters of the lifted learning laws: norm-optimal ILC and its constrained (QP) form.
+
+Both laws minimise, per trial, the cost of the next trial's ILC input u_{k+1} (added to the
+reference of the PID(DC) loop, Eq. 17-18)
+
+    J = w_e·‖e_{k+1}‖² + w_Δ·‖u_{k+1} − u_k‖² + w_u·‖u_{k+1}‖²,   e_{k+1} = e_k − N_r·(u_{k+1} − u_k)
+
+with N_r the lifted sampled closed loop (`mlrt_design.design.lifted_laws`). e and u are both
+positions (or angles) of the axis, so the weights are dimensionless and only their ratios matter.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from mlrt_design import _validate as v
+
+__all__ = ["NormOptimalSettings", "ConstrainedSettings"]
+
+
+@dataclass(frozen=True)
+class NormOptimalSettings:
+    """Norm-optimal ILC: weights of J = w_e·‖e_{k+1}‖² + w_Δ·‖Δu‖² + w_u·‖u_{k+1}‖² per trial.
+
+    Per singular direction i of N_r (singular value σ_i) the trial-to-trial contraction is
+    λ_i = w_Δ/(w_e·σ_i² + w_Δ + w_u) and the converged error e_∞/e_0 = w_u/(w_e·σ_i² + w_u).
+    """
+
+    weight_error: float = 1.0
+    """w_e, weight on the next trial's error ‖e_{k+1}‖² [-]"""
+    weight_change: float = 0.1
+    """w_Δ, weight on the input change ‖u_{k+1} − u_k‖² [-]: larger learns slower and amplifies
+    non-repetitive noise less (λ ≈ w_Δ/(w_e + w_Δ) where |N_r| ≈ 1: 0.091 per trial)"""
+    weight_input: float = 1e-3
+    """w_u, weight on the input itself ‖u_{k+1}‖² [-]: > 0 keeps the directions N_r cannot move
+    (its zero singular values, the trial's last samples behind the delay) from drifting, so the
+    trial-to-trial map is a strict contraction; it leaves w_u/(w_e·σ² + w_u) of the error there"""
+
+    def __post_init__(self):
+        v.positive("ilc.norm_optimal.weight_error", self.weight_error)
+        v.positive("ilc.norm_optimal.weight_change", self.weight_change)
+        v.non_negative("ilc.norm_optimal.weight_input", self.weight_input)
+
+
+@dataclass(frozen=True)
+class ConstrainedSettings:
+    """Constrained ILC: the norm-optimal cost minimised per trial by a QP within the amplifiers.
+
+    The cost is ``[ilc.norm_optimal]``'s; the QP (cvxpy) keeps the axis's predicted command inside
+    the share `command_fraction` of what the ±actuation.current_limit amplifiers give along it."""
+
+    command_fraction: float = 0.9
+    """share of the axis's command range at the nominal pose (every phase within
+    ±actuation.current_limit, holding currents included) the predicted command may use [-]
+    (< 1 leaves room for the allocation's change over the stroke and for the feedback's share)"""
+    knot_spacing: int = 10
+    """samples between the knots of the piecewise-linear correction the QP adds to the
+    unconstrained step (1: every sample free; larger: a smaller QP) [samples]"""
+    violation_weight: float = 1e6
+    """weight of the ℓ1 penalty on command-bound violations that the QP cannot avoid (the bound
+    is soft so the QP always has a solution, exact whenever the bound can be met) [m²/N or rad²/(N·m)]"""
+    solver: str = "CLARABEL"
+    """cvxpy solver of the QP (an interior-point method: dense, small, convex problem)"""
+
+    def __post_init__(self):
+        v.positive("ilc.constrained.command_fraction", self.command_fraction)
+        v.in_range("ilc.constrained.command_fraction", self.command_fraction, 0.0, 1.0)
+        v.positive_int("ilc.constrained.knot_spacing", self.knot_spacing)
+        v.positive("ilc.constrained.violation_weight", self.violation_weight)
+        v.one_of("ilc.constrained.solver", self.solver, ("CLARABEL", "OSQP", "SCS", "HIGHS"))
