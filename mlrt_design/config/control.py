@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 from mlrt_design import _validate as v
+from mlrt_design.config.learning import ConstrainedSettings, NormOptimalSettings
 
 Discretization = Literal["zoh", "tustin", "forward-euler", "backward-euler"]
 IlcFiltering = Literal["zero-phase", "causal"]
@@ -137,6 +138,10 @@ class IlcSettings:
     """bound the PD synthesis keeps on the converged error ratio |e_∞/e_0| = |1 − Q|/|1 − Q + Q·L·N_r|
     in the band, worst family member [-] (without it the learning factor is made small by a Q
     that forgets, not by learning)"""
+    norm_optimal: NormOptimalSettings = field(default_factory=NormOptimalSettings)
+    """weights of the norm-optimal law (law = "norm-optimal"; the constrained law's cost too)"""
+    constrained: ConstrainedSettings = field(default_factory=ConstrainedSettings)
+    """command bound and QP of the constrained law (law = "constrained")"""
 
     def __post_init__(self):
         v.positive("ilc.q_cutoff_hz", self.q_cutoff_hz)
