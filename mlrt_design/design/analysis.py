@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.optimize as so
@@ -14,7 +15,9 @@ from mlrt_design.design._freq import ss_response
 from mlrt_design.design._json import json_safe
 from mlrt_design.design.convergence import _factor, ilc_error_ratio, lifted_norm, reference_response
 from mlrt_design.design.dob import DobAnalysis, analyse_dob
+from mlrt_design.design.family import plant_family
 from mlrt_design.design.ilc import trial_lengths
+from mlrt_design.design.lifted_laws import lifted_law_norms
 from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts
 from mlrt_design.design.margins import LoopMargins, frequency_grid, loop_margins, step_overshoot
 from mlrt_design.design.pid import DISCRETIZATIONS, PidGains, axis_pid, discrete_pid
@@ -224,10 +227,28 @@ class IlcAnalysis:
     factor_continuous: np.ndarray
     factor_sampled: np.ndarray
     factor_sampled_dob: np.ndarray
+    law: str = "pd"  # config.ilc.law: the law M3/M4 run and `check` gates
+    lead: int = 0  # config.ilc.lead [samples]
+    family_members: dict[str, float] = field(default_factory=dict)
+    """PD law: sampled ∞-norm of Q(1 − N_r·G_ILC) of every `design.family.plant_family` member"""
+    lifted_law: Any = None
+    """lifted laws: `design.lifted_laws.LiftedLawNorms` over the family (None for the PD law)"""
+
+    @property
+    def family_norm(self) -> float:
+        """The worst sampled ∞-norm over the plant family (PD law; NaN if not computed) [-]."""
+        return max(self.family_members.values()) if self.family_members else float("nan")
 
     def to_dict(self) -> dict:
         return json_safe(
             {
+                "law": self.law,
+                "lead": self.lead,
+                "family": {
+                    "sampled_convergence_norm": dict(self.family_members),
+                    "worst": self.family_norm,
+                },
+                "lifted_law": None if self.lifted_law is None else self.lifted_law.to_dict(),
                 "filtering": self.filtering,
                 **self.continuous.to_dict(),
                 "sampled": self.sampled.to_dict(),
@@ -257,6 +278,11 @@ class IlcAnalysis:
 def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
     """ILC convergence of `axis`: ‖·‖∞ continuous, sampled (PID and PID + DOB loops), lifted, family.
 
+    The configured law (config.ilc.law): for "pd" the sampled ∞-norm of every member of
+    `design.family.plant_family` (`family_members`); for the lifted laws their lifted σ̄ over
+    the family (`design.lifted_laws.lifted_law_norms`). The Eq. 18 figures are computed for
+    every law (the publication's law is the reference the report compares against).
+
     Dense grid: 3000 log-spaced points from 1 mHz to 10 kHz (continuous) or to Nyquist
     (sampled), the maximum refined by a bounded scalar search. The lifted norm for every trial
     length the experiments use (`ilc.trial_lengths`: 2000 and 400 samples at 1 kHz; `lifted_norm`
@@ -280,6 +306,14 @@ def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
         for name, n in trial_lengths(config).items()
     )
     ratio = tuple(float(abs(ilc_error_ratio(config, axis, [f0], k)[0])) for k in range(trials))
+    members, lifted_law = {}, None
+    if config.ilc.law == "pd":
+        for m in plant_family(config, axis):
+            members[m.name] = _norm(
+                m.config, axis, f_s, sampled=True, observer=m.observer, theta_scale=m.theta_scale
+            )[0].norm
+    else:
+        lifted_law = lifted_law_norms(config, axis)
     f_plot = np.geomspace(1e-2, 0.5 / ts * (1 - 1e-9), 800)
     return IlcAnalysis(
         axis=axis,
@@ -299,6 +333,10 @@ def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
         factor_continuous=np.interp(np.log(f_plot), np.log(f_c), lam_c),
         factor_sampled=np.interp(np.log(f_plot), np.log(f_s), lam_s),
         factor_sampled_dob=np.interp(np.log(f_plot), np.log(f_s), lam_sd),
+        law=config.ilc.law,
+        lead=config.ilc.lead,
+        family_members=members,
+        lifted_law=lifted_law,
     )
 
 

@@ -1,10 +1,14 @@
 """The design checks of `mlrt-design check` (the CI gate) and their report.
 
 Per axis: the tuned loop's phase margin within tolerance of its target; the sampled PID loop's
-phase margin above its limit; the sampled PID loop and the sampled loop with the observer stable (configured computation delay); ILC convergence
-‖Q(1 − N_r·G_ILC)‖∞ below the limit for the continuous and the sampled loop, with the
-observer in the loop (M4), over the plant family θ·(1 ± plant_range), and the lifted map's
-largest singular value. Globally: the wrench map Γ of full rank 6 and well conditioned over
+phase margin above its limit; the sampled PID loop and the sampled loop with the observer stable
+(configured computation delay). The configured learning law (config.ilc.law) converges: for the
+PD law (Eq. 18, with lead), ‖Q(1 − N_r·G_ILC)‖∞ below the limit for the continuous and the
+sampled loop, with the observer in the loop (M4), over θ·(1 ± plant_range), over the whole plant
+family (`design.family`: θ, one more sample of delay, with and without the observer), and the
+lifted map's largest singular value; for the lifted laws (norm-optimal, constrained), the lifted
+map's largest singular value over the plant family and the experiments' trial lengths
+(`design.lifted_laws.lifted_law_norms`). Globally: the wrench map Γ of full rank 6 and well conditioned over
 the working range (`mlrt_design.magnetics.gamma_conditioning`).
 """
 
@@ -109,13 +113,15 @@ def design_all_axes(config: Config) -> dict[str, AxisDesign]:
 
 
 def _axis_checks(config: Config, d: AxisDesign) -> list[Check]:
+    return [*_pid_checks(config, d), *_ilc_checks(config, d)]
+
+
+def _pid_checks(config: Config, d: AxisDesign) -> list[Check]:
     lim = config.checks
     a = d.axis
     target = config.pid.phase_margin_deg
     tol = lim.phase_margin_tolerance_deg
     pm = d.pid.tuned.phase_margin_deg
-    ilc_max = lim.ilc_norm_max
-    family = max(d.ilc.family_continuous + d.ilc.family_sampled)
     return [
         Check(
             f"{a}.pid.phase_margin",
@@ -146,6 +152,40 @@ def _axis_checks(config: Config, d: AxisDesign) -> list[Check]:
             1.0,
             "sampled loop with the disturbance observer stable: largest closed-loop |z|",
         ),
+    ]
+
+
+def _ilc_checks(config: Config, d: AxisDesign) -> list[Check]:
+    """The configured law's convergence: PD (Eq. 18 with lead) by the sampled ∞-norm, also over
+    the plant family; the lifted laws by the lifted σ̄ over the family."""
+    a = d.axis
+    ilc_max = config.checks.ilc_norm_max
+    if d.ilc.law != "pd":
+        lifted = d.ilc.lifted_law
+        member, n = lifted.worst_case
+        return [
+            _below(
+                f"{a}.ilc.lifted_law.family",
+                lifted.worst,
+                ilc_max,
+                f"largest singular value of the {d.ilc.law} law's lifted trial-to-trial map over the "
+                f"plant family (θ·(1 ± {config.ilc.plant_range}), one more sample of delay, with and "
+                f"without the observer) and the experiments' trial lengths; worst: {member}, N = {n}",
+            ),
+            *(
+                _below(
+                    f"{a}.ilc.lifted_law.family.N{n}",
+                    max(x for (m, k), x in lifted.norms.items() if k == n),
+                    ilc_max,
+                    f"largest singular value of the {d.ilc.law} law's lifted map over the plant "
+                    f"family, trials of N = {n} samples",
+                )
+                for n in sorted({k for _, k in lifted.norms})
+            ),
+        ]
+    family = max(d.ilc.family_continuous + d.ilc.family_sampled)
+    worst = max(d.ilc.family_members, key=d.ilc.family_members.get)
+    return [
         _below(
             f"{a}.ilc.convergence_norm",
             d.ilc.continuous.norm,
@@ -188,6 +228,14 @@ def _axis_checks(config: Config, d: AxisDesign) -> list[Check]:
             family,
             ilc_max,
             f"ILC ‖·‖∞ over θ·(1 ± {config.ilc.plant_range}), continuous and sampled: the largest",
+        ),
+        _below(
+            f"{a}.ilc.family.sampled_norm",
+            d.ilc.family_norm,
+            ilc_max,
+            f"ILC ‖Q(1 − N_r·G_ILC)‖∞ (lead {d.ilc.lead}), sampled, the largest over the plant family "
+            f"(θ·(1 ± {config.ilc.plant_range}), one more sample of delay, with and without the "
+            f"observer, the median lag); worst: {worst}",
         ),
     ]
 

@@ -42,6 +42,7 @@ from mlrt_design import _validate as v
 from mlrt_design.config import Config
 from mlrt_design.config.experiments import HARMONIC_FRACTION, LEARNING_BAND_HZ
 from mlrt_design.design._json import json_safe
+from mlrt_design.design.analysis import _norm  # the check's own refined ∞-norm
 from mlrt_design.design.convergence import lifted_norm
 from mlrt_design.design.family import plant_family
 from mlrt_design.design.ilc import trial_lengths
@@ -334,8 +335,6 @@ def pd_metrics(config: Config, band_hz: float | None = None, *, lifted: bool = T
         Sampled ∞-norms on 3000 log-spaced points to Nyquist, the peak refined by a bounded
         scalar search (`analysis.analyse_ilc`'s method); band figures on 111 points.
     """
-    from mlrt_design.design.analysis import _norm  # the check's own ∞-norm (analysis imports us not)
-
     band = learning_band_hz(config, band_hz)
     ts = config.actuation.sample_time
     f_band = np.linspace(0.0, band, 111)
