@@ -34,6 +34,7 @@ from mlrt_design.design.dob import (
     max_sigma,
     sigma_sweep,
 )
+from mlrt_design.design.family import FamilyMember, plant_family
 from mlrt_design.design.ilc import (
     g_ilc_response,
     ilc_update,
@@ -42,6 +43,13 @@ from mlrt_design.design.ilc import (
     q_filter_discrete,
     q_response,
     trial_samples,
+)
+from mlrt_design.design.ilc_synthesis import (
+    LearningSynthesis,
+    PdMetrics,
+    learning_band_hz,
+    pd_metrics,
+    synthesize_learning,
 )
 from mlrt_design.design.loops import LoopParts, closed_loop, loop_gain, loop_parts
 from mlrt_design.design.margins import LoopMargins, loop_margins, step_overshoot
@@ -62,6 +70,13 @@ from mlrt_design.design.pid import (
 from mlrt_design.design.sampling import lagged_output, measurement_lag, sampled_plant
 
 __all__ = [
+    "FamilyMember",
+    "plant_family",
+    "LearningSynthesis",
+    "PdMetrics",
+    "learning_band_hz",
+    "pd_metrics",
+    "synthesize_learning",
     "AxisDesign",
     "Check",
     "CheckReport",

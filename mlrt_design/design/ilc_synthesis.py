@@ -496,7 +496,16 @@ def _binding(grid: _Grid, x: np.ndarray, lead: int, bounds, limits, lifted: tupl
             out.append(f"{name} at its upper bound {10.0**hi if name == 'Q cut-off' else hi:g} ({scale:.4g})")
     if lead == MAX_LEAD:
         out.append(f"lead at its largest value tried, {MAX_LEAD} samples")
-    return "; ".join(out) if out else "none: interior optimum of the band's learning factor"
+    band = mag[:, :nb].max(axis=0)
+    on = band >= band.max() - _ACTIVE  # where the minimax objective is levelled
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(int), [0]])))
+    f_b = grid.f[:nb]
+    where_band = ", ".join(
+        f"{f_b[i]:.3g}" if j - 1 == i else f"{f_b[i]:.3g}–{f_b[j - 1]:.3g}"
+        for i, j in zip(edges[::2], edges[1::2], strict=True)
+    )
+    head = "; ".join(out) if out else "no constraint active (interior optimum)"
+    return f"{head} — the band's learning factor {band.max():.3f} is attained at {where_band} Hz"
 
 
 def synthesize_learning(
