@@ -128,8 +128,31 @@ def test_learning_band_is_the_experiments_significant_harmonics(default_config):
 
 
 @pytest.fixture(scope="module")
-def synthesis():
-    return synthesize_learning(Config())
+def progress_calls():
+    return []
+
+
+@pytest.fixture(scope="module")
+def synthesis(progress_calls):
+    return synthesize_learning(Config(), progress=lambda *a: progress_calls.append(a))
+
+
+def test_synthesis_result_shows_itself(synthesis, progress_calls):
+    """JSON-safe to_dict, an HTML view with the parameters, a progress bar that ends at total."""
+    import json
+
+    data = json.loads(json.dumps(synthesis.to_dict()))
+    assert data["parameters"]["lead"] == synthesis.config.ilc.lead
+    assert "k_p" in synthesis._repr_html_() and "binding" in synthesis._repr_html_().lower()
+    done, total, _ = progress_calls[-1]
+    assert done == total and len(progress_calls) > 3
+
+
+def test_synthesis_rejects_a_bad_band():
+    with pytest.raises(MlrtInputError, match="`band_hz` must be > 0"):
+        synthesize_learning(Config(), band_hz=-1.0)
+    with pytest.raises(MlrtInputError, match="`band_hz` must be below the Nyquist"):
+        synthesize_learning(Config(), band_hz=500.0)
 
 
 def test_synthesis_meets_the_targets(synthesis):
