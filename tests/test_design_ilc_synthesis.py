@@ -320,3 +320,37 @@ def test_gate_uses_the_lifted_check_for_lifted_laws(monkeypatch):
     assert names["z.ilc.lifted_law.family"].value == 1.2 and not names["z.ilc.lifted_law.family"].passed
     assert names["z.ilc.lifted_law.family.N400"].passed
     assert not report.ok
+
+
+def test_noise_gain_is_the_stationary_error_amplification(synthesis):
+    """`noise_gain` against a trial-domain Monte Carlo with the operator the simulation applies:
+    e_k = n_k − N_r·u_k (n_k white, independent between trials; N_r the nominal sampled loop as a
+    circular convolution, its periodic steady state), u_{k+1} = ilc_update(u_k, e_k). The
+    per-bin stationary variance of e over 3000 trials (the first 50 dropped) against
+    noise_gain² at the bin: relative standard error of each estimate 1/√2950 ≈ 1.8 %, asserted
+    within 10 % per bin and 2 % on the mean over bins."""
+    from mlrt_design.design.ilc_synthesis import _factors, _Grid, noise_gain
+
+    cfg = synthesis.config
+    n, ts = 400, cfg.actuation.sample_time
+    f = np.fft.rfftfreq(n, d=ts)
+    nr = plant_family(cfg, "z")[0].reference_response("z", f)
+    ilc = cfg.ilc
+    grid = _Grid(("nominal",), f, nr[None], f.size, ts, ilc.q_damping, ilc.filtering == "zero-phase")
+    lam, qlnr, _ = _factors(grid, np.array([[ilc.k_p], [ilc.k_d], [np.log10(ilc.q_cutoff_hz)]]), ilc.lead)
+    predicted = noise_gain(lam, qlnr)[0, 0] ** 2
+    rng = np.random.default_rng(7)
+    u = np.zeros(n)
+    power = np.zeros(f.size)
+    trials, skip = 3000, 50
+    for k in range(trials):
+        noise = rng.standard_normal(n)
+        e = noise - np.fft.irfft(nr * np.fft.rfft(u), n)
+        if k >= skip:
+            power += np.abs(np.fft.rfft(e)) ** 2 / n
+        u = ilc_update(u, e, cfg)
+    measured = power / (trials - skip)
+    inner = slice(1, -1)  # DC and Nyquist bins are real: a χ² of one degree, twice the spread
+    assert np.allclose(measured[inner], predicted[inner], rtol=0.10)
+    assert np.mean(measured[inner]) == pytest.approx(np.mean(predicted[inner]), rel=0.02)
+    assert predicted.max() > 1.5  # the learning does amplify noise here: the test can see it
