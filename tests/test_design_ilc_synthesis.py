@@ -8,13 +8,8 @@ from mlrt_design.config.experiments import LEARNING_BAND_HZ
 from mlrt_design.design import g_ilc_response, ilc_update, learning_factor, q_response, run_checks
 from mlrt_design.design.convergence import ilc_error_ratio
 from mlrt_design.design.family import NOMINAL, plant_family
-from mlrt_design.design.ilc_synthesis import (
-    METRIC_KEYS,
-    learning_band_hz,
-    pd_metrics,
-    significant_band_hz,
-    synthesize_learning,
-)
+from mlrt_design.design.ilc_synthesis import synthesize_learning
+from mlrt_design.design.pd_law import METRIC_KEYS, learning_band_hz, pd_metrics, significant_band_hz
 from mlrt_design.errors import MlrtInputError
 from mlrt_design.sim import simulate
 
@@ -195,9 +190,10 @@ def test_synthesis_is_not_beaten_by_a_grid_search(synthesis):
     finds no feasible law learning faster than the synthesis (slack 1e-3 for the grid's coarseness
     against the optimiser's continuous optimum)."""
     from mlrt_design.design import ilc_synthesis as s
+    from mlrt_design.design.pd_law import family_responses
 
     cfg = Config()
-    grid = s._grid(cfg, LEARNING_BAND_HZ)
+    grid = family_responses(cfg, LEARNING_BAND_HZ)
     ilc = cfg.ilc
     kp, kd, fq = np.meshgrid(
         np.linspace(0.3, 1.2, 19), np.linspace(-3e-3, 3e-3, 7), np.log10(np.geomspace(8, 60, 9))
@@ -329,15 +325,17 @@ def test_noise_gain_is_the_stationary_error_amplification(synthesis):
     per-bin stationary variance of e over 3000 trials (the first 50 dropped) against
     noise_gain² at the bin: relative standard error of each estimate 1/√2950 ≈ 1.8 %, asserted
     within 10 % per bin and 2 % on the mean over bins."""
-    from mlrt_design.design.ilc_synthesis import _factors, _Grid, noise_gain
+    from mlrt_design.design.pd_law import FamilyResponses, noise_gain, pd_factors
 
     cfg = synthesis.config
     n, ts = 400, cfg.actuation.sample_time
     f = np.fft.rfftfreq(n, d=ts)
     nr = plant_family(cfg, "z")[0].reference_response("z", f)
     ilc = cfg.ilc
-    grid = _Grid(("nominal",), f, nr[None], f.size, ts, ilc.q_damping, ilc.filtering == "zero-phase")
-    lam, qlnr, _ = _factors(grid, np.array([[ilc.k_p], [ilc.k_d], [np.log10(ilc.q_cutoff_hz)]]), ilc.lead)
+    grid = FamilyResponses(
+        ("nominal",), f, nr[None], f.size, ts, ilc.q_damping, ilc.filtering == "zero-phase"
+    )
+    lam, qlnr, _ = pd_factors(grid, np.array([[ilc.k_p], [ilc.k_d], [np.log10(ilc.q_cutoff_hz)]]), ilc.lead)
     predicted = noise_gain(lam, qlnr)[0, 0] ** 2
     rng = np.random.default_rng(7)
     u = np.zeros(n)

@@ -44,13 +44,7 @@ from mlrt_design.design.ilc import (
     q_response,
     trial_samples,
 )
-from mlrt_design.design.ilc_synthesis import (
-    LearningSynthesis,
-    PdMetrics,
-    learning_band_hz,
-    pd_metrics,
-    synthesize_learning,
-)
+from mlrt_design.design.ilc_synthesis import LearningSynthesis, synthesize_learning
 from mlrt_design.design.loops import LoopParts, closed_loop, loop_gain, loop_parts
 from mlrt_design.design.margins import LoopMargins, loop_margins, step_overshoot
 from mlrt_design.design.observer import (
@@ -59,6 +53,7 @@ from mlrt_design.design.observer import (
     observer_from_parameters,
     velocity_estimator,
 )
+from mlrt_design.design.pd_law import PdMetrics, learning_band_hz, pd_metrics
 from mlrt_design.design.pid import (
     DISCRETIZATIONS,
     PidGains,
