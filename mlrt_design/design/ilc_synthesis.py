@@ -11,11 +11,11 @@ Problem solved (per lead ℓ = 0 … `MAX_LEAD`, an integer outer loop):
 
 over the family of `design.family.plant_family` (θ ± plant_range, one more sample of delay,
 with and without the observer, the median-filter lag in every loop), on 23 band points and
-239 log-spaced points to Nyquist. Without the converged-error bound the optimum is a Q of cut-off
-at the band edge: |λ| is then small because Q forgets what was learned, not because the error
-is learned (|e_∞/e_0| = 0.49 at the band edge for the default design). The Q order and damping stay the configured
-second-order filter: at a given |Q| at the band edge, the converged error there is the same
-for any order. The optimum is then evaluated on the check's own grid (`pd_metrics`: 3000
+239 log-spaced points to Nyquist. Without the converged-error bound the optimum is a Q with
+its cut-off at the band edge: |λ| is then small because Q forgets what was learned, not
+because the error is learned (|e_∞/e_0| = 0.49 at the band edge for the default design). The
+Q order and damping stay the configured second-order filter: at a given |Q| at the band edge,
+the converged error there is the same for any order. The optimum is then evaluated on the check's own grid (`pd_metrics`: 3000
 points, refined peak) and the lifted σ̄ of every member for every trial length the experiments
 use (`lifted_norm`) verified; if either exceeds 1 − margin the sampled bound is tightened by
 0.02 and the problem solved again (at most 4 times).
