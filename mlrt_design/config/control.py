@@ -133,7 +133,7 @@ class IlcSettings:
     """bound the PD synthesis keeps on the learning's noise gain: the ratio of the stationary
     tracking error's standard deviation with and without learning for non-repetitive
     (trial-to-trial random) error, worst frequency and family member [-]
-    (`design.ilc_synthesis.noise_gain`; √2 is the least any law with λ = 0 at 0 Hz can have)"""
+    (`design.pd_law.noise_gain`; √2 is the least any law with λ = 0 at 0 Hz can have)"""
     converged_error_max: float = 0.01
     """bound the PD synthesis keeps on the converged error ratio |e_∞/e_0| = |1 − Q|/|1 − Q + Q·L·N_r|
     in the band, worst family member [-] (without it the learning factor is made small by a Q

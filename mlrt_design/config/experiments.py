@@ -54,7 +54,7 @@ amplitude ≥ `HARMONIC_FRACTION` × the largest: Track1's force, 2.0 Hz; the re
 the largest harmonic there, 0.036 % at 6.5 Hz). The tracking error these cause falls off
 faster still (by the loop's disturbance-to-position gain), so the force spectrum is the
 conservative measure. tests/test_design_ilc_synthesis.py re-derives the value from the
-simulation's disturbance expressions (`design.ilc_synthesis.significant_band_hz`).
+simulation's disturbance expressions (`design.pd_law.significant_band_hz`).
 """
 
 

@@ -54,9 +54,21 @@ from mlrt_design.design.pd_law import (
     noise_gain,
     pd_factors,
     pd_metrics,
+    significant_band_hz,
 )
 
-__all__ = ["LearningSynthesis", "synthesize_learning", "MAX_LEAD"]
+__all__ = [
+    "LearningSynthesis",
+    "synthesize_learning",
+    "MAX_LEAD",
+    # the PD law's figures, defined in design.pd_law and re-exported here (first published here)
+    "METRIC_KEYS",
+    "PdMetrics",
+    "pd_metrics",
+    "learning_band_hz",
+    "significant_band_hz",
+    "noise_gain",
+]
 
 MAX_LEAD = 10
 """largest lead ℓ the synthesis tries [samples] (10 ms at 1 kHz, far beyond the loop's lag)"""
