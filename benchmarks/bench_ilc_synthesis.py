@@ -5,9 +5,9 @@ harmonics), the sampled ∞-norm over the plant family below 1 by ilc.synthesis_
 the lifted σ̄ over the family likewise. Prints the before (the publication's law) / after table,
 what binds, the time of `synthesize_learning` in this process (median of `--runs`, the first
 call, which fills the in-process caches of loops and responses, reported apart), and with
-`--simulate` the last-trial e_RMS of M1 and M3 on every Track1/Track2 experiment with the
-publication's law and with the tuned one (the default simulated table's plant: force map,
-noise, median filter, mismatch).
+`--simulate` the last-trial e_RMS of M1–M4 on every experiment, M3 and M4 with the
+publication's law and with the tuned one (the default simulated table: force map, noise,
+median filter, mismatch; the circle on the coupled 6-DOF model).
 
 Run: python benchmarks/bench_ilc_synthesis.py [--runs 3] [--simulate]
 """
@@ -21,8 +21,6 @@ import time
 
 from mlrt_design.config import Config
 from mlrt_design.design.ilc_synthesis import METRIC_KEYS, synthesize_learning
-
-SCENARIOS = ("track1-none", "track1-complex", "track2-none", "track2-complex")
 
 
 def main() -> None:
@@ -62,14 +60,18 @@ def main() -> None:
         f"{'met' if a.lifted_norm_family <= 1 - margin else 'MISSED'}"
     )
     if args.simulate:
-        from mlrt_design.sim import simulate
+        from mlrt_design.sim import SCENARIO_NAMES, simulate
 
-        print(f"{'scenario':16s} {'M1':>10s} {'M3 publ.':>10s} {'M3 tuned':>10s} {'tuned/M1':>9s}")
-        for name in SCENARIOS:
-            m1 = simulate(cfg, "M1", name).e_rms
-            m3p = simulate(cfg, "M3", name).e_rms
+        print("last-trial e_RMS [µm or µrad]; publ. = the publication's law, tuned = the synthesis'")
+        head = ("M1", "M3 publ.", "M3 tuned", "M3t/M1", "M2", "M4 publ.", "M4 tuned", "M4t/M2")
+        print(f"{'scenario':16s}" + "".join(f"{h:>10s}" for h in head))
+        for name in SCENARIO_NAMES:
+            m1, m2 = simulate(cfg, "M1", name).e_rms, simulate(cfg, "M2", name).e_rms
+            m3p, m4p = simulate(cfg, "M3", name).e_rms, simulate(cfg, "M4", name).e_rms
             m3t = simulate(result.config, "M3", name).e_rms
-            print(f"{name:16s} {m1:10.3e} {m3p:10.3e} {m3t:10.3e} {m3t / m1:9.4f}")
+            m4t = simulate(result.config, "M4", name).e_rms
+            row = (m1 * 1e6, m3p * 1e6, m3t * 1e6, m3t / m1, m2 * 1e6, m4p * 1e6, m4t * 1e6, m4t / m2)
+            print(f"{name:16s}" + "".join(f"{x:10.4g}" for x in row))
 
 
 if __name__ == "__main__":
