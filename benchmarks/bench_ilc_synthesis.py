@@ -49,7 +49,8 @@ def main() -> None:
     a = result.after_metrics
     print(
         f"worst family member: sampled {a.sampled_norm_member} ({a.sampled_norm_peak_hz:.3g} Hz); "
-        f"lifted {a.lifted_norm_member}; converged error in the band {a.converged_error_band:.4f}"
+        f"lifted {a.lifted_norm_member}; noise gain {a.noise_gain_member} ({a.noise_gain_peak_hz:.3g} Hz); "
+        f"converged error in the band {a.converged_error_band:.4f}"
     )
     margin = cfg.ilc.synthesis_margin
     print(

@@ -177,6 +177,7 @@ class PdMetrics:
     sampled_norm_family: sampled ∞-norm of λ, worst member (`sampled_norm_member`, at
     `sampled_norm_peak_hz`) [-]; lifted_norm_family: lifted σ̄, worst member and trial length
     (`lifted_norm_member`) [-], NaN when not computed; noise_gain: `noise_gain`, worst frequency
+    (`noise_gain_peak_hz`) and member (`noise_gain_member`)
     and member [-]; converged_error_band: |e_∞/e_0| worst over band and family [-].
     """
 
@@ -190,6 +191,8 @@ class PdMetrics:
     lifted_norm_family: float
     lifted_norm_member: str
     noise_gain: float
+    noise_gain_member: str
+    noise_gain_peak_hz: float
     converged_error_band: float
     members: dict[str, float] = field(default_factory=dict)
     """sampled ∞-norm of every family member, by name [-]"""
@@ -235,7 +238,7 @@ def pd_metrics(config: Config, band_hz: float | None = None, *, lifted: bool = T
     ilc = config.ilc
     x = np.array([[ilc.k_p], [ilc.k_d], [math.log10(ilc.q_cutoff_hz)]])
     norms: dict[str, tuple[float, float]] = {}
-    lam_band, rho_band, noise = [], [], 0.0
+    lam_band, rho_band, noise, noise_at = [], [], 0.0, ("", math.nan)
     for m in fam:
         nm = _norm(
             m.config, REFERENCE_AXIS, f_full, sampled=True, observer=m.observer, theta_scale=m.theta_scale
@@ -252,7 +255,9 @@ def pd_metrics(config: Config, band_hz: float | None = None, *, lifted: bool = T
                 ilc.filtering == "zero-phase",
             )
             lam, qlnr, q = pd_factors(g, x, ilc.lead)
-            noise = max(noise, float(noise_gain(lam, qlnr).max()))
+            gain = noise_gain(lam, qlnr)[0, 0]
+            if gain.max() > noise:
+                noise, noise_at = float(gain.max()), (m.name, float(f[int(np.argmax(gain))]))
             if f is f_band:
                 lam_band.append(lam[0, 0])
                 rho_band.append((1.0 - q[0, 0]) / (1.0 - q[0, 0] + qlnr[0, 0]))
@@ -277,6 +282,8 @@ def pd_metrics(config: Config, band_hz: float | None = None, *, lifted: bool = T
         lifted_norm_family=float(lifted_worst),
         lifted_norm_member=lifted_member,
         noise_gain=noise,
+        noise_gain_member=noise_at[0],
+        noise_gain_peak_hz=noise_at[1],
         converged_error_band=float(np.abs(np.array(rho_band)).max()),
         members={k: val[0] for k, val in norms.items()},
     )
