@@ -352,3 +352,19 @@ def test_noise_gain_is_the_stationary_error_amplification(synthesis):
     assert np.allclose(measured[inner], predicted[inner], rtol=0.10)
     assert np.mean(measured[inner]) == pytest.approx(np.mean(predicted[inner]), rel=0.02)
     assert predicted.max() > 1.5  # the learning does amplify noise here: the test can see it
+
+
+def test_pd_metrics_agree_with_the_check(default_config):
+    """pd_metrics and the check's analysis use one ∞-norm: the nominal and the observer members
+    are exactly the analysis' sampled and sampled-with-DOB norms, the θ members its family
+    norms, and the publication's learning factor in the band is 1 − k_ip at 0 Hz."""
+    from mlrt_design.design.analysis import analyse_ilc
+
+    m = pd_metrics(default_config, lifted=False)
+    a = analyse_ilc(default_config, "z")
+    assert m.members[NOMINAL] == a.sampled.norm
+    assert m.members["θ×1.00, DOB"] == a.sampled_with_dob.norm
+    assert (m.members["θ×0.70, PID"], m.members["θ×1.30, PID"]) == a.family_sampled
+    assert m.members == a.family_members
+    assert np.isnan(m.lifted_norm_family)
+    assert m.learning_factor_band == pytest.approx(1 - default_config.ilc.k_p, abs=1e-4)
