@@ -9,7 +9,9 @@ call, which fills the in-process caches of loops and responses, reported apart),
 publication's law and with the tuned one (the default simulated table: force map, noise,
 median filter, mismatch; the circle on the coupled 6-DOF model).
 
-Run: python benchmarks/bench_ilc_synthesis.py [--runs 3] [--simulate]
+`--sweep` re-solves for a range of noise-gain bounds: the learning speed it costs.
+
+Run: python benchmarks/bench_ilc_synthesis.py [--runs 3] [--simulate] [--sweep]
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--simulate", action="store_true")
+    parser.add_argument("--sweep", action="store_true", help="learning factor against the noise-gain bound")
     args = parser.parse_args()
     cfg = Config()
     t0 = time.perf_counter()
@@ -60,6 +63,15 @@ def main() -> None:
         f"{'met' if a.sampled_norm_family <= 1 - margin else 'MISSED'}; lifted σ̄ ≤ {1 - margin:g}: "
         f"{'met' if a.lifted_norm_family <= 1 - margin else 'MISSED'}"
     )
+    if args.sweep:
+        print("noise_gain_max  learning factor (band, family)  noise gain  trials to 10x  feasible")
+        for bound in (1.1, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0):
+            r = synthesize_learning(cfg.replace(ilc={"noise_gain_max": bound}))
+            m = r.after_metrics
+            print(
+                f"{bound:14.2f}  {m.learning_factor_band_family:30.4f}  {m.noise_gain:10.3f}  "
+                f"{m.trials_to_10x:13g}  {r.feasible}"
+            )
     if args.simulate:
         from mlrt_design.sim import SCENARIO_NAMES, simulate
 
