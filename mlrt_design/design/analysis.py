@@ -10,6 +10,7 @@ import scipy.optimize as so
 
 from mlrt_design.config import Config
 from mlrt_design.config.experiments import TRIAL_PERIODS
+from mlrt_design.design import _tables
 from mlrt_design.design._freq import ss_response
 from mlrt_design.design._json import json_safe
 from mlrt_design.design.convergence import _factor, ilc_error_ratio, lifted_norm, reference_response
@@ -109,6 +110,13 @@ class PidAnalysis:
         from mlrt_design.plotting.design import plot_pid
 
         return plot_pid(self, kind=kind, fig=fig)
+
+    def _repr_html_(self) -> str:
+        return _tables.pid_html(self)
+
+    def to_pandas(self):
+        """`method_table` as a pandas DataFrame, one row per discretisation method (needs pandas)."""
+        return _tables.pid_frame(self)
 
 
 def analyse_pid(config: Config, axis: str) -> PidAnalysis:
@@ -247,6 +255,14 @@ class IlcAnalysis:
             }
         )
 
+    def _repr_html_(self) -> str:
+        return _tables.ilc_html(self)
+
+    def to_pandas(self):
+        """The learning factor |Q(1 − N_r·G_ILC)| [-] on `frequencies_hz` [Hz] (index), continuous,
+        sampled and sampled with the observer, as a pandas DataFrame (needs pandas)."""
+        return _tables.ilc_frame(self)
+
     def plot(self, fig=None):
         """Learning factor |Q(1 − N_r G_ILC)| against frequency, with the line at 1 (a Figure)."""
         from mlrt_design.plotting.design import plot_learning_factor
@@ -332,6 +348,9 @@ class AxisDesign:
         if kind == "learning":
             return self.ilc.plot(fig=fig)
         return self.pid.plot(kind=kind, fig=fig)
+
+    def _repr_html_(self) -> str:
+        return _tables.axis_design_html(self)
 
 
 def design_axis(config: Config, axis: str) -> AxisDesign:

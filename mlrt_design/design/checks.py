@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mlrt_design.config import Config
+from mlrt_design.design import _tables
 from mlrt_design.design._json import json_safe
 from mlrt_design.design.analysis import AxisDesign, design_axis, rescaled_design
 from mlrt_design.design.pid import axis_pid
@@ -84,6 +85,13 @@ class CheckReport:
     def plot(self, axis: str = "z", kind: str = "bode", fig=None):
         """A figure of one axis's design (see `AxisDesign.plot`)."""
         return self.axes[axis].plot(kind=kind, fig=fig)
+
+    def _repr_html_(self) -> str:
+        return _tables.checks_html(self)
+
+    def to_pandas(self):
+        """One row per check, indexed by name: value, limit, passed, description (needs pandas)."""
+        return _tables.checks_frame(self)
 
 
 def design_all_axes(config: Config) -> dict[str, AxisDesign]:

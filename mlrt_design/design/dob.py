@@ -21,6 +21,7 @@ import numpy as np
 import scipy.optimize as so
 
 from mlrt_design.config import Config
+from mlrt_design.design import _tables
 from mlrt_design.design._freq import ss_response
 from mlrt_design.design._json import json_safe
 from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts, measurement_lag
@@ -171,6 +172,14 @@ class SigmaSweep:
     def to_dict(self) -> dict:
         return json_safe({k: getattr(self, k).tolist() for k in self.__dataclass_fields__})
 
+    def _repr_html_(self) -> str:
+        return _tables.sweep_html(self)
+
+    def to_pandas(self):
+        """One row per σ [rad/s] (index): PM [deg], Ms [-] and stability at the configured delay
+        and with one sample more (columns ``*_delay_1``), as a pandas DataFrame (needs pandas)."""
+        return _tables.records_frame(_tables.sweep_records(self), index="sigma")
+
 
 def sigma_sweep(config: Config, axis: str, sigmas=None) -> SigmaSweep:
     """`SigmaSweep` of `axis` over `sigmas` [rad/s] (default 17 values 10^(k/4), 10 to 10⁵)."""
@@ -285,6 +294,15 @@ class DobAnalysis:
 
             raise MlrtInputError(f"`kind` must be rejection or sigma; got {kind!r}")
         return plot_dob(self, fig=fig)
+
+    def _repr_html_(self) -> str:
+        return _tables.dob_html(self, REJECTION_FREQUENCIES_HZ)
+
+    def to_pandas(self):
+        """The sampled responses on `frequencies_hz` [Hz] (index): disturbance → position |T_dy|
+        and noise → input |T_nu|, PID alone and with the observer, as a pandas DataFrame (needs
+        pandas); the σ sweep is `sweep.to_pandas()`."""
+        return _tables.dob_frame(self)
 
 
 def _variant(config: Config, axis: str, lowpass_hz: float, w_table: np.ndarray) -> DobVariant:
