@@ -7,9 +7,15 @@ an extra Markdown parser, and GitHub renders it as well.
 
 from __future__ import annotations
 
+import importlib
+import inspect
 import os
+import pkgutil
 import re
 import sys
+import typing
+
+from sphinx.util.docutils import SphinxDirective
 
 # Document the tree this file belongs to, not whatever copy of the package is installed.
 sys.path.insert(0, os.path.abspath(os.path.join(os.path.dirname(__file__), "..")))
@@ -59,5 +65,53 @@ def _plain_text_bars(app, what, name, obj, options, lines):
     lines[:] = [_escape_bars(line) for line in lines]
 
 
+# A constant in a subpackage's ``__all__`` (``N_PHASES``, ``AXES``) is defined in one of its
+# modules with a ``#:`` doc comment, which autodoc looks for only in the package's
+# ``__init__``, so ``automodule`` leaves such constants out. The directive
+# ``.. public-data:: package`` documents every non-class, non-function name of the
+# package's ``__all__`` with ``autodata``, and ``_data_doc_comment`` finds its comment.
+class PublicData(SphinxDirective):
+    required_arguments = 1
+
+    def run(self):
+        package = self.arguments[0]
+        module = importlib.import_module(package)
+        lines = [
+            f".. autodata:: {package}.{name}"
+            for name in module.__all__
+            if not (inspect.isclass(getattr(module, name)) or callable(getattr(module, name)))
+            or typing.get_origin(getattr(module, name)) is not None
+        ]
+        return self.parse_text_to_nodes("\n\n".join(lines)) if lines else []
+
+
+def _doc_comment(package: str, name: str) -> list[str]:
+    """The ``#:`` comment of `name` in the module of `package` that defines it."""
+    from sphinx.pycode import ModuleAnalyzer
+
+    pkg = importlib.import_module(package)
+    for info in pkgutil.iter_modules(getattr(pkg, "__path__", []), package + "."):
+        module = importlib.import_module(info.name)
+        if vars(module).get(name, object()) is getattr(pkg, name, None):
+            docs = ModuleAnalyzer.for_module(info.name).find_attr_docs()
+            if ("", name) in docs:
+                return [line for line in docs[("", name)] if line is not None]
+    return []
+
+
+def _data_doc_comment(app, what, name, obj, options, lines):
+    if what != "data":
+        return
+    package, _, attr = name.rpartition(".")
+    comment = _doc_comment(package, attr)
+    type_doc = (type(obj).__doc__ or "").strip().splitlines()
+    if comment:
+        lines[:] = comment
+    elif lines and type_doc and lines[0].strip() == type_doc[0].strip():
+        lines[:] = []  # the docstring of int or tuple says nothing about this constant
+
+
 def setup(app):
+    app.add_directive("public-data", PublicData)
+    app.connect("autodoc-process-docstring", _data_doc_comment, priority=300)
     app.connect("autodoc-process-docstring", _plain_text_bars, priority=400)
