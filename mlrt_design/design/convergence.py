@@ -42,7 +42,35 @@ def reference_response(
     observer: bool = False,
     theta_scale: float = 1.0,
 ) -> np.ndarray:
-    """N_r at `frequencies_hz` [Hz]: closed loop reference → position (complex)."""
+    """N_r, the closed loop from the PID(DC) loop's reference to the position.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+    frequencies_hz : array_like
+        Frequencies [Hz].
+    sampled : bool, optional
+        The sampled loop (plant held by ZOH, discretised PID, computation delay, median lag)
+        when true, the continuous loop when false.
+    observer : bool, optional
+        With the disturbance observer in the loop (M4) when true, the PID loop alone (M3) when
+        false.
+    theta_scale : float, optional
+        Factor on the plant's θ, the controller unchanged (the robustness family) [-].
+
+    Returns
+    -------
+    n_r : ndarray of complex
+        Same shape as `frequencies_hz` [-].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Theorem 1 (N_r = GC/(1 + GC), Eq. 19–25).
+    """
     w = 2.0 * np.pi * np.asarray(frequencies_hz, dtype=float)
     return ss_response(_closed(config, axis, bool(sampled), bool(observer), float(theta_scale)), w)
 
@@ -67,10 +95,34 @@ def learning_factor(
     observer: bool = False,
     theta_scale: float = 1.0,
 ) -> np.ndarray:
-    """|Q(1 − N_r·G_ILC)| at `frequencies_hz` [Hz] (Eq. 25), the per-trial contraction per frequency.
+    """The learning factor |Q(1 − N_r·G_ILC)|: the per-trial contraction at each frequency.
 
-    N_r of the PID loop (with the DOB when `observer`), sampled (ZOH plant, discretised PID,
-    computation delay) or continuous; `theta_scale` scales the plant's θ (robustness family).
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+    frequencies_hz : array_like
+        Frequencies [Hz].
+    sampled : bool, optional
+        The sampled loop (plant held by ZOH, discretised PID, computation delay, median lag)
+        when true, the continuous loop when false.
+    observer : bool, optional
+        With the disturbance observer in the loop (M4) when true, the PID loop alone (M3) when
+        false.
+    theta_scale : float, optional
+        Factor on the plant's θ, the controller unchanged (the robustness family) [-].
+
+    Returns
+    -------
+    factor : ndarray
+        Same shape as `frequencies_hz` [-]; the ILC converges if its maximum is below 1.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Theorem 1, Eq. 25.
     """
     f = np.asarray(frequencies_hz, dtype=float)
     nr = reference_response(config, axis, f, sampled=sampled, observer=observer, theta_scale=theta_scale)
@@ -86,10 +138,33 @@ def ilc_error_ratio(
     sampled: bool = True,
     observer: bool = False,
 ) -> np.ndarray:
-    """Predicted e_K/e_0 after `trials` = K ILC updates, per frequency (complex; SISO, periodic steady state).
+    """Predicted e_K/e_0 after K ILC updates, per frequency (SISO, periodic steady state).
 
-    e_0 is the error of the trial without ILC (u = 0). With λ = Q(1 − G·N_r) and the
-    converged ratio ρ∞ = (1 − Q)/(1 − Q + Q·G·N_r): e_K/e_0 = ρ∞ + λ^K·(1 − ρ∞).
+    e_0 is the error of the trial without ILC (u = 0). With λ = Q(1 − G_ILC·N_r) and the
+    converged ratio ρ∞ = (1 − Q)/(1 − Q + Q·G_ILC·N_r): e_K/e_0 = ρ∞ + λ^K·(1 − ρ∞).
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+    frequencies_hz : array_like
+        Frequencies [Hz].
+    trials : int
+        K, the number of updates.
+    sampled, observer : bool, optional
+        As in `learning_factor`.
+
+    Returns
+    -------
+    ratio : ndarray of complex
+        Same shape as `frequencies_hz` [-].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 18–25.
     """
     v.positive_int("trials", trials, minimum=0)
     f = np.asarray(frequencies_hz, dtype=float)
@@ -108,9 +183,27 @@ def _lifted_impulse(config: Config, axis: str, n: int, observer: bool, theta_sca
 def lifted_loop_matrix(
     config: Config, axis: str, n: int, *, observer: bool = False, theta_scale: float = 1.0
 ) -> np.ndarray:
-    """Lifted N_r of one trial of `n` samples: the n×n lower-triangular Toeplitz matrix of its
-    Markov parameters. Each trial starts from rest (the standard lifted ILC model); the
-    experiments' n are `ilc.trial_lengths(config)`.
+    """Lifted N_r of one trial: the n×n lower-triangular Toeplitz matrix of its Markov parameters.
+
+    Each trial starts from rest (the standard lifted ILC model).
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+    n : int
+        Samples of one trial (the experiments' are ``ilc.trial_lengths(config)``).
+    observer : bool, optional
+        With the disturbance observer in the loop when true.
+    theta_scale : float, optional
+        Factor on the plant's θ, the controller unchanged [-].
+
+    Returns
+    -------
+    n_r : ndarray, shape (n, n)
+        Reference [m or rad] to position [m or rad], sampled.
     """
     h = _lifted_impulse(config, axis, n, observer, theta_scale)
     return sla.toeplitz(h, np.zeros_like(h))
@@ -121,18 +214,59 @@ def lifted_ilc_matrix(
 ) -> np.ndarray:
     """The lifted trial-to-trial map M = Q(I − G_ILC·N_r) of the ILC input, built with `ilc_update`.
 
-    Column j is `ilc_update(δ_j, −N_r δ_j)`: Δu_{k+1} = M Δu_k exactly for the operator the
-    simulation applies on an n-sample trial. Shape (n, n). (Dense; `lifted_norm` works matrix-free.)
+    Column j is ``ilc_update(δ_j, −N_r·δ_j)``, so Δu_(k+1) = M·Δu_k exactly for the operator the
+    simulation applies on an n-sample trial. Dense; `lifted_norm` works matrix-free.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+    n : int
+        Samples of one trial (the experiments' are ``ilc.trial_lengths(config)``).
+    observer : bool, optional
+        With the disturbance observer in the loop when true.
+    theta_scale : float, optional
+        Factor on the plant's θ, the controller unchanged [-].
+
+    Returns
+    -------
+    m : ndarray, shape (n, n)
+        [-].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 18–25.
     """
     n_r = lifted_loop_matrix(config, axis, n, observer=observer, theta_scale=theta_scale)
     return ilc_update(np.eye(n_r.shape[0]), -n_r, config)
 
 
 def lifted_operator(config: Config, axis: str, n: int, *, observer: bool = False, theta_scale: float = 1.0):
-    """M = Q(I − G_ILC·N_r) of an n-sample trial as a matrix-free `scipy.sparse.linalg.LinearOperator`.
+    """M = Q(I − G_ILC·N_r) of an n-sample trial as a matrix-free operator.
 
-    matvec x ↦ ilc_update(x, −N_r x) (N_r x by FFT convolution with the Markov parameters);
-    rmatvec from `ilc_update_adjoint`. Agrees with `lifted_ilc_matrix` (tested).
+    matvec x ↦ ``ilc_update(x, −N_r·x)`` (N_r·x by FFT convolution with the Markov
+    parameters); rmatvec from `ilc_update_adjoint`. Agrees with `lifted_ilc_matrix` (tested).
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+    n : int
+        Samples of one trial (the experiments' are ``ilc.trial_lengths(config)``).
+    observer : bool, optional
+        With the disturbance observer in the loop when true.
+    theta_scale : float, optional
+        Factor on the plant's θ, the controller unchanged [-].
+
+    Returns
+    -------
+    m : scipy.sparse.linalg.LinearOperator
+        Shape (n, n) [-].
     """
     h = _lifted_impulse(config, axis, n, observer, theta_scale)
     h_spec = np.fft.rfft(h, 2 * n)
@@ -166,10 +300,33 @@ def _lifted_norm_cached(
 def lifted_norm(
     config: Config, axis: str, n: int, *, observer: bool = False, theta_scale: float = 1.0
 ) -> float:
-    """Largest singular value of the lifted trial-to-trial map M of an n-sample trial (monotonic
-    convergence in the 2-norm iff < 1); the experiments' n are `ilc.trial_lengths(config)`.
+    """Largest singular value of the lifted trial-to-trial map M of an n-sample trial.
 
-    Cached per (config, θ of the axis, n): axes of equal θ share one computation.
+    Below 1 the ILC input converges monotonically in the 2-norm. Cached per (config, θ of the
+    axis, n): axes of equal θ share one computation.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+    n : int
+        Samples of one trial (the experiments' are ``ilc.trial_lengths(config)``).
+    observer : bool, optional
+        With the disturbance observer in the loop when true.
+    theta_scale : float, optional
+        Factor on the plant's θ, the controller unchanged [-].
+
+    Returns
+    -------
+    norm : float
+        σ̄(M) [-].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Theorem 1 (its lifted, finite-trial counterpart).
     """
     v.positive_int("n", n, minimum=2)
     theta = float(axis_inertia(config, axis))

@@ -45,7 +45,20 @@ __all__ = [
 
 
 def trial_samples(config: Config, period: float) -> int:
-    """N, the samples of one trial of `period` [s]: round(period · config.actuation.sample_rate)."""
+    """Samples of one trial: N = round(period · ``config.actuation.sample_rate``).
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    period : float
+        Trial period [s].
+
+    Returns
+    -------
+    n : int
+        Samples per trial [-].
+    """
     v.positive("period", period)
     return experiments.trial_samples(period, config.actuation.sample_rate)
 
@@ -57,7 +70,23 @@ def trial_lengths(config: Config) -> dict[str, int]:
 
 
 def q_filter(config: Config) -> ct.TransferFunction:
-    """Continuous Q(s) = ω_q²/(s² + 2ζω_q s + ω_q²), ω_q = 2π·config.ilc.q_cutoff_hz."""
+    """Continuous Q(s) = ω_q²/(s² + 2ζ·ω_q·s + ω_q²), ω_q = 2π·``config.ilc.q_cutoff_hz``.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+
+    Returns
+    -------
+    q : control.TransferFunction
+        The second-order low-pass (ζ = ``config.ilc.q_damping``).
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 18.
+    """
     wq = 2.0 * np.pi * config.ilc.q_cutoff_hz
     return ct.tf([wq**2], [1.0, 2.0 * config.ilc.q_damping * wq, wq**2], name="Q")
 
@@ -73,7 +102,23 @@ def _q_discrete_coeffs(q_cutoff_hz: float, q_damping: float, sample_time: float)
 
 
 def q_filter_discrete(config: Config) -> ct.TransferFunction:
-    """Q_d(z): Q(s) by Tustin prewarped at the cut-off, dt = T."""
+    """Q_d(z): Q(s) by Tustin prewarped at the cut-off (the cut-off kept exactly).
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+
+    Returns
+    -------
+    q : control.TransferFunction
+        Discrete, dt = T [s].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 18.
+    """
     ts = config.actuation.sample_time
     num, den = _q_discrete_coeffs(config.ilc.q_cutoff_hz, config.ilc.q_damping, ts)
     return ct.tf(num, den, ts, name="Q_d")
@@ -104,16 +149,55 @@ def _g_resp(ilc, sample_time: float, f: np.ndarray, sampled: bool) -> np.ndarray
 
 
 def q_response(config: Config, frequencies_hz, *, sampled: bool = True) -> np.ndarray:
-    """Effective Q of the configured filtering at `frequencies_hz` [Hz] (complex, shape of input).
+    """Frequency response of the effective Q of the configured filtering.
 
-    zero-phase: |Q|²; causal: Q. Sampled: Q_d(e^{jωT}); continuous: Q(jω).
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    frequencies_hz : array_like
+        Frequencies [Hz].
+    sampled : bool, optional
+        Q_d(e^(jωT)) when true, Q(jω) when false.
+
+    Returns
+    -------
+    q : ndarray of complex
+        Same shape as `frequencies_hz`: |Q|² for ``"zero-phase"`` filtering, Q for
+        ``"causal"`` [-].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 18.
     """
     f = np.asarray(frequencies_hz, dtype=float)
     return _q_resp(config.ilc, config.actuation.sample_time, f, sampled)
 
 
 def g_ilc_response(config: Config, frequencies_hz, *, sampled: bool = True) -> np.ndarray:
-    """G_ILC = k_ip + k_id·s at `frequencies_hz` [Hz]; sampled: s → the configured difference."""
+    """Frequency response of the learning operator G_ILC = k_ip + k_id·s.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    frequencies_hz : array_like
+        Frequencies [Hz].
+    sampled : bool, optional
+        When true, s is the configured difference: central (e[n+1] − e[n−1])/(2T) for
+        ``"zero-phase"``, backward (e[n] − e[n−1])/T for ``"causal"``.
+
+    Returns
+    -------
+    g : ndarray of complex
+        Same shape as `frequencies_hz` [-].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 18.
+    """
     f = np.asarray(frequencies_hz, dtype=float)
     return _g_resp(config.ilc, config.actuation.sample_time, f, sampled)
 
@@ -126,13 +210,31 @@ def _bins(ilc_settings, sample_time: float, n: int) -> tuple[np.ndarray, np.ndar
 
 
 def ilc_update(u_prev: np.ndarray, e_prev: np.ndarray, config: Config) -> np.ndarray:
-    """One trial update of Eq. 18: u_k = Q·(u_{k−1} + G_ILC·e_{k−1}).
+    """One trial update of the learning law, u_k = Q·(u_(k−1) + G_ILC·e_(k−1)).
 
-    u_prev: ILC signal of the previous trial (added to the PID loop's reference) [m or rad],
-    e_prev: tracking error x_d − x of the previous trial [m or rad]; both of shape (N,) or
-    (N, m) (m trials or signals along axis 1, operated on independently), N >= 2 the samples of
-    one trial (the experiments' N: `trial_lengths`), sampled at config.actuation.sample_rate.
-    Filtering and edge handling: module docstring. Returns u_k, same shape.
+    Filtering and edge handling (the stored trial is one period of a periodic signal): module
+    docstring.
+
+    Parameters
+    ----------
+    u_prev : ndarray, shape (N,) or (N, m)
+        ILC signal of the previous trial, added to the PID loop's reference [m or rad];
+        m trials or signals along axis 1 are updated independently; N ≥ 2 samples at
+        ``config.actuation.sample_rate``.
+    e_prev : ndarray, same shape as `u_prev`
+        Tracking error x_d − x of the previous trial [m or rad].
+    config : Config
+        The ILC settings (``config.ilc``) and the sample rate.
+
+    Returns
+    -------
+    u : ndarray, same shape as `u_prev`
+        The ILC signal of the next trial [m or rad].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 18.
     """
     u = np.asarray(u_prev, dtype=float)
     e = np.asarray(e_prev, dtype=float)

@@ -74,10 +74,35 @@ def loop_parts(
     theta_scale: float = 1.0,
     lag: float | None = None,
 ) -> LoopParts:
-    """The blocks of `axis`'s loop for `config` (delay defaults to the config's computation delay).
+    """The blocks of one axis's loop: plant, PID, observer, delay and measurement lag.
 
-    lag: measurement lag τ [s] of the sampled loop; None (default): `measurement_lag(config)`,
-    the median filter the simulation and the hardware have; 0: the position at the sample instant.
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+    sampled : bool
+        Sampled blocks (ZOH plant, discretised PID, discrete observer) or continuous ones.
+    observer : bool, optional
+        Include the disturbance observer (the DC term).
+    delay_samples : int, optional
+        Computation delay [samples]; ``config.actuation.computation_delay_samples`` if None.
+    theta_scale : float, optional
+        Factor on the plant's θ only (the controller keeps the nominal θ) [-].
+    lag : float, optional
+        Measurement lag τ [s] of the sampled loop; None: `measurement_lag` (the median
+        filter's); 0: the position at the sample instant.
+
+    Returns
+    -------
+    parts : LoopParts
+        The blocks, for `closed_loop` and `loop_gain`.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 7–8 and 17.
     """
     theta = float(axis_inertia(config, axis)) * theta_scale
     gains = axis_pid(config, axis)
@@ -145,7 +170,25 @@ def _layout(parts: LoopParts):
 
 
 def closed_loop(parts: LoopParts) -> ct.StateSpace:
-    """The closed loop: inputs (r, d, n), outputs (y, u, u_d, e = r − y); states plant, PID, DOB, delay."""
+    """The closed loop of `parts` (module docstring for the structure).
+
+    Parameters
+    ----------
+    parts : LoopParts
+        From `loop_parts`.
+
+    Returns
+    -------
+    closed : control.StateSpace
+        Inputs r (reference) [m or rad], d (disturbance at the plant input) [N or N·m], n
+        (sensor noise) [m or rad]; outputs y [m or rad], u and u_d [N or N·m], e = r − y
+        [m or rad]. States: plant, PID, observer, delay.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 17.
+    """
     (ap, bp, cp), (ac, bc, cc, dc), (ao, boy, bou, co, doy), (nx, n_o, n_d), (ip, ic, io, idl) = _layout(
         parts
     )
@@ -193,10 +236,20 @@ def closed_loop(parts: LoopParts) -> ct.StateSpace:
 
 
 def loop_gain(parts: LoopParts) -> ct.StateSpace:
-    """The loop broken at the command u: L with u_returned = −L·w for an injected command w.
+    """The loop broken at the command u: L, with u_returned = −L·w for an injected command w.
 
-    L = z^(−n_d)·[(C + O_y)·G + O_u] (observer on) or z^(−n_d)·C·G; 1 + L = 0 are the
-    closed-loop poles. Margins of this L are the margins of the loop at the plant input.
+    L = z^(−n_d)·[(C + O_y)·G + O_u] with the observer, z^(−n_d)·C·G without; 1 + L = 0 gives
+    the closed-loop poles, and the margins of L are those of the loop at the plant input.
+
+    Parameters
+    ----------
+    parts : LoopParts
+        From `loop_parts`.
+
+    Returns
+    -------
+    loop : control.StateSpace
+        SISO, strictly proper [-].
     """
     (ap, bp, cp), (ac, bc, cc, dc), (ao, boy, bou, co, doy), (nx, n_o, n_d), (ip, ic, io, idl) = _layout(
         parts

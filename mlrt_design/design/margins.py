@@ -125,13 +125,26 @@ def _refine_peak(fun, w: np.ndarray, values: np.ndarray) -> tuple[float, float]:
 
 
 def loop_margins(loop: ct.StateSpace, *, n_grid: int = 400) -> LoopMargins:
-    """Margins of the SISO loop gain `loop` (continuous or discrete `ct.StateSpace`, strictly proper).
+    """Margins of a SISO loop gain L, continuous or sampled.
 
-    Closed-loop stability from the poles of the unity negative feedback of L. The phase
-    margin is the smallest over all gain crossovers; `crossover_hz` is that crossover's.
-    Sampled loops: FRD on `n_grid` log-spaced points from 0.01 Hz to Nyquist; python-control
-    interpolates it with splines (400 points: margins within 1e-6 relative of a 10⁴-point
-    grid for these loops, tested).
+    Closed-loop stability from the poles of the unity negative feedback of L. The phase margin
+    is the smallest over all gain crossovers, and `crossover_hz` is that crossover's. Sampled
+    loops: a frequency response on `n_grid` log-spaced points from 0.01 Hz to the Nyquist
+    frequency, which python-control interpolates with splines (400 points: margins within
+    1e-6 relative of a 10⁴-point grid for these loops; tested).
+
+    Parameters
+    ----------
+    loop : control.StateSpace
+        Strictly proper loop gain, continuous or discrete.
+    n_grid : int, optional
+        Grid points of a sampled loop's frequency response.
+
+    Returns
+    -------
+    margins : LoopMargins
+        Frequencies [Hz], phase margin [deg], gain margins (ratios; ``*_db`` in dB), delay
+        margin [s], sensitivity peaks [-].
     """
     dt = float(loop.dt or 0.0)
     w = frequency_grid(dt, n=n_grid)
@@ -210,12 +223,24 @@ def closed_loop_pole_bound(loop: ct.StateSpace) -> tuple[bool, float]:
 
 
 def step_overshoot(closed: ct.StateSpace, output: int = 0, input: int = 0) -> float:
-    """Overshoot [%] of the unit step response of one channel: 100·(max y − y∞)/y∞.
+    """Overshoot of the unit step response of one channel, 100·(max y − y∞)/y∞.
 
-    Continuous: python-control's `step_info`. Sampled: the step response is the running sum of
-    the Markov parameters over as many samples as the slowest closed-loop pole needs to decay
-    to 1e-9 (|λ|ⁿ ≤ 1e-9), y∞ the DC gain — the definition `step_info` uses, without its
-    simulation (tested against it).
+    Continuous: python-control's ``step_info``. Sampled: the running sum of the Markov
+    parameters over as many samples as the slowest closed-loop pole needs to decay to 1e-9,
+    y∞ the DC gain, the definition ``step_info`` uses, without its simulation (tested against
+    it).
+
+    Parameters
+    ----------
+    closed : control.StateSpace
+        A stable closed loop.
+    output, input : int, optional
+        The channel.
+
+    Returns
+    -------
+    overshoot : float
+        [%].
     """
     if not closed.dt:
         return float(ct.step_info(closed[output, input])["Overshoot"])

@@ -63,9 +63,26 @@ def _core_matrices(sigma: float, theta: float, lowpass_hz: float):
 
 
 def velocity_estimator(config: Config) -> ct.StateSpace:
-    """Discrete filtered backward difference y → x̂2 [m/s or rad/s] (see module docstring); dt = T.
+    """Velocity estimate x̂2 from the measured position: a filtered backward difference.
 
-    States: y[k−1] and x̂2[k−1].
+    x̂2[k] = a_v·x̂2[k−1] + (1 − a_v)·(y[k] − y[k−1])/T with a_v = exp(−2π·f_v·T),
+    f_v = ``config.observer.velocity_filter_hz`` (x2 is not measured; module docstring).
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+
+    Returns
+    -------
+    estimator : control.StateSpace
+        Discrete, dt = T [s]; input y [m or rad], output x̂2 [m/s or rad/s]; states y[k−1]
+        and x̂2[k−1].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 15 (the observer needs x2).
     """
     ts = config.actuation.sample_time
     av = float(np.exp(-2.0 * np.pi * config.observer.velocity_filter_hz * ts))
@@ -78,13 +95,30 @@ def velocity_estimator(config: Config) -> ct.StateSpace:
 
 
 def discrete_observer(config: Config, axis: str) -> ct.StateSpace:
-    """The DC term of `axis` as a discrete system (dt = T = 1/config.actuation.sample_rate).
+    """The disturbance-compensation (DC) term of one axis as a discrete system.
 
-    Inputs [y (median-filtered position) [m or rad], u (net control applied to the plant in
-    this sample, u_PID − u_d before saturation) [N or N·m]]; output u_d = θ·D̂ [N or N·m].
-    Velocity estimate: filtered backward difference; r0 and the optional low-pass on D̂:
-    ZOH-exact with x̂2 and u held over the sample (module docstring). No feedthrough from u.
-    Eq. 9–16.
+    Exact at the samples: the error pole exp(−σT), gain σ_d = (1 − exp(−σT))/T, so a constant
+    disturbance is estimated without bias (module docstring). No feedthrough from u.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+
+    Returns
+    -------
+    observer : control.StateSpace
+        Discrete, dt = T = 1/``config.actuation.sample_rate`` [s]. Inputs y (the median-filtered
+        position) [m or rad] and u (the net command applied to the plant in this sample,
+        u_PID − u_d before saturation) [N or N·m]; output the compensation u_d = θ·D̂
+        [N or N·m].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 9–16.
     """
     obs = config.observer
     return observer_from_parameters(
@@ -106,9 +140,32 @@ def observer_from_parameters(
     *,
     name="dob",
 ) -> ct.StateSpace:
-    """`discrete_observer` from explicit parameters: θ [kg or kg·m²], σ [rad/s], cut-offs [Hz], T [s].
+    """`discrete_observer` from explicit parameters instead of a configuration.
 
-    States [y[k−1], x̂2[k−1], r0 (, D̂_f)]; inputs [y, u]; output u_d.
+    Parameters
+    ----------
+    theta : float
+        Mass [kg] or moment of inertia [kg·m²] of the axis.
+    sigma : float
+        Observer gain σ = L [rad/s] (Eq. 15).
+    lowpass_hz : float
+        Cut-off [Hz] of the optional first-order low-pass on D̂; 0 for none.
+    velocity_filter_hz : float
+        Bandwidth [Hz] of the velocity estimate.
+    sample_time : float
+        Sample time T [s].
+    name : str, optional
+        Name of the returned system.
+
+    Returns
+    -------
+    observer : control.StateSpace
+        States [y[k−1], x̂2[k−1], r0 (, D̂_f)]; inputs [y, u]; output u_d [N or N·m].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 9–16.
     """
     ts = sample_time
     av = float(np.exp(-2.0 * np.pi * velocity_filter_hz * ts))
@@ -142,7 +199,26 @@ def observer_from_parameters(
 
 
 def continuous_observer(config: Config, axis: str) -> ct.StateSpace:
-    """The continuous DC term of `axis`: inputs [y, u], output u_d, velocity from s/(s/ω_v + 1)·y."""
+    """The continuous DC term of one axis (the design model of Eq. 9–16).
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+
+    Returns
+    -------
+    observer : control.StateSpace
+        Inputs y [m or rad] and u [N or N·m], output u_d = θ·D̂ [N or N·m]; the velocity from
+        s/(s/ω_v + 1)·y.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 9–16.
+    """
     theta = float(axis_inertia(config, axis))
     obs = config.observer
     a, b, c, d = _core_matrices(obs.sigma, theta, obs.lowpass_hz)

@@ -109,7 +109,24 @@ def _basis_matrices(tf: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.n
 
 
 def pid_statespace(gains: PidGains) -> ct.StateSpace:
-    """Continuous C(s) as a 2-state `ct.StateSpace` (states x_i = ∫e dt, x_f the filter state)."""
+    """Continuous C(s) = kp + ki/s + kd·s/(tf·s + 1) in state space.
+
+    Parameters
+    ----------
+    gains : PidGains
+        kp, ki, kd and the derivative-filter time constant tf [s].
+
+    Returns
+    -------
+    pid : control.StateSpace
+        Input e = r − y [m or rad], output u [N or N·m]; states x_i = ∫e dt and the filter
+        state x_f (x_f' = (e − x_f)/tf).
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3 (the PID term).
+    """
     a, b, cb, db = _basis_matrices(gains.tf)
     g = np.array([[gains.kp, gains.ki, gains.kd]])
     return ct.ss(a, b, g @ cb, g @ db, name="pid", inputs="e", outputs="u", states=["x_i", "x_f"])
@@ -128,17 +145,38 @@ def _discrete_basis(tf: float, sample_time: float, method: str) -> ct.StateSpace
 
 
 def discrete_pid(gains: PidGains, sample_time: float, method: str = "zoh") -> ct.StateSpace:
-    """The PID discretised at `sample_time` [s]; input e[k] = r − y, output u_PID[k].
+    """The PID discretised at `sample_time`; input e[k] = r − y, output u_PID[k].
 
-    Methods (config.pid.discretization):
-    - "zoh": `ct.sample_system(C, T, "zoh")`, the exact discretisation of C(s) for an error
-      held constant over each sample: the integral becomes x_i[k+1] = x_i[k] + T·e[k] (no
-      feedthrough of e[k] into the integral), the derivative filter x_f[k+1] = a·x_f[k] +
-      (1 − a)·e[k] with a = exp(−T/tf), u = kp·e + ki·x_i + kd·(e − x_f)/tf;
-    - "tustin": bilinear s ← (2/T)(z − 1)/(z + 1) (no prewarping);
-    - "forward-euler": s ← (z − 1)/T (the filter is unstable if tf < T/2);
-    - "backward-euler": s ← (z − 1)/(z·T).
-    Returns a discrete `ct.StateSpace` with dt = sample_time, 2 states.
+    Parameters
+    ----------
+    gains : PidGains
+        Continuous gains kp, ki, kd and filter time constant tf [s].
+    sample_time : float
+        Sample time T [s].
+    method : {"zoh", "tustin", "forward-euler", "backward-euler"}
+        ``"zoh"``: ``ct.sample_system(C, T, "zoh")``, exact for an error held over each
+        sample: x_i[k+1] = x_i[k] + T·e[k] (no feedthrough of e[k] into the integral),
+        x_f[k+1] = a·x_f[k] + (1 − a)·e[k] with a = exp(−T/tf), u = kp·e + ki·x_i +
+        kd·(e − x_f)/tf. ``"tustin"``: s ← (2/T)(z − 1)/(z + 1), no prewarping.
+        ``"forward-euler"``: s ← (z − 1)/T (the filter is unstable if tf < T/2).
+        ``"backward-euler"``: s ← (z − 1)/(z·T). The configuration's choice is
+        ``config.pid.discretization``.
+
+    Returns
+    -------
+    pid : control.StateSpace
+        Discrete, dt = `sample_time`, 2 states (x_i, x_f); input e [m or rad], output u
+        [N or N·m].
+
+    Raises
+    ------
+    MlrtInputError
+        If `sample_time` is not positive or `method` is not one of the four.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3 (the PID term; the publication discretises by zero-order hold).
     """
     v.positive("sample_time", sample_time)
     v.one_of("pid.discretization", method, tuple(DISCRETIZATIONS))
@@ -224,17 +262,53 @@ def tune_pid(
     delay_samples: int = 0,
     lag: float = 0.0,
 ) -> PidGains:
-    """Tune C(s) so the loop has gain crossover `crossover_hz` [Hz] and phase margin `phase_margin_deg` [deg].
+    """Tune C(s) for a gain crossover and a phase margin, with the largest integral gain.
 
     The targets are met exactly (to rounding) by solving the two linear crossover equations
-    for kp, kd; tf = 1/(filter_ratio·ω_c); ki is the largest value keeping the loop stable,
-    ω_c the single gain crossover, and the sensitivity peaks ≤ `max_sensitivity` (Ms) and
-    ≤ `max_complementary_sensitivity` (Mt) — see the module docstring for why.
-    With `sample_time` [s] the *sampled* loop (ZOH plant, controller discretised by
-    `discretization`, `delay_samples` samples of delay, output measured `lag` [s] before the
-    sample: `sampling.sampled_plant`) meets the targets instead.
-    Raises `MlrtInputError` if no gains meet the targets and bounds (e.g. with ki = 0 the
-    peaks already exceed the bounds, or the phase lead needed is beyond a filtered PID).
+    for kp and kd; tf = 1/(filter_ratio·ω_c); ki is the largest value that keeps the loop
+    stable, ω_c its single gain crossover and the sensitivity peaks within the bounds (the
+    module docstring says why).
+
+    Parameters
+    ----------
+    plant : control.LTI or array_like
+        Continuous SISO plant G(s), force [N] or torque [N·m] to position [m] or angle [rad].
+    crossover_hz : float
+        Gain-crossover target [Hz].
+    phase_margin_deg : float
+        Phase-margin target [deg], in (0, 90).
+    filter_ratio : float, optional
+        Derivative-filter pole 1/tf over ω_c [-].
+    max_sensitivity, max_complementary_sensitivity : float, optional
+        Bounds on the peaks Ms and Mt [-] (> 1) under which ki is maximised.
+    sample_time : float, optional
+        Sample time [s]. When given, the *sampled* loop meets the targets instead: the plant
+        held by ZOH, the controller discretised by `discretization`, `delay_samples` samples
+        of computation delay, the output measured `lag` [s] before the sample
+        (`sampled_plant`).
+    discretization : str, optional
+        Method of `discrete_pid` for the sampled loop.
+    delay_samples : int, optional
+        Computation delay [samples] of the sampled loop.
+    lag : float, optional
+        Measurement lag [s] of the sampled loop.
+
+    Returns
+    -------
+    gains : PidGains
+        kp [N/m or N·m/rad], ki [N/(m·s) or N·m/(rad·s)], kd [N·s/m or N·m·s/rad], tf [s].
+
+    Raises
+    ------
+    MlrtInputError
+        If a target or bound is out of range, the crossover is above the Nyquist frequency,
+        or no filtered PID meets the targets within the bounds (even with ki = 0).
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3 (PID tuned for 68.5° of phase margin at 21 Hz).
+    .. [2] K. J. Åström, T. Hägglund, Advanced PID Control, ISA (2006), Sect. 7 (MIGO).
     """
     v.positive("crossover_hz", crossover_hz)
     v.in_range("phase_margin_deg", phase_margin_deg, 0.0, 90.0, closed=False)
@@ -319,11 +393,30 @@ def _unit_pid(config: Config) -> PidGains:
 
 
 def axis_pid(config: Config, axis: str) -> PidGains:
-    """The tuned PID of `axis` for the config's targets (config.pid), cached per configuration.
+    """The tuned PID of one axis for the configuration's targets (``config.pid``), cached.
 
-    The plant is `axis_plant(config, axis)` = 1/(θ s²). The loop C·G, hence every constraint
-    of the tuner, is unchanged when C is multiplied by θ and G divided by it, so the gains are
-    θ times those of the unit plant 1/s², tuned once (equal to tuning each axis directly, tested).
+    The plant is ``axis_plant(config, axis)`` = 1/(θ·s²). The loop C·G, hence every
+    constraint of the tuner, is unchanged when C is multiplied by θ and G divided by it, so
+    the gains are θ times those of the unit plant 1/s², tuned once (equal to tuning each axis
+    directly; tested).
+
+    Parameters
+    ----------
+    config : Config
+        Tuning targets (``config.pid``), θ (``config.mass``), sample rate, delay and median
+        filter (for ``config.pid.tune_for = "sampled"``).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+
+    Returns
+    -------
+    gains : PidGains
+        kp [N/m or N·m/rad], ki [N/(m·s) or N·m/(rad·s)], kd [N·s/m or N·m·s/rad], tf [s].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 7–8 (the per-axis plant θ·Ẍ = u + f_d).
     """
     v.one_of("axis", axis, AXES)
     return _unit_pid(config).scaled(float(axis_inertia(config, axis)))

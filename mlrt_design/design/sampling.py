@@ -24,13 +24,23 @@ __all__ = ["measurement_lag", "sampled_plant", "lagged_output", "siso_plant"]
 
 
 def measurement_lag(config: Config) -> float:
-    """τ [s]: lag of the running median in front of the controller for a locally monotone signal.
+    """τ, the lag of the running median in front of the controller, for a locally monotone signal.
 
     The median of the last W raw samples (the newest at t_k, sensors at oversampling × the
-    control rate; config.simulation.noise) is the middle one, taken (W − 1)/2 raw samples
-    earlier: τ = (W − 1)/(2·oversampling·f_s). 0 with the filter off (W = 1). Where a window
+    control rate; ``config.simulation.noise``) is the middle one, taken (W − 1)/2 raw samples
+    earlier: τ = (W − 1)/(2·oversampling·f_s); 0 with the filter off (W = 1). Where a window
     holds a turning point the median is not that sample (the filter is nonlinear); τ is its
     linear equivalent elsewhere.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+
+    Returns
+    -------
+    lag : float
+        τ [s] (0.2 ms at the defaults).
     """
     noise = config.simulation.noise
     return (noise.median_window - 1) / (2.0 * noise.oversampling * config.actuation.sample_rate)
@@ -49,8 +59,23 @@ def siso_plant(plant) -> ct.StateSpace:
 
 
 def lagged_output(plant, sample_time: float, lag: float) -> ct.StateSpace:
-    """The continuous `plant` held by ZOH, sampled at `sample_time` [s], its output taken `lag` [s]
-    before each sample (module docstring); states [x, p[k−1] if f > 0, n-sample shift register]."""
+    """The continuous `plant` held by ZOH and sampled, its output taken `lag` before each sample.
+
+    Parameters
+    ----------
+    plant : control.LTI
+        Strictly proper continuous SISO plant.
+    sample_time : float
+        Sample time T [s].
+    lag : float
+        Measurement lag τ ≥ 0 [s] (module docstring).
+
+    Returns
+    -------
+    sampled : control.StateSpace
+        Discrete, dt = T; states [x, p[k−1] if τ is not a whole number of samples, the
+        shift register of the whole samples].
+    """
     v.positive("sample_time", sample_time)
     v.non_negative("lag", lag)
     cont = siso_plant(plant)
@@ -82,8 +107,24 @@ def lagged_output(plant, sample_time: float, lag: float) -> ct.StateSpace:
 
 
 def sampled_plant(plant, sample_time: float, delay_samples: int = 0, lag: float = 0.0) -> ct.StateSpace:
-    """The plant held by ZOH and sampled, after `delay_samples` samples of input delay, its output
-    measured `lag` [s] before each sample (`lagged_output`)."""
+    """The plant held by ZOH and sampled, with input delay and measurement lag.
+
+    Parameters
+    ----------
+    plant : control.LTI
+        Strictly proper continuous SISO plant.
+    sample_time : float
+        Sample time T [s].
+    delay_samples : int, optional
+        Input (computation) delay [samples].
+    lag : float, optional
+        Measurement lag [s] (`lagged_output`).
+
+    Returns
+    -------
+    sampled : control.StateSpace
+        Discrete, dt = T.
+    """
     v.positive("sample_time", sample_time)
     v.positive_int("delay_samples", delay_samples, minimum=0)
     pd = lagged_output(plant, sample_time, float(lag))
