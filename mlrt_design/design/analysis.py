@@ -120,10 +120,28 @@ class PidAnalysis:
 
 
 def analyse_pid(config: Config, axis: str) -> PidAnalysis:
-    """Margins of `axis`'s PID loop, continuous and sampled (config's discretisation and delay).
+    """Margins of one axis's PID loop, continuous and sampled (configured discretisation and delay).
 
-    `by_method`: the sampled loop with the same gains discretised by every method offered
-    (zoh, tustin, forward-euler, backward-euler), so the effect of the choice is visible.
+    ``by_method`` holds the sampled loop with the same gains discretised by every method
+    offered (zoh, tustin, forward-euler, backward-euler), so the effect of the choice is visible.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+
+    Returns
+    -------
+    analysis : PidAnalysis
+        Gains (`axis_pid`), margins (frequencies [Hz], phase [deg], gain ratios and dB),
+        step overshoot [%], and the loop's frequency responses.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3 (the PID term, 68.5° at 21 Hz, discretised at 1 kHz).
     """
     gains = axis_pid(config, axis)
     cont = loop_parts(config, axis, sampled=False)
@@ -233,6 +251,14 @@ class IlcAnalysis:
     factor_sampled: np.ndarray
     factor_sampled_dob: np.ndarray
 
+    def _repr_html_(self) -> str:
+        return _tables.ilc_html(self)
+
+    def to_pandas(self):
+        """The learning factor |Q(1 − N_r·G_ILC)| [-] on `frequencies_hz` [Hz] (index), continuous,
+        sampled and sampled with the observer, as a pandas DataFrame (needs pandas)."""
+        return _tables.ilc_frame(self)
+
     def to_dict(self) -> dict:
         return json_safe(
             {
@@ -254,14 +280,6 @@ class IlcAnalysis:
                 },
             }
         )
-
-    def _repr_html_(self) -> str:
-        return _tables.ilc_html(self)
-
-    def to_pandas(self):
-        """The learning factor |Q(1 − N_r·G_ILC)| [-] on `frequencies_hz` [Hz] (index), continuous,
-        sampled and sampled with the observer, as a pandas DataFrame (needs pandas)."""
-        return _tables.ilc_frame(self)
 
     def plot(self, fig=None):
         """Learning factor |Q(1 − N_r G_ILC)| against frequency, with the line at 1 (a Figure)."""
@@ -354,7 +372,25 @@ class AxisDesign:
 
 
 def design_axis(config: Config, axis: str) -> AxisDesign:
-    """Tune and analyse `axis` for `config`: PID margins, observer, ILC convergence."""
+    """Tune and analyse one axis: PID margins, observer, ILC convergence.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+
+    Returns
+    -------
+    design : AxisDesign
+        θ [kg or kg·m²] and the `PidAnalysis`, `DobAnalysis` and `IlcAnalysis` of the axis.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 7–25.
+    """
     return AxisDesign(
         axis=axis,
         theta=float(axis_inertia(config, axis)),
@@ -365,12 +401,34 @@ def design_axis(config: Config, axis: str) -> AxisDesign:
 
 
 def rescaled_design(design: AxisDesign, axis: str, theta: float, gains: PidGains) -> AxisDesign:
-    """`design` carried over to an axis of inertia `theta` whose tuned gains are `gains`.
+    """A design carried over to an axis of another θ whose tuned gains are the θ-scaled ones.
 
-    Exact when gains/θ are equal: the loop L = C·G, the observer's loop and every dimensionless
-    result are then identical, and only the dimensional ones scale — the gains and the
-    noise-to-input gains with θ, the disturbance-to-position gains with 1/θ (tested against a
-    direct `design_axis`). Raises ValueError if the normalised gains differ (relative 1e-9).
+    Exact when gains/θ are equal: the loop L = C·G, the observer's loop and every
+    dimensionless result are then identical, and only the dimensional ones scale (the gains
+    and the noise-to-input gains with θ, the disturbance-to-position gains with 1/θ; tested
+    against a direct `design_axis`).
+
+    Parameters
+    ----------
+    design : AxisDesign
+        The analysed axis.
+    axis : str
+        The axis it is carried over to.
+    theta : float
+        Its mass [kg] or moment of inertia [kg·m²].
+    gains : PidGains
+        Its tuned gains.
+
+    Returns
+    -------
+    design : AxisDesign
+        The design of `axis`.
+
+    Raises
+    ------
+    ValueError
+        If `gains` are not `design`'s gains times theta/design.theta (relative 1e-9), or the
+        derivative filters differ.
     """
     k = theta / design.theta
     ref = design.pid.gains

@@ -70,7 +70,7 @@ class CheckReport:
         return tuple(c for c in self.checks if not c.passed)
 
     def to_dict(self) -> dict:
-        """JSON-safe dict (non-finite numbers become None); keys of issue 3 plus more."""
+        """JSON-safe dict (non-finite numbers become None): ok, checks, axes, wrench_map, digest, notes."""
         return json_safe(
             {
                 "ok": self.ok,
@@ -95,8 +95,21 @@ class CheckReport:
 
 
 def design_all_axes(config: Config) -> dict[str, AxisDesign]:
-    """`design_axis` for every axis; axes whose tuned gains are the θ-scaled gains of the first
-    axis reuse its analysis exactly (`rescaled_design`), the others are analysed afresh."""
+    """`design_axis` for every axis, reusing the first axis's analysis where that is exact.
+
+    Axes whose tuned gains are the θ-scaled gains of the first axis reuse its analysis
+    (`rescaled_design`); the others are analysed afresh.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+
+    Returns
+    -------
+    designs : dict of str to AxisDesign
+        By axis name, in pose order (x, y, z, alpha, beta, gamma).
+    """
     designs: dict[str, AxisDesign] = {}
     reference: AxisDesign | None = None
     for axis in AXES:
@@ -246,7 +259,30 @@ def _advisories(config: Config, designs: dict) -> list[str]:
 
 
 def run_checks(config: Config) -> CheckReport:
-    """Design every axis and evaluate every design condition (the `mlrt-design check` gate)."""
+    """Design every axis and evaluate every design condition: the ``mlrt-design check`` gate.
+
+    Per axis: the tuned loop's phase margin within tolerance of its target; the sampled PID
+    loop's phase margin at least its limit; the sampled loops with and without the observer
+    stable; the ILC convergence norms below their limit. Globally: Γ of full rank 6 and well
+    conditioned over the working range.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+        The limits are ``config.checks``.
+
+    Returns
+    -------
+    report : CheckReport
+        Every `Check` (value, limit, passed), the per-axis designs, the conditioning of Γ and
+        advisory notes.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Theorem 1 (ILC convergence, Eq. 19–25) and Eq. 6 (Γ).
+    """
     designs = design_all_axes(config)
     checks: list[Check] = []
     for axis in AXES:

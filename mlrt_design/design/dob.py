@@ -47,7 +47,25 @@ SIGMA_SEARCH_MAX = 1e6
 
 
 def estimate_bandwidth_hz(sigma: float, lowpass_hz: float) -> float:
-    """−3 dB bandwidth [Hz] of D̂/D = σ/(s + σ) (· ω_l/(s + ω_l) with the low-pass)."""
+    """−3 dB bandwidth of the estimate, D̂/D = σ/(s + σ), times ω_l/(s + ω_l) with the low-pass.
+
+    Parameters
+    ----------
+    sigma : float
+        Observer gain σ [rad/s].
+    lowpass_hz : float
+        Cut-off of the low-pass on D̂ [Hz]; 0 or less for none.
+
+    Returns
+    -------
+    bandwidth : float
+        [Hz]; σ/(2π) without the low-pass.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 15 (D̂ follows D through a first-order lag of bandwidth σ).
+    """
     if lowpass_hz <= 0:
         return sigma / (2.0 * np.pi)
     wl = 2.0 * np.pi * lowpass_hz
@@ -110,21 +128,38 @@ def max_sigma(
     lowpass_hz: float | None = None,
     lag: float | None = None,
 ) -> float:
-    """Largest σ [rad/s] up to which the sampled loop with the observer stays stable and keeps
-    PM ≥ `min_phase_margin_deg` [deg] and/or Ms ≤ `max_sensitivity` (each criterion only if given).
+    """Largest σ for which the sampled loop with the observer is stable and keeps its margins.
 
-    The loop: `delay_samples` of computation delay and the measurement lag `lag` [s] (None: the
-    configured median filter's, `loops.measurement_lag`; 0: the position at the sample instant).
+    A scan of [1, 10⁶] rad/s in half-decade steps (``SIGMA_GRID``) finds the first failing σ;
+    bisection in log σ between it and the previous, passing, step refines it to 0.5 %. The
+    limit can be infinite: with the exact discretisation the observer gain
+    σ_d = (1 − exp(−σT))/T saturates at 1/T (the deadbeat observer), so the loop tends to a
+    limit as σ → ∞. Whether a closed-loop pole near z = −1 then leaves the unit circle depends
+    on the delay and the lag: with the default 0.2 ms median lag and one sample of delay it
+    does, near σ = 2400 rad/s.
 
-    A scan of [1, 10⁶] rad/s in half-decade steps (`SIGMA_GRID`) finds the first failing σ,
-    bisection in log σ between it and the previous (passing) step refines it to 0.5 %. Returns 0 if σ = 1 rad/s
-    already fails, inf if no σ in range does (which can happen: with the exact discretisation the
-    observer gain σ_d = (1 − e^(−σT))/T saturates at 1/T, the deadbeat observer, so the loop
-    tends to a limit as σ → ∞; the phase margin at the 20–40 Hz crossover stays near its σ = 0
-    value while the gain margin at the Nyquist frequency shrinks: a closed-loop pole moves
-    towards z = −1, and whether it leaves the unit circle, i.e. whether the limit is finite,
-    depends on the delay and the lag — with the default 0.2 ms median lag and one sample of
-    delay it does, near σ = 2400 rad/s).
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+    delay_samples : int
+        Computation delay [samples].
+    min_phase_margin_deg : float, optional
+        Keep PM ≥ this [deg]; not checked if None.
+    max_sensitivity : float, optional
+        Keep Ms ≤ this [-]; not checked if None.
+    lowpass_hz : float, optional
+        Low-pass on D̂ [Hz]; ``config.observer.lowpass_hz`` if None.
+    lag : float, optional
+        Measurement lag [s]; None: the configured median filter's (`measurement_lag`); 0: the
+        position at the sample instant.
+
+    Returns
+    -------
+    sigma : float
+        [rad/s]; 0 if σ = 1 rad/s already fails, inf if no σ up to 10⁶ rad/s does.
     """
     lp = config.observer.lowpass_hz if lowpass_hz is None else float(lowpass_hz)
     lag = measurement_lag(config) if lag is None else float(lag)
@@ -182,7 +217,27 @@ class SigmaSweep:
 
 
 def sigma_sweep(config: Config, axis: str, sigmas=None) -> SigmaSweep:
-    """`SigmaSweep` of `axis` over `sigmas` [rad/s] (default 17 values 10^(k/4), 10 to 10⁵)."""
+    """Sampled-loop margins with the observer against σ, at the configured delay and one more.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+    sigmas : array_like, optional
+        Observer gains [rad/s]; default 17 values 10^(k/4), 10 to 10⁵ rad/s.
+
+    Returns
+    -------
+    sweep : SigmaSweep
+        Phase margin [deg], sensitivity peak Ms [-] and closed-loop stability per σ.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 9–17.
+    """
     sig = SWEEP_GRID if sigmas is None else np.asarray(sigmas, dtype=float)
     delay = config.actuation.computation_delay_samples
     out = []
@@ -345,11 +400,29 @@ def _variant(config: Config, axis: str, lowpass_hz: float, w_table: np.ndarray) 
 
 
 def analyse_dob(config: Config, axis: str) -> DobAnalysis:
-    """The observer analysis of `axis` for `config` (sampled at config.actuation.sample_rate).
+    """The observer analysis of one axis: bandwidth, margins, σ limits, rejection and noise.
 
-    "sampled_one_delay" adds one sample to the configured computation delay: with the default
-    delay 0 it is the one-sample-delay case. Every sampled loop includes the median filter's lag
-    (`loops.measurement_lag`; a 3-sample median at the control rate would be one more sample).
+    Sampled at ``config.actuation.sample_rate``; every sampled loop includes the median
+    filter's lag (`measurement_lag`). The ``sampled_one_delay`` results add one sample to the
+    configured computation delay (with the default 0 it is the one-sample-delay case).
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+
+    Returns
+    -------
+    analysis : DobAnalysis
+        Frequencies [Hz], σ [rad/s], disturbance → position gains [m/N or rad/(N·m)],
+        noise → input gains [N/m or N·m/rad].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 9–17.
     """
     obs = config.observer
     w_table = 2 * np.pi * np.asarray(REJECTION_FREQUENCIES_HZ)
