@@ -14,7 +14,25 @@ AXIS_UNITS: dict[str, str] = {"x": "m", "y": "m", "z": "m", "alpha": "rad", "bet
 
 
 def axis_inertia(config: Config, axis: str) -> float:
-    """θ of `axis`: the mass [kg] for x, y, z, the moment of inertia [kg·m²] for α, β, γ."""
+    """θ of an axis: the mass for x, y, z, the moment of inertia for α, β, γ.
+
+    Parameters
+    ----------
+    config : Config
+        The mass properties (``config.mass``).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+
+    Returns
+    -------
+    theta : float
+        [kg] or [kg·m²].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 7–8.
+    """
     one_of("axis", axis, AXES)
     mass = config.mass
     return {
@@ -28,6 +46,24 @@ def axis_inertia(config: Config, axis: str) -> float:
 
 
 def axis_plant(config: Config, axis: str) -> ct.TransferFunction:
-    """G(s) = 1 / (θ s²): commanded force [N] or torque [N·m] to position [m] or angle [rad]."""
+    """The decoupled SISO plant of an axis, G(s) = 1/(θ·s²).
+
+    Parameters
+    ----------
+    config : Config
+        The mass properties (``config.mass``).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+
+    Returns
+    -------
+    plant : control.TransferFunction
+        Commanded force [N] or torque [N·m] to position [m] or angle [rad].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 7–8 (θ·Ẍ = u + f_d).
+    """
     theta = axis_inertia(config, axis)
     return ct.tf([1.0], [theta, 0.0, 0.0], name=f"plant_{axis}", inputs="u", outputs="y")

@@ -77,7 +77,7 @@ _SETUPS: tuple[tuple[str, str, str], ...] = (
     ("tracking", "tracking", "stator"),
     ("tracking_mover_torques", "tracking", "mover"),
 )
-#: Peak speed of each axis in the experiments of BRIEF §4 [m/s, rad/s]: circle
+#: Peak speed of each axis in the publication's experiments (Sect. 4) [m/s, rad/s]: circle
 #: 0.6 mm·5π rad/s (x, y), Track1 0.5 mm·π rad/s (z), Track2 0.1 rad·π rad/s (γ); α, β
 #: are only regulated.
 _PEAK_SPEEDS = np.array(
@@ -86,7 +86,19 @@ _PEAK_SPEEDS = np.array(
 
 
 def perron_interaction(matrix: Any) -> np.ndarray:
-    """ρ_PF = ρ(|G − diag G|·|diag G|⁻¹) of (..., n, n) matrices [-]; see the module docstring."""
+    """The Perron–Frobenius interaction ρ_PF = ρ(|G − diag G|·|diag G|⁻¹) (module docstring).
+
+    Parameters
+    ----------
+    matrix : array_like, shape (..., n, n)
+        Square plant matrices (responses or gains).
+
+    Returns
+    -------
+    rho : ndarray, shape (...)
+        [-]; below 1, decentralised control that stabilises each diagonal channel with
+        enough margin stabilises the whole.
+    """
     g = np.abs(np.asarray(matrix))
     diag = np.diagonal(g, axis1=-2, axis2=-1)
     off = g * (1.0 - np.eye(g.shape[-1]))
@@ -98,15 +110,38 @@ def perron_interaction(matrix: Any) -> np.ndarray:
 
 
 def command_scale(config: Config) -> np.ndarray:
-    """c (6,) [1 for the forces, m for the torques]: (1, 1, 1, r_c, r_c, r_c), r_c the coils' mean radius."""
+    """Scale c = (1, 1, 1, r_c, r_c, r_c) that makes forces and torques comparable.
+
+    Parameters
+    ----------
+    config : Config
+        The coil geometry (r_c is the coils' mean radius).
+
+    Returns
+    -------
+    c : ndarray, shape (6,)
+        1 for the forces, r_c [m] for the torques.
+    """
     radius = 0.5 * (config.coils.r_inner + config.coils.r_outer)
     return np.array([1.0, 1.0, 1.0, radius, radius, radius])
 
 
 def axis_interaction(response: Any, scale: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Per row i of (..., 6, 6) plant responses: max_j≠i |G_ij|·c_j / (|G_ii|·c_i) [-] and that j.
+    """For each row i of plant responses, the largest cross-axis ratio |G_ij|·c_j / (|G_ii|·c_i).
 
-    Returns (ratios, partners), both of shape (..., 6); see the module docstring.
+    Parameters
+    ----------
+    response : array_like, shape (..., 6, 6)
+        Plant responses (pose per commanded wrench).
+    scale : array_like, shape (6,)
+        `command_scale`.
+
+    Returns
+    -------
+    ratios : ndarray, shape (..., 6)
+        max over j ≠ i [-].
+    partners : ndarray of int, shape (..., 6)
+        The j of each maximum.
     """
     g = np.abs(np.asarray(response)) * np.asarray(scale, dtype=float)  # |G_ij|·c_j
     n = g.shape[-1]
@@ -118,7 +153,20 @@ def axis_interaction(response: Any, scale: Any) -> tuple[np.ndarray, np.ndarray]
 
 
 def working_range_grid(config: Config, grid_points: int | None = None) -> np.ndarray:
-    """Poses (n⁶, 6) [m, rad] of the full factorial grid over config.working_range."""
+    """Poses of the full factorial grid over ``config.working_range`` (corners included).
+
+    Parameters
+    ----------
+    config : Config
+        The working range.
+    grid_points : int, optional
+        Points per coordinate; ``config.working_range.grid_points`` if None.
+
+    Returns
+    -------
+    poses : ndarray, shape (n⁶, 6)
+        [m, rad].
+    """
     wr = config.working_range
     n = wr.grid_points if grid_points is None else grid_points
     v.positive_int("grid_points", n, minimum=2)
@@ -134,11 +182,21 @@ def working_range_grid(config: Config, grid_points: int | None = None) -> np.nda
 
 
 def default_pose_error(config: Config) -> np.ndarray:
-    """δ (6,) [m, rad]: a worst-case error of the pose the allocation uses.
+    """δ, a worst-case error of the pose the allocation uses.
 
     The motion during one sample at the experiments' peak speeds (allocating with the
-    previous sample's pose), T_s·(9.42 mm/s, 9.42 mm/s, 1.57 mm/s, 0, 0, 0.314 rad/s), plus
-    three standard deviations of the sensor noise (config.simulation.noise).
+    previous sample's pose), T·(9.42 mm/s, 9.42 mm/s, 1.57 mm/s, 0, 0, 0.314 rad/s), plus
+    three standard deviations of the sensor noise (``config.simulation.noise``).
+
+    Parameters
+    ----------
+    config : Config
+        Sample rate and sensor noise.
+
+    Returns
+    -------
+    delta : ndarray, shape (6,)
+        [m, rad].
     """
     noise = config.simulation.noise
     sigma = np.array([noise.position] * 3 + [noise.angle] * 3)
@@ -345,13 +403,34 @@ def coupling_analysis(
     grid_points: int | None = None,
     rotation: RotationModel = "rigid",
 ) -> CouplingResult:
-    """Coupling left after allocation over the working range (Eq. 6–8); see the module docstring.
+    """Coupling left after allocation over the working range (module docstring).
 
-    Parameters: `wrench_matrix` — the Γ the allocation uses (default: the magnetic model);
-    `true_wrench_matrix` — the plant's Γ (default: the same; pass an imperfect one to see
-    the model error's coupling); `pose_error` — δ (6) [m, rad] of the tracking set-ups
-    (default `default_pose_error`); `grid_points` — per coordinate (default
-    config.working_range.grid_points); `rotation` — "rigid" or "eq5".
+    Parameters
+    ----------
+    config : Config
+        Geometry, mass properties, working range.
+    wrench_matrix : casadi.Function or ndarray, optional
+        The Γ(p) the allocation uses, as `resolve_wrench_matrix` accepts it; the magnetic
+        model if None.
+    true_wrench_matrix : casadi.Function or ndarray, optional
+        The plant's Γ; the same as `wrench_matrix` if None (pass an imperfect one to see the
+        coupling the model error causes).
+    pose_error : array_like, shape (6,), optional
+        δ of the tracking set-ups [m, rad]; `default_pose_error` if None.
+    grid_points : int, optional
+        Per coordinate; ``config.working_range.grid_points`` if None.
+    rotation : {"rigid", "eq5"}, optional
+        The rotational model (`rigid_body_function`).
+
+    Returns
+    -------
+    result : CouplingResult
+        Per allocation set-up, the worst case over the grid of the interaction measures [-].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 6–8.
     """
     alloc_gamma = resolve_wrench_matrix(config, wrench_matrix)
     plant_gamma = (

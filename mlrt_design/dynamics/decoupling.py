@@ -46,7 +46,9 @@ __all__ = [
     "decoupled_plant",
 ]
 
+#: Where the allocation evaluates Γ⁺: once at the nominal pose, or at the pose estimate every sample.
 AllocationScheme = Literal["fixed", "tracking"]
+#: The frame of the commanded torques: the stator's, or the mover's (rotated by R(p̂)).
 TorqueFrame = Literal["stator", "mover"]
 _SCHEMES: tuple[str, ...] = ("fixed", "tracking")
 _FRAMES: tuple[str, ...] = ("stator", "mover")
@@ -135,17 +137,40 @@ def decoupled_plant(
     pose_error: Any = None,
     rotation: RotationModel = "rigid",
 ) -> ct.StateSpace:
-    """Linearised plant from the commanded wrench (6) to the pose (6), allocation in the loop.
+    """Linearised plant from the commanded wrench to the pose, with the allocation in the loop.
 
-    Parameters: `wrench_matrix` — the plant's Γ (default: the magnetic model);
-    `allocation_wrench_matrix` — the Γ the allocation inverts (default: the plant's);
-    `scheme`, `torque_frame` — see the module docstring; `pose` — operating pose [m, rad]
-    (default p₀); `pose_error` — δ of the tracking scheme (6) [m, rad] (default 0);
-    `rotation` — "rigid" or "eq5" (see `rigid_body_function`).
     The operating point is the rest at `pose`: the commanded wrench w₀ with Γ(p)·A·w₀ = W_g.
-    Returns a `StateSpace` "mlrt_decoupled": states `STATE_NAMES`, inputs `COMMAND_NAMES`
-    (deviations from w₀) [N, N·m], outputs the pose coordinates [m, rad]. Ideally (Eq. 7)
-    each channel is 1/(θ·s²) and the off-diagonal ones vanish.
+    Ideally (Eq. 7) each channel is 1/(θ·s²) and the off-diagonal ones vanish.
+
+    Parameters
+    ----------
+    config : Config
+        Geometry, mass properties, working range.
+    wrench_matrix : casadi.Function or ndarray, optional
+        The plant's Γ (`resolve_wrench_matrix`); the magnetic model if None.
+    allocation_wrench_matrix : casadi.Function or ndarray, optional
+        The Γ the allocation inverts; the plant's if None.
+    scheme : {"fixed", "tracking"}, optional
+        Γ⁺ at the nominal pose, or at the pose estimate (module docstring).
+    torque_frame : {"stator", "mover"}, optional
+        The frame of the commanded torques.
+    pose : array_like, shape (6,), optional
+        Operating pose [m, rad]; the nominal pose if None.
+    pose_error : array_like, shape (6,), optional
+        δ of the tracking scheme [m, rad]; 0 if None.
+    rotation : {"rigid", "eq5"}, optional
+        The rotational model (`rigid_body_function`).
+
+    Returns
+    -------
+    plant : control.StateSpace
+        "mlrt_decoupled": states `STATE_NAMES`, inputs `COMMAND_NAMES` (deviations from w₀)
+        [N, N·m], outputs the pose coordinates [m, rad].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 6–8.
     """
     _check_options(scheme, torque_frame, rotation)
     plant_gamma = resolve_wrench_matrix(config, wrench_matrix)

@@ -41,7 +41,7 @@ __all__ = [
 
 
 def nominal_pose(config: Config) -> np.ndarray:
-    """p₀ = (0, 0, nominal_gap, 0, 0, 0) [m, rad]."""
+    """p₀ = (0, 0, nominal_gap, 0, 0, 0) [m, rad], from ``config.working_range``."""
     return np.array([0.0, 0.0, config.working_range.nominal_gap, 0.0, 0.0, 0.0])
 
 
@@ -51,7 +51,7 @@ def weight_wrench(config: Config) -> np.ndarray:
 
 
 def inertia_matrix(config: Config) -> np.ndarray:
-    """M = diag(m, m, m, I_x, I_y, I_z) [kg, kg·m²]: the θ of each axis (Eq. 7)."""
+    """M = diag(m, m, m, I_x, I_y, I_z) [kg, kg·m²]: the θ of each axis (Eq. 5 and 7)."""
     mass = config.mass
     return np.diag([mass.mass] * 3 + [mass.inertia_x, mass.inertia_y, mass.inertia_z])
 
@@ -134,11 +134,30 @@ def equilibrium(
     *,
     pose: Any = None,
 ) -> Equilibrium:
-    """The levitated equilibrium: I₀ = Γ⁺(p)·W_g at `pose` (default the nominal pose p₀).
+    """The levitated equilibrium: the minimum-norm currents I₀ = Γ⁺(p)·W_g that hold the weight.
 
-    `wrench_matrix`: Γ as accepted by `resolve_wrench_matrix` (default: the magnetic model).
-    The amplifier limit is reported (`within_limit`), not enforced: a min-norm solution above
-    it means the configuration cannot levitate the table there.
+    The amplifier limit is reported (``within_limit``), not enforced: a minimum-norm solution
+    above it means the configuration cannot levitate the table there.
+
+    Parameters
+    ----------
+    config : Config
+        Mass properties (``config.mass``) and, for the default Γ, the geometry.
+    wrench_matrix : casadi.Function or ndarray, optional
+        Γ(p): a function pose (6) → Γ (6×8) [N/A, N·m/A], a constant (6, 8) array, or None for
+        the magnetic model ``wrench_matrix_function(config)`` (`resolve_wrench_matrix`).
+    pose : array_like, shape (6,), optional
+        x, y, z [m], α, β, γ [rad]; the nominal pose p₀ if None.
+
+    Returns
+    -------
+    equilibrium : Equilibrium
+        The pose, the currents I₀ [A] and the wrench they give [N, N·m].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 5–6.
     """
     gamma_fn = resolve_wrench_matrix(config, wrench_matrix)
     pose = nominal_pose(config) if pose is None else _pose_array(pose)
@@ -170,13 +189,29 @@ def magnetic_stiffness(
     pose: Any = None,
     currents: Any = None,
 ) -> np.ndarray:
-    """K = ∂(Γ(p)·I)/∂p (6, 6) at `pose` with the currents held (CasADi AD).
+    """K = ∂(Γ(p)·I)/∂p at a pose with the currents held (CasADi's automatic differentiation).
 
-    Defaults: the nominal pose and the equilibrium currents I₀. Rows (F_x, F_y, F_z, T_x,
-    T_y, T_z), columns (x, y, z, α, β, γ); units N/m, N/rad, N·m/m, N·m/rad. A negative
-    diagonal entry is a restoring (stabilising) spring. At a pose where the mover is at
-    rest and the torque vanishes, K is symmetric (the Lorentz wrench with fixed currents is
-    the gradient of the co-energy Σ I_i·Ψ_i(p)).
+    A negative diagonal entry is a restoring (stabilising) spring. Where the mover is at rest
+    and the torque vanishes, K is symmetric (the Lorentz wrench with fixed currents is the
+    gradient of the co-energy Σ I_i·Ψ_i(p)).
+
+    Parameters
+    ----------
+    config : Config
+        Mass properties (``config.mass``) and, for the default Γ, the geometry.
+    wrench_matrix : casadi.Function or ndarray, optional
+        Γ(p): a function pose (6) → Γ (6×8) [N/A, N·m/A], a constant (6, 8) array, or None for
+        the magnetic model ``wrench_matrix_function(config)`` (`resolve_wrench_matrix`).
+    pose : array_like, shape (6,), optional
+        [m, rad]; the nominal pose if None.
+    currents : array_like, shape (8,), optional
+        [A]; the equilibrium currents I₀ if None.
+
+    Returns
+    -------
+    k : ndarray, shape (6, 6)
+        Rows F_x, F_y, F_z, T_x, T_y, T_z; columns x, y, z, α, β, γ; [N/m, N/rad, N·m/m,
+        N·m/rad].
     """
     gamma_fn = resolve_wrench_matrix(config, wrench_matrix)
     if pose is None and currents is None:
@@ -198,12 +233,32 @@ def linearize(
     rotation: RotationModel = "rigid",
     at: Equilibrium | None = None,
 ) -> ct.StateSpace:
-    """Eq. 5 linearised at the equilibrium (CasADi Jacobians) as a python-control `StateSpace`.
+    """Eq. 5 linearised at the equilibrium (CasADi Jacobians) as a python-control system.
 
-    States `STATE_NAMES` (12), inputs the 8 phase currents [A] then the external wrench
-    (6) [N, N·m], outputs the 6 pose coordinates [m, rad]. `at`: the equilibrium to
-    linearise at (default `equilibrium(config, wrench_matrix)`). The magnetic stiffness K
-    enters A as M⁻¹·K in the acceleration rows (see `magnetic_stiffness`).
+    The magnetic stiffness K enters A as M⁻¹·K in the acceleration rows (`magnetic_stiffness`).
+
+    Parameters
+    ----------
+    config : Config
+        Mass properties (``config.mass``) and, for the default Γ, the geometry.
+    wrench_matrix : casadi.Function or ndarray, optional
+        Γ(p): a function pose (6) → Γ (6×8) [N/A, N·m/A], a constant (6, 8) array, or None for
+        the magnetic model ``wrench_matrix_function(config)`` (`resolve_wrench_matrix`).
+    rotation : {"rigid", "eq5"}, optional
+        The exact rigid body, or the publication's small-angle form of Eq. 5.
+    at : Equilibrium, optional
+        The equilibrium to linearise at; ``equilibrium(config, wrench_matrix)`` if None.
+
+    Returns
+    -------
+    plant : control.StateSpace
+        States `STATE_NAMES` (12); inputs the 8 phase currents [A], then the external wrench
+        (6) [N, N·m]; outputs the 6 pose coordinates [m, rad].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 5–6.
     """
     gamma_fn = resolve_wrench_matrix(config, wrench_matrix)
     eq = equilibrium(config, gamma_fn) if at is None else at

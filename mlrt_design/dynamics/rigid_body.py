@@ -6,7 +6,7 @@ pose and its numerical derivative are the state the controllers see.
 
 Two rotational models (keyword ``rotation``):
 
-- ``"rigid"`` (default): the exact rigid body. With R = Rz(γ)·Ry(β)·Rx(α) (BRIEF §6),
+- ``"rigid"`` (default): the exact rigid body. With R = Rz(γ)·Ry(β)·Rx(α) (docs/assumptions.rst, "Frames and pose"),
   the body angular velocity is ω_b = E(α, β)·η̇, η = (α, β, γ); Euler's equations in the
   mover frame, I_b·ω̇_b + ω_b × (I_b·ω_b) = Rᵀ·T, are mapped back to the angle
   accelerations η̈ = E⁻¹·(ω̇_b − Ė·η̇). This keeps the gyroscopic terms, the Euler-rate
@@ -14,7 +14,7 @@ Two rotational models (keyword ``rotation``):
   T_x acts about the mover's x axis only at γ = 0).
 - ``"eq5"``: the publication's small-angle form, diag(I_x, I_y, I_z)·η̈ = T.
 
-Translation is m·(ẍ, ÿ, z̈) = F − (0, 0, m·g) in both models. Assumption (the brief gives
+Translation is m·(ẍ, ÿ, z̈) = F − (0, 0, m·g) in both models. Assumption (the publication gives
 no centre of mass): the centre of mass is the pose origin and the mover's principal axes
 are the mover frame's axes, so forces and torques about the pose origin (as Γ gives them)
 do not couple translation and rotation; Eq. 5 makes the same assumption.
@@ -46,6 +46,7 @@ __all__ = [
     "rigid_body_step",
 ]
 
+#: The rotational model: the exact rigid body, or the publication's small-angle Eq. 5.
 RotationModel = Literal["rigid", "eq5"]
 _ROTATION_MODELS: tuple[str, ...] = ("rigid", "eq5")
 
@@ -60,7 +61,18 @@ EXTERNAL_WRENCH_NAMES: tuple[str, ...] = tuple(f"{w}_ext" for w in WRENCH_NAMES)
 
 
 def rotation_matrix(alpha, beta, gamma):
-    """R = Rz(γ)·Ry(β)·Rx(α), mover → stator (BRIEF §6). Works on floats, SX and MX."""
+    """R = Rz(γ)·Ry(β)·Rx(α), mover to stator (docs/assumptions.rst, "Frames and pose").
+
+    Parameters
+    ----------
+    alpha, beta, gamma : float or casadi.SX or casadi.MX
+        Rotations about x, y, z [rad].
+
+    Returns
+    -------
+    r : ndarray or casadi.SX or casadi.MX, shape (3, 3)
+        The rotation matrix [-], of the inputs' type.
+    """
     c_a, s_a = ca.cos(alpha), ca.sin(alpha)
     c_b, s_b = ca.cos(beta), ca.sin(beta)
     c_g, s_g = ca.cos(gamma), ca.sin(gamma)
@@ -72,9 +84,19 @@ def rotation_matrix(alpha, beta, gamma):
 
 
 def euler_rate_matrix(alpha, beta):
-    """E(α, β) with ω_b = E·(α̇, β̇, γ̇): body angular velocity [rad/s] of R = Rz Ry Rx.
+    """E(α, β), the map ω_b = E·(α̇, β̇, γ̇) to the body angular velocity for R = Rz·Ry·Rx.
 
     det E = cos β, so the map is regular for |β| < π/2 (the working range has |β| ≤ 2 mrad).
+
+    Parameters
+    ----------
+    alpha, beta : float or casadi.SX or casadi.MX
+        Rotations about x and y [rad].
+
+    Returns
+    -------
+    e : ndarray or casadi.SX or casadi.MX, shape (3, 3)
+        [-].
     """
     c_a, s_a = ca.cos(alpha), ca.sin(alpha)
     c_b, s_b = ca.cos(beta), ca.sin(beta)
@@ -122,9 +144,19 @@ def _default_wrench_matrix(config: Config) -> ca.Function:
 def resolve_wrench_matrix(config: Config, wrench_matrix: ca.Function | np.ndarray | None) -> ca.Function:
     """The Γ function to use: the given one, a constant (6, 8) array, or the model of `config`.
 
-    Parameters: `wrench_matrix` — None (the magnetic model `wrench_matrix_function(config)`),
-    a `casadi.Function` with one input (pose, 6×1) and first output Γ (6×8, [N/A, N·m/A]),
-    or a (6, 8) array (a pose-independent Γ). Returns a `casadi.Function` "pose" → "gamma".
+    Parameters
+    ----------
+    config : Config
+        Geometry for the magnetic model when `wrench_matrix` is None.
+    wrench_matrix : casadi.Function or ndarray or None
+        None (the magnetic model ``wrench_matrix_function(config)``), a ``casadi.Function``
+        with one input (pose, 6×1) and first output Γ (6×8) [N/A, N·m/A], or a (6, 8) array
+        (a pose-independent Γ).
+
+    Returns
+    -------
+    gamma : casadi.Function
+        "pose" → "gamma".
     """
     if wrench_matrix is None:
         return _default_wrench_matrix(config)
@@ -177,14 +209,34 @@ def rigid_body_function(
     rotation: RotationModel = "rigid",
     expand: bool = False,
 ) -> ca.Function:
-    """The mover's equations of motion as a `casadi.Function` "rigid_body" (Eq. 5).
+    """The mover's equations of motion as a ``casadi.Function`` "rigid_body".
 
-    Inputs: "state" (12: pose [m, rad] and pose rates [m/s, rad/s], order `STATE_NAMES`),
-    "currents" (8 phase currents [A]), "wrench_ext" (6: external force [N] and torque about
-    the pose origin [N·m], stator frame). Output: "state_dot" (12).
-    The magnetic wrench is Γ(p)·I (Eq. 1–4); `rotation` selects the exact rigid body
-    ("rigid") or the small-angle Eq. 5 ("eq5"), see the module docstring. `expand=True`
-    returns the SX-expanded function (faster to evaluate when Γ is expandable).
+    The magnetic wrench is Γ(p)·I (Eq. 1–4); `rotation` selects the exact rigid body or the
+    small-angle form (module docstring).
+
+    Parameters
+    ----------
+    config : Config
+        Mass properties (``config.mass``) and, for the default Γ, the geometry.
+    wrench_matrix : casadi.Function or ndarray, optional
+        Γ(p): a function pose (6) → Γ (6×8) [N/A, N·m/A], a constant (6, 8) array, or None for
+        the magnetic model ``wrench_matrix_function(config)`` (`resolve_wrench_matrix`).
+    rotation : {"rigid", "eq5"}, optional
+        The exact rigid body, or the publication's small-angle form of Eq. 5.
+    expand : bool, optional
+        Return the SX-expanded function (faster to evaluate when Γ is expandable).
+
+    Returns
+    -------
+    dynamics : casadi.Function
+        Inputs "state" (12: pose [m, rad] and pose rates [m/s, rad/s], order
+        `STATE_NAMES`), "currents" (8 phase currents [A]), "wrench_ext" (6: external force
+        [N] and torque about the pose origin [N·m], stator frame); output "state_dot" (12).
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 1–5.
     """
     v.one_of("rotation", rotation, _ROTATION_MODELS)
     gamma_fn = resolve_wrench_matrix(config, wrench_matrix)
@@ -212,14 +264,39 @@ def rigid_body_step(
     rotation: RotationModel = "rigid",
     expand: bool = False,
 ) -> ca.Function:
-    """One sample of the mover with held inputs: classical RK4 as a `casadi.Function`.
+    """One sample of the mover with held inputs: classical RK4 as a ``casadi.Function``.
 
-    "rigid_body_step": inputs "state" (12), "currents" (8) [A], "wrench_ext" (6) [N, N·m],
-    all held over the sample (zero-order hold); output "state_next" (12), the state
-    `sample_time` [s] later, from `substeps` RK4 steps (4·substeps evaluations of Γ).
     Local error O(h⁵); with held currents the motion within 1 ms is a near-constant
-    acceleration, for which RK4 is exact (see tests/test_dynamics_rigid_body.py for
-    the error against an adaptive integrator).
+    acceleration, for which RK4 is exact (tests/test_dynamics_rigid_body.py compares it with
+    an adaptive integrator).
+
+    Parameters
+    ----------
+    config : Config
+        Mass properties (``config.mass``) and, for the default Γ, the geometry.
+    sample_time : float
+        The sample [s].
+    wrench_matrix : casadi.Function or ndarray, optional
+        Γ(p): a function pose (6) → Γ (6×8) [N/A, N·m/A], a constant (6, 8) array, or None for
+        the magnetic model ``wrench_matrix_function(config)`` (`resolve_wrench_matrix`).
+    substeps : int, optional
+        RK4 steps per sample (4·substeps evaluations of Γ).
+    rotation : {"rigid", "eq5"}, optional
+        The exact rigid body, or the publication's small-angle form of Eq. 5.
+    expand : bool, optional
+        Return the SX-expanded function.
+
+    Returns
+    -------
+    step : casadi.Function
+        "rigid_body_step": inputs "state" (12), "currents" (8) [A], "wrench_ext" (6)
+        [N, N·m], held over the sample (zero-order hold); output "state_next" (12), the
+        state `sample_time` later.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 5.
     """
     v.positive("sample_time", sample_time)
     v.positive_int("substeps", substeps)
