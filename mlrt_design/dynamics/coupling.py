@@ -96,8 +96,9 @@ def perron_interaction(matrix: Any) -> np.ndarray:
     Returns
     -------
     rho : ndarray, shape (...)
-        [-]; below 1, decentralised control that stabilises each diagonal channel with
-        enough margin stabilises the whole.
+        [-]; below 1 the matrix is generalised diagonally dominant, and ρ_PF·|t| < 1 at
+        every frequency keeps identical stable SISO loops of complementary sensitivity t
+        stable together (module docstring).
     """
     g = np.abs(np.asarray(matrix))
     diag = np.diagonal(g, axis1=-2, axis2=-1)
