@@ -389,7 +389,7 @@ def design_axis(config: Config, axis: str) -> AxisDesign:
     References
     ----------
     .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
-       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 7–25.
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Eq. 7–25.
     """
     return AxisDesign(
         axis=axis,

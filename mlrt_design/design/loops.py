@@ -102,7 +102,7 @@ def loop_parts(
     References
     ----------
     .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
-       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 7–8 and 17.
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Eq. 7–8 and 17.
     """
     theta = float(axis_inertia(config, axis)) * theta_scale
     gains = axis_pid(config, axis)

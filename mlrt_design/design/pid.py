@@ -416,7 +416,7 @@ def axis_pid(config: Config, axis: str) -> PidGains:
     References
     ----------
     .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
-       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 7–8 (the per-axis plant θ·Ẍ = u + f_d).
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Eq. 7–8 (the per-axis plant θ·Ẍ = u + f_d).
     """
     v.one_of("axis", axis, AXES)
     return _unit_pid(config).scaled(float(axis_inertia(config, axis)))

@@ -31,7 +31,7 @@ def axis_inertia(config: Config, axis: str) -> float:
     References
     ----------
     .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
-       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 7–8.
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Eq. 7–8.
     """
     one_of("axis", axis, AXES)
     mass = config.mass
@@ -63,7 +63,7 @@ def axis_plant(config: Config, axis: str) -> ct.TransferFunction:
     References
     ----------
     .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
-       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 7–8 (θ·Ẍ = u + f_d).
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Eq. 7–8 (θ·Ẍ = u + f_d).
     """
     theta = axis_inertia(config, axis)
     return ct.tf([1.0], [theta, 0.0, 0.0], name=f"plant_{axis}", inputs="u", outputs="y")

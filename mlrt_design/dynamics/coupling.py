@@ -431,7 +431,7 @@ def coupling_analysis(
     References
     ----------
     .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
-       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 6–8.
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Eq. 6–8.
     """
     alloc_gamma = resolve_wrench_matrix(config, wrench_matrix)
     plant_gamma = (

@@ -170,7 +170,7 @@ def decoupled_plant(
     References
     ----------
     .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
-       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 6–8.
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Eq. 6–8.
     """
     _check_options(scheme, torque_frame, rotation)
     plant_gamma = resolve_wrench_matrix(config, wrench_matrix)

@@ -157,7 +157,7 @@ def equilibrium(
     References
     ----------
     .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
-       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 5–6.
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Eq. 5–6.
     """
     gamma_fn = resolve_wrench_matrix(config, wrench_matrix)
     pose = nominal_pose(config) if pose is None else _pose_array(pose)
@@ -258,7 +258,7 @@ def linearize(
     References
     ----------
     .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
-       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 5–6.
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Eq. 5–6.
     """
     gamma_fn = resolve_wrench_matrix(config, wrench_matrix)
     eq = equilibrium(config, gamma_fn) if at is None else at

@@ -236,7 +236,7 @@ def rigid_body_function(
     References
     ----------
     .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
-       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 1–5.
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Eq. 1–5.
     """
     v.one_of("rotation", rotation, _ROTATION_MODELS)
     gamma_fn = resolve_wrench_matrix(config, wrench_matrix)
@@ -296,7 +296,7 @@ def rigid_body_step(
     References
     ----------
     .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
-       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 2, Eq. 5.
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Eq. 5.
     """
     v.positive("sample_time", sample_time)
     v.positive_int("substeps", substeps)
