@@ -39,21 +39,37 @@ class PidAnalysis:
     """The PID loop of one axis: gains, continuous and sampled margins, step overshoot."""
 
     axis: str
+    """the axis (x, y, z, alpha, beta, gamma)"""
     gains: PidGains
+    """the tuned gains (SI: N/m or N·m/rad and their integral and derivative forms)"""
     tuned_for: str
+    """the loop that meets the targets exactly: ``"continuous"`` or ``"sampled"``"""
     discretization: str
+    """the controller's discretisation method (config.pid.discretization)"""
     delay_samples: int
+    """computation delay of the sampled loop [samples]"""
     continuous: LoopMargins
-    sampled: LoopMargins  # configured computation delay
-    sampled_one_delay: LoopMargins  # one sample more
+    """margins of the continuous loop"""
+    sampled: LoopMargins
+    """margins of the sampled loop, configured delay"""
+    sampled_one_delay: LoopMargins
+    """margins of the sampled loop with one sample more of delay"""
     overshoot_pct: float
+    """unit-step overshoot of the continuous closed loop [%]"""
     sampled_overshoot_pct: float
+    """unit-step overshoot of the sampled closed loop [%]"""
     frequencies_hz: np.ndarray
-    loop_continuous: np.ndarray  # L(jω), complex
-    loop_sampled: np.ndarray  # L(e^{jωT}), complex (NaN above Nyquist)
-    by_method: dict[str, LoopMargins]  # sampled margins, the same gains discretised by each method
+    """frequency grid of the responses [Hz]"""
+    loop_continuous: np.ndarray
+    """L(jω) on frequencies_hz, complex [-]"""
+    loop_sampled: np.ndarray
+    """L(e^(jωT)) on frequencies_hz, complex [-] (NaN above the Nyquist frequency)"""
+    by_method: dict[str, LoopMargins]
+    """sampled margins, the same gains discretised by each method"""
     by_method_overshoot_pct: dict[str, float]
-    loop_by_method: dict[str, np.ndarray]  # L(e^{jωT}) per method on frequencies_hz (NaN above Nyquist)
+    """sampled step overshoot per method [%]"""
+    loop_by_method: dict[str, np.ndarray]
+    """L(e^(jωT)) per method on frequencies_hz [-] (NaN above the Nyquist frequency)"""
 
     @property
     def tuned(self) -> LoopMargins:
@@ -191,7 +207,9 @@ class IlcNorm:
     """‖Q(1 − N_r·G_ILC)‖∞ on the grid and where it peaks [Hz]."""
 
     norm: float
+    """‖Q(1 − N_r·G_ILC)‖∞ [-]"""
     peak_hz: float
+    """frequency of the peak [Hz]"""
 
     def to_dict(self) -> dict:
         return {"convergence_norm": self.norm, "peak_hz": self.peak_hz}
@@ -341,10 +359,15 @@ class AxisDesign:
     """The complete design analysis of one axis."""
 
     axis: str
+    """the axis (x, y, z, alpha, beta, gamma)"""
     theta: float
+    """θ: mass [kg] or moment of inertia [kg·m²]"""
     pid: PidAnalysis
+    """the PID loop"""
     dob: DobAnalysis
+    """the disturbance observer"""
     ilc: IlcAnalysis
+    """the ILC convergence"""
 
     def to_dict(self) -> dict:
         return json_safe(

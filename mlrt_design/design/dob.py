@@ -197,12 +197,19 @@ class SigmaSweep:
     delay and one sample more: σ [rad/s], PM [deg], Ms [-], closed-loop stable."""
 
     sigma: np.ndarray
+    """observer gains σ [rad/s]"""
     phase_margin_deg: np.ndarray
+    """phase margin per σ, configured delay [deg]"""
     sensitivity_peak: np.ndarray
+    """Ms per σ, configured delay [-]"""
     stable: np.ndarray
+    """closed loop stable per σ, configured delay"""
     phase_margin_deg_delay_1: np.ndarray
+    """phase margin per σ, one sample more of delay [deg]"""
     sensitivity_peak_delay_1: np.ndarray
+    """Ms per σ, one sample more of delay [-]"""
     stable_delay_1: np.ndarray
+    """closed loop stable per σ, one sample more of delay"""
 
     def to_dict(self) -> dict:
         return json_safe({k: getattr(self, k).tolist() for k in self.__dataclass_fields__})
@@ -253,16 +260,27 @@ class DobVariant:
     """The observer analysed with one low-pass setting (lowpass_hz = 0: none)."""
 
     lowpass_hz: float
+    """cut-off of the low-pass on D̂ [Hz]; 0: none"""
     bandwidth_hz: float
-    sampled: LoopMargins  # configured computation delay
-    sampled_one_delay: LoopMargins  # one sample more than configured
-    rejection_ratio: tuple[float, ...]  # |T_dy,DOB| / |T_dy,PID| at REJECTION_FREQUENCIES_HZ (sampled)
-    noise_to_input_peak: float  # max |T_nu| with the observer, sampled [N/m or N·m/rad]
+    """−3 dB bandwidth of the estimate [Hz]"""
+    sampled: LoopMargins
+    """margins of the sampled loop with the observer, configured delay"""
+    sampled_one_delay: LoopMargins
+    """the same with one sample more of delay"""
+    rejection_ratio: tuple[float, ...]
+    """|T_dy| with the observer / PID alone at REJECTION_FREQUENCIES_HZ (0.5, 2, 10 Hz), sampled [-]"""
+    noise_to_input_peak: float
+    """max |T_nu| (sensor noise → command) with the observer, sampled [N/m or N·m/rad]"""
     noise_to_input_peak_hz: float
-    max_sigma: float  # largest σ keeping the stated PM at the configured delay [rad/s]; inf: any
-    max_sigma_one_delay: float  # the same with one more sample of delay
-    max_sigma_ms: float  # largest σ keeping Ms ≤ observer.max_sensitivity, configured delay [rad/s]
-    max_sigma_ms_one_delay: float  # the same with one more sample of delay
+    """frequency of that peak [Hz]"""
+    max_sigma: float
+    """largest σ keeping the observer's phase-margin limit at the configured delay [rad/s]; inf: any"""
+    max_sigma_one_delay: float
+    """the same with one sample more of delay [rad/s]"""
+    max_sigma_ms: float
+    """largest σ keeping Ms ≤ observer.max_sensitivity at the configured delay [rad/s]"""
+    max_sigma_ms_one_delay: float
+    """the same with one sample more of delay [rad/s]"""
 
     def to_dict(self) -> dict:
         return json_safe(
@@ -290,26 +308,42 @@ class DobAnalysis:
     """Observer analysis of one axis (frequencies [Hz], gains in SI)."""
 
     axis: str
+    """the axis (x, y, z, alpha, beta, gamma)"""
     sigma: float
+    """observer gain σ [rad/s]"""
     min_phase_margin_deg: float
+    """phase margin the sampled loop with the observer must keep [deg]"""
     max_sensitivity: float
+    """sensitivity peak it must keep [-]"""
     continuous: LoopMargins
+    """margins of the continuous loop with the observer"""
     configured: DobVariant
+    """the observer as configured (its low-pass setting)"""
     lowpass_study: DobVariant
+    """the observer with the study low-pass (observer.lowpass_study_hz) when none is configured"""
     frequencies_hz: np.ndarray
-    rejection_pid: np.ndarray  # |T_dy| PID alone, sampled [m/N or rad/(N·m)]
-    rejection_dob: np.ndarray  # |T_dy| with the observer, sampled
-    noise_pid: np.ndarray  # |T_nu| PID alone, sampled [N/m or N·m/rad]
-    noise_dob: np.ndarray  # |T_nu| with the observer, sampled
-    improvement_below_hz: float  # rejection with the DOB better than PID alone below this [Hz]
+    """frequency grid of the responses [Hz]"""
+    rejection_pid: np.ndarray
+    """|T_dy| (disturbance → position), PID alone, sampled [m/N or rad/(N·m)]"""
+    rejection_dob: np.ndarray
+    """|T_dy| with the observer, sampled [m/N or rad/(N·m)]"""
+    noise_pid: np.ndarray
+    """|T_nu| (sensor noise → command), PID alone, sampled [N/m or N·m/rad]"""
+    noise_dob: np.ndarray
+    """|T_nu| with the observer, sampled [N/m or N·m/rad]"""
+    improvement_below_hz: float
+    """the observer rejects disturbances better than the PID alone below this [Hz]"""
     sweep: SigmaSweep
+    """the sampled margins against σ"""
 
     @property
     def bandwidth_hz(self) -> float:
+        """−3 dB bandwidth of the configured observer's estimate [Hz]."""
         return self.configured.bandwidth_hz
 
     @property
     def sampled_stable(self) -> bool:
+        """The sampled loop with the configured observer is stable."""
         return self.configured.sampled.stable
 
     def to_dict(self) -> dict:

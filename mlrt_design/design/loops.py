@@ -57,11 +57,17 @@ class LoopParts:
     and the measurement lag [s] already included in the (sampled) plant's output."""
 
     plant: ct.StateSpace
+    """the plant, continuous, or held by ZOH and measured with the lag"""
     controller: ct.StateSpace
+    """the PID, continuous or discretised"""
     observer: ct.StateSpace | None
+    """the disturbance observer, or None"""
     delay: int
+    """computation delay [samples]"""
     dt: float
+    """sample time [s]; 0 for a continuous loop"""
     lag: float = 0.0
+    """measurement lag included in the sampled plant's output [s]"""
 
 
 def loop_parts(

@@ -61,20 +61,35 @@ class LoopMargins:
     """Margins of one loop L (broken at the plant input); frequencies [Hz], delay margin [s]."""
 
     sampled: bool
+    """a sampled (discrete-time) loop"""
     stable: bool
-    pole_bound: float  # closed loop: max |z| (sampled) or max Re(s) [1/s] (continuous)
+    """closed loop (unity negative feedback of L) stable"""
+    pole_bound: float
+    """closed loop's largest |z| (sampled) or largest Re(s) [1/s] (continuous)"""
     crossover_hz: float
+    """the gain crossover of the smallest phase margin [Hz]"""
     crossovers_hz: tuple[float, ...]
+    """every gain crossover |L| = 1 [Hz]"""
     phase_margin_deg: float
+    """smallest phase margin over the gain crossovers [deg]"""
     gain_margin_upper: float
+    """factor by which the loop gain may grow before instability [-] (inf: none)"""
     gain_margin_lower: float
+    """factor below 1 to which the loop gain may shrink (a conditionally stable loop) [-]; 0: none"""
     phase_crossovers_hz: tuple[float, ...]
+    """frequencies where the phase of L crosses −180° [Hz]"""
     delay_margin_s: float
+    """extra delay the loop tolerates [s]"""
     sensitivity_peak: float
+    """Ms = max |1/(1 + L)| [-]"""
     sensitivity_peak_hz: float
+    """frequency of Ms [Hz]"""
     complementary_peak: float
+    """Mt = max |L/(1 + L)| [-]"""
     complementary_peak_hz: float
+    """frequency of Mt [Hz]"""
     bandwidth_hz: float
+    """first frequency where |L/(1 + L)| falls below 1/√2 [Hz]; NaN if it never does"""
 
     @property
     def gain_margin_upper_db(self) -> float:
