@@ -68,7 +68,7 @@ def require_pandas():
     """The pandas module, or an ImportError that says how to get it (it is optional)."""
     try:
         import pandas as pd
-    except ImportError as exc:  # pragma: no cover - pandas is installed where the tests run
+    except ImportError as exc:
         raise ImportError("to_pandas() needs pandas, an optional dependency: pip install pandas") from exc
     return pd
 

@@ -155,3 +155,13 @@ def test_sigma_sweep_one_row_per_sigma(report):
     cells = _cells(sweep._repr_html_())
     assert len(cells) == 7 * sweep.sigma.size
     assert cells[0] == format_value(sweep.sigma[0])
+
+
+def test_to_pandas_without_pandas_says_how_to_get_it(report, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "pandas", None)  # makes `import pandas` raise ImportError
+    with pytest.raises(ImportError, match="pip install pandas"):
+        report.to_pandas()
+    # the HTML table needs no pandas
+    assert "<table" in report._repr_html_()

@@ -238,10 +238,14 @@ def _norm(config, axis, f, *, sampled, observer=False, theta_scale=1.0) -> tuple
 class LiftedNorm:
     """σ̄ of the lifted trial-to-trial map over one trial of an experiment's repeated reference."""
 
-    trial: str  # "track" (Track1/Track2) or "circle" (config.experiments.TRIAL_PERIODS)
+    trial: str
+    """the trial: "track" (Track1/Track2) or "circle" (config.experiments.TRIAL_PERIODS)"""
     period_s: float
+    """trial period [s]"""
     samples: int
+    """samples per trial N [-]"""
     norm: float
+    """largest singular value of the lifted trial-to-trial map [-]"""
 
     def to_dict(self) -> dict:
         return {"period_s": self.period_s, "samples": self.samples, "norm": self.norm}

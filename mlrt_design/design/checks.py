@@ -56,17 +56,24 @@ class CheckReport:
     """Every check, the per-axis designs and the wrench-map conditioning."""
 
     checks: tuple[Check, ...]
+    """every design condition, per axis and then for Γ"""
     axes: dict[str, AxisDesign]
+    """the design of each axis, by name"""
     wrench_map: dict | None
+    """the conditioning of Γ over the working range (``GammaConditioning.to_dict()``), or None"""
     config_digest: str
+    """digest of the configuration checked"""
     notes: tuple[str, ...] = field(default=())
+    """advisories that do not fail the gate"""
 
     @property
     def ok(self) -> bool:
+        """Every check passed."""
         return all(c.passed for c in self.checks)
 
     @property
     def failed(self) -> tuple[Check, ...]:
+        """The checks that failed."""
         return tuple(c for c in self.checks if not c.passed)
 
     def to_dict(self) -> dict:
