@@ -5,7 +5,7 @@ state-space model (python-control's polynomial method); for sampled loops on an 
 loop on a dense grid up to the Nyquist frequency, whose spline interpolation is exact to
 ~1e-6 for these smooth responses (tested against a 400 000-point brute-force sweep).
 
-Why not the polynomial method for sampled loops (python-control 0.10, issue #523). It finds
+Why not the polynomial method for sampled loops (python-control 0.10; its GitHub issue #523). It finds
 |L| = 1 as the roots of num(z)·num(1/z) − den(z)·den(1/z) and keeps those with
 ||z| − 1| < ε^(1/n) (ε machine precision, n the polynomial's length): 0.018 for the 4th-order
 ZOH loop here. The roots come in reciprocal pairs r, 1/r; this loop has a pair *off* the unit
