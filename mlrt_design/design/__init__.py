@@ -3,6 +3,18 @@
 Kernels shared with the simulation (the analysed and the simulated controller are the same):
 `axis_pid`/`tune_pid` → `PidGains`, `discrete_pid`, `discrete_observer`, `ilc_update`, and the
 predictions `learning_factor`, `ilc_error_ratio`.
+
+The results show themselves in a notebook: `CheckReport`, `AxisDesign`, `PidAnalysis`,
+`DobAnalysis`, `IlcAnalysis` and `SigmaSweep` render a table of their key numbers with units
+(``_repr_html_``), and the tabular ones have ``to_pandas()`` (pandas is optional)::
+
+    from mlrt_design.config import Config
+    from mlrt_design.design import run_checks
+
+    report = run_checks(Config())
+    report                          # one row per check: value, limit, passed
+    report.to_pandas()              # the same as a DataFrame, indexed by check name
+    report.axes["z"].dob.sweep.to_pandas()  # margins against σ, one row per σ
 """
 
 from mlrt_design.design.analysis import (
