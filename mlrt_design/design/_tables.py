@@ -64,7 +64,7 @@ def pid_html(pid) -> str:
     rows = [
         *_gain_rows(pid.gains, pid.axis),
         *_margin_rows(pid.continuous, "continuous"),
-        *_margin_rows(pid.sampled, f"sampled ({pid.discretization}, {pid.delay_samples} delay)"),
+        *_margin_rows(pid.sampled, f"sampled ({pid.discretization}, delay {pid.delay_samples})"),
         ("step overshoot, continuous", pid.overshoot_pct, "%"),
         ("step overshoot, sampled", pid.sampled_overshoot_pct, "%"),
     ]

@@ -254,9 +254,24 @@ def ilc_update(u_prev: np.ndarray, e_prev: np.ndarray, config: Config) -> np.nda
 
 
 def ilc_update_adjoint(y: np.ndarray, config: Config) -> tuple[np.ndarray, np.ndarray]:
-    """Adjoint of the linear map (u, e) ↦ ilc_update(u, e): returns (Qᵀy, (Q·G_ILC)ᵀy), y of shape (N,).
+    """Adjoint of the linear map (u, e) ↦ ``ilc_update(u, e, config)``.
 
-    Used by the matrix-free lifted norm; circulant operators have conjugate bin gains as adjoints.
+    Used by the matrix-free lifted norm; circulant operators have the conjugate bin gains as
+    adjoints.
+
+    Parameters
+    ----------
+    y : ndarray, shape (N,)
+        A trial signal [m or rad].
+    config : Config
+        The ILC settings and the sample rate.
+
+    Returns
+    -------
+    qt_y : ndarray, shape (N,)
+        Qᵀ·y.
+    qgt_y : ndarray, shape (N,)
+        (Q·G_ILC)ᵀ·y.
     """
     n = np.shape(y)[0]
     q, g = _bins(config.ilc, config.actuation.sample_time, n)

@@ -68,9 +68,13 @@ class PidGains:
     """
 
     kp: float
+    """proportional gain [N/m or N·m/rad]"""
     ki: float
+    """integral gain [N/(m·s) or N·m/(rad·s)]"""
     kd: float
+    """derivative gain [N·s/m or N·m·s/rad]"""
     tf: float
+    """derivative-filter time constant [s] (> 0)"""
 
     def __post_init__(self):
         for name in ("kp", "ki", "kd"):

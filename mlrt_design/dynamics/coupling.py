@@ -209,6 +209,7 @@ class SchemeCoupling:
     """Coupling measures of one allocation set-up, worst case over the grid (and ±δ)."""
 
     name: str
+    """the set-up: ``"fixed"``, ``"tracking"`` or ``"tracking_mover_torques"``"""
     allocation_interaction: float
     """max ρ_PF(H) [-]"""
     allocation_gain_error: float
@@ -271,6 +272,7 @@ class CouplingResult:
     theta: np.ndarray
     """(6,) θ of each axis: m, m, m, I_x, I_y, I_z [kg, kg·m²]"""
     schemes: dict[str, SchemeCoupling] = field(default_factory=dict)
+    """the measures of each allocation set-up, by name"""
 
     def decentralized_margin(self, scheme: str = "tracking") -> float:
         """1 − ρ_PF(G(jω_c))·|t(jω_c)| of `scheme`: > 0 where the PF sufficient condition holds at ω_c."""
