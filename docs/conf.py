@@ -51,8 +51,9 @@ numpydoc_xref_param_type = False
 
 # The docstrings are plain text with math in Unicode: |x| is an absolute value and
 # ‖·‖ a norm, never a reStructuredText substitution (no docstring of the package uses
-# one). Escape the bars outside inline literals before numpydoc (priority 500) reads
-# them, so the pages show the docstrings as their authors wrote them.
+# one, nor a grid table, whose borders this would break). Escape the bars outside inline
+# literals before numpydoc (priority 500) reads them, so the pages show the docstrings as
+# their authors wrote them.
 _LITERAL = re.compile(r"(``.+?``|`[^`]+`)")
 
 

@@ -172,3 +172,16 @@ def test_every_public_name_is_documented(built_html, name):
     module = importlib.import_module(f"mlrt_design.{name}")
     missing = [n for n in module.__all__ if f'id="mlrt_design.{name}.{n}"' not in html_text]
     assert not missing, f"mlrt_design.{name}: not on {page.name}: {missing}"
+
+
+def test_errors_are_documented(built_html):
+    import inspect
+
+    import mlrt_design.errors as errors
+
+    _, out = built_html
+    html_text = (out / "api" / "errors.html").read_text(encoding="utf-8")
+    classes = [n for n, o in vars(errors).items() if inspect.isclass(o) and o.__module__ == errors.__name__]
+    assert "MlrtInputError" in classes
+    missing = [n for n in classes if f'id="mlrt_design.errors.{n}"' not in html_text]
+    assert not missing, f"mlrt_design.errors: not on errors.html: {missing}"
