@@ -110,6 +110,9 @@ def test_assumptions_tables_are_read():
 @pytest.mark.parametrize(("key", "cell"), ROWS, ids=[k for k, _ in ROWS])
 def test_assumption_value_is_the_default(key, cell):
     default = _default(key)
+    if isinstance(default, str):  # a method's name ("tustin"), quoted as the key holds it
+        assert cell == default, f"docs/assumptions.rst says {key} = {cell!r}; Config() has {default!r}"
+        return
     value = _quantity(cell, key)
     # The page quotes values rounded for reading (14° for a span stored as radians(14)):
     # 1e-9 relative is far below any rounding a person writes and far above float error.
