@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from mlrt_design.config import Config
+from mlrt_design.design import _tables
 from mlrt_design.design._json import json_safe
 from mlrt_design.design.analysis import AxisDesign, design_axis, rescaled_design
 from mlrt_design.design.pid import axis_pid
@@ -58,21 +59,28 @@ class CheckReport:
     """Every check, the per-axis designs and the wrench-map conditioning."""
 
     checks: tuple[Check, ...]
+    """every design condition, per axis and then for Γ"""
     axes: dict[str, AxisDesign]
+    """the design of each axis, by name"""
     wrench_map: dict | None
+    """the conditioning of Γ over the working range (``GammaConditioning.to_dict()``), or None"""
     config_digest: str
+    """digest of the configuration checked"""
     notes: tuple[str, ...] = field(default=())
+    """advisories that do not fail the gate"""
 
     @property
     def ok(self) -> bool:
+        """Every check passed."""
         return all(c.passed for c in self.checks)
 
     @property
     def failed(self) -> tuple[Check, ...]:
+        """The checks that failed."""
         return tuple(c for c in self.checks if not c.passed)
 
     def to_dict(self) -> dict:
-        """JSON-safe dict (non-finite numbers become None); keys of issue 3 plus more."""
+        """JSON-safe dict (non-finite numbers become None): ok, checks, axes, wrench_map, digest, notes."""
         return json_safe(
             {
                 "ok": self.ok,
@@ -88,10 +96,30 @@ class CheckReport:
         """A figure of one axis's design (see `AxisDesign.plot`)."""
         return self.axes[axis].plot(kind=kind, fig=fig)
 
+    def _repr_html_(self) -> str:
+        return _tables.checks_html(self)
+
+    def to_pandas(self):
+        """One row per check, indexed by name: value, limit, passed, description (needs pandas)."""
+        return _tables.checks_frame(self)
+
 
 def design_all_axes(config: Config) -> dict[str, AxisDesign]:
-    """`design_axis` for every axis; axes whose tuned gains are the θ-scaled gains of the first
-    axis reuse its analysis exactly (`rescaled_design`), the others are analysed afresh."""
+    """`design_axis` for every axis, reusing the first axis's analysis where that is exact.
+
+    Axes whose tuned gains are the θ-scaled gains of the first axis reuse its analysis
+    (`rescaled_design`); the others are analysed afresh.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+
+    Returns
+    -------
+    designs : dict of str to AxisDesign
+        By axis name, in pose order (x, y, z, alpha, beta, gamma).
+    """
     designs: dict[str, AxisDesign] = {}
     reference: AxisDesign | None = None
     for axis in AXES:
@@ -252,7 +280,30 @@ def _advisories(config: Config, designs: dict) -> list[str]:
 
 
 def run_checks(config: Config) -> CheckReport:
-    """Design every axis and evaluate every design condition (the `mlrt-design check` gate)."""
+    """Design every axis and evaluate every design condition: the ``mlrt-design check`` gate.
+
+    Per axis: the tuned loop's phase margin within tolerance of its target; the sampled PID
+    loop's phase margin at least its limit; the sampled loops with and without the observer
+    stable; the ILC convergence norms below their limit. Globally: Γ of full rank 6 and well
+    conditioned over the working range.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+        The limits are ``config.checks``.
+
+    Returns
+    -------
+    report : CheckReport
+        Every `Check` (value, limit, passed), the per-axis designs, the conditioning of Γ and
+        advisory notes.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Theorem 1 (ILC convergence, Eq. 19–25) and Eq. 6 (Γ).
+    """
     designs = design_all_axes(config)
     checks: list[Check] = []
     for axis in AXES:

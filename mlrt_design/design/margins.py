@@ -5,7 +5,7 @@ state-space model (python-control's polynomial method); for sampled loops on an 
 loop on a dense grid up to the Nyquist frequency, whose spline interpolation is exact to
 ~1e-6 for these smooth responses (tested against a 400 000-point brute-force sweep).
 
-Why not the polynomial method for sampled loops (python-control 0.10, issue #523). It finds
+Why not the polynomial method for sampled loops (python-control 0.10; its GitHub issue #523). It finds
 |L| = 1 as the roots of num(z)·num(1/z) − den(z)·den(1/z) and keeps those with
 ||z| − 1| < ε^(1/n) (ε machine precision, n the polynomial's length): 0.018 for the 4th-order
 ZOH loop here. The roots come in reciprocal pairs r, 1/r; this loop has a pair *off* the unit
@@ -61,20 +61,35 @@ class LoopMargins:
     """Margins of one loop L (broken at the plant input); frequencies [Hz], delay margin [s]."""
 
     sampled: bool
+    """a sampled (discrete-time) loop"""
     stable: bool
-    pole_bound: float  # closed loop: max |z| (sampled) or max Re(s) [1/s] (continuous)
+    """closed loop (unity negative feedback of L) stable"""
+    pole_bound: float
+    """closed loop's largest |z| (sampled) or largest Re(s) [1/s] (continuous)"""
     crossover_hz: float
+    """the gain crossover of the smallest phase margin [Hz]"""
     crossovers_hz: tuple[float, ...]
+    """every gain crossover |L| = 1 [Hz]"""
     phase_margin_deg: float
+    """smallest phase margin over the gain crossovers [deg]"""
     gain_margin_upper: float
+    """factor by which the loop gain may grow before instability [-] (inf: none)"""
     gain_margin_lower: float
+    """factor below 1 to which the loop gain may shrink (a conditionally stable loop) [-]; 0: none"""
     phase_crossovers_hz: tuple[float, ...]
+    """frequencies where the phase of L crosses −180° [Hz]"""
     delay_margin_s: float
+    """extra delay the loop tolerates [s]"""
     sensitivity_peak: float
+    """Ms = max |1/(1 + L)| [-]"""
     sensitivity_peak_hz: float
+    """frequency of Ms [Hz]"""
     complementary_peak: float
+    """Mt = max |L/(1 + L)| [-]"""
     complementary_peak_hz: float
+    """frequency of Mt [Hz]"""
     bandwidth_hz: float
+    """first frequency where |L/(1 + L)| falls below 1/√2 [Hz]; NaN if it never does"""
 
     @property
     def gain_margin_upper_db(self) -> float:
@@ -125,13 +140,26 @@ def _refine_peak(fun, w: np.ndarray, values: np.ndarray) -> tuple[float, float]:
 
 
 def loop_margins(loop: ct.StateSpace, *, n_grid: int = 400) -> LoopMargins:
-    """Margins of the SISO loop gain `loop` (continuous or discrete `ct.StateSpace`, strictly proper).
+    """Margins of a SISO loop gain L, continuous or sampled.
 
-    Closed-loop stability from the poles of the unity negative feedback of L. The phase
-    margin is the smallest over all gain crossovers; `crossover_hz` is that crossover's.
-    Sampled loops: FRD on `n_grid` log-spaced points from 0.01 Hz to Nyquist; python-control
-    interpolates it with splines (400 points: margins within 1e-6 relative of a 10⁴-point
-    grid for these loops, tested).
+    Closed-loop stability from the poles of the unity negative feedback of L. The phase margin
+    is the smallest over all gain crossovers, and `crossover_hz` is that crossover's. Sampled
+    loops: a frequency response on `n_grid` log-spaced points from 0.01 Hz to the Nyquist
+    frequency, which python-control interpolates with splines (400 points: margins within
+    1e-6 relative of a 10⁴-point grid for these loops; tested).
+
+    Parameters
+    ----------
+    loop : control.StateSpace
+        Strictly proper loop gain, continuous or discrete.
+    n_grid : int, optional
+        Grid points of a sampled loop's frequency response.
+
+    Returns
+    -------
+    margins : LoopMargins
+        Frequencies [Hz], phase margin [deg], gain margins (ratios; ``*_db`` in dB), delay
+        margin [s], sensitivity peaks [-].
     """
     dt = float(loop.dt or 0.0)
     w = frequency_grid(dt, n=n_grid)
@@ -210,12 +238,24 @@ def closed_loop_pole_bound(loop: ct.StateSpace) -> tuple[bool, float]:
 
 
 def step_overshoot(closed: ct.StateSpace, output: int = 0, input: int = 0) -> float:
-    """Overshoot [%] of the unit step response of one channel: 100·(max y − y∞)/y∞.
+    """Overshoot of the unit step response of one channel, 100·(max y − y∞)/y∞.
 
-    Continuous: python-control's `step_info`. Sampled: the step response is the running sum of
-    the Markov parameters over as many samples as the slowest closed-loop pole needs to decay
-    to 1e-9 (|λ|ⁿ ≤ 1e-9), y∞ the DC gain — the definition `step_info` uses, without its
-    simulation (tested against it).
+    Continuous: python-control's ``step_info``. Sampled: the running sum of the Markov
+    parameters over as many samples as the slowest closed-loop pole needs to decay to 1e-9,
+    y∞ the DC gain, the definition ``step_info`` uses, without its simulation (tested against
+    it).
+
+    Parameters
+    ----------
+    closed : control.StateSpace
+        A stable closed loop.
+    output, input : int, optional
+        The channel.
+
+    Returns
+    -------
+    overshoot : float
+        [%].
     """
     if not closed.dt:
         return float(ct.step_info(closed[output, input])["Overshoot"])

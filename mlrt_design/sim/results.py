@@ -268,8 +268,10 @@ class PaperResult:
         when the step interval is known (argument, else `self.step_interval`) and the same
         controller's "none" experiment ran, two recovery times [s] with the threshold
         e_thr = 2·e_M(none) (e_M over the last trial, noise included):
+
           on  = t₁ − t_on,  t₁ the earliest time with |e(t)| < e_thr for all t in [t₁, t_off);
           off = t₂ − t_off, t₂ the earliest time with |e(t)| < e_thr for all t in [t₂, end of run).
+
         A cell reads "not recovered" if |e| ≥ e_thr on the last sample of that window (for "off":
         the error stays above e_thr to the end of the run, e.g. ILC replaying the learned step).
         """
