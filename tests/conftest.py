@@ -11,5 +11,5 @@ from mlrt_design.config import Config  # noqa: E402
 
 @pytest.fixture(scope="session")
 def default_config() -> Config:
-    """The embedded default configuration (BRIEF §6)."""
+    """The embedded default configuration (the assumed defaults of docs/assumptions.rst)."""
     return Config()

@@ -62,7 +62,7 @@ def test_default_config_passes_and_replaces_only_its_own_files(tmp_path, capsys,
 
 
 def test_failing_check_exits_1_with_the_failure_on_top_of_the_report(tmp_path, capsys, reduced_suite):
-    # k_ip = 1.5 breaks the ILC condition (issue 3's failing configuration)
+    # k_ip = 1.5 breaks the ILC condition (a configuration that fails the design gate)
     config = tmp_path / "bad.toml"
     config.write_text("[ilc]\nk_p = 1.5\n")
     out = tmp_path / "out"

@@ -1,7 +1,7 @@
 """Equilibrium, magnetic stiffness and the decoupled plant (Eq. 5–8).
 
 Every test runs twice: with the machine's magnetic model
-(`mlrt_design.magnetics.wrench_matrix_function` at the default configuration, BRIEF §6) and
+(`mlrt_design.magnetics.wrench_matrix_function` at the default configuration, docs/assumptions.rst) and
 with the first-harmonic stand-in of tests/test_dynamics_rigid_body.py, which has the same
 layout and symmetry and a closed-form field; the structure asserted here (symmetry of I₀ and
 K, the field decay, the closed forms of the allocation loop) must hold for both.

@@ -87,7 +87,7 @@ def test_html_is_self_contained_and_reasonably_small(report):
     _, _, page, _ = report
     assert not re.search(r"""(src|href)=["'](https?:|//|file:)""", page)
     assert "<script" not in page and "<link" not in page
-    assert len(page.encode()) < 5e6  # a few MB at most (issue 5)
+    assert len(page.encode()) < 5e6  # a few MB at most: one self-contained page a browser opens at once
 
 
 def test_sections_in_the_order_an_engineer_reads_them(report):

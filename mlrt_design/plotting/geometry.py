@@ -2,8 +2,8 @@
 
 Top views at γ = 0 (mover and stator frames aligned), seen from +z: the ring's segments coloured
 by the axial part of their polarisation (up/down) with arrows for the tangential part; the
-coils' conductor bundles coloured by phase, labelled with the phase number i = 1..8 (BRIEF §1)
-and the winding sign. The section is the r–z plane through the centre of the first coil, at
+coils' conductor bundles coloured by phase, labelled with the phase number i = 1..8
+(phase i at azimuth (i − 1)·45°, docs/assumptions.rst) and the winding sign. The section is the r–z plane through the centre of the first coil, at
 the nominal air gap. Lengths in mm.
 """
 
