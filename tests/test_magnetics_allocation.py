@@ -286,13 +286,13 @@ def test_buffered_function_matches_the_plain_call(gamma_fn):
 def test_allocation_on_the_magnetic_model(default_config):
     """allocate() and the compiled kernel on the real Γ, against numpy's pinv and lsq_linear."""
     from mlrt_design import magnetics
-    from mlrt_design.magnetics.compiled import allocation_kernel
+    from mlrt_design.magnetics.allocation import allocation_kernel
 
     pose = POSES[1]
-    g = magnetics.wrench_matrix(pose, default_config)
+    g = magnetics.wrench_matrix(pose, default_config, exact=True)
     weight = default_config.mass.mass * default_config.mass.gravity
     hold = np.array([0.0, 0.0, weight, 0.0, 0.0, 1.45])
-    result = allocate(hold, pose, default_config)
+    result = allocate(hold, pose, default_config, exact=True)
     assert result.method == "pseudoinverse"
     np.testing.assert_allclose(g @ result.currents, hold, atol=1e-9 * weight)
     currents, gamma = allocation_kernel(default_config)(pose, hold)
@@ -300,7 +300,7 @@ def test_allocation_on_the_magnetic_model(default_config):
     np.testing.assert_allclose(gamma, g, rtol=1e-12, atol=1e-13)
     np.testing.assert_allclose(currents, np.linalg.pinv(g) @ hold, rtol=1e-10, atol=1e-12)
     big = np.array([20.0, -15.0, 3 * weight, 1.0, -0.8, 4.0])
-    bounded = allocate(big, pose, default_config)
+    bounded = allocate(big, pose, default_config, exact=True)
     assert bounded.limited and np.max(np.abs(bounded.currents)) <= LIMIT * (1 + 1e-9)
     ref = _bounded_lsq(g, big, LIMIT)
     assert np.linalg.norm(bounded.wrench_error) == pytest.approx(np.linalg.norm(g @ ref - big), rel=1e-6)

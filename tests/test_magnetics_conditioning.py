@@ -164,7 +164,7 @@ def test_default_gamma_full_rank_and_well_conditioned(default_config, magnetics)
         < default_config.checks.condition_number_max
     )
     # independent path: numpy's wrench_matrix at the reported worst pose, numpy's cond
-    g = magnetics.wrench_matrix(res.worst_pose, default_config)
+    g = magnetics.wrench_matrix(res.worst_pose, default_config, exact=True)
     assert np.linalg.cond(wrench_scaling(torque_radius(default_config)) @ g) == pytest.approx(
         res.max_condition_number, rel=1e-9
     )
@@ -210,7 +210,7 @@ def test_force_constants_of_the_magnetic_model(default_config, magnetics):
     # "under 2 A" read as the largest phase current (the amplifier's view); as a 2-norm it would
     # contradict the BRIEF's own 3–4 N/A (8 phases cannot share 24.5 N at < 2 A rms-sum)
     assert float(np.max(np.abs(fc.weight_torque_currents))) < 2.0
-    g = magnetics.wrench_matrix(fc.pose, default_config)
+    g = magnetics.wrench_matrix(fc.pose, default_config, exact=True)
     # rounding of the pseudoinverse of a 6×8 matrix with κ < 100
     np.testing.assert_allclose(g @ fc.weight_torque_currents, [0, 0, fc.weight, 0, 0, 1.45], atol=1e-9)
 
@@ -247,7 +247,7 @@ def test_turn_sweep_is_the_svd_of_the_scaled_model(default_config):
     scale = wrench_scaling(torque_radius(default_config))
     for g, k in ((0, 0), (1, 3), (2, 7)):
         pose = (0.0, 0.0, sweep.gaps[g], 0.0, 0.0, sweep.gamma[k])
-        ref = np.linalg.svd(scale @ wrench_matrix(pose, default_config), compute_uv=False)
+        ref = np.linalg.svd(scale @ wrench_matrix(pose, default_config, exact=True), compute_uv=False)
         np.testing.assert_allclose(sweep.singular_values[g, k], ref, rtol=1e-9)
     assert np.all(sweep.condition_number >= 1.0)
     json.dumps(sweep.to_dict(), allow_nan=False)

@@ -103,7 +103,7 @@ def test_force_on_the_magnets_is_the_reaction_gamma_predicts(default_config, gam
         _phase_filaments(config, PHASE, FILAMENTS), ring, meshing=meshing, pivot=pose[:3]
     )
     reference = np.concatenate([force, torque])
-    model = wrench_matrix(tuple(pose), config)[:, PHASE]
+    model = wrench_matrix(tuple(pose), config, exact=True)[:, PHASE]
     for block in (slice(0, 3), slice(3, 6)):
         scale = np.max(np.abs(reference[block]))
         np.testing.assert_array_less(np.abs(model[block] - reference[block]), 0.05 * scale)

@@ -1,4 +1,4 @@
-"""The pose-space surrogate of Γ against the quadrature model it is fitted to (issue 2, Speed).
+"""The pose-space surrogate of Γ against the quadrature model it is fitted to.
 
 Reference: `wrench_matrix_function` (the quadrature model, itself checked against Magpylib in
 test_magnetics_wrench.py) at seeded random poses inside the surrogate box, drawn independently
@@ -14,12 +14,11 @@ import pytest
 from mlrt_design.config import Config
 from mlrt_design.errors import MlrtInputError
 from mlrt_design.magnetics import Imperfections, wrench_matrix_function
-from mlrt_design.magnetics.allocation import pseudoinverse_allocation
+from mlrt_design.magnetics.allocation import fast_allocation_function, pseudoinverse_allocation
 from mlrt_design.magnetics.compiled import compile_function
 from mlrt_design.magnetics.conditioning import force_constants
 from mlrt_design.magnetics.surrogate import (
     SurrogateSettings,
-    fast_allocation_function,
     surrogate_box,
     wrench_matrix_surrogate,
     wrench_surrogate,

@@ -65,7 +65,7 @@ def test_gamma_matches_magpylib_at_the_same_nodes(default_config, pose, nodes):
     (N = 2 keeps Magpylib's cost, ~60 µs per point and segment, inside
     the test budget; the field-model error does not depend on N.)"""
     config = default_config.replace(quadrature={"nodes": nodes})
-    _assert_blocks_close(wrench_matrix(pose, config), _magpylib_gamma(config, pose), 0.02)
+    _assert_blocks_close(wrench_matrix(pose, config, exact=True), _magpylib_gamma(config, pose), 0.02)
 
 
 def test_turning_by_45_degrees_permutes_the_phases(default_config):
@@ -74,7 +74,10 @@ def test_turning_by_45_degrees_permutes_the_phases(default_config):
     pose = np.array([0.7e-3, -0.4e-3, 2.8e-3, 1.5e-3, -1e-3, 0.05])
     rz = rotation_matrix(0.0, 0.0, math.pi / 4)
     turned = np.concatenate([rz @ pose[:3], pose[3:5], [pose[5] + math.pi / 4]])
-    g, g_turned = wrench_matrix(pose, default_config), wrench_matrix(turned, default_config)
+    g, g_turned = (
+        wrench_matrix(pose, default_config, exact=True),
+        wrench_matrix(turned, default_config, exact=True),
+    )
     expected = np.roll(np.vstack([rz @ g[:3], rz @ g[3:]]), 1, axis=1)
     _assert_blocks_close(g_turned, expected, 1e-9)
 
@@ -113,7 +116,7 @@ def test_force_is_the_gradient_of_the_flux_linkage(default_config):
     quadrature of the loop area (12² Gauss points) against the line/volume quadrature."""
     config = default_config
     phase = 1
-    g = wrench_matrix(NOMINAL, config)
+    g = wrench_matrix(NOMINAL, config, exact=True)
     h = np.array([1e-5, 0, 1e-5, 0, 0, 1e-4])
     for j, row in ((0, 0), (2, 2), (5, 5)):
         dp = np.zeros(6)
@@ -129,7 +132,9 @@ def test_quadrature_converges(default_config):
     """Differences between successive N = 2..6 shrink, and N = 6 vs 5 is below 1e-3 of the
     block's largest entry (Gauss–Legendre of a smooth integrand converges geometrically)."""
     pose = (0.5e-3, 0.3e-3, 2.5e-3, 1e-3, 1e-3, 0.2)
-    gammas = [wrench_matrix(pose, default_config.replace(quadrature={"nodes": n})) for n in range(2, 7)]
+    gammas = [
+        wrench_matrix(pose, default_config.replace(quadrature={"nodes": n}), exact=True) for n in range(2, 7)
+    ]
     diffs = [np.max(np.abs(b - a)) for a, b in zip(gammas, gammas[1:], strict=False)]
     assert all(d2 < d1 for d1, d2 in zip(diffs, diffs[1:], strict=False))
     assert diffs[-1] <= 1e-3 * np.max(np.abs(gammas[-1]))
@@ -143,8 +148,8 @@ def test_jacobian_matches_finite_differences(default_config):
         dp = np.zeros(6)
         dp[j] = step
         fd = (
-            wrench_matrix(np.add(NOMINAL, dp), default_config)
-            - wrench_matrix(np.subtract(NOMINAL, dp), default_config)
+            wrench_matrix(np.add(NOMINAL, dp), default_config, exact=True)
+            - wrench_matrix(np.subtract(NOMINAL, dp), default_config, exact=True)
         ) / (2 * step)
         np.testing.assert_allclose(jac[:, j], fd.reshape(-1, order="F"), atol=1e-5 * np.max(np.abs(fd)))
 
@@ -152,7 +157,7 @@ def test_jacobian_matches_finite_differences(default_config):
 def test_gamma_has_full_rank_and_the_brief_magnitude(default_config):
     """Rank 6 at p mod 8 = 6 (BRIEF §6); vertical force and z torque per phase of the order the
     BRIEF estimates (3–4 N/A, 0.25–0.3 N·m/A): within a factor of 2."""
-    g = wrench_matrix(NOMINAL, default_config)
+    g = wrench_matrix(NOMINAL, default_config, exact=True)
     s = np.linalg.svd(g, compute_uv=False)
     assert s[-1] > 1e-3 * s[0]
     assert 1.5 < np.max(np.abs(g[2])) < 8.0

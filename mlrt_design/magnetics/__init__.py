@@ -1,40 +1,24 @@
-"""Magnetics: the Halbach ring's field, the coils and their quadrature, the wrench map Γ(p).
+"""Magnetics: the Halbach ring's field, the coils and their quadrature, the wrench map Γ(p)
+(Eq. 1–4) and the current allocation (Eq. 6) of F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270.
 
-Public API (BRIEF §2, issue 2): `magnet_segments`, `coils`, `flux_density`, `wrench_matrix`,
-`wrench_matrix_function` (casadi "pose" → "gamma"), `wrench_jacobian_function`, `Imperfections`.
+Public API: `magnet_segments`, `coils`, `flux_density`; `wrench_matrix` (numpy Γ(pose), the
+surrogate or the compiled quadrature: `gamma_form` says which), `wrench_matrix_function`
+(casadi "pose" → "gamma"), `wrench_jacobian_function`; `allocate` and the allocation
+Functions; the conditioning of Γ; the pose-space surrogate; `Imperfections`.
+
+Modules, lowest first (no cycles): geometry, imperfections, shipped (package data) → field →
+wrench → compiled → surrogate → gamma → allocation → conditioning.
 """
 
-from mlrt_design.magnetics.field import field_domain, field_function, field_model, flux_density
-from mlrt_design.magnetics.geometry import Coil, CoilNodes, MagnetSegment, coil_nodes, coils, magnet_segments
-from mlrt_design.magnetics.imperfections import Imperfections
-from mlrt_design.magnetics.wrench import wrench_jacobian_function, wrench_matrix, wrench_matrix_function
-
-__all__ = [
-    "Coil",
-    "CoilNodes",
-    "Imperfections",
-    "MagnetSegment",
-    "coil_nodes",
-    "coils",
-    "field_domain",
-    "field_function",
-    "field_model",
-    "flux_density",
-    "magnet_segments",
-    "wrench_jacobian_function",
-    "wrench_matrix",
-    "wrench_matrix_function",
-]
-
-# allocation (Eq. 6), conditioning of Γ and its C code (magnetics-allocation)
-from mlrt_design.magnetics.allocation import (  # noqa: E402
+from mlrt_design.magnetics.allocation import (
     AllocationResult,
     allocate,
     allocation_function,
+    compiled_allocation_function,
+    fast_allocation_function,
     pseudoinverse_allocation,
 )
-from mlrt_design.magnetics.compiled import compiled_allocation_function  # noqa: E402
-from mlrt_design.magnetics.conditioning import (  # noqa: E402
+from mlrt_design.magnetics.conditioning import (
     ForceConstants,
     GammaConditioning,
     TurnSweep,
@@ -43,38 +27,53 @@ from mlrt_design.magnetics.conditioning import (  # noqa: E402
     pole_count_rank,
     turn_sweep,
 )
-
-__all__ += [
-    "AllocationResult",
-    "allocate",
-    "allocation_function",
-    "pseudoinverse_allocation",
-    "compiled_allocation_function",
-    "ForceConstants",
-    "GammaConditioning",
-    "force_constants",
-    "gamma_conditioning",
-    "pole_count_rank",
-    "TurnSweep",
-    "turn_sweep",
-]
-
-# pose-space surrogate of Γ: the real-time form of the wrench map (magnetics-surrogate)
-from mlrt_design.magnetics.surrogate import (  # noqa: E402
+from mlrt_design.magnetics.field import field_domain, field_function, field_model, flux_density
+from mlrt_design.magnetics.gamma import SURROGATE_ACCURACY, gamma_form, wrench_matrix
+from mlrt_design.magnetics.geometry import Coil, CoilNodes, MagnetSegment, coil_nodes, coils, magnet_segments
+from mlrt_design.magnetics.imperfections import Imperfections
+from mlrt_design.magnetics.surrogate import (
     SurrogateSettings,
     WrenchSurrogate,
-    fast_allocation_function,
     surrogate_box,
     wrench_matrix_surrogate,
     wrench_surrogate,
     wrench_surrogate_function,
 )
+from mlrt_design.magnetics.wrench import wrench_jacobian_function, wrench_matrix_function
 
-__all__ += [
+__all__ = [
+    "AllocationResult",
+    "Coil",
+    "CoilNodes",
+    "ForceConstants",
+    "GammaConditioning",
+    "Imperfections",
+    "MagnetSegment",
+    "SURROGATE_ACCURACY",
     "SurrogateSettings",
+    "TurnSweep",
     "WrenchSurrogate",
+    "allocate",
+    "allocation_function",
+    "coil_nodes",
+    "coils",
+    "compiled_allocation_function",
     "fast_allocation_function",
+    "field_domain",
+    "field_function",
+    "field_model",
+    "flux_density",
+    "force_constants",
+    "gamma_conditioning",
+    "gamma_form",
+    "magnet_segments",
+    "pole_count_rank",
+    "pseudoinverse_allocation",
     "surrogate_box",
+    "turn_sweep",
+    "wrench_jacobian_function",
+    "wrench_matrix",
+    "wrench_matrix_function",
     "wrench_matrix_surrogate",
     "wrench_surrogate",
     "wrench_surrogate_function",

@@ -17,7 +17,12 @@ the clipped Γ⁺·W is kept as a floor (where clipping is optimal the solver's 
 otherwise leave the QP a rounding error above it).
 
 For the simulators the unconstrained allocation is also a CasADi expression,
-I = Γᵀ·(Γ·Γᵀ)⁻¹·W (`pseudoinverse_allocation`), one 6×6 solve: cheap in generated C.
+I = Γᵀ·(Γ·Γᵀ)⁻¹·W (`pseudoinverse_allocation`), one 6×6 solve: cheap in generated C, on the
+quadrature Γ (`compiled_allocation_function`) or on the surrogate Γ (`fast_allocation_function`).
+
+From Python, `allocate` takes Γ from `gamma.wrench_matrix` (the surrogate for the default
+geometry inside its box, else the compiled quadrature); cvxpy is imported only when the limit
+binds (it costs ~0.1 s to import).
 """
 
 from __future__ import annotations
@@ -25,20 +30,35 @@ from __future__ import annotations
 import functools
 import warnings
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
-import cvxpy as cp
 import numpy as np
+from scipy.linalg.lapack import dposv as _dposv
 
 from mlrt_design import _validate as v
 from mlrt_design.config import N_PHASES, Config
 from mlrt_design.errors import MlrtInputError
+from mlrt_design.magnetics import gamma as _gamma
+from mlrt_design.magnetics.compiled import (
+    BufferedFunction,
+    compile_config_function,
+    compiled_wrench_matrix_function,
+)
+from mlrt_design.magnetics.imperfections import Imperfections
+from mlrt_design.magnetics.surrogate import SurrogateSettings, wrench_surrogate_function
+from mlrt_design.magnetics.wrench import wrench_matrix_function
+
+if TYPE_CHECKING:
+    import cvxpy as cp
 
 __all__ = [
     "AllocationResult",
     "allocate",
     "allocate_with_gamma",
+    "allocation_kernel",
+    "compiled_allocation_function",
+    "fast_allocation_function",
     "pseudoinverse_allocation",
     "allocation_function",
     "resolve_wrench_matrix_function",
@@ -84,6 +104,10 @@ class AllocationResult:
 
 
 def _vector(value: Any, name: str, size: int, what: str) -> np.ndarray:
+    if type(value) is np.ndarray and value.shape == (size,) and value.dtype == np.float64:
+        if np.isfinite(value).all():  # the common case, without the conversions below
+            return value
+        v.fail(name, what, value)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -107,8 +131,6 @@ def resolve_wrench_matrix_function(config: Config, wrench_matrix: ca.Function | 
     `wrench_matrix` must map the pose (6×1) to Γ (6×8, [N/A, N·m/A]) as its first output.
     """
     if wrench_matrix is None:
-        from mlrt_design.magnetics.compiled import compiled_wrench_matrix_function
-
         return compiled_wrench_matrix_function(config)
     if (
         not isinstance(wrench_matrix, ca.Function)
@@ -123,7 +145,7 @@ def resolve_wrench_matrix_function(config: Config, wrench_matrix: ca.Function | 
 
 def _config(params: Config | None) -> Config:
     if params is None:
-        return Config()
+        return _gamma.DEFAULT_CONFIG
     if not isinstance(params, Config):
         v.fail("params", "a mlrt_design.config.Config or None (the defaults)", type(params).__name__)
     return params
@@ -137,27 +159,62 @@ def allocate(
     wrench_matrix: ca.Function | None = None,
     current_limit: float | None = None,
     weights: Any = None,
+    exact: bool = False,
 ) -> AllocationResult:
     """Phase currents [A] that produce `wrench` at `pose` inside the amplifier limit (Eq. 6).
 
-    wrench: (F_x, F_y, F_z [N], T_x, T_y, T_z [N·m]) on the mover, stator frame, torque about
-    the pose origin; pose: (x, y, z [m], α, β, γ [rad]); params: the configuration (default
-    `Config()`); wrench_matrix: a Γ function to use instead of the magnetic model (tests);
-    current_limit: overrides config.actuation.current_limit [A]; weights: (6,) positive
-    weights S of the wrench error in the QP (default all 1).
+    Parameters
+    ----------
+    wrench : array_like
+        (F_x, F_y, F_z [N], T_x, T_y, T_z [N·m]) on the mover, stator frame, torque about the
+        pose origin, shape (6,).
+    pose : array_like
+        (x, y, z [m], α, β, γ [rad]), shape (6,).
+    params : Config, optional
+        The configuration (default `Config()`).
+    wrench_matrix : casadi.Function, optional
+        A Γ function to use instead of the magnetic model (tests).
+    current_limit : float, optional
+        Overrides config.actuation.current_limit [A].
+    weights : array_like, optional
+        (6,) positive weights S of the wrench error in the QP (default all 1).
+    exact : bool
+        True: Γ from the quadrature model even where the surrogate would answer.
+
+    Returns
+    -------
+    AllocationResult
+        Currents, whether the limit bound, and Γ·I − W for the Γ used.
+
+    Notes
+    -----
+    Γ is `gamma.wrench_matrix(pose, params, exact=exact)`: for the default geometry inside
+    the surrogate box the surrogate (within `gamma.SURROGATE_ACCURACY` = 1e-3 of each block's
+    largest entry of the quadrature Γ; the currents are then exact for the surrogate Γ and
+    produce on the quadrature Γ a wrench off by at most 1e-3·max|Γ_block|·Σ|I_k| per row),
+    ~40 µs per call while the limit does not bind; else the compiled quadrature (~0.5 ms).
+    A binding limit adds the QP (~ms).
+
+    References
+    ----------
+    F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Sect. 3, Eq. (6).
     """
-    config = _config(params)
     w = _wrench_array(wrench)
     p = _pose_array(pose)
+    if params is None:
+        config = _gamma.DEFAULT_CONFIG
+    elif isinstance(params, Config):
+        config = params
+    else:
+        config = _config(params)  # raises the input error
     limit = config.actuation.current_limit if current_limit is None else current_limit
     v.positive("current_limit", limit)
     if wrench_matrix is None:
-        from mlrt_design.magnetics.compiled import wrench_matrix_kernel
-
-        gamma = wrench_matrix_kernel(config)(p)[0]  # compiled C, called through buffers
+        g = _gamma.wrench_matrix(p, params, exact=exact)
     else:
-        gamma = np.array(resolve_wrench_matrix_function(config, wrench_matrix)(p), dtype=float)
-    return allocate_with_gamma(w, gamma, limit, weights=weights)
+        g = np.array(resolve_wrench_matrix_function(config, wrench_matrix)(p), dtype=float)
+        _check_gamma(g, wrench_matrix)
+    return _allocate(w, g, float(limit), _weights(weights))
 
 
 def allocate_with_gamma(
@@ -169,26 +226,40 @@ def allocate_with_gamma(
         g = np.asarray(gamma, dtype=float)
     except (TypeError, ValueError):
         g = None
-    if g is None or g.shape != (6, N_PHASES) or not np.all(np.isfinite(g)):
-        v.fail("gamma", "a finite (6, 8) array", gamma)
+    _check_gamma(g, gamma)
     v.positive("current_limit", current_limit)
-    s = np.ones(6) if weights is None else _vector(weights, "weights", 6, "6 finite numbers > 0")
+    return _allocate(w, g, float(current_limit), _weights(weights))
+
+
+def _check_gamma(g: np.ndarray | None, value: Any) -> None:
+    if g is None or g.shape != (6, N_PHASES) or not np.all(np.isfinite(g)):
+        v.fail("gamma", "a finite (6, 8) array", value)
+
+
+def _weights(weights: Any) -> np.ndarray | None:
+    if weights is None:
+        return None
+    s = _vector(weights, "weights", 6, "6 finite numbers > 0")
     if np.any(s <= 0):
         v.fail("weights", "6 finite numbers > 0", weights)
+    return s
 
-    # lstsq: the minimum-norm least-squares solution (= Γ⁺·W, also for a rank-deficient Γ)
-    unconstrained = np.linalg.lstsq(g, w, rcond=None)[0]
+
+def _allocate(w: np.ndarray, g: np.ndarray, current_limit: float, s: np.ndarray | None) -> AllocationResult:
+    """The allocation for validated W (6,), Γ (6, 8), limit and weights (None: all 1)."""
+    unconstrained, error = _min_norm(g, w)
     if np.max(np.abs(unconstrained)) <= current_limit:
         return AllocationResult(
             currents=unconstrained,
             limited=False,
             saturated_phases=_at_limit(unconstrained, current_limit),
-            wrench_error=g @ unconstrained - w,
+            wrench_error=error,
             method="pseudoinverse",
             wrench=w,
             unconstrained_currents=unconstrained,
-            current_limit=float(current_limit),
+            current_limit=current_limit,
         )
+    s = np.ones(6) if s is None else s
     currents = _bounded_allocation(s[:, None] * g, s * w, current_limit)
     return AllocationResult(
         currents=currents,
@@ -198,18 +269,39 @@ def allocate_with_gamma(
         method="qp",
         wrench=w,
         unconstrained_currents=unconstrained,
-        current_limit=float(current_limit),
+        current_limit=current_limit,
     )
 
 
+def _min_norm(g: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(Γ⁺·W, Γ·Γ⁺·W − W): the minimum-norm least-squares currents and their wrench error.
+
+    First I = Γᵀ·y with (Γ·Γᵀ)·y = W (one 6×6 Cholesky solve, ~4× faster than an SVD): every I of the
+    form Γᵀ·y lies in Γ's row space, so when it reproduces W it is the minimum-norm solution.
+    Where it does not (a rank-deficient or ill-conditioned Γ) lstsq's SVD gives Γ⁺·W."""
+    # Cholesky solve straight from LAPACK (dposv): np.linalg.solve's wrapper costs ~10 µs here
+    _, y, info = _dposv(g @ g.T, w)
+    if info == 0:
+        currents = g.T @ y
+        error = g @ currents - w
+        # rounding of a well-conditioned solve is ~1e-15 relative; 1e-10 leaves room for κ ~ 1e4
+        if np.abs(error).max() <= 1e-10 * np.abs(w).max():
+            return currents, error
+    currents = np.linalg.lstsq(g, w, rcond=None)[0]
+    return currents, g @ currents - w
+
+
 def _at_limit(currents: np.ndarray, limit: float) -> tuple[int, ...]:
-    return tuple(int(k) for k in np.flatnonzero(np.abs(currents) >= limit * (1.0 - _AT_LIMIT)))
+    at = np.abs(currents) >= limit * (1.0 - _AT_LIMIT)
+    return tuple(int(k) for k in np.flatnonzero(at)) if at.any() else ()
 
 
 @functools.lru_cache(maxsize=1)
 def _qp_problems() -> tuple:
     """The two QPs of the bounded allocation, built once with cvxpy parameters (DPP: re-solves skip
     the canonicalisation)."""
+    import cvxpy as cp
+
     a = cp.Parameter((6, N_PHASES), name="A")
     b = cp.Parameter(6, name="b")
     target = cp.Parameter(6, name="target")
@@ -232,6 +324,8 @@ _SOLVERS = {
 
 
 def _solver() -> tuple[str, dict]:
+    import cvxpy as cp
+
     installed = cp.installed_solvers()
     for name, options in _SOLVERS.items():
         if name in installed:
@@ -241,6 +335,8 @@ def _solver() -> tuple[str, dict]:
 
 def _bounded_allocation(a: np.ndarray, b: np.ndarray, limit: float) -> np.ndarray:
     """min ‖I‖² over argmin_{|I| ≤ limit} ‖A·I − b‖² (two QPs, module docstring)."""
+    import cvxpy as cp
+
     (pa, pb, ptarget, plimit), (stage1, i1), (stage2, i2) = _qp_problems()
     # scale so the data are O(1): the solvers' tolerances are absolute
     scale = float(np.max(np.abs(a))) * limit
@@ -303,8 +399,6 @@ def allocation_function(
     """
     config = _config(config)
     if wrench_matrix is None:
-        from mlrt_design.magnetics import wrench_matrix_function
-
         wrench_matrix = wrench_matrix_function(config)
     gamma_fn = resolve_wrench_matrix_function(config, wrench_matrix)
     sym = ca.SX if gamma_fn.is_a("SXFunction") else ca.MX
@@ -329,4 +423,45 @@ def _pinv_function() -> ca.Function:
         [pseudoinverse_allocation(gamma, wrench)],
         ["gamma", "wrench"],
         ["currents"],
+    )
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled_allocation(config: Config) -> tuple[ca.Function, str]:
+    return compile_config_function("allocation", config, lambda: allocation_function(config))
+
+
+def compiled_allocation_function(config: Config | None = None) -> tuple[ca.Function, str]:
+    """(Function "allocation", backend): ("pose", "wrench") → ("currents" 8×1 [A], "gamma" 6×8).
+
+    The unconstrained minimum-norm allocation I = Γᵀ(ΓΓᵀ)⁻¹W (Eq. 6) of `config` (default
+    `Config()`) on the quadrature Γ, as compiled C ("c") or, without a compiler, CasADi's VM
+    ("vm", with a warning).
+    """
+    return _compiled_allocation(_gamma.DEFAULT_CONFIG if config is None else config)
+
+
+@functools.lru_cache(maxsize=8)
+def allocation_kernel(config: Config | None = None) -> BufferedFunction:
+    """`compiled_allocation_function(config)` behind buffers: kernel(pose (6,), wrench (6,)) →
+    (currents (8,) [A], Γ (6, 8) [N/A, N·m/A]), unconstrained minimum-norm (Eq. 6)."""
+    return BufferedFunction(*compiled_allocation_function(config))
+
+
+@functools.lru_cache(maxsize=16)
+def fast_allocation_function(
+    config: Config | None = None,
+    imperfections: Imperfections | None = None,
+    settings: SurrogateSettings | None = None,
+) -> ca.Function:
+    """casadi.Function "allocation_surrogate": ("pose" 6×1, "wrench" 6×1) → ("currents" 8×1 [A],
+    "gamma" 6×8): I = Γᵀ(ΓΓᵀ)⁻¹W (Eq. 6, no current limit) with the surrogate Γ."""
+    config = _config(config)
+    inner = allocation_function(
+        config, wrench_matrix=wrench_surrogate_function(config, imperfections, settings)
+    )
+    pose, wrench = ca.MX.sym("pose", 6), ca.MX.sym("wrench", 6)
+    currents, gamma = inner(pose, wrench)
+    return ca.Function(
+        "allocation_surrogate", [pose, wrench], [currents, gamma], ["pose", "wrench"], ["currents", "gamma"]
     )

@@ -1,4 +1,4 @@
-"""Γ(pose) and the allocation (Eq. 6) as CasADi-generated C, compiled once and cached on disk.
+"""Γ(pose) (Eq. 1–4) as CasADi-generated C, compiled once and cached on disk; the buffered call.
 
 `mlrt_design._codegen.compiled` generates the C source, compiles it with the system compiler
 into the cache folder (keyed by the source's hash) and loads it with `casadi.external`. Where
@@ -20,13 +20,13 @@ import numpy as np
 
 from mlrt_design import _codegen
 from mlrt_design.config import Config
+from mlrt_design.magnetics.wrench import wrench_matrix_function
 
 __all__ = [
     "BufferedFunction",
     "compile_function",
+    "compile_config_function",
     "compiled_wrench_matrix_function",
-    "compiled_allocation_function",
-    "allocation_kernel",
     "wrench_matrix_kernel",
 ]
 
@@ -61,30 +61,12 @@ def compile_config_function(name: str, config: Config, build) -> tuple[ca.Functi
 
 @functools.lru_cache(maxsize=8)
 def _compiled_gamma(config: Config) -> tuple[ca.Function, str]:
-    from mlrt_design.magnetics import wrench_matrix_function
-
     return compile_config_function("wrench_matrix", config, lambda: wrench_matrix_function(config))
 
 
 def compiled_wrench_matrix_function(config: Config) -> ca.Function:
     """Γ(pose) of `config` ("pose" 6×1 → "gamma" 6×8 [N/A, N·m/A]) as compiled C (VM fallback)."""
     return _compiled_gamma(config)[0]
-
-
-@functools.lru_cache(maxsize=8)
-def _compiled_allocation(config: Config) -> tuple[ca.Function, str]:
-    from mlrt_design.magnetics.allocation import allocation_function
-
-    return compile_config_function("allocation", config, lambda: allocation_function(config))
-
-
-def compiled_allocation_function(config: Config | None = None) -> tuple[ca.Function, str]:
-    """(Function "allocation", backend): ("pose", "wrench") → ("currents" 8×1 [A], "gamma" 6×8).
-
-    The unconstrained minimum-norm allocation I = Γᵀ(ΓΓᵀ)⁻¹W of `config` (default `Config()`)
-    as compiled C ("c") or, without a compiler, CasADi's VM ("vm", with a warning).
-    """
-    return _compiled_allocation(Config() if config is None else config)
 
 
 class BufferedFunction:
@@ -123,13 +105,6 @@ class BufferedFunction:
             out.copy() if cols == 1 else out.reshape((rows, cols), order="F").copy()
             for out, (rows, cols) in zip(self._out, self._shapes, strict=True)
         )
-
-
-@functools.lru_cache(maxsize=8)
-def allocation_kernel(config: Config | None = None) -> BufferedFunction:
-    """`compiled_allocation_function(config)` behind buffers: kernel(pose (6,), wrench (6,)) →
-    (currents (8,) [A], Γ (6, 8) [N/A, N·m/A]), unconstrained minimum-norm (Eq. 6)."""
-    return BufferedFunction(*compiled_allocation_function(config))
 
 
 @functools.lru_cache(maxsize=8)

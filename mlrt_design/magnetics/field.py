@@ -28,7 +28,9 @@ lines of special cases. So the exact solution is used once, offline, to fit a sm
 Trade-off: accuracy is bounded by the fit (≈1e-4 relative, tested against Magpylib), the box
 is finite (outside it the series extrapolate: `flux_density` refuses such points), and the
 kernel costs a few ten seconds of Magpylib once per geometry (cached on disk in
-`mlrt_design._codegen.cache_dir()`, keyed by a hash of the geometry and the grid).
+`mlrt_design._codegen.cache_dir()`, keyed by a hash of the geometry and the grid). The ideal
+ring of the default geometry needs no kernel at all: its fitted terms ship with the package
+(`magnetics.shipped`, loaded when their key — geometry, grid, degrees, tolerance — matches).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ import json
 import math
 import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -46,11 +49,15 @@ import numpy as np
 from mlrt_design._codegen import cache_dir
 from mlrt_design.config import Config
 from mlrt_design.errors import MlrtInputError
+from mlrt_design.magnetics import shipped
 from mlrt_design.magnetics.geometry import _config, ideal_polarization_local, rotation_matrix
 from mlrt_design.magnetics.imperfections import Imperfections
 
 __all__ = [
     "FieldModel",
+    "fit_field_model",
+    "shipped_field_model",
+    "write_shipped_field_model",
     "field_domain",
     "field_model",
     "field_function",
@@ -65,6 +72,10 @@ GRID_R, GRID_Z, AZIMUTHS_PER_SEGMENT = 44, 14, 6
 #: Chebyshev degrees in r and z of each harmonic's fit.
 DEGREE_R, DEGREE_Z = 28, 7
 _KERNEL_VERSION = 1
+#: bump when the fit of the terms from the kernel changes (invalidates the shipped model)
+_FIT_VERSION = 1
+#: name of the shipped ideal field model of the default geometry (`magnetics.shipped`)
+SHIPPED_FIELD = "field_model_default"
 
 
 def field_domain(params: Config | None = None) -> tuple[float, float, float, float]:
@@ -219,10 +230,61 @@ def _prune(coef: np.ndarray, tol: float) -> np.ndarray:
     return out.reshape(coef.shape)
 
 
+def _model_key(config: Config, domain) -> str:
+    """Key of the ideal ring's fitted terms: everything they depend on (magnets, box, grid, fit)."""
+    return shipped.key_digest(
+        "field_model",
+        _KERNEL_VERSION,
+        _FIT_VERSION,
+        config.to_dict()["magnets"],
+        list(domain),
+        [GRID_R, GRID_Z, AZIMUTHS_PER_SEGMENT, DEGREE_R, DEGREE_Z, TOLERANCE],
+    )
+
+
+def _to_arrays(model: FieldModel) -> dict[str, np.ndarray]:
+    keys = sorted(model.terms)
+    return {
+        "terms": np.array(keys, dtype=np.int64).reshape(-1, 3),
+        "coefficients": np.stack([model.terms[k] for k in keys]),
+        "b_max": np.array(model.b_max),
+        "domain": np.array(model.domain),
+    }
+
+
+def _from_arrays(data: dict[str, np.ndarray]) -> FieldModel:
+    terms = {tuple(int(i) for i in k): c for k, c in zip(data["terms"], data["coefficients"], strict=True)}
+    return FieldModel(tuple(float(d) for d in data["domain"]), terms, float(data["b_max"]))
+
+
+def write_shipped_field_model(config: Config) -> Path:
+    """Fit the ideal ring of `config` from its kernel and write it as the shipped model."""
+    domain = field_domain(config)
+    model = fit_field_model(config)
+    return shipped.save(SHIPPED_FIELD, _model_key(config, domain), **_to_arrays(model))
+
+
+def shipped_field_model(config: Config) -> FieldModel | None:
+    """The shipped ideal field model when it was fitted for the geometry of `config`, else None."""
+    data = shipped.load(SHIPPED_FIELD, _model_key(config, field_domain(config)))
+    return None if data is None else _from_arrays(data)
+
+
 @functools.lru_cache(maxsize=16)
 def field_model(params: Config | None = None, imperfections: Imperfections | None = None) -> FieldModel:
-    """The fitted field of the ring of `params` with `imperfections` (cached)."""
+    """The fitted field of the ring of `params` with `imperfections` (cached; the ideal ring of
+    the shipped geometry is loaded from the package data without Magpylib)."""
     config = _config(params)
+    if imperfections is None:
+        model = shipped_field_model(config)
+        if model is not None:
+            return model
+    return fit_field_model(config, imperfections)
+
+
+def fit_field_model(config: Config, imperfections: Imperfections | None = None) -> FieldModel:
+    """The field of the ring of `config` with `imperfections`, fitted from the Magpylib kernel
+    (disk-cached) by steps 2–3 of the module docstring."""
     domain = field_domain(config)
     r_lo, r_hi, z_lo, z_hi = domain
     kernel = _kernel(config, domain)

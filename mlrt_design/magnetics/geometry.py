@@ -34,6 +34,7 @@ __all__ = [
     "coils",
     "coil_nodes",
     "coil_azimuth",
+    "default_config",
     "ideal_polarization_local",
     "rotation_matrix",
 ]
@@ -94,9 +95,15 @@ class CoilNodes:
     phase: np.ndarray
 
 
+@functools.lru_cache(maxsize=1)
+def default_config() -> Config:
+    """The default `Config()`, built once (it is frozen; building one costs ~0.3 ms)."""
+    return Config()
+
+
 def _config(params: Config | None) -> Config:
     if params is None:
-        return Config()
+        return default_config()
     if not isinstance(params, Config):
         from mlrt_design.errors import MlrtInputError
 

@@ -1,4 +1,4 @@
-"""A pose-space surrogate of Γ(p): the real-time form of the wrench map (issue 2, Speed).
+"""A pose-space surrogate of Γ(p): the real-time form of the wrench map (Eq. 1–4 fitted in the pose).
 
 The quadrature model (`wrench.wrench_matrix_function`, ~1 ms per evaluation in C) is fitted once
 by least squares, over the surrogate box (the working range widened ×1.5 about its centre; the
@@ -16,12 +16,17 @@ the same form fits an imperfect ring (`Imperfections`), whose segment errors bre
 Samples: a scrambled Sobol design (fixed seed) mapped through s = −cos(πu), i.e. drawn from the
 Chebyshev (arcsine) density — uniform samples leave the edges of the γ range thin and the
 degree-16 fit oscillates there. Coefficients are cached on disk (`_codegen.cache_dir()`, keyed
-by the config digest, the imperfections and the settings) and in memory.
+by the digest of the configuration sections Γ depends on, the imperfections and the settings)
+and in memory; the default geometry's ideal surrogate ships with the package
+(`magnetics.shipped`), so it is never fitted on a user's machine.
 
 Evaluation: the Chebyshev recursions and the basis vector φ are a small SX function; Γ is one
 MX product of the (48 × n_basis) constant with φ, which generates a single dense loop in C.
 Outside the box the Function extrapolates silently (a casadi.Function cannot raise);
-`wrench_matrix_surrogate` checks the box and raises `MlrtInputError`.
+`wrench_matrix_surrogate` checks the box and raises `MlrtInputError`. From Python,
+`WrenchSurrogate.evaluate` is the same polynomial in numpy (T_n(s) = cos(n·arccos s), φ by one
+gather and product, Γ by one matrix product): ~15 µs per pose, no compiler, and (n, 6) poses
+in one call.
 """
 
 from __future__ import annotations
@@ -43,9 +48,12 @@ from mlrt_design import _codegen
 from mlrt_design import _validate as v
 from mlrt_design.config import N_PHASES, Config
 from mlrt_design.errors import MlrtInputError
+from mlrt_design.magnetics import shipped
+from mlrt_design.magnetics.compiled import BufferedFunction, compile_function
 from mlrt_design.magnetics.field import _as_pose
 from mlrt_design.magnetics.geometry import _config
 from mlrt_design.magnetics.imperfections import Imperfections
+from mlrt_design.magnetics.wrench import wrench_matrix_function
 
 __all__ = [
     "SURROGATE_C_FLAGS",
@@ -55,7 +63,7 @@ __all__ = [
     "wrench_surrogate",
     "wrench_surrogate_function",
     "wrench_matrix_surrogate",
-    "fast_allocation_function",
+    "write_shipped_surrogate",
 ]
 
 #: compiler flags for the surrogate's C (pass to `compiled.compile_function`): it is 48 dot
@@ -63,8 +71,10 @@ __all__ = [
 #: the sums change in the last bits, ~1e-15 relative; the code has no NaN/Inf logic to break).
 #: About 3× faster than -O1 (bench_surrogate.py).
 SURROGATE_C_FLAGS = ("-O3", "-ffast-math")
-#: bump when the fitting procedure changes (invalidates the disk cache)
+#: bump when the fitting procedure changes (invalidates the disk cache and the shipped surrogate)
 _VERSION = 1
+#: name of the shipped ideal surrogate of the default geometry (`magnetics.shipped`)
+SHIPPED_SURROGATE = "wrench_surrogate_default"
 _NAMES = ("x", "y", "z", "α", "β", "γ")
 
 
@@ -148,6 +158,46 @@ class WrenchSurrogate:
         """s ∈ [−1, 1]⁶ inside the box, (n, 6) from poses (n, 6)."""
         return (2.0 * np.asarray(poses) - (self.lo + self.hi)) / (self.hi - self.lo)
 
+    def inside(self, poses: np.ndarray) -> np.ndarray:
+        """(n,) bool: pose (row of `poses` (n, 6) [m, rad]) inside the box (bounds included)."""
+        return np.all((poses >= self.lo) & (poses <= self.hi), axis=-1)
+
+    @functools.cached_property
+    def _tables(self) -> tuple:
+        """(orders 0..d, gather (6, n_basis), C (48, n_basis), box centre, 2/box width): basis
+        function b is Π_k T[k, gather[k, b]] over the flat table T[k, n] = T_n(s_k)."""
+        idx = np.array(self.settings.indices)  # (n_basis, 6): (j, e_x, e_y, e_z, e_α, e_β)
+        width = int(idx.max()) + 1
+        coord = np.array([5, 0, 1, 2, 3, 4])  # the pose coordinate of each index column
+        gather = (coord * width + idx).T.copy()
+        return (
+            np.arange(width, dtype=float),
+            gather,
+            np.ascontiguousarray(self.coefficients),
+            0.5 * (self.lo + self.hi),
+            2.0 / (self.hi - self.lo),
+        )
+
+    def evaluate(self, poses: np.ndarray) -> np.ndarray:
+        """Γ (n, 6, 8) [N/A, N·m/A] at poses (n, 6) [m, rad] inside the box (not checked here).
+
+        T_n(s) = cos(n·arccos s), exact for |s| ≤ 1 (s is clipped to [−1, 1] so a pose on the
+        boundary cannot give NaN by rounding); φ by gathers from that table; vec Γ = C·φ."""
+        orders, gather, coef, mid, inv = self._tables
+        # np.minimum/maximum: np.clip's Python wrapper costs more than the clipping
+        acos = np.arccos(np.minimum(np.maximum((poses - mid) * inv, -1.0), 1.0))  # (n, 6)
+        n = len(poses)
+        if n == 1:  # fewest numpy calls for one pose
+            table = np.cos(np.multiply.outer(acos[0], orders)).ravel()
+            vec = coef @ table.take(gather).prod(axis=0)
+            return vec.reshape(1, N_PHASES, 6).transpose(0, 2, 1)
+        table = np.cos(acos[:, :, None] * orders).reshape(n, -1)  # (n, 6·(d + 1))
+        phi = table[:, gather[0]]
+        for row in gather[1:]:
+            phi *= table[:, row]
+        # vec is column-major: entry (r, c) of Γ at 6·c + r
+        return (phi @ coef.T).reshape(n, N_PHASES, 6).transpose(0, 2, 1)
+
 
 def _basis_numpy(s: np.ndarray, indices) -> np.ndarray:
     """φ (n, n_basis) at scaled poses s (n, 6)."""
@@ -166,7 +216,7 @@ def _cache_key(config: Config, imperfections: Imperfections | None, settings: Su
     text = json.dumps(
         {
             "version": _VERSION,
-            "config": config.digest(),
+            "gamma_geometry": shipped.gamma_geometry_digest(config),
             "imperfections": None if imperfections is None else dataclasses.asdict(imperfections),
             "settings": dataclasses.asdict(settings),
         },
@@ -176,9 +226,6 @@ def _cache_key(config: Config, imperfections: Imperfections | None, settings: Su
 
 
 def _fit(config, imperfections, settings, lo, hi) -> np.ndarray:
-    from mlrt_design.magnetics.compiled import BufferedFunction, compile_function
-    from mlrt_design.magnetics.wrench import wrench_matrix_function
-
     kernel = BufferedFunction(*compile_function(wrench_matrix_function(config, imperfections)))
     u = qmc.Sobol(6, scramble=True, seed=settings.seed).random(settings.samples)
     s = -np.cos(np.pi * u)  # Chebyshev (arcsine) density on [-1, 1]
@@ -201,8 +248,13 @@ def wrench_surrogate(
     if imperfections is not None and not isinstance(imperfections, Imperfections):
         v.fail("imperfections", "an Imperfections or None", type(imperfections).__name__)
     lo, hi = surrogate_box(config, settings)
-    path = _codegen.cache_dir() / f"wrench_surrogate_{_cache_key(config, imperfections, settings)}.npy"
+    key = _cache_key(config, imperfections, settings)
     n_basis = settings.n_basis
+    if imperfections is None:
+        data = shipped.load(SHIPPED_SURROGATE, key)
+        if data is not None and data["coefficients"].shape == (6 * N_PHASES, n_basis):
+            return WrenchSurrogate(data["coefficients"], lo, hi, settings, 0.0, True)
+    path = _codegen.cache_dir() / f"wrench_surrogate_{key}.npy"
     try:
         coef = np.load(path)
         if coef.shape == (6 * N_PHASES, n_basis) and np.all(np.isfinite(coef)):
@@ -221,6 +273,14 @@ def wrench_surrogate(
     except OSError:
         pass  # no writable cache: refit next time
     return WrenchSurrogate(coef, lo, hi, settings, seconds, False)
+
+
+def write_shipped_surrogate(config: Config, settings: SurrogateSettings | None = None):
+    """Fit the ideal surrogate of `config` afresh and write it as the shipped one (a Path)."""
+    settings = SurrogateSettings() if settings is None else settings
+    lo, hi = surrogate_box(config, settings)
+    coef = _fit(config, None, settings, lo, hi)
+    return shipped.save(SHIPPED_SURROGATE, _cache_key(config, None, settings), coefficients=coef)
 
 
 def _basis_function(settings: SurrogateSettings) -> ca.Function:
@@ -291,24 +351,3 @@ def wrench_matrix_surrogate(
         )
     s = model.scaled(p[None, :])
     return (model.coefficients @ _basis_numpy(s, model.settings.indices)[0]).reshape(6, N_PHASES, order="F")
-
-
-@functools.lru_cache(maxsize=16)
-def fast_allocation_function(
-    config: Config | None = None,
-    imperfections: Imperfections | None = None,
-    settings: SurrogateSettings | None = None,
-) -> ca.Function:
-    """casadi.Function "allocation_surrogate": ("pose" 6×1, "wrench" 6×1) → ("currents" 8×1 [A],
-    "gamma" 6×8): I = Γᵀ(ΓΓᵀ)⁻¹W (Eq. 6, no current limit) with the surrogate Γ."""
-    from mlrt_design.magnetics.allocation import allocation_function
-
-    config = _config(config)
-    inner = allocation_function(
-        config, wrench_matrix=wrench_surrogate_function(config, imperfections, settings)
-    )
-    pose, wrench = ca.MX.sym("pose", 6), ca.MX.sym("wrench", 6)
-    currents, gamma = inner(pose, wrench)
-    return ca.Function(
-        "allocation_surrogate", [pose, wrench], [currents, gamma], ["pose", "wrench"], ["currents", "gamma"]
-    )

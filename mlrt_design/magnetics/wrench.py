@@ -19,17 +19,15 @@ from scipy import sparse
 
 from mlrt_design.config import COILS_PER_PHASE, N_PHASES, Config
 from mlrt_design.magnetics.field import (
-    _as_pose,
     _chebyshev,
     _power_chain,
-    field_function,
     field_model,
     term_values,
 )
 from mlrt_design.magnetics.geometry import _config, _rz, coil_azimuth, coil_nodes
 from mlrt_design.magnetics.imperfections import Imperfections
 
-__all__ = ["wrench_matrix_function", "wrench_jacobian_function", "wrench_matrix", "rotation_matrix_sym"]
+__all__ = ["wrench_matrix_function", "wrench_jacobian_function", "rotation_matrix_sym"]
 
 
 def rotation_matrix_sym(alpha, beta, gamma):
@@ -202,25 +200,6 @@ def wrench_matrix_function(
 
 
 @functools.lru_cache(maxsize=16)
-def reference_wrench_function(
-    config: Config | None = None, imperfections: Imperfections | None = None
-) -> ca.Function:
-    """Γ(p) as `wrench_matrix_function` but with the global field series at every node (slower;
-    a check of the node-local fits)."""
-    config = _config(config)
-    nodes = coil_nodes(config, imperfections)
-    field = field_function(config, imperfections)
-    n = len(nodes.positions)
-    pose = ca.MX.sym("pose", 6)
-    rot = rotation_matrix_sym(pose[3], pose[4], pose[5])
-    arm = ca.DM(nodes.positions.T) - ca.repmat(pose[0:3], 1, n)
-    arm_m = ca.mtimes(rot.T, arm)
-    b_m = field.map(n)(arm_m)
-    gamma = _reaction_wrench(rot, arm_m, b_m, nodes.current, nodes.phase)
-    return ca.Function("wrench_matrix_reference", [pose], [gamma], ["pose"], ["gamma"])
-
-
-@functools.lru_cache(maxsize=16)
 def wrench_jacobian_function(
     config: Config | None = None, imperfections: Imperfections | None = None
 ) -> ca.Function:
@@ -230,12 +209,3 @@ def wrench_jacobian_function(
     g = gamma_fn(pose)
     jac = ca.jacobian(ca.reshape(g, 48, 1), pose)
     return ca.Function("wrench_jacobian", [pose], [jac], ["pose"], ["dgamma_dpose"])
-
-
-def wrench_matrix(
-    pose, params: Config | None = None, imperfections: Imperfections | None = None
-) -> np.ndarray:
-    """Γ(pose) as a (6, 8) array [N/A, N·m/A]; `pose` = (x, y, z, α, β, γ) [m, rad]."""
-    config = _config(params)
-    pose = _as_pose(pose)
-    return np.array(wrench_matrix_function(config, imperfections)(pose))

@@ -1,0 +1,99 @@
+"""Fitted magnetic data of the default geometry shipped as package data (`mlrt_design/data/*.npz`).
+
+A first run on a fresh machine would otherwise spend ~25 s in Magpylib (the field kernel of
+`field`) and ~3 s fitting the pose-space surrogate of Γ (`surrogate`). Both results are
+deterministic functions of the geometry, so the default geometry's are shipped:
+
+- `field_model_default.npz`: the ideal ring's fitted field terms (`field.FieldModel`), ~40 kB;
+- `wrench_surrogate_default.npz`: the surrogate's coefficients (48 × n_basis), ~0.3 MB.
+
+Each file holds the key it was made for (a SHA-256 over the format version, the fit's
+settings and every geometry parameter the result depends on: `gamma_geometry_digest`). A
+caller loads it only when the key matches, so a changed geometry, grid or fitting procedure
+refits (and uses the disk cache) instead of loading stale numbers.
+`tests/test_magnetics_shipped.py` checks the shipped numbers against a fresh fit.
+
+Regenerate (after changing the default geometry or a fit)::
+
+    python -m mlrt_design.magnetics.shipped --write
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from mlrt_design.config import Config
+
+__all__ = ["DATA_DIR", "GAMMA_SECTIONS", "gamma_geometry_digest", "load", "save"]
+
+#: folder of the package data
+DATA_DIR = Path(__file__).resolve().parent.parent / "data"
+#: the configuration sections Γ(p) depends on (magnets, coils and their quadrature nodes, and
+#: the working range, which sets the field model's box and the surrogate's box)
+GAMMA_SECTIONS = ("magnets", "coils", "quadrature", "working_range")
+#: bump when the layout of the shipped files changes
+FORMAT_VERSION = 1
+
+
+def gamma_geometry_digest(config: Config) -> str:
+    """SHA-256 of the canonical JSON of the `GAMMA_SECTIONS` of `config` (what Γ depends on)."""
+    data = config.to_dict()
+    text = json.dumps({s: data[s] for s in GAMMA_SECTIONS}, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def key_digest(*parts) -> str:
+    """SHA-256 of the JSON of (`FORMAT_VERSION`, *parts): the key a shipped file is valid for."""
+    return hashlib.sha256(json.dumps([FORMAT_VERSION, *parts], sort_keys=True).encode()).hexdigest()
+
+
+def load(name: str, key: str) -> dict[str, np.ndarray] | None:
+    """The arrays of `DATA_DIR/<name>.npz` when it was written for `key`, else None."""
+    try:
+        with np.load(DATA_DIR / f"{name}.npz", allow_pickle=False) as data:
+            if str(data["key"]) != key:
+                return None
+            return {k: data[k] for k in data.files if k != "key"}
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def save(name: str, key: str, **arrays: np.ndarray) -> Path:
+    """Write `DATA_DIR/<name>.npz` (compressed) holding `key` and `arrays`, atomically."""
+    DATA_DIR.mkdir(parents=True, exist_ok=True)
+    path = DATA_DIR / f"{name}.npz"
+    partial = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
+    np.savez_compressed(partial, key=np.array(key), **arrays)
+    os.replace(partial, path)
+    return path
+
+
+def write_package_data(config: Config | None = None) -> list[Path]:
+    """Fit the default geometry's field model and surrogate afresh and ship them (module docstring)."""
+    from mlrt_design.magnetics import field, surrogate
+
+    config = Config() if config is None else config
+    paths = [field.write_shipped_field_model(config)]
+    paths.append(surrogate.write_shipped_surrogate(config))
+    return paths
+
+
+def _main() -> None:
+    import argparse
+
+    parser = argparse.ArgumentParser(description="Regenerate the magnetic package data (mlrt_design/data).")
+    parser.add_argument("--write", action="store_true", help="fit afresh and write the .npz files")
+    if not parser.parse_args().write:
+        parser.print_help()
+        return
+    for path in write_package_data():
+        print(f"wrote {path} ({path.stat().st_size / 1e3:.0f} kB)")
+
+
+if __name__ == "__main__":
+    _main()
