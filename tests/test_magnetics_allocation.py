@@ -31,7 +31,7 @@ LIMIT = 4.0
 
 
 def _rotation(a, b, g):
-    """R = Rz(γ)·Ry(β)·Rx(α) (BRIEF §1)."""
+    """R = Rz(γ)·Ry(β)·Rx(α) (the frame convention of docs/assumptions.md)."""
     rx = ca.vertcat(
         ca.horzcat(1, 0, 0), ca.horzcat(0, ca.cos(a), -ca.sin(a)), ca.horzcat(0, ca.sin(a), ca.cos(a))
     )

@@ -47,7 +47,7 @@ def test_pole_count_rule_predicts_the_rank_of_a_first_harmonic_gamma(p):
     ranks = {_numerical_rank(g) for g in evaluate_gamma(fn, poses)}
     rule = pole_count_rank(p)
     assert ranks == {rule.fundamental_bound}
-    # BRIEF §6: full rank exactly when p mod 8 ∈ {2, 6} (for the + − + winding, at every p ≤ 24)
+    # the pole-count rule (docs/assumptions.md): full rank exactly when p mod 8 ∈ {2, 6} (for the + − + winding, at every p ≤ 24)
     assert (rule.fundamental_bound == 6) == (p % 8 in (2, 6))
     assert (rule.explanation == "") == (p % 8 in (2, 6))
 
@@ -199,7 +199,7 @@ def test_rank_deficient_pole_count_on_the_magnetic_model(magnetics, p, segments)
 
 
 def test_force_constants_of_the_magnetic_model(default_config, magnetics):
-    """BRIEF §6 (its authors' own estimate, not a measurement): about 3–4 N/A vertical force and
+    """docs/assumptions.md (the assumed geometry's own estimate, not a measurement): about 3–4 N/A vertical force and
     0.25–0.3 N·m/A torque about z per phase; weight plus 1.45 N·m under 2 A of minimum-norm
     current. An estimate, so the bands are broad (a factor ~1.5 each way): they catch a model
     off by a unit or a geometry slip, not a few per cent."""
@@ -208,7 +208,7 @@ def test_force_constants_of_the_magnetic_model(default_config, magnetics):
     assert 0.15 < fc.peak_torque_constant_z < 0.5
     assert fc.weight_torque_current_norm < 3.0
     # "under 2 A" read as the largest phase current (the amplifier's view); as a 2-norm it would
-    # contradict the BRIEF's own 3–4 N/A (8 phases cannot share 24.5 N at < 2 A rms-sum)
+    # contradict the same estimate's 3–4 N/A (8 phases cannot share 24.5 N at < 2 A rms-sum)
     assert float(np.max(np.abs(fc.weight_torque_currents))) < 2.0
     g = magnetics.wrench_matrix(fc.pose, default_config, exact=True)
     # rounding of the pseudoinverse of a 6×8 matrix with κ < 100

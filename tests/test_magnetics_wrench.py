@@ -155,8 +155,8 @@ def test_jacobian_matches_finite_differences(default_config):
 
 
 def test_gamma_has_full_rank_and_the_brief_magnitude(default_config):
-    """Rank 6 at p mod 8 = 6 (BRIEF §6); vertical force and z torque per phase of the order the
-    BRIEF estimates (3–4 N/A, 0.25–0.3 N·m/A): within a factor of 2."""
+    """Rank 6 at p mod 8 = 6 (docs/assumptions.md); vertical force and z torque per phase of the
+    order the assumed geometry's estimate gives (3–4 N/A, 0.25–0.3 N·m/A): within a factor of 2."""
     g = wrench_matrix(NOMINAL, default_config, exact=True)
     s = np.linalg.svd(g, compute_uv=False)
     assert s[-1] > 1e-3 * s[0]

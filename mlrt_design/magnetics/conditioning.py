@@ -43,6 +43,8 @@ import numpy as np
 
 from mlrt_design import _validate as v
 from mlrt_design.config import COIL_PITCH, N_PHASES, Config
+from mlrt_design.magnetics.allocation import resolve_wrench_matrix_function
+from mlrt_design.magnetics.tables import quadrature_gamma
 
 __all__ = [
     "ForceConstants",
@@ -59,6 +61,7 @@ __all__ = [
     "working_range_poses",
     "TurnSweep",
     "turn_sweep",
+    "turn_sweep_poses",
 ]
 
 #: Singular values below this fraction of the largest count as zero (numerical rank).
@@ -373,17 +376,14 @@ def gamma_conditioning(
     wrench_matrix: a Γ function to use instead of the magnetic model of `config` (tests);
     turn_samples, turn_scan: the sweep of one electrical period 2π/p (`working_range_poses`).
     """
-    from mlrt_design.magnetics.allocation import resolve_wrench_matrix_function
-
     if not isinstance(config, Config):
         v.fail("config", "a mlrt_design.config.Config", type(config).__name__)
-    gamma_fn = resolve_wrench_matrix_function(config, wrench_matrix)
     poses = working_range_poses(config, turn_samples=turn_samples, turn_scan=turn_scan)
     ring = config.magnets
     rule = pole_count_rank(ring.pole_pairs, ring.n_segments // ring.pole_pairs, config.coils.winding_signs)
     nominal = np.array([0.0, 0.0, config.working_range.nominal_gap, 0.0, 0.0, 0.0])
     return conditioning_from_samples(
-        evaluate_gamma(gamma_fn, poses),
+        _gamma_at(config, wrench_matrix, poses),
         poses,
         torque_radius=torque_radius(config),
         nominal_pose=nominal,
@@ -421,21 +421,33 @@ class TurnSweep:
         }
 
 
+def turn_sweep_poses(config: Config, samples: int = 2 * TURN_SAMPLES):
+    """(gaps (g,) [m], γ (n,) [rad], poses (g·n, 6)) of `turn_sweep`: the working range's
+    smallest, nominal and largest gap × `samples` turns over one electrical period 2π/p."""
+    wr = config.working_range
+    gaps = np.array(sorted({wr.gap_min, wr.nominal_gap, wr.gap_max}))
+    gamma = np.arange(samples) * (2.0 * math.pi / config.magnets.pole_pairs) / samples
+    return gaps, gamma, np.array([(0.0, 0.0, z, 0.0, 0.0, t) for z in gaps for t in gamma])
+
+
+def _gamma_at(config: Config, wrench_matrix: ca.Function | None, poses: np.ndarray) -> np.ndarray:
+    """Γ (n, 6, 8) at poses (n, 6): the quadrature model's (shipped or cached tables,
+    `tables.quadrature_gamma`) or, when given, `wrench_matrix`'s (one mapped call)."""
+    if wrench_matrix is None:
+        return quadrature_gamma(config, poses)
+    return evaluate_gamma(resolve_wrench_matrix_function(config, wrench_matrix), poses)
+
+
 def turn_sweep(
     config: Config, *, samples: int = 2 * TURN_SAMPLES, wrench_matrix: ca.Function | None = None
 ) -> TurnSweep:
     """Γ_s = diag(1, 1, 1, 1/r_c, 1/r_c, 1/r_c)·Γ at `samples` turns over 2π/p, at the working
     range's smallest, nominal and largest gap; its singular values by SVD (one mapped Γ call)."""
-    from mlrt_design.magnetics.allocation import resolve_wrench_matrix_function
-
     if not isinstance(config, Config):
         v.fail("config", "a mlrt_design.config.Config", type(config).__name__)
     v.positive_int("samples", samples, minimum=2)
-    wr = config.working_range
-    gaps = np.array(sorted({wr.gap_min, wr.nominal_gap, wr.gap_max}))
-    gamma = np.arange(samples) * (2.0 * math.pi / config.magnets.pole_pairs) / samples
-    poses = np.array([(0.0, 0.0, z, 0.0, 0.0, t) for z in gaps for t in gamma])
-    gammas = evaluate_gamma(resolve_wrench_matrix_function(config, wrench_matrix), poses)
+    gaps, gamma, poses = turn_sweep_poses(config, samples)
+    gammas = _gamma_at(config, wrench_matrix, poses)
     radius = torque_radius(config)
     sv = np.linalg.svd(wrench_scaling(radius) @ gammas, compute_uv=False)
     return TurnSweep(gamma, gaps, sv.reshape(gaps.size, samples, 6), radius)
@@ -504,7 +516,7 @@ def force_constants(
     """Force and torque constants per phase and the minimum-norm holding currents (Eq. 6).
 
     torque_z: torque about z added to the weight in the second case [N·m] (default 1.45, the
-    step disturbance of BRIEF §4, 1450 N·mm); wrench_matrix: a Γ function to use instead of the
+    step disturbance of the publication, Sect. 4: 1450 N·mm); wrench_matrix: a Γ function to use instead of the
     magnetic model (tests).
     """
     from mlrt_design.magnetics.allocation import resolve_wrench_matrix_function

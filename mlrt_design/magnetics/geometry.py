@@ -1,6 +1,6 @@
 """Geometry of the machine: magnet segments, coils and the coil-volume quadrature nodes (Eq. 1).
 
-Frames (BRIEF §1, §6): stator frame with the coils' upper faces at z = coils.top_z; mover frame
+Frames (publication Sect. 2; assumed conventions in docs/assumptions.md): stator frame with the coils' upper faces at z = coils.top_z; mover frame
 with its origin at the centre of the ring's lower face; R(α, β, γ) = Rz(γ)·Ry(β)·Rx(α), a point
 q of the mover sits at t + R·q in the stator frame, t = (x, y, z).
 
@@ -127,7 +127,8 @@ def rotation_matrix(alpha: float, beta: float, gamma: float) -> np.ndarray:
 def ideal_polarization_local(config: Config) -> np.ndarray:
     """(n_segments, 3) ideal polarisation of each segment in its local (e_r, e_θ, e_z) basis [T].
 
-    Axial–tangential Halbach pattern: B_r·(sin(pθ_k)·e_θ + cos(pθ_k)·e_z), θ_k = 2πk/n (BRIEF §6).
+    Axial–tangential Halbach pattern: B_r·(sin(pθ_k)·e_θ + cos(pθ_k)·e_z), θ_k = 2πk/n (the assumed default
+    pattern: docs/assumptions.md).
     """
     mr = config.magnets
     theta = 2 * np.pi * np.arange(mr.n_segments) / mr.n_segments
@@ -154,7 +155,7 @@ def magnet_segments(params: Config | None = None, imperfections=None) -> list[Ma
 
 
 def coil_azimuth(phase: int, q: int) -> float:
-    """ψ = φ_i + q·π/12 with φ_i = (i − 1)·π/4 (phase = i − 1) [rad] (BRIEF §1, Eq. 2)."""
+    """ψ = φ_i + q·π/12 with φ_i = (i − 1)·π/4 (phase = i − 1) [rad] (publication Sect. 2, Eq. 2)."""
     return phase * PHASE_PITCH + q * COIL_PITCH
 
 

@@ -1,4 +1,5 @@
-"""Manufacturing imperfections of the true table (BRIEF §5): magnetisation and winding errors.
+"""Manufacturing imperfections of the simulated true table (docs/assumptions.md): magnetisation
+and winding errors.
 
 Per magnet segment k: a remanence factor 1 + δ_k and a small tilt of the polarisation direction
 by a vector (a_k1, a_k2) of angles about the two axes perpendicular to it (e_r and the direction

@@ -1,11 +1,13 @@
 """Fitted magnetic data of the default geometry shipped as package data (`mlrt_design/data/*.npz`).
 
 A first run on a fresh machine would otherwise spend ~25 s in Magpylib (the field kernel of
-`field`) and ~3 s fitting the pose-space surrogate of Γ (`surrogate`). Both results are
-deterministic functions of the geometry, so the default geometry's are shipped:
+`field`), ~1 s compiling Γ and ~3 s fitting the pose-space surrogate of Γ (`surrogate`). The
+results are deterministic functions of the geometry, so the default geometry's are shipped:
 
 - `field_model_default.npz`: the ideal ring's fitted field terms (`field.FieldModel`), ~40 kB;
-- `wrench_surrogate_default.npz`: the surrogate's coefficients (48 × n_basis), ~0.3 MB.
+- `wrench_surrogate_default.npz`: the surrogate's coefficients (48 × n_basis), ~0.25 MB;
+- `gamma_samples_default.npz`: the quadrature Γ at the design check's working-range poses and
+  the report's turn sweep (`tables`), ~0.4 MB: a warm or cold `check` needs no Γ evaluation.
 
 Each file holds the key it was made for (a SHA-256 over the format version, the fit's
 settings and every geometry parameter the result depends on: `gamma_geometry_digest`). A
@@ -13,9 +15,9 @@ caller loads it only when the key matches, so a changed geometry, grid or fittin
 refits (and uses the disk cache) instead of loading stale numbers.
 `tests/test_magnetics_shipped.py` checks the shipped numbers against a fresh fit.
 
-Regenerate (after changing the default geometry or a fit)::
+Regenerate (after changing the default geometry, a fit or the quadrature model)::
 
-    python -m mlrt_design.magnetics.shipped --write
+    python -m mlrt_design.magnetics --write-package-data
 """
 
 from __future__ import annotations
@@ -75,25 +77,12 @@ def save(name: str, key: str, **arrays: np.ndarray) -> Path:
 
 def write_package_data(config: Config | None = None) -> list[Path]:
     """Fit the default geometry's field model and surrogate afresh and ship them (module docstring)."""
-    from mlrt_design.magnetics import field, surrogate
+    from mlrt_design.magnetics import conditioning, field, surrogate, tables
 
     config = Config() if config is None else config
     paths = [field.write_shipped_field_model(config)]
+    field.field_model.cache_clear()  # what follows builds on the model just written
     paths.append(surrogate.write_shipped_surrogate(config))
+    pose_sets = [conditioning.working_range_poses(config), conditioning.turn_sweep_poses(config)[2]]
+    paths.append(tables.write_shipped_tables(config, pose_sets))
     return paths
-
-
-def _main() -> None:
-    import argparse
-
-    parser = argparse.ArgumentParser(description="Regenerate the magnetic package data (mlrt_design/data).")
-    parser.add_argument("--write", action="store_true", help="fit afresh and write the .npz files")
-    if not parser.parse_args().write:
-        parser.print_help()
-        return
-    for path in write_package_data():
-        print(f"wrote {path} ({path.stat().st_size / 1e3:.0f} kB)")
-
-
-if __name__ == "__main__":
-    _main()

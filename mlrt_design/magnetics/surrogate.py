@@ -42,7 +42,6 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from scipy.stats import qmc
 
 from mlrt_design import _codegen
 from mlrt_design import _validate as v
@@ -226,6 +225,8 @@ def _cache_key(config: Config, imperfections: Imperfections | None, settings: Su
 
 
 def _fit(config, imperfections, settings, lo, hi) -> np.ndarray:
+    from scipy.stats import qmc
+
     kernel = BufferedFunction(*compile_function(wrench_matrix_function(config, imperfections)))
     u = qmc.Sobol(6, scramble=True, seed=settings.seed).random(settings.samples)
     s = -np.cos(np.pi * u)  # Chebyshev (arcsine) density on [-1, 1]
