@@ -1,0 +1,86 @@
+"""The package data of the default geometry (mlrt_design/data/*.npz) against a fresh computation.
+
+Each shipped result is recomputed here by the code path a changed geometry would take:
+the field model refitted from the Magpylib kernel (`field.fit_field_model`; the kernel itself
+from the disk cache, or Magpylib when the cache is cold), the surrogate refitted from the
+compiled quadrature model (`surrogate._fit`), the Γ tables recomputed by the compiled model.
+Tolerances are rounding-level (the same arithmetic; only BLAS summation order may differ),
+except the surrogate, compared by its values (a least-squares refit's coefficients may differ
+in directions the data barely constrain): 1e-9 of the block's largest entry.
+"""
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from mlrt_design.magnetics import field, shipped, surrogate, tables
+from mlrt_design.magnetics.conditioning import turn_sweep_poses, working_range_poses
+
+
+def test_shipped_field_model_is_a_fresh_fit(default_config):
+    model = field.shipped_field_model(default_config)
+    assert model is not None, "shipped field model missing or its key is stale: regenerate it"
+    fresh = field.fit_field_model(default_config)
+    assert sorted(model.terms) == sorted(fresh.terms)
+    assert model.domain == fresh.domain
+    assert model.b_max == fresh.b_max
+    for key, coef in fresh.terms.items():
+        np.testing.assert_allclose(model.terms[key], coef, rtol=0, atol=1e-12 * fresh.b_max)
+    # the cached model the rest of the package uses is the shipped one
+    assert sorted(field.field_model(default_config).terms) == sorted(model.terms)
+
+
+def test_shipped_surrogate_is_a_fresh_fit(default_config):
+    sur = surrogate.wrench_surrogate(default_config)
+    assert sur.from_cache and sur.fit_seconds == 0.0
+    data = shipped.load(surrogate.SHIPPED_SURROGATE, surrogate._cache_key(default_config, None, sur.settings))
+    assert data is not None, "shipped surrogate missing or its key is stale: regenerate it"
+    fresh = surrogate._fit(default_config, None, sur.settings, sur.lo, sur.hi)
+    poses = np.random.default_rng(7).uniform(sur.lo, sur.hi, (32, 6))
+    basis = surrogate._basis_numpy(sur.scaled(poses), sur.settings.indices)
+    shipped_values, fresh_values = basis @ data["coefficients"].T, basis @ fresh.T
+    for block in (slice(0, 3), slice(3, 6)):  # rows of Γ in the column-major vec: r + 6·c
+        rows = [r + 6 * c for c in range(8) for r in range(6)[block]]
+        scale = np.abs(fresh_values[:, rows]).max()
+        np.testing.assert_allclose(shipped_values[:, rows], fresh_values[:, rows], rtol=0, atol=1e-9 * scale)
+
+
+def test_shipped_gamma_tables_are_the_compiled_model(default_config):
+    for poses in (working_range_poses(default_config), turn_sweep_poses(default_config)[2]):
+        table = tables.quadrature_gamma(default_config, poses)
+        data = shipped.load(tables.SHIPPED_TABLES, tables._shipped_key(default_config))
+        assert data is not None and f"gamma_{tables.pose_set_digest(poses)}" in data
+        fresh = tables.compute_quadrature_gamma(default_config, poses)
+        np.testing.assert_allclose(table, fresh, rtol=0, atol=1e-12 * np.abs(fresh).max())
+
+
+def test_a_changed_geometry_does_not_load_the_shipped_data(default_config, tmp_path, monkeypatch):
+    monkeypatch.setenv("MLRT_DESIGN_CACHE", str(tmp_path))
+    gap = default_config.replace(working_range={"gap_max": 3.4e-3})
+    assert field.shipped_field_model(gap) is None
+    magnets = default_config.replace(magnets={"remanence": 1.2})
+    assert field.shipped_field_model(magnets) is None
+    assert shipped.load(tables.SHIPPED_TABLES, tables._shipped_key(magnets)) is None
+    settings = surrogate.SurrogateSettings(seed=2)
+    assert (
+        shipped.load(surrogate.SHIPPED_SURROGATE, surrogate._cache_key(default_config, None, settings))
+        is None
+    )
+    # a setting outside the Γ sections keeps the key
+    gains = default_config.replace(observer={"sigma": 2 * default_config.observer.sigma})
+    assert shipped.gamma_geometry_digest(gains) == shipped.gamma_geometry_digest(default_config)
+    assert shipped.gamma_geometry_digest(magnets) != shipped.gamma_geometry_digest(default_config)
+
+
+def test_package_data_is_declared_and_small():
+    root = Path(__file__).resolve().parents[1]
+    pyproject = tomllib.loads((root / "pyproject.toml").read_text())
+    assert "*.npz" in pyproject["tool"]["setuptools"]["package-data"]["mlrt_design.data"]
+    files = sorted(shipped.DATA_DIR.glob("*.npz"))
+    assert {f.stem for f in files} >= {
+        field.SHIPPED_FIELD,
+        surrogate.SHIPPED_SURROGATE,
+        tables.SHIPPED_TABLES,
+    }
+    assert sum(f.stat().st_size for f in files) < 2e6
