@@ -28,7 +28,7 @@ def model(request, default_config):
     return (
         "magnetic",
         wrench_matrix_function(default_config),
-        lambda pose: wrench_matrix(pose, default_config),
+        lambda pose: wrench_matrix(pose, default_config, exact=True),
     )
 
 
