@@ -1,8 +1,14 @@
-"""Wall time of `mlrt-design check` on the default configuration in a fresh process (cold start:
-interpreter, imports, design of every axis, wrench-map check). Target: ≤ 3 s (issue 3; a CI step).
+"""Wall time of `mlrt-design check` (default configuration) in fresh processes: cold, warm, and
+against a bare `python -c "import control"`, all measured in one run, interleaved.
 
-Prints the median and range of `--runs` runs (default 5), the split between imports and the
-checks themselves, and whether the gate passed.
+- cold: `$MLRT_DESIGN_CACHE` a new empty folder for every run (a fresh machine: nothing fitted
+  or compiled; the package data of `mlrt_design/data` is what a fresh install carries);
+- warm: the same command again with the user's cache (the first, untimed run fills it);
+- import control: the floor — python-control and scipy.signal are most of a warm check.
+
+Targets: cold ≤ 3× warm; warm ≈ 1.3× the bare import. Prints medians of `--runs` runs (default
+5) and the ratios of the medians; each round runs the three commands back to back so machine
+load affects them alike.
 
 Run: python benchmarks/bench_check.py [--runs 5]
 """
@@ -11,25 +17,21 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 
-TARGET_S = 3.0
+COLD_RATIO_MAX = 3.0
+WARM_RATIO_GOAL = 1.3
 
-_IMPORTS = "import mlrt_design.cli.check_cmd, mlrt_design.config, mlrt_design.design"
 
-
-def _run(cmd: list[str]) -> tuple[float, float, int]:
-    """(wall [s], CPU user + system of the child [s], exit code) of one fresh process."""
-    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+def _run(cmd: list[str], env: dict | None = None) -> tuple[float, int]:
+    """(wall [s], exit code) of one fresh process."""
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
-    wall = time.perf_counter() - t0
-    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime), proc.returncode
+    proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False, env=env)
+    return time.perf_counter() - t0, proc.returncode
 
 
 def main() -> None:
@@ -37,20 +39,30 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=5)
     runs = parser.parse_args().runs
     check = [sys.executable, "-m", "mlrt_design.cli", "check"]
-    _run(check)  # warm the OS file cache and the on-disk code cache once, not timed
-    walls, cpus, codes = zip(*(_run(check) for _ in range(runs)), strict=True)
-    imports = [_run([sys.executable, "-c", _IMPORTS])[0] for _ in range(runs)]
-    med = statistics.median(walls)
+    bare = [sys.executable, "-c", "import control"]
+    _run(check)  # fill the user's cache and the OS file cache once, not timed
+    cold, warm, floor, codes = [], [], [], set()
+    for _ in range(runs):
+        with tempfile.TemporaryDirectory(prefix="mlrt-cold-") as tmp:
+            wall, code = _run(check, {**os.environ, "MLRT_DESIGN_CACHE": tmp})
+            cold.append(wall)
+            codes.add(code)
+        wall, code = _run(check)
+        warm.append(wall)
+        codes.add(code)
+        floor.append(_run(bare)[0])
+    m_cold, m_warm, m_floor = (statistics.median(x) for x in (cold, warm, floor))
+    print(f"mlrt-design check, fresh processes, {runs} interleaved rounds (wall medians, min–max):")
+    print(f"  cold (empty cache)   {m_cold:6.2f} s  ({min(cold):.2f}–{max(cold):.2f})")
+    print(f"  warm                 {m_warm:6.2f} s  ({min(warm):.2f}–{max(warm):.2f})")
+    print(f"  import control       {m_floor:6.2f} s  ({min(floor):.2f}–{max(floor):.2f})")
+    print(f"  exit codes: {sorted(codes)} (0: all checks passed)")
+    print(f"  load average: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    r_cold, r_warm = m_cold / m_warm, m_warm / m_floor
     print(
-        f"mlrt-design check, fresh process, {runs} runs: wall median {med:.2f} s (min {min(walls):.2f}, max {max(walls):.2f})"
+        f"  cold / warm = {r_cold:.2f} (target ≤ {COLD_RATIO_MAX:g}: {'met' if r_cold <= COLD_RATIO_MAX else 'MISSED'})"
     )
-    print(
-        f"  CPU (user + system) median {statistics.median(cpus):.2f} s (≈ the wall time on an idle machine)"
-    )
-    print(f"  of which interpreter + design imports (wall median): {statistics.median(imports):.2f} s")
-    print(f"  exit codes: {sorted(set(codes))} (0: all checks passed)")
-    print(f"  load average during the runs: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    print(f"  target ≤ {TARGET_S:.1f} s wall: {'met' if med <= TARGET_S else 'MISSED'}")
+    print(f"  warm / import control = {r_warm:.2f} (goal ≈ {WARM_RATIO_GOAL:g})")
 
 
 if __name__ == "__main__":

@@ -1,10 +1,11 @@
 """Speed of the surrogate Γ (and Γ + allocation) against the quadrature model: prints medians.
 
-Targets (issue 2): Γ + allocation ≤ 20 µs per evaluation in C, ≤ 50 µs per call from Python.
+Targets: Γ + allocation ≤ 20 µs per evaluation in C, ≤ 50 µs per call from Python (the public
+numpy calls are timed by bench_public_calls.py).
 "Per evaluation in C": the Function mapped over a batch and compiled as one C loop; "per call":
 one call with numpy arguments, plain (CasADi converts arguments) and through `BufferedFunction`.
 Also: the fit time (cold: the quadrature model's samples and the least squares; warm: the disk
-cache) and the size of the generated C source.
+cache, or the shipped package data for the default geometry) and the size of the generated C source.
 
 Run: python benchmarks/bench_surrogate.py [--batch 2000] [--repeat 7]
 """
@@ -41,7 +42,7 @@ def main() -> None:
 
     from mlrt_design.magnetics import surrogate as sm
     from mlrt_design.magnetics import wrench_matrix_function
-    from mlrt_design.magnetics.allocation import allocation_function
+    from mlrt_design.magnetics.allocation import allocation_function, fast_allocation_function
     from mlrt_design.magnetics.compiled import BufferedFunction, compile_function
 
     cfg = Config()
@@ -58,11 +59,13 @@ def main() -> None:
     print(
         f"surrogate: {settings.n_basis} basis functions, {settings.samples} samples, box γ ±{settings.gamma_max} rad"
     )
-    print(f"fit (cold, quadrature C already compiled): {cold:6.2f} s; disk-cache hit: {warm * 1e3:6.1f} ms")
-    print(f"(loaded from disk cache: {model.from_cache})")
+    print(
+        f"fit (cold, quadrature C already compiled): {cold:6.2f} s; load (shipped or disk): {warm * 1e3:6.1f} ms"
+    )
+    print(f"(loaded without fitting: {model.from_cache})")
 
     sur = sm.wrench_surrogate_function(cfg)
-    sur_alloc = sm.fast_allocation_function(cfg)
+    sur_alloc = fast_allocation_function(cfg)
     quad = wrench_matrix_function(cfg)
     quad_alloc = allocation_function(cfg)
     for label, fn in (("surrogate Γ", sur), ("surrogate Γ + allocation", sur_alloc), ("quadrature Γ", quad)):

@@ -1,12 +1,13 @@
 """Speed of Γ(pose) + allocation (Eq. 6) in generated C and in CasADi's VM: prints medians.
 
-Targets (issue 2): ≤ 20 µs per evaluation in C, ≤ 50 µs per call from Python, at the default
-quadrature. "Per evaluation in C" is measured on the Function mapped over a batch of poses and
+Targets: ≤ 20 µs per evaluation in C, ≤ 50 µs per call from Python, at the default
+quadrature (the public numpy calls, which answer from the surrogate inside its box, are timed
+by bench_public_calls.py). "Per evaluation in C" is measured on the Function mapped over a batch of poses and
 code-generated as one C loop (`compile_function(fn.map(N))`: one call from Python, so the
 Python/CasADi call overhead is shared by the batch);
 "per call from Python" is one call with numpy arguments, either the plain `f(pose, wrench)`
 (CasADi converts arguments and results: tens of µs) or through `BufferedFunction`
-(`magnetics.compiled.allocation_kernel`: CasADi's zero-copy buffers).
+(`magnetics.allocation.allocation_kernel`: CasADi's zero-copy buffers).
 
 Run: python benchmarks/bench_wrench.py [--batch 2000] [--repeat 7]
 """
@@ -102,11 +103,11 @@ def main() -> None:
     t_pinv = median_us(lambda: pinv(gamma0, wrench), args.repeat, 2000)
     print(f"allocation part alone (Γᵀ(ΓΓᵀ)⁻¹W, C, buffered call): {t_pinv:8.2f} µs")
 
-    t_alloc = median_us(lambda: allocate(wrench, pose, cfg), args.repeat, 50)
+    t_alloc = median_us(lambda: allocate(wrench, pose, cfg, exact=True), args.repeat, 50)
     big = np.array([15.0, -10.0, 60.0, 1.0, -0.5, 6.0])  # beyond ±4 A: the QP path
-    t_qp = median_us(lambda: allocate(big, pose, cfg), args.repeat, 5)
+    t_qp = median_us(lambda: allocate(big, pose, cfg, exact=True), args.repeat, 5)
     print(
-        f"allocate() end to end: pseudoinverse path {t_alloc:8.1f} µs, bounded-QP path {t_qp / 1e3:6.2f} ms"
+        f"allocate(exact=True) end to end: pseudoinverse path {t_alloc:8.1f} µs, bounded-QP path {t_qp / 1e3:6.2f} ms"
     )
     print(
         "Γ + allocation in C per evaluation (mapped) against the quadrature (nodes per axis; 4·N³ per coil):"

@@ -210,7 +210,7 @@ def allocate(
     limit = config.actuation.current_limit if current_limit is None else current_limit
     v.positive("current_limit", limit)
     if wrench_matrix is None:
-        g = _gamma.wrench_matrix(p, params, exact=exact)
+        g = _gamma.gamma_one(p, params, exact)
     else:
         g = np.array(resolve_wrench_matrix_function(config, wrench_matrix)(p), dtype=float)
         _check_gamma(g, wrench_matrix)
@@ -248,11 +248,13 @@ def _weights(weights: Any) -> np.ndarray | None:
 def _allocate(w: np.ndarray, g: np.ndarray, current_limit: float, s: np.ndarray | None) -> AllocationResult:
     """The allocation for validated W (6,), Γ (6, 8), limit and weights (None: all 1)."""
     unconstrained, error = _min_norm(g, w)
-    if np.max(np.abs(unconstrained)) <= current_limit:
+    peak = np.abs(unconstrained).max()
+    if peak <= current_limit:
+        near = peak >= current_limit * (1.0 - _AT_LIMIT)
         return AllocationResult(
             currents=unconstrained,
             limited=False,
-            saturated_phases=_at_limit(unconstrained, current_limit),
+            saturated_phases=_at_limit(unconstrained, current_limit) if near else (),
             wrench_error=error,
             method="pseudoinverse",
             wrench=w,
@@ -285,7 +287,8 @@ def _min_norm(g: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         currents = g.T @ y
         error = g @ currents - w
         # rounding of a well-conditioned solve is ~1e-15 relative; 1e-10 leaves room for κ ~ 1e4
-        if np.abs(error).max() <= 1e-10 * np.abs(w).max():
+        # (2-norms: dot products cost less than reductions here)
+        if error @ error <= 1e-20 * (w @ w):
             return currents, error
     currents = np.linalg.lstsq(g, w, rcond=None)[0]
     return currents, g @ currents - w

@@ -28,7 +28,7 @@ from mlrt_design.magnetics.shipped import GAMMA_SECTIONS
 from mlrt_design.magnetics.surrogate import WrenchSurrogate, wrench_surrogate
 from mlrt_design.magnetics.wrench import wrench_matrix_function
 
-__all__ = ["DEFAULT_CONFIG", "SURROGATE_ACCURACY", "gamma_form", "wrench_matrix"]
+__all__ = ["DEFAULT_CONFIG", "SURROGATE_ACCURACY", "gamma_form", "gamma_one", "wrench_matrix"]
 
 #: Largest error of the surrogate Γ against the quadrature Γ inside its box, as a fraction of
 #: each block's (forces; torques) largest entry: measured ≈ 5e-4 over seeded poses
@@ -156,8 +156,10 @@ def wrench_matrix(
     poses, batched = _poses(pose)
     if _use_surrogate(params, imperfections, exact):
         model = _surrogate()
-        if not batched and (poses >= model.lo).all() and (poses <= model.hi).all():
-            return model.evaluate(poses)[0]
+        if not batched:
+            out = model.evaluate_one(poses[0])
+            if out is not None:
+                return out
         inside = model.inside(poses)
         if inside.all():
             out = model.evaluate(poses)
@@ -169,6 +171,15 @@ def wrench_matrix(
         out[inside] = model.evaluate(poses[inside])
     out[~inside] = _quadrature(poses[~inside], _config(params), imperfections)
     return out if batched else out[0]
+
+
+def gamma_one(pose: np.ndarray, params: Config | None, exact: bool) -> np.ndarray:
+    """`wrench_matrix` for one validated pose (6,) of the ideal ring (for `allocate`)."""
+    if _use_surrogate(params, None, exact):
+        out = _surrogate().evaluate_one(pose)
+        if out is not None:
+            return out
+    return wrench_matrix_kernel(_config(params))(pose)[0]
 
 
 def _quadrature(poses: np.ndarray, config: Config, imperfections) -> np.ndarray:

@@ -158,8 +158,22 @@ class WrenchSurrogate:
         return (2.0 * np.asarray(poses) - (self.lo + self.hi)) / (self.hi - self.lo)
 
     def inside(self, poses: np.ndarray) -> np.ndarray:
-        """(n,) bool: pose (row of `poses` (n, 6) [m, rad]) inside the box (bounds included)."""
-        return np.all((poses >= self.lo) & (poses <= self.hi), axis=-1)
+        """(n,) bool: pose (row of `poses` (n, 6) [m, rad]) inside the box, |s| ≤ 1 (the test
+        `evaluate_one` makes; a bound itself may round to either side)."""
+        _, _, _, mid, inv = self._tables
+        return np.abs((poses - mid) * inv).max(axis=-1) <= 1.0
+
+    def evaluate_one(self, pose: np.ndarray) -> np.ndarray | None:
+        """Γ (6, 8) [N/A, N·m/A] at one pose (6,) [m, rad], or None outside the box (`inside`).
+
+        The fewest numpy calls (the public call's fast path): s, the box test, the table
+        T_n(s_k) = cos(n·arccos s_k), φ by one gather and product, vec Γ = C·φ."""
+        orders, gather, coef, mid, inv = self._tables
+        s = (pose - mid) * inv
+        if not np.abs(s).max() <= 1.0:
+            return None
+        table = np.cos(np.multiply.outer(np.arccos(s), orders)).ravel()
+        return (coef @ table.take(gather).prod(axis=0)).reshape(N_PHASES, 6).T
 
     @functools.cached_property
     def _tables(self) -> tuple:
@@ -186,10 +200,6 @@ class WrenchSurrogate:
         # np.minimum/maximum: np.clip's Python wrapper costs more than the clipping
         acos = np.arccos(np.minimum(np.maximum((poses - mid) * inv, -1.0), 1.0))  # (n, 6)
         n = len(poses)
-        if n == 1:  # fewest numpy calls for one pose
-            table = np.cos(np.multiply.outer(acos[0], orders)).ravel()
-            vec = coef @ table.take(gather).prod(axis=0)
-            return vec.reshape(1, N_PHASES, 6).transpose(0, 2, 1)
         table = np.cos(acos[:, :, None] * orders).reshape(n, -1)  # (n, 6·(d + 1))
         phi = table[:, gather[0]]
         for row in gather[1:]:
