@@ -167,3 +167,30 @@ def test_the_default_call_is_much_faster_than_the_quadrature(inside_poses):
     fast = _median_s(lambda: wrench_matrix(pose))
     slow = _median_s(lambda: wrench_matrix(pose, exact=True), number=50)
     assert fast * 4 < slow
+
+
+def test_magnetics_modules_import_no_cycle():
+    """No module of mlrt_design.magnetics imports (at top level or inside a function) one that
+    imports it back, directly or through others; the package's __init__/__main__ sit on top."""
+    import ast
+    from pathlib import Path
+
+    import mlrt_design.magnetics as pkg
+
+    folder = Path(pkg.__file__).parent
+    names = {p.stem for p in folder.glob("*.py")} - {"__init__", "__main__"}
+    graph = {}
+    for name in names:
+        deps = set()
+        for node in ast.walk(ast.parse((folder / f"{name}.py").read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("mlrt_design.magnetics"):
+                parts = node.module.split(".")
+                deps |= {parts[2]} if len(parts) > 2 else {a.name for a in node.names} & names
+        graph[name] = deps - {name}
+
+    def reaches(start, target, seen):
+        return any(d == target or (d not in seen and reaches(d, target, seen | {d})) for d in graph[start])
+
+    cyclic = sorted(n for n in names if reaches(n, n, {n}))
+    assert cyclic == []
+    assert "compiled" not in graph["allocation"] or "allocation" not in graph["compiled"]

@@ -6,8 +6,10 @@ surrogate or the compiled quadrature: `gamma_form` says which), `wrench_matrix_f
 (casadi "pose" → "gamma"), `wrench_jacobian_function`; `allocate` and the allocation
 Functions; the conditioning of Γ; the pose-space surrogate; `Imperfections`.
 
-Modules, lowest first (no cycles): geometry, imperfections, shipped (package data) → field →
-wrench → compiled → surrogate → gamma → allocation → conditioning.
+Modules, lowest first (no import cycles): geometry, imperfections, shipped (package data of
+the default geometry) → field → wrench → compiled → surrogate, tables (Γ at fixed pose sets) →
+gamma (the public Γ call) → allocation → conditioning; `python -m mlrt_design.magnetics
+--write-package-data` regenerates the package data.
 """
 
 from mlrt_design.magnetics.allocation import (

@@ -31,7 +31,7 @@ import numpy as np
 
 from mlrt_design.config import Config
 
-__all__ = ["DATA_DIR", "GAMMA_SECTIONS", "gamma_geometry_digest", "load", "save"]
+__all__ = ["DATA_DIR", "FORMAT_VERSION", "GAMMA_SECTIONS", "gamma_geometry_digest", "key_digest", "load", "save"]
 
 #: folder of the package data
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
@@ -73,16 +73,3 @@ def save(name: str, key: str, **arrays: np.ndarray) -> Path:
     np.savez_compressed(partial, key=np.array(key), **arrays)
     os.replace(partial, path)
     return path
-
-
-def write_package_data(config: Config | None = None) -> list[Path]:
-    """Fit the default geometry's field model and surrogate afresh and ship them (module docstring)."""
-    from mlrt_design.magnetics import conditioning, field, surrogate, tables
-
-    config = Config() if config is None else config
-    paths = [field.write_shipped_field_model(config)]
-    field.field_model.cache_clear()  # what follows builds on the model just written
-    paths.append(surrogate.write_shipped_surrogate(config))
-    pose_sets = [conditioning.working_range_poses(config), conditioning.turn_sweep_poses(config)[2]]
-    paths.append(tables.write_shipped_tables(config, pose_sets))
-    return paths

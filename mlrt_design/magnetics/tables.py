@@ -26,6 +26,7 @@ import numpy as np
 from mlrt_design import _codegen
 from mlrt_design.config import N_PHASES, Config
 from mlrt_design.magnetics import shipped
+from mlrt_design.magnetics.compiled import compiled_wrench_matrix_function
 
 __all__ = ["SHIPPED_TABLES", "pose_set_digest", "quadrature_gamma", "compute_quadrature_gamma"]
 
@@ -47,8 +48,6 @@ def _shipped_key(config: Config) -> str:
 
 def compute_quadrature_gamma(config: Config, poses: np.ndarray) -> np.ndarray:
     """Γ (n, 6, 8) [N/A, N·m/A] of the compiled quadrature model at poses (n, 6), one mapped call."""
-    from mlrt_design.magnetics.compiled import compiled_wrench_matrix_function
-
     fn = compiled_wrench_matrix_function(config)
     n = poses.shape[0]
     flat = np.array(fn.map(n)(poses.T), dtype=float)  # (6, 8·n), pose k in columns 8k..8k+7
