@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from mlrt_design.magnetics import field, shipped, surrogate, tables
-from mlrt_design.magnetics.conditioning import turn_sweep_poses, working_range_poses
+from mlrt_design.magnetics.conditioning import force_constant_poses, turn_sweep_poses, working_range_poses
 
 
 def test_shipped_field_model_is_a_fresh_fit(default_config):
@@ -47,7 +47,12 @@ def test_shipped_surrogate_is_a_fresh_fit(default_config):
 
 
 def test_shipped_gamma_tables_are_the_compiled_model(default_config):
-    for poses in (working_range_poses(default_config), turn_sweep_poses(default_config)[2]):
+    pose_sets = (
+        working_range_poses(default_config),
+        turn_sweep_poses(default_config)[2],
+        force_constant_poses(default_config),
+    )
+    for poses in pose_sets:
         table = tables.quadrature_gamma(default_config, poses)
         data = shipped.load(tables.SHIPPED_TABLES, tables._shipped_key(default_config))
         assert data is not None and f"gamma_{tables.pose_set_digest(poses)}" in data

@@ -14,7 +14,11 @@ def write_package_data(config: Config | None = None) -> list[Path]:
     paths = [field.write_shipped_field_model(config)]
     field.field_model.cache_clear()  # what follows builds on the model just written
     paths.append(surrogate.write_shipped_surrogate(config))
-    pose_sets = [conditioning.working_range_poses(config), conditioning.turn_sweep_poses(config)[2]]
+    pose_sets = [
+        conditioning.working_range_poses(config),
+        conditioning.turn_sweep_poses(config)[2],
+        conditioning.force_constant_poses(config),
+    ]
     paths.append(tables.write_shipped_tables(config, pose_sets))
     return paths
 

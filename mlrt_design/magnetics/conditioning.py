@@ -50,6 +50,7 @@ __all__ = [
     "ForceConstants",
     "GammaConditioning",
     "force_constants",
+    "force_constant_poses",
     "evaluate_gamma",
     "PoleCountRank",
     "gamma_conditioning",
@@ -510,27 +511,30 @@ class ForceConstants:
         }
 
 
+def force_constant_poses(config: Config) -> np.ndarray:
+    """(PEAK_SAMPLES, 6) poses of `force_constants`: the nominal gap, x = y = α = β = 0, γ over
+    one electrical period 2π/p from 0 (the first is the nominal pose)."""
+    period = 2.0 * math.pi / config.magnets.pole_pairs
+    poses = np.zeros((PEAK_SAMPLES, 6))
+    poses[:, 2] = config.working_range.nominal_gap
+    poses[:, 5] = np.arange(PEAK_SAMPLES) * period / PEAK_SAMPLES
+    return poses
+
+
 def force_constants(
     config: Config, *, torque_z: float = 1.45, wrench_matrix: ca.Function | None = None
 ) -> ForceConstants:
     """Force and torque constants per phase and the minimum-norm holding currents (Eq. 6).
 
     torque_z: torque about z added to the weight in the second case [N·m] (default 1.45, the
-    step disturbance of the publication, Sect. 4: 1450 N·mm); wrench_matrix: a Γ function to use instead of the
-    magnetic model (tests).
+    step disturbance of the publication, Sect. 4: 1450 N·mm); wrench_matrix: a Γ function to
+    use instead of the magnetic model (tests).
     """
-    from mlrt_design.magnetics.allocation import resolve_wrench_matrix_function
-
     if not isinstance(config, Config):
         v.fail("config", "a mlrt_design.config.Config", type(config).__name__)
     v.finite("torque_z", torque_z)
-    gamma_fn = resolve_wrench_matrix_function(config, wrench_matrix)
-    gap = config.working_range.nominal_gap
-    period = 2.0 * math.pi / config.magnets.pole_pairs
-    turns = np.arange(PEAK_SAMPLES) * period / PEAK_SAMPLES  # turns[0] = 0: the nominal pose
-    poses = np.zeros((PEAK_SAMPLES, 6))
-    poses[:, 2], poses[:, 5] = gap, turns
-    gammas = evaluate_gamma(gamma_fn, poses)
+    poses = force_constant_poses(config)
+    gammas = _gamma_at(config, wrench_matrix, poses)
     nominal = gammas[0]
     weight = config.mass.mass * config.mass.gravity
     pinv = np.linalg.pinv(nominal)

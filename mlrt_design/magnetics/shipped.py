@@ -6,8 +6,9 @@ results are deterministic functions of the geometry, so the default geometry's a
 
 - `field_model_default.npz`: the ideal ring's fitted field terms (`field.FieldModel`), ~40 kB;
 - `wrench_surrogate_default.npz`: the surrogate's coefficients (48 × n_basis), ~0.25 MB;
-- `gamma_samples_default.npz`: the quadrature Γ at the design check's working-range poses and
-  the report's turn sweep (`tables`), ~0.4 MB: a warm or cold `check` needs no Γ evaluation.
+- `gamma_samples_default.npz`: the quadrature Γ at the design check's working-range poses, the
+  report's turn sweep and force-constant poses (`tables`), ~0.3 MB: a warm or cold `check`
+  needs no Γ evaluation.
 
 Each file holds the key it was made for (a SHA-256 over the format version, the fit's
 settings and every geometry parameter the result depends on: `gamma_geometry_digest`). A
@@ -31,7 +32,15 @@ import numpy as np
 
 from mlrt_design.config import Config
 
-__all__ = ["DATA_DIR", "FORMAT_VERSION", "GAMMA_SECTIONS", "gamma_geometry_digest", "key_digest", "load", "save"]
+__all__ = [
+    "DATA_DIR",
+    "FORMAT_VERSION",
+    "GAMMA_SECTIONS",
+    "gamma_geometry_digest",
+    "key_digest",
+    "load",
+    "save",
+]
 
 #: folder of the package data
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"

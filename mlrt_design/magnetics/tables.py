@@ -1,7 +1,7 @@
 """Γ of the quadrature model (Eq. 1–4) at fixed pose sets, computed once: shipped, disk, compiled.
 
 The design check evaluates Γ at the same ~800 working-range poses on every run (`conditioning`),
-the report at the same turn sweep; at ~0.5 ms per pose in compiled C (and a C compile on a
+the report at the same turn sweep and force-constant poses; at ~0.5 ms per pose in compiled C (and a C compile on a
 fresh machine) that is most of the magnetic part of `mlrt-design check`. The values depend only
 on the geometry, the quadrature model and the poses, so `quadrature_gamma` looks them up:
 
