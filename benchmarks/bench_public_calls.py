@@ -13,12 +13,25 @@ from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import time
 
 import numpy as np
 from _timing import median_us
 
 TARGET_US = 50.0
+
+
+def median_cpu_us(fn, repeat: int, number: int) -> float:
+    """Median over `repeat` runs of the mean CPU time (this process) of `number` calls [µs]:
+    on a loaded machine the wall time also counts the waits for a core."""
+    runs = []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        for _ in range(number):
+            fn()
+        runs.append((time.process_time() - t0) / number * 1e6)
+    return statistics.median(runs)
 
 
 def main() -> None:
@@ -55,11 +68,12 @@ def main() -> None:
         ("wrench_matrix(outside pose)", gamma_form(outside), lambda: wrench_matrix(outside), 100),
         ("allocate(..., exact=True)", "quadrature", lambda: allocate(wrench, pose, exact=True), 100),
     ]
-    print(f"{'call':34s} {'form':>11s} {'median per call':>16s}")
+    print(f"{'call':34s} {'form':>11s} {'wall median':>14s} {'CPU median':>13s}")
     results = {}
     for label, form, fn, number in rows:
         results[label] = median_us(fn, args.repeat, number)
-        print(f"{label:34s} {form:>11s} {results[label]:13.1f} µs")
+        cpu = median_cpu_us(fn, args.repeat, number)
+        print(f"{label:34s} {form:>11s} {results[label]:11.1f} µs {cpu:10.1f} µs")
     batch = median_us(lambda: wrench_matrix(poses), args.repeat, 5) / len(poses)
     print(f"{'wrench_matrix(poses (1000, 6))':34s} {'surrogate':>11s} {batch:13.1f} µs per pose")
     print(f"load average during the runs: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")

@@ -192,7 +192,7 @@ def allocate(
     the surrogate box the surrogate (within `gamma.SURROGATE_ACCURACY` = 1e-3 of each block's
     largest entry of the quadrature Γ; the currents are then exact for the surrogate Γ and
     produce on the quadrature Γ a wrench off by at most 1e-3·max|Γ_block|·Σ|I_k| per row),
-    ~40 µs per call while the limit does not bind; else the compiled quadrature (~0.5 ms).
+    ~30–45 µs per call while the limit does not bind; else the compiled quadrature (~0.4 ms).
     A binding limit adds the QP (~ms).
 
     References

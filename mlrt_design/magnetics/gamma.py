@@ -3,11 +3,12 @@
 Two forms of the same map:
 
 - "surrogate": the pose-space Chebyshev fit of `magnetics.surrogate` (shipped with the package
-  for the default geometry), evaluated in numpy, ~15 µs per pose. Accuracy against the
+  for the default geometry), evaluated in numpy, ~20–35 µs per call (a batch: ~15–30 µs per
+  pose; benchmarks/bench_public_calls.py). Accuracy against the
   quadrature model: ≤ `SURROGATE_ACCURACY` of each block's (forces, torques) largest entry,
   inside the surrogate box (the working range widened ×1.5 about its centre, |γ| ≤ 0.2 rad);
 - "quadrature": the Gauss-quadrature model itself (`wrench.wrench_matrix_function`) as
-  compiled C (CasADi's VM without a compiler), ~0.3–0.5 ms per pose.
+  compiled C (CasADi's VM without a compiler), ~0.35–0.75 ms per call.
 
 `wrench_matrix` answers with the surrogate only where that accuracy is established: the default
 geometry (the `shipped.GAMMA_SECTIONS` of the configuration equal to the defaults'), the ideal
@@ -143,11 +144,11 @@ def wrench_matrix(
     -----
     With the default geometry, no imperfections and `exact=False`, a pose inside the surrogate
     box (`surrogate.surrogate_box`: the working range widened ×1.5, |γ| ≤ 0.2 rad) is answered
-    by the surrogate, ~15 µs per call (a batch: one vectorised evaluation), within
+    by the surrogate, ~20–35 µs per call (a batch: one vectorised evaluation), within
     `SURROGATE_ACCURACY` = 1e-3 of each block's largest entry of the quadrature Γ; it is smooth
     but its derivatives are those of the fit, so differentiate with `exact=True` or
     `wrench.wrench_jacobian_function`. Every other pose and case is answered by the compiled
-    quadrature model (~0.3–0.5 ms). `gamma_form` says which form answers.
+    quadrature model (~0.35–0.75 ms). `gamma_form` says which form answers.
 
     References
     ----------

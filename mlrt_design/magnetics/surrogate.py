@@ -25,7 +25,7 @@ MX product of the (48 × n_basis) constant with φ, which generates a single den
 Outside the box the Function extrapolates silently (a casadi.Function cannot raise);
 `wrench_matrix_surrogate` checks the box and raises `MlrtInputError`. From Python,
 `WrenchSurrogate.evaluate` is the same polynomial in numpy (T_n(s) = cos(n·arccos s), φ by one
-gather and product, Γ by one matrix product): ~15 µs per pose, no compiler, and (n, 6) poses
+gather and product, Γ by one matrix product): ~20 µs per pose, no compiler, and (n, 6) poses
 in one call.
 """
 
