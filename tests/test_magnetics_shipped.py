@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mlrt_design.magnetics import field, shipped, surrogate, tables
+from mlrt_design.magnetics import field, shipped, surrogate, tables, wrench_matrix_function
 from mlrt_design.magnetics.conditioning import force_constant_poses, turn_sweep_poses, working_range_poses
+from mlrt_design.magnetics.imperfections import simulated_table_imperfections
 
 
 def test_shipped_field_model_is_a_fresh_fit(default_config):
@@ -29,6 +30,32 @@ def test_shipped_field_model_is_a_fresh_fit(default_config):
         np.testing.assert_allclose(model.terms[key], coef, rtol=0, atol=1e-12 * fresh.b_max)
     # the cached model the rest of the package uses is the shipped one
     assert sorted(field.field_model(default_config).terms) == sorted(model.terms)
+
+
+def test_shipped_true_table_field_model_is_a_fresh_fit(default_config):
+    imp = simulated_table_imperfections(default_config)
+    assert imp is not None  # the default configuration simulates a table with errors
+    model = field.shipped_field_model(default_config, imp)
+    assert model is not None, "shipped true-table field model missing or stale: regenerate it"
+    fresh = field.fit_field_model(default_config, imp)
+    assert sorted(model.terms) == sorted(fresh.terms) and model.b_max == fresh.b_max
+    for key, coef in fresh.terms.items():
+        np.testing.assert_allclose(model.terms[key], coef, rtol=0, atol=1e-12 * fresh.b_max)
+    # other errors are not in the file: they are fitted
+    other = imp.__class__.sample(default_config, np.random.default_rng(99), remanence=0.01)
+    assert field.shipped_field_model(default_config, other) is None
+
+
+def test_the_simulator_draws_the_shipped_true_table(default_config):
+    """sim.plant's Γ_true is the quadrature model of `simulated_table_imperfections` (the same
+    cached Function), so the shipped true-table field model is the one the simulations use."""
+    from mlrt_design.sim.plant import true_wrench_function
+    from mlrt_design.sim.tables import magnetic_config
+
+    config = magnetic_config(default_config)
+    imp = simulated_table_imperfections(config)
+    # (keyword as sim.plant passes it: lru_cache keys positional and keyword arguments apart)
+    assert true_wrench_function(default_config) is wrench_matrix_function(config, imperfections=imp)
 
 
 def test_shipped_surrogate_is_a_fresh_fit(default_config):

@@ -5,13 +5,15 @@ from pathlib import Path
 
 from mlrt_design.config import Config
 from mlrt_design.magnetics import conditioning, field, surrogate, tables
+from mlrt_design.magnetics.imperfections import simulated_table_imperfections
 
 
 def write_package_data(config: Config | None = None) -> list[Path]:
     """Fit the default geometry's field model, surrogate and Γ tables afresh and ship them
     (`magnetics.shipped`); returns the files written."""
     config = Config() if config is None else config
-    paths = [field.write_shipped_field_model(config)]
+    rings = (None, simulated_table_imperfections(config))  # the ideal and the simulated true table
+    paths = [field.write_shipped_field_model(config, tuple(r for r in dict.fromkeys(rings)))]
     field.field_model.cache_clear()  # what follows builds on the model just written
     paths.append(surrogate.write_shipped_surrogate(config))
     pose_sets = [

@@ -28,9 +28,11 @@ lines of special cases. So the exact solution is used once, offline, to fit a sm
 Trade-off: accuracy is bounded by the fit (≈1e-4 relative, tested against Magpylib), the box
 is finite (outside it the series extrapolate: `flux_density` refuses such points), and the
 kernel costs a few ten seconds of Magpylib once per geometry (cached on disk in
-`mlrt_design._codegen.cache_dir()`, keyed by a hash of the geometry and the grid). The ideal
-ring of the default geometry needs no kernel at all: its fitted terms ship with the package
-(`magnetics.shipped`, loaded when their key — geometry, grid, degrees, tolerance — matches).
+`mlrt_design._codegen.cache_dir()`, keyed by a hash of the geometry and the grid). The default
+geometry needs no kernel at all for its ideal ring and for the simulated true table
+(`imperfections.simulated_table_imperfections`): their fitted terms ship with the package
+(`magnetics.shipped`), loaded when the key — geometry, grid, degrees, tolerance — and the
+segments' polarisations match.
 """
 
 from __future__ import annotations
@@ -242,44 +244,60 @@ def _model_key(config: Config, domain) -> str:
     )
 
 
-def _to_arrays(model: FieldModel) -> dict[str, np.ndarray]:
+def _polarization_name(config: Config, imperfections: Imperfections | None) -> str:
+    """Name of a ring's entry in the shipped file: a digest of its segments' local polarisations
+    (all the field depends on besides the geometry of the key; turn errors do not enter)."""
+    local = ideal_polarization_local(config)
+    if imperfections is not None:
+        local = imperfections.apply_to_polarization(local)
+    return "p" + hashlib.sha256(np.ascontiguousarray(local, dtype=np.float64).tobytes()).hexdigest()[:20]
+
+
+def _to_arrays(model: FieldModel, name: str) -> dict[str, np.ndarray]:
     keys = sorted(model.terms)
     return {
-        "terms": np.array(keys, dtype=np.int64).reshape(-1, 3),
-        "coefficients": np.stack([model.terms[k] for k in keys]),
-        "b_max": np.array(model.b_max),
-        "domain": np.array(model.domain),
+        f"{name}_terms": np.array(keys, dtype=np.int64).reshape(-1, 3),
+        f"{name}_coefficients": np.stack([model.terms[k] for k in keys]),
+        f"{name}_b_max": np.array(model.b_max),
+        f"{name}_domain": np.array(model.domain),
     }
 
 
-def _from_arrays(data: dict[str, np.ndarray]) -> FieldModel:
-    terms = {tuple(int(i) for i in k): c for k, c in zip(data["terms"], data["coefficients"], strict=True)}
-    return FieldModel(tuple(float(d) for d in data["domain"]), terms, float(data["b_max"]))
+def _from_arrays(data: dict[str, np.ndarray], name: str) -> FieldModel:
+    terms = {
+        tuple(int(i) for i in k): c
+        for k, c in zip(data[f"{name}_terms"], data[f"{name}_coefficients"], strict=True)
+    }
+    return FieldModel(tuple(float(d) for d in data[f"{name}_domain"]), terms, float(data[f"{name}_b_max"]))
 
 
-def write_shipped_field_model(config: Config) -> Path:
-    """Fit the ideal ring of `config` from its kernel and write it as the shipped model."""
-    domain = field_domain(config)
-    model = fit_field_model(config)
-    return shipped.save(SHIPPED_FIELD, _model_key(config, domain), **_to_arrays(model))
+def write_shipped_field_model(config: Config, imperfections: tuple = (None,)) -> Path:
+    """Fit the ring of `config` with each of `imperfections` (None: the ideal ring) from its
+    kernel and write them as the shipped field models."""
+    arrays = {}
+    for imp in imperfections:
+        arrays.update(_to_arrays(fit_field_model(config, imp), _polarization_name(config, imp)))
+    return shipped.save(SHIPPED_FIELD, _model_key(config, field_domain(config)), **arrays)
 
 
-def shipped_field_model(config: Config) -> FieldModel | None:
-    """The shipped ideal field model when it was fitted for the geometry of `config`, else None."""
+def shipped_field_model(config: Config, imperfections: Imperfections | None = None) -> FieldModel | None:
+    """The shipped field model of the ring of `config` with `imperfections` when one was fitted
+    for that geometry and those polarisations, else None."""
     data = shipped.load(SHIPPED_FIELD, _model_key(config, field_domain(config)))
-    return None if data is None else _from_arrays(data)
+    if data is None:
+        return None
+    name = _polarization_name(config, imperfections)
+    return _from_arrays(data, name) if f"{name}_terms" in data else None
 
 
 @functools.lru_cache(maxsize=16)
 def field_model(params: Config | None = None, imperfections: Imperfections | None = None) -> FieldModel:
-    """The fitted field of the ring of `params` with `imperfections` (cached; the ideal ring of
-    the shipped geometry is loaded from the package data without Magpylib)."""
+    """The fitted field of the ring of `params` with `imperfections` (cached; the rings shipped
+    with the package — the default geometry's ideal ring and its simulated true table — load
+    from the package data without Magpylib)."""
     config = _config(params)
-    if imperfections is None:
-        model = shipped_field_model(config)
-        if model is not None:
-            return model
-    return fit_field_model(config, imperfections)
+    model = shipped_field_model(config, imperfections)
+    return fit_field_model(config, imperfections) if model is None else model
 
 
 def fit_field_model(config: Config, imperfections: Imperfections | None = None) -> FieldModel:

@@ -19,7 +19,7 @@ from mlrt_design import _validate as v
 from mlrt_design.config import COILS_PER_PHASE, N_PHASES, Config
 from mlrt_design.errors import MlrtInputError
 
-__all__ = ["Imperfections"]
+__all__ = ["Imperfections", "simulated_table_imperfections"]
 
 
 @dataclass(frozen=True)
@@ -106,3 +106,19 @@ class Imperfections:
             d_new = d if angle == 0 else np.cos(angle) * d + np.sin(angle) * a / angle
             out[k] = norm * self.remanence_factor[k] * d_new
         return out
+
+
+def simulated_table_imperfections(config: Config) -> Imperfections | None:
+    """The seeded errors of the simulated true table of `config`, or None without mismatch.
+
+    `Imperfections.sample` with config.simulation.mismatch (1σ values) and the generator
+    `default_rng(SeedSequence([config.simulation.seed, 1]))`: the draw `sim.plant` makes for
+    Γ_true, so the field model of the default true table can ship (`field`, `shipped`).
+    """
+    mm = config.simulation.mismatch
+    if mm.remanence == 0.0 and mm.polarization_angle == 0.0 and mm.turns == 0.0:
+        return None
+    rng = np.random.default_rng(np.random.SeedSequence([config.simulation.seed, 1]))
+    return Imperfections.sample(
+        config, rng, remanence=mm.remanence, polarization_angle=mm.polarization_angle, turns=mm.turns
+    )

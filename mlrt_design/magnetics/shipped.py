@@ -4,7 +4,8 @@ A first run on a fresh machine would otherwise spend ~25 s in Magpylib (the fiel
 `field`), ~1 s compiling Γ and ~3 s fitting the pose-space surrogate of Γ (`surrogate`). The
 results are deterministic functions of the geometry, so the default geometry's are shipped:
 
-- `field_model_default.npz`: the ideal ring's fitted field terms (`field.FieldModel`), ~40 kB;
+- `field_model_default.npz`: the fitted field terms (`field.FieldModel`) of the ideal ring and
+  of the simulated true table's ring (`imperfections.simulated_table_imperfections`), ~0.1 MB;
 - `wrench_surrogate_default.npz`: the surrogate's coefficients (48 × n_basis), ~0.25 MB;
 - `gamma_samples_default.npz`: the quadrature Γ at the design check's working-range poses, the
   report's turn sweep and force-constant poses (`tables`), ~0.3 MB: a warm or cold `check`
