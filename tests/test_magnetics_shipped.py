@@ -47,14 +47,13 @@ def test_shipped_true_table_field_model_is_a_fresh_fit(default_config):
 
 
 def test_the_simulator_draws_the_shipped_true_table(default_config):
-    """sim.plant's Γ_true is the quadrature model of `simulated_table_imperfections` (the same
+    """sim.truth's Γ_true is the quadrature model of `simulated_table_imperfections` (the same
     cached Function), so the shipped true-table field model is the one the simulations use."""
-    from mlrt_design.sim.plant import true_wrench_function
-    from mlrt_design.sim.tables import magnetic_config
+    from mlrt_design.sim.truth import magnetic_config, true_wrench_function
 
     config = magnetic_config(default_config)
     imp = simulated_table_imperfections(config)
-    # (keyword as sim.plant passes it: lru_cache keys positional and keyword arguments apart)
+    # (keyword as sim.truth passes it: lru_cache keys positional and keyword arguments apart)
     assert true_wrench_function(default_config) is wrench_matrix_function(config, imperfections=imp)
 
 

@@ -32,7 +32,7 @@ from mlrt_design.magnetics.conditioning import (
 from mlrt_design.magnetics.field import field_domain, field_function, field_model, flux_density
 from mlrt_design.magnetics.gamma import SURROGATE_ACCURACY, gamma_form, wrench_matrix
 from mlrt_design.magnetics.geometry import Coil, CoilNodes, MagnetSegment, coil_nodes, coils, magnet_segments
-from mlrt_design.magnetics.imperfections import Imperfections
+from mlrt_design.magnetics.imperfections import Imperfections, simulated_table_imperfections
 from mlrt_design.magnetics.surrogate import (
     SurrogateSettings,
     WrenchSurrogate,
@@ -50,6 +50,7 @@ __all__ = [
     "ForceConstants",
     "GammaConditioning",
     "Imperfections",
+    "simulated_table_imperfections",
     "MagnetSegment",
     "SURROGATE_ACCURACY",
     "SurrogateSettings",

@@ -112,7 +112,7 @@ def simulated_table_imperfections(config: Config) -> Imperfections | None:
     """The seeded errors of the simulated true table of `config`, or None without mismatch.
 
     `Imperfections.sample` with config.simulation.mismatch (1σ values) and the generator
-    `default_rng(SeedSequence([config.simulation.seed, 1]))`: the draw `sim.plant` makes for
+    `default_rng(SeedSequence([config.simulation.seed, 1]))`: the draw `sim.truth` uses for
     Γ_true, so the field model of the default true table can ship (`field`, `shipped`).
     """
     mm = config.simulation.mismatch

@@ -17,7 +17,6 @@ import functools
 from dataclasses import dataclass
 
 import casadi as ca
-import numpy as np
 
 from mlrt_design.config import Config
 from mlrt_design.errors import MlrtInputError
@@ -134,24 +133,12 @@ def _model_gamma(config: Config) -> ca.Function:
     return wrench_matrix_function(config)
 
 
-def _mismatch_is_zero(config: Config) -> bool:
-    mm = config.simulation.mismatch
-    return mm.remanence == 0.0 and mm.polarization_angle == 0.0 and mm.turns == 0.0
-
-
 @functools.lru_cache(maxsize=4)
 def _true_gamma(config: Config) -> ca.Function:
-    if _mismatch_is_zero(config):
-        return _model_gamma(config)
-    from mlrt_design.magnetics import Imperfections, wrench_matrix_function
+    from mlrt_design.magnetics import simulated_table_imperfections, wrench_matrix_function
 
-    mm = config.simulation.mismatch
-    rng = np.random.default_rng(np.random.SeedSequence([config.simulation.seed, 1]))
-    imperfections = Imperfections.sample(
-        config,
-        rng,
-        remanence=mm.remanence,
-        polarization_angle=mm.polarization_angle,
-        turns=mm.turns,
-    )
+    # the seeded draw lives in magnetics, beside the shipped field model of the default true table
+    imperfections = simulated_table_imperfections(config)
+    if imperfections is None:
+        return _model_gamma(config)
     return wrench_matrix_function(config, imperfections=imperfections)
