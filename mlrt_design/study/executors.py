@@ -1,0 +1,375 @@
+"""Where the chunks run: in this process, in a local process pool, or on a Dask cluster.
+
+All three run the same function (`_chunk.run_chunk`) on the same chunks and hand back each
+chunk's table as it finishes, so they give the same rows. Only a few chunks are in flight at a
+time (twice the workers), so an interrupted study loses only those and the driver never holds
+more than their rows.
+
+Dask is the distributed engine: `DaskExecutor` connects to an existing scheduler and uses its
+futures (``Client.submit``, ``as_completed``, ``retries``); a worker that dies is rescheduled by
+the scheduler itself. ``distributed`` is imported only when a Dask executor is opened, so the
+local pool works without it (install the ``dask`` extra for the rest).
+"""
+
+from __future__ import annotations
+
+import collections
+import concurrent.futures as cf
+import multiprocessing
+import os
+import uuid
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+import pyarrow as pa
+
+from mlrt_design._validate import fail, positive, positive_int
+from mlrt_design.errors import MlrtInputError
+from mlrt_design.study._chunk import run_chunk
+from mlrt_design.study.definition import Study
+
+__all__ = [
+    "DEFAULT_CONNECT_TIMEOUT",
+    "DaskExecutor",
+    "Executor",
+    "LocalExecutor",
+    "SerialExecutor",
+    "StudyWorkerError",
+    "make_executor",
+]
+
+#: seconds to wait for a Dask scheduler to answer; with the import and the client's own start,
+#: an unreachable address is reported within 15 s
+DEFAULT_CONNECT_TIMEOUT = 10.0
+#: the environment variable that names a Dask scheduler (as in Dask's own configuration)
+SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
+
+
+class StudyWorkerError(RuntimeError):
+    """Workers kept dying: the retries are used up."""
+
+
+def _describe(study: Study, chunk: int) -> str:
+    r = study.chunk_range(chunk)
+    return f"in chunk {chunk} (samples {r.start}–{r.stop - 1}) of the study"
+
+
+class Executor:
+    """The interface: `open`, then `execute` (a generator of finished chunks), then `close`."""
+
+    name = "executor"
+    workers = 1
+
+    def open(self) -> None:
+        """Connect or start what is needed; errors here are about the executor, not the study."""
+
+    def close(self) -> None:
+        """Release what `open` acquired."""
+
+    def execute(self, study: Study, chunks: Sequence[int]) -> Iterator[tuple[int, pa.Table]]:
+        """Run `chunks` of `study`; yield (chunk, table) as each finishes, in any order."""
+        raise NotImplementedError
+
+    def __enter__(self):
+        self.open()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def describe(self) -> str:
+        """``"local pool, 2 workers"`` and the like (for the manifest and the CLI)."""
+        return f"{self.name}, {self.workers} worker{'s' if self.workers != 1 else ''}"
+
+
+class SerialExecutor(Executor):
+    """Every chunk in this process, one after the other (debugging, and the 1-worker case)."""
+
+    name = "in-process"
+
+    def execute(self, study, chunks):
+        for chunk in chunks:
+            try:
+                table = run_chunk(
+                    study.task, study.plan, study.seed, study.chunk_range(chunk), study.chunk_points(chunk)
+                )
+            except Exception as exc:
+                exc.add_note(_describe(study, chunk))
+                raise
+            yield chunk, table
+
+
+# --- local process pool ---------------------------------------------------------------------
+# the task and plan of this worker process, set once by the pool's initializer
+_WORKER: dict[str, Any] = {}
+
+
+def _init_worker(task, plan) -> None:
+    _WORKER["task"], _WORKER["plan"] = task, plan
+
+
+def _pool_chunk(seed: int, indices: range, points) -> pa.Table:
+    return run_chunk(_WORKER["task"], _WORKER["plan"], seed, indices, points)
+
+
+class LocalExecutor(Executor):
+    """A pool of `workers` processes on this machine.
+
+    The task and the plan are pickled once per worker process (the pool's initializer), not
+    once per chunk. Processes are started with `start_method` ("spawn" by default: safe with
+    the threads that numpy, CasADi and the driver may hold, at the cost of a fresh import per
+    worker; the calling script then needs an ``if __name__ == "__main__":`` guard). A worker
+    that dies breaks the whole pool in the standard library: the pool is then restarted and the
+    chunks in flight are resubmitted, up to `retries` times.
+    """
+
+    name = "local pool"
+
+    def __init__(self, workers: int | None = None, *, retries: int = 2, start_method: str = "spawn"):
+        self.workers = (os.cpu_count() or 1) if workers is None else workers
+        positive_int("workers", self.workers)
+        positive_int("retries", retries, minimum=0)
+        if start_method not in multiprocessing.get_all_start_methods():
+            fail("start_method", "one of " + ", ".join(multiprocessing.get_all_start_methods()), start_method)
+        self.retries, self.start_method = retries, start_method
+
+    def _pool(self, study: Study) -> cf.ProcessPoolExecutor:
+        return cf.ProcessPoolExecutor(
+            self.workers,
+            mp_context=multiprocessing.get_context(self.start_method),
+            initializer=_init_worker,
+            initargs=(study.task, study.plan),
+        )
+
+    def execute(self, study, chunks):
+        pending = collections.deque(chunks)
+        window = 2 * self.workers
+        running: dict[cf.Future, int] = {}
+        restarts = 0
+        pool = self._pool(study)
+        try:
+            while pending or running:
+                while pending and len(running) < window:
+                    chunk = pending.popleft()
+                    future = pool.submit(
+                        _pool_chunk, study.seed, study.chunk_range(chunk), study.chunk_points(chunk)
+                    )
+                    running[future] = chunk
+                done, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
+                broken = False
+                for future in done:
+                    chunk = running.pop(future)
+                    try:
+                        table = future.result()
+                    except cf.process.BrokenProcessPool:
+                        broken = True
+                        pending.appendleft(chunk)
+                        continue
+                    except Exception as exc:
+                        exc.add_note(_describe(study, chunk))
+                        raise
+                    yield chunk, table
+                if broken:
+                    # a worker died: the pool is unusable; what else was in flight is lost with it
+                    restarts += 1
+                    lost = sorted(running.values())
+                    if restarts > self.retries:
+                        raise StudyWorkerError(
+                            f"a local worker died {restarts} times; chunks {sorted([*lost, *pending])[:10]} "
+                            f"not done (raise `retries` or run with workers=1 to see the error)"
+                        )
+                    pending.extendleft(reversed(lost))
+                    running.clear()
+                    pool.shutdown(wait=True, cancel_futures=True)
+                    pool = self._pool(study)
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+# --- Dask distributed ---------------------------------------------------------------------
+def _import_distributed():
+    try:
+        import distributed
+    except ImportError:
+        raise MlrtInputError(
+            "`--scheduler` needs Dask distributed, which is not installed; got an import error "
+            "(install it with: python -m pip install 'mlrt-design[dask]')"
+        ) from None
+    return distributed
+
+
+class DaskExecutor(Executor):
+    """An existing Dask cluster, by scheduler address (or an already connected `Client`).
+
+    Parameters
+    ----------
+    address : str, optional
+        ``"tcp://host:8786"``; default the ``DASK_SCHEDULER_ADDRESS`` environment variable.
+    timeout : float
+        Seconds to wait for the scheduler [s]; no answer within it is a `MlrtInputError`.
+    retries : int
+        Times Dask re-runs a chunk whose task raised (``Client.submit(retries=...)``). A worker
+        that dies is not counted: the scheduler reschedules its tasks by itself (up to
+        ``distributed.scheduler.allowed-failures`` deaths per task).
+    client : distributed.Client, optional
+        Use this client instead of connecting (it is not closed here).
+
+    Notes
+    -----
+    The plan is sent once to every worker (``Client.scatter(plan, broadcast=True)``); the task
+    is pickled by reference with each chunk, so the workers must be able to import it (and
+    mlrt_design). Every worker runs one chunk per thread: start workers with
+    ``--nthreads 1`` and one process per core for CPU-bound samples.
+    """
+
+    name = "Dask"
+
+    def __init__(
+        self,
+        address: str | None = None,
+        *,
+        timeout: float = DEFAULT_CONNECT_TIMEOUT,
+        retries: int = 2,
+        client=None,
+    ):
+        positive("timeout", timeout)
+        positive_int("retries", retries, minimum=0)
+        self.address = address if address is not None else os.environ.get(SCHEDULER_ENV)
+        if client is None and not self.address:
+            fail(
+                "--scheduler",
+                f"a Dask scheduler address such as 'tcp://127.0.0.1:8786' (or set {SCHEDULER_ENV})",
+                self.address,
+            )
+        self.timeout, self.retries = timeout, retries
+        self._client, self._own_client = client, client is None
+
+    @property
+    def client(self):
+        if self._client is None:
+            self.open()
+        return self._client
+
+    @property
+    def workers(self) -> int:
+        """Threads (task slots) the cluster has now."""
+        if self._client is None:
+            return 0
+        info = self._client.scheduler_info()
+        return sum(w.get("nthreads", 1) for w in info.get("workers", {}).values())
+
+    def open(self) -> None:
+        if self._client is not None:
+            return
+        distributed = _import_distributed()
+        try:
+            self._client = distributed.Client(self.address, timeout=self.timeout, set_as_default=False)
+        except (OSError, TimeoutError) as exc:
+            raise MlrtInputError(
+                f"`--scheduler` must be the address of a running Dask scheduler; got {self.address!r} "
+                f"(no answer within {self.timeout:g} s: {type(exc).__name__})"
+            ) from None
+        except (ValueError, TypeError) as exc:
+            raise MlrtInputError(
+                f"`--scheduler` must be a Dask scheduler address such as 'tcp://127.0.0.1:8786'; "
+                f"got {self.address!r} ({exc})"
+            ) from None
+        self._own_client = True
+
+    def close(self) -> None:
+        if self._client is not None and self._own_client:
+            self._client.close()
+            self._client = None
+
+    def execute(self, study, chunks):
+        distributed = _import_distributed()
+        client = self.client
+        token = uuid.uuid4().hex[:8]
+        plan = client.scatter(study.plan, broadcast=True, hash=False)
+        pending = collections.deque(chunks)
+        running: dict[str, int] = {}
+        finished = distributed.as_completed()
+
+        def refill() -> None:
+            # twice the cluster's task slots, re-read each time: workers may come and go
+            window = max(2, 2 * self.workers)
+            while pending and len(running) < window:
+                chunk = pending.popleft()
+                future = client.submit(
+                    run_chunk,
+                    study.task,
+                    plan,
+                    study.seed,
+                    study.chunk_range(chunk),
+                    study.chunk_points(chunk),
+                    key=f"mlrt-study-{token}-chunk-{chunk:06d}",
+                    retries=self.retries,
+                    pure=False,
+                )
+                running[future.key] = chunk
+                finished.add(future)
+
+        try:
+            refill()
+            for future in finished:
+                chunk = running.pop(future.key)
+                try:
+                    table = future.result()
+                except Exception as exc:
+                    exc.add_note(_describe(study, chunk))
+                    raise
+                future.release()
+                yield chunk, table
+                refill()
+        finally:
+            futures = list(finished.futures)
+            finished.clear()
+            if futures:
+                client.cancel(futures)
+            client.cancel([plan])
+
+    def describe(self) -> str:
+        return f"Dask at {self.address or 'client'}, {self.workers} threads"
+
+
+def make_executor(
+    workers: int | None = None,
+    scheduler: str | None = None,
+    *,
+    timeout: float = DEFAULT_CONNECT_TIMEOUT,
+    retries: int = 2,
+) -> Executor:
+    """The executor the command line asks for.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Local processes (``--workers``); default the machine's CPUs; 1 runs in this process.
+    scheduler : str, optional
+        A Dask scheduler address (``--scheduler``); default ``DASK_SCHEDULER_ADDRESS`` when set.
+        With one, the study runs on that cluster and `workers` must not be given.
+    timeout : float
+        Seconds to wait for the scheduler [s].
+    retries : int
+        Re-runs of a chunk whose worker died (local) or whose task raised (Dask).
+
+    Returns
+    -------
+    Executor
+        Not yet opened (a Dask executor connects on `open`).
+    """
+    address = scheduler if scheduler is not None else os.environ.get(SCHEDULER_ENV) or None
+    if address:
+        if workers is not None:
+            source = "--scheduler" if scheduler is not None else SCHEDULER_ENV
+            fail(
+                "--workers",
+                f"omitted when the study runs on a Dask cluster ({source} is {address!r})",
+                workers,
+            )
+        return DaskExecutor(address, timeout=timeout, retries=retries)
+    if workers is not None:
+        positive_int("workers", workers)
+    if workers == 1:
+        return SerialExecutor()
+    return LocalExecutor(workers, retries=retries)
