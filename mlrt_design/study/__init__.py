@@ -9,30 +9,39 @@ into the study folder, and resumes an interrupted study without recomputing what
 rank-correlation sensitivity ranking from the files.
 """
 
-from mlrt_design.study.definition import Study, default_chunk_size
-from mlrt_design.study.engine import StudyResult, resume, run_study
-from mlrt_design.study.executors import (
-    DEFAULT_CONNECT_TIMEOUT,
-    DaskExecutor,
-    Executor,
-    LocalExecutor,
-    SerialExecutor,
-    StudyWorkerError,
-    make_executor,
-)
-from mlrt_design.study.progress import ProgressInfo, ProgressTracker
-from mlrt_design.study.seeding import Sample, sample_rng, sample_seed_sequence
-from mlrt_design.study.store import StudyStore, write_json_atomically
-from mlrt_design.study.summary import (
-    YieldEstimate,
-    all_pass,
-    quantiles,
-    sensitivity,
-    summarize,
-    worst_samples,
-    write_summary,
-    yield_estimate,
-)
+import importlib
+
+#: public name → the module defining it; imported on first use, so a worker process that only
+#: runs chunks does not import SciPy (the summaries) and starts faster
+_HOME = {
+    "Study": "definition",
+    "default_chunk_size": "definition",
+    "StudyResult": "engine",
+    "resume": "engine",
+    "run_study": "engine",
+    "DEFAULT_CONNECT_TIMEOUT": "executors",
+    "DaskExecutor": "executors",
+    "Executor": "executors",
+    "LocalExecutor": "executors",
+    "SerialExecutor": "executors",
+    "StudyWorkerError": "executors",
+    "make_executor": "executors",
+    "ProgressInfo": "progress",
+    "ProgressTracker": "progress",
+    "Sample": "seeding",
+    "sample_rng": "seeding",
+    "sample_seed_sequence": "seeding",
+    "StudyStore": "store",
+    "write_json_atomically": "store",
+    "YieldEstimate": "summary",
+    "all_pass": "summary",
+    "quantiles": "summary",
+    "sensitivity": "summary",
+    "summarize": "summary",
+    "worst_samples": "summary",
+    "write_summary": "summary",
+    "yield_estimate": "summary",
+}
 
 __all__ = [
     "DEFAULT_CONNECT_TIMEOUT",
@@ -63,3 +72,15 @@ __all__ = [
     "write_summary",
     "yield_estimate",
 ]
+
+
+def __getattr__(name: str):
+    if name in _HOME:
+        value = getattr(importlib.import_module(f"mlrt_design.study.{_HOME[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'mlrt_design.study' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

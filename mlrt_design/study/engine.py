@@ -8,6 +8,7 @@ own index's stream (`seeding`), the table read back is the same whatever ran whi
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -126,8 +127,10 @@ def run_study(
     computed = 0
     tracker.report()
     if todo:
-        with executor:
-            for chunk, table in executor.execute(study, todo):
+        # closing(): an exception here (Ctrl-C, a failed write) stops the executor's generator
+        # at once, which cancels the chunks in flight, instead of when it is garbage-collected
+        with executor, contextlib.closing(executor.execute(study, todo)) as finished:
+            for chunk, table in finished:
                 store.write_chunk(chunk, table)
                 computed += table.num_rows
                 tracker.advance(table.num_rows)

@@ -149,34 +149,42 @@ class LocalExecutor(Executor):
         pool = self._pool(study)
         try:
             while pending or running:
-                while pending and len(running) < window:
-                    chunk = pending.popleft()
-                    future = pool.submit(
-                        _pool_chunk, study.seed, study.chunk_range(chunk), study.chunk_points(chunk)
-                    )
-                    running[future] = chunk
-                done, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
                 broken = False
-                for future in done:
-                    chunk = running.pop(future)
+                while pending and len(running) < window and not broken:
+                    chunk = pending[0]
                     try:
-                        table = future.result()
+                        future = pool.submit(
+                            _pool_chunk, study.seed, study.chunk_range(chunk), study.chunk_points(chunk)
+                        )
                     except cf.process.BrokenProcessPool:
                         broken = True
-                        pending.appendleft(chunk)
-                        continue
-                    except Exception as exc:
-                        exc.add_note(_describe(study, chunk))
-                        raise
-                    yield chunk, table
+                        break
+                    pending.popleft()
+                    running[future] = chunk
+                if not broken:
+                    done, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
+                    for future in done:
+                        chunk = running.pop(future)
+                        try:
+                            table = future.result()
+                        except cf.process.BrokenProcessPool:
+                            broken = True
+                            pending.appendleft(chunk)
+                            continue
+                        except Exception as exc:
+                            exc.add_note(_describe(study, chunk))
+                            raise
+                        yield chunk, table
                 if broken:
-                    # a worker died: the pool is unusable; what else was in flight is lost with it
+                    # a worker died: the pool is unusable and what else was in flight is lost
+                    # with it; start a new pool and submit those chunks again
                     restarts += 1
                     lost = sorted(running.values())
                     if restarts > self.retries:
+                        left = sorted([*lost, *pending])
                         raise StudyWorkerError(
-                            f"a local worker died {restarts} times; chunks {sorted([*lost, *pending])[:10]} "
-                            f"not done (raise `retries` or run with workers=1 to see the error)"
+                            f"a local worker died {restarts} times; {len(left)} chunks not done "
+                            f"(raise `retries`, or run with workers=1 to see the error)"
                         )
                     pending.extendleft(reversed(lost))
                     running.clear()
@@ -288,7 +296,7 @@ class DaskExecutor(Executor):
         plan = client.scatter(study.plan, broadcast=True, hash=False)
         pending = collections.deque(chunks)
         running: dict[str, int] = {}
-        finished = distributed.as_completed()
+        finished = distributed.as_completed(loop=client.loop)
 
         def refill() -> None:
             # twice the cluster's task slots, re-read each time: workers may come and go
