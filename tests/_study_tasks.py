@@ -45,3 +45,10 @@ def crash_once_task(plan, sample):
         Path(plan["marker"]).write_text(str(os.getpid()))
         os._exit(13)
     return toy_task(plan, sample)
+
+
+def failing_task(plan, sample):
+    """Raises on sample `plan["bad"]`: a bug in a task, which the engine must not hide."""
+    if sample.index == plan["bad"]:
+        raise ZeroDivisionError(f"sample {sample.index}")
+    return {"x": float(sample.index)}

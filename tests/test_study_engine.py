@@ -17,7 +17,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from _study_tasks import crash_once_task, toy_task  # noqa: E402  (tests/ is on sys.path)
+from _study_tasks import crash_once_task, failing_task, toy_task  # noqa: E402  (tests/ is on sys.path)
 from scipy import stats
 
 from mlrt_design.errors import MlrtInputError
@@ -235,6 +235,21 @@ def test_executor_choice_and_its_errors(monkeypatch):
         make_executor(workers=2)
     with pytest.raises(MlrtInputError, match="`workers` must be an integer >= 1; got 0"):
         LocalExecutor(0)
+
+
+@pytest.mark.parametrize("executor", [SerialExecutor, lambda: LocalExecutor(2)], ids=["serial", "pool"])
+def test_a_failing_task_stops_the_study_and_names_its_samples(tmp_path, executor):
+    study = Study(failing_task, {"bad": 7}, n=12, chunk_size=3)
+    with pytest.raises(ZeroDivisionError) as info:
+        run_study(study, tmp_path / "s", executor=executor())
+    assert "in chunk 2 (samples 6–8) of the study" in info.value.__notes__
+    assert 2 not in StudyStore(tmp_path / "s").done_chunks()
+
+
+def test_a_task_the_workers_cannot_import_is_refused(tmp_path):
+    study = Study(lambda plan, sample: {"x": 1.0}, {}, n=2)
+    with pytest.raises(TypeError, match="`task` must be a module-level function"):
+        run_study(study, tmp_path / "s", executor=LocalExecutor(2))
 
 
 # --- the store is atomic ---------------------------------------------------------------------

@@ -17,6 +17,8 @@ import collections
 import concurrent.futures as cf
 import multiprocessing
 import os
+import pickle
+import signal
 import uuid
 from collections.abc import Iterator, Sequence
 from typing import Any
@@ -105,7 +107,19 @@ _WORKER: dict[str, Any] = {}
 
 
 def _init_worker(task, plan) -> None:
+    # Ctrl-C is the driver's to handle (it stops the pool); a worker would only die noisily
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _WORKER["task"], _WORKER["plan"] = task, plan
+
+
+def _stop(pool: cf.ProcessPoolExecutor, *, kill: bool) -> None:
+    """Shut the pool down; with `kill`, end its processes now instead of after their chunk."""
+    processes = list((getattr(pool, "_processes", None) or {}).values()) if kill else []
+    pool.shutdown(wait=not kill, cancel_futures=True)
+    for process in processes:
+        process.kill()
+    for process in processes:
+        process.join()
 
 
 def _pool_chunk(seed: int, indices: range, points) -> pa.Table:
@@ -142,10 +156,18 @@ class LocalExecutor(Executor):
         )
 
     def execute(self, study, chunks):
+        try:
+            pickle.dumps(study.task)
+        except (pickle.PicklingError, AttributeError, TypeError) as exc:
+            raise TypeError(
+                f"`task` must be a module-level function the worker processes can import; got "
+                f"{study.task!r} ({exc})"
+            ) from None
         pending = collections.deque(chunks)
         window = 2 * self.workers
         running: dict[cf.Future, int] = {}
         restarts = 0
+        finished = False
         pool = self._pool(study)
         try:
             while pending or running:
@@ -188,10 +210,13 @@ class LocalExecutor(Executor):
                         )
                     pending.extendleft(reversed(lost))
                     running.clear()
-                    pool.shutdown(wait=True, cancel_futures=True)
+                    _stop(pool, kill=True)
                     pool = self._pool(study)
+            finished = True
         finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+            # stopped early (an error, Ctrl-C, the caller closing us): the chunks in flight
+            # are lost anyway, so do not wait for them
+            _stop(pool, kill=not finished)
 
 
 # --- Dask distributed ---------------------------------------------------------------------
@@ -293,7 +318,8 @@ class DaskExecutor(Executor):
         distributed = _import_distributed()
         client = self.client
         token = uuid.uuid4().hex[:8]
-        plan = client.scatter(study.plan, broadcast=True, hash=False)
+        # in a list, so that a dict or list plan is sent as one object, not one key per item
+        [plan] = client.scatter([study.plan], broadcast=True, hash=False)
         pending = collections.deque(chunks)
         running: dict[str, int] = {}
         finished = distributed.as_completed(loop=client.loop)

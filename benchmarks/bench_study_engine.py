@@ -1,0 +1,147 @@
+"""Scaling of the study engine from 1 to 2 workers: the local pool and a Dask LocalCluster.
+
+The task is numpy work of a realistic cost per sample (about 100 ms single-threaded:
+elementwise transcendental functions and a cumulative sum on arrays of 200 000 values, drawn
+from the sample's own generator), the cost of one design-only Monte-Carlo sample. Each
+configuration runs the same study `--repeats` times; the table gives the medians of
+
+- wall: samples / (time from the call to the last chunk written), pool or client start included;
+- steady: samples after the first chunk / (time from the first to the last chunk written), the
+  rate once every worker is busy (what a long study sees);
+
+and the ratio of the 2-worker to the 1-worker rate, measured in this one run. The peak resident
+memory of a worker process is printed too. BLAS threads are pinned to 1 (as Dask's nanny does
+for its workers), so that one worker uses one core.
+
+Run: python benchmarks/bench_study_engine.py [--samples 48] [--cost-ms 100] [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import resource  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from mlrt_design.study import DaskExecutor, LocalExecutor, Study, run_study  # noqa: E402
+
+SIZE = 200_000
+
+
+def costly_task(plan, sample):
+    """About `plan["rounds"]` × 10 ms of single-threaded numpy work; a few statistics back."""
+    rng = sample.rng
+    x = rng.normal(size=SIZE)
+    acc = 0.0
+    for _ in range(plan["rounds"]):
+        y = np.sin(x) * np.exp(-0.5 * x * x) + np.sqrt(np.abs(x))
+        acc += float(np.cumsum(y)[-1])
+        x = x + 1e-3 * y
+    return {"acc": acc, "mean": float(x.mean()), "ok": bool(acc > 0)}
+
+
+def _rounds_for(cost_ms: float) -> int:
+    probe = Study(costly_task, {"rounds": 5}, n=1)
+    from mlrt_design.study import Sample
+
+    t = time.perf_counter()
+    costly_task(probe.plan, Sample(0, 0))
+    per_round = (time.perf_counter() - t) / 5
+    return max(1, round(cost_ms / 1e3 / per_round))
+
+
+def _run(study: Study, executor, tmp: Path, tag: str) -> tuple[float, float]:
+    marks: list[tuple[float, int]] = []
+    start = time.perf_counter()
+
+    def progress(done, total, label):
+        marks.append((time.perf_counter(), done))
+
+    run_study(study, tmp / f"{tag}-{time.perf_counter_ns()}", executor=executor, progress=progress)
+    end = time.perf_counter()
+    wall = study.size / (end - start)
+    (t1, d1), (tn, dn) = marks[1], marks[-1]
+    steady = (dn - d1) / (tn - t1) if tn > t1 else float("nan")
+    return wall, steady
+
+
+def _worker_rss_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=48)
+    parser.add_argument("--chunk", type=int, default=2)
+    parser.add_argument("--cost-ms", type=float, default=100.0)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--no-dask", action="store_true")
+    args = parser.parse_args(argv)
+
+    rounds = _rounds_for(args.cost_ms)
+    study = Study(costly_task, {"rounds": rounds}, n=args.samples, seed=1, chunk_size=args.chunk)
+    from mlrt_design.study import Sample
+
+    t = time.perf_counter()
+    costly_task(study.plan, Sample(0, 1))
+    cost = time.perf_counter() - t
+    print(
+        f"task: {cost * 1e3:.0f} ms per sample in this process ({rounds} rounds); "
+        f"{args.samples} samples, {args.chunk} per chunk, {args.repeats} repeats, {os.cpu_count()} CPUs"
+    )
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        for workers in (1, 2):
+            runs = [_run(study, LocalExecutor(workers), tmp, f"pool{workers}") for _ in range(args.repeats)]
+            rows.append(("local pool", workers, runs))
+        pool_rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+        dask_rss = None
+        if not args.no_dask:
+            import distributed
+
+            for workers in (1, 2):
+                with (
+                    distributed.LocalCluster(
+                        n_workers=workers,
+                        threads_per_worker=1,
+                        processes=True,
+                        host="127.0.0.1",
+                        dashboard_address=None,
+                        worker_dashboard_address=None,
+                    ) as cluster,
+                    DaskExecutor(cluster.scheduler_address) as executor,
+                ):
+                    runs = [_run(study, executor, tmp, f"dask{workers}") for _ in range(args.repeats)]
+                    rss = executor.client.run(_worker_rss_mib)
+                    dask_rss = max(rss.values()) if dask_rss is None else max(dask_rss, *rss.values())
+                rows.append(("Dask LocalCluster", workers, runs))
+
+    print(
+        f"\n{'executor':<18} {'workers':>7} {'wall [1/s]':>11} {'steady [1/s]':>13} {'× (wall)':>9} {'× (steady)':>11}"
+    )
+    base: dict[str, tuple[float, float]] = {}
+    for name, workers, runs in rows:
+        wall = statistics.median(r[0] for r in runs)
+        steady = statistics.median(r[1] for r in runs)
+        if workers == 1:
+            base[name] = (wall, steady)
+        bw, bs = base[name]
+        print(f"{name:<18} {workers:>7} {wall:>11.2f} {steady:>13.2f} {wall / bw:>9.2f} {steady / bs:>11.2f}")
+    print(f"\npeak RSS of a local pool worker: {pool_rss:.0f} MiB", end="")
+    print(f"; of a Dask worker: {dask_rss:.0f} MiB" if dask_rss is not None else "")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
