@@ -110,6 +110,11 @@ def run_study(
             )
         store.remove_temporaries()
     else:
+        if store.done_chunks():
+            raise MlrtInputError(
+                f"`--out` must be a new folder or a study folder; got {str(store.root)!r}, which has "
+                f"chunk files but no {store.manifest_path.name} (rows of an unknown study)"
+            )
         store.write_manifest(manifest, digest)
 
     done = store.done_chunks()

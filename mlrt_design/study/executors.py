@@ -288,8 +288,8 @@ class DaskExecutor(Executor):
         """Threads (task slots) the cluster has now."""
         if self._client is None:
             return 0
-        info = self._client.scheduler_info()
-        return sum(w.get("nthreads", 1) for w in info.get("workers", {}).values())
+        # nthreads() asks the scheduler for every worker (scheduler_info() lists only 5 in some versions)
+        return sum(self._client.nthreads().values())
 
     def open(self) -> None:
         if self._client is not None:
