@@ -95,6 +95,10 @@ def test_local_pool_gives_the_in_process_table(tmp_path, reference):
     result = run_study(toy_study(), tmp_path / "pool2", executor=LocalExecutor(2))
     assert result.computed == N and result.reused == 0
     assert result.table().equals(reference)
+    frame = result.to_pandas()
+    assert (
+        list(frame.index) == list(range(N)) and frame["mean"].tolist() == reference.column("mean").to_pylist()
+    )
     # the types the task returned survive the round trip
     schema = reference.schema
     assert schema.field("ok").type == pa.bool_() and schema.field("count").type == pa.int64()
@@ -105,6 +109,9 @@ def test_dask_cluster_gives_the_in_process_table(tmp_path, reference, cluster):
     with DaskExecutor(cluster.scheduler_address) as executor:
         assert executor.workers == 2
         result = run_study(toy_study(), tmp_path / "dask", executor=executor)
+        client = executor.client
+        assert client.status == "running"  # the caller's `with` still holds the connection
+    assert client.status == "closed"
     assert result.table().equals(reference)
     assert "Dask" in result.executor
 
@@ -178,6 +185,14 @@ def test_resume_refuses_a_different_study(tmp_path):
         resume(out, toy_study(n=10, plan={**PLAN, "mu": 0.0}))
     with pytest.raises(MlrtInputError, match="`--resume` must be a study folder"):
         resume(tmp_path / "nothing", toy_study(n=10))
+
+
+def test_chunk_files_without_a_manifest_are_refused(tmp_path):
+    out = tmp_path / "study"
+    run_study(toy_study(n=10), out)
+    (out / "study.json").unlink()
+    with pytest.raises(MlrtInputError, match="has chunk files but no study.json"):
+        run_study(toy_study(n=10), out)
 
 
 def test_resume_rejects_a_chunk_of_the_wrong_size(tmp_path):

@@ -72,12 +72,19 @@ class Executor:
         """Run `chunks` of `study`; yield (chunk, table) as each finishes, in any order."""
         raise NotImplementedError
 
+    _depth = 0
+
     def __enter__(self):
-        self.open()
+        # nested `with` blocks (a caller's around `run_study`'s) open and close only once
+        if self._depth == 0:
+            self.open()
+        self._depth += 1
         return self
 
     def __exit__(self, *exc) -> None:
-        self.close()
+        self._depth -= 1
+        if self._depth == 0:
+            self.close()
 
     def describe(self) -> str:
         """``"local pool, 2 workers"`` and the like (for the manifest and the CLI)."""
@@ -249,7 +256,7 @@ class DaskExecutor(Executor):
 
     Notes
     -----
-    The plan is sent once to every worker (``Client.scatter(plan, broadcast=True)``); the task
+    The plan is sent once to every worker (``Client.scatter([plan], broadcast=True)``); the task
     is pickled by reference with each chunk, so the workers must be able to import it (and
     mlrt_design). Every worker runs one chunk per thread: start workers with
     ``--nthreads 1`` and one process per core for CPU-bound samples.
