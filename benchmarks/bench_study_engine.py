@@ -117,7 +117,10 @@ def main(argv=None) -> int:
                         threads_per_worker=1,
                         processes=True,
                         host="127.0.0.1",
-                        dashboard_address=None,
+                        # the scheduler's HTTP server on a free loopback port (its default, 8787, may be taken
+                        # by another cluster on the machine), without the dashboard
+                        dashboard_address="127.0.0.1:0",
+                        scheduler_kwargs={"dashboard": False},
                         worker_dashboard_address=None,
                     ) as cluster,
                     DaskExecutor(cluster.scheduler_address) as executor,

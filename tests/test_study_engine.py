@@ -6,6 +6,7 @@ The toy task is pure numpy on the sample's own generator with a moderate, sleep-
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -67,7 +68,10 @@ def cluster():
         threads_per_worker=1,
         processes=True,
         host="127.0.0.1",
-        dashboard_address=None,
+        # the scheduler's HTTP server on a free loopback port (its default, 8787, may be taken
+        # by another cluster on the machine), without the dashboard
+        dashboard_address="127.0.0.1:0",
+        scheduler_kwargs={"dashboard": False},
         worker_dashboard_address=None,
     ) as local:
         yield local
@@ -130,6 +134,23 @@ def test_points_study_is_identical_across_executors(tmp_path, cluster):
     c = run_study(study, tmp_path / "dask", executor=DaskExecutor(cluster.scheduler_address)).table()
     assert a.equals(b) and a.equals(c)
     assert a.column("point_sigma").to_pylist() == [p["sigma"] for p in points]
+
+
+@pytest.mark.parametrize("kind", ["pool", "dask"])
+def test_only_a_window_of_chunks_is_in_flight(tmp_path, kind, request):
+    # the driver holds the rows of at most 2 × workers chunks: until it takes the next finished
+    # chunk, no more are submitted, so a 10 000-sample study never piles up in memory
+    calls = tmp_path / "calls.txt"
+    study = toy_study(n=200, plan={**PLAN, "calls": str(calls)})
+    if kind == "pool":
+        executor = LocalExecutor(2)
+    else:
+        executor = DaskExecutor(request.getfixturevalue("cluster").scheduler_address)
+    with executor, contextlib.closing(executor.execute(study, range(study.n_chunks))) as finished:
+        next(finished)
+        time.sleep(1.0)  # time for the workers to run whatever they were given
+        started = len(calls.read_text().split())
+    assert CHUNK <= started <= 4 * CHUNK
 
 
 # --- resume ----------------------------------------------------------------------------------
