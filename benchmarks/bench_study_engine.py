@@ -50,6 +50,35 @@ def costly_task(plan, sample):
     return {"acc": acc, "mean": float(x.mean()), "ok": bool(acc > 0)}
 
 
+def cheap_task(plan, sample):
+    """A hundred floats from the sample's generator: rows cost nothing, so memory is the store's."""
+    values = sample.rng.normal(size=100)
+    return {f"m{i:02d}": float(v) for i, v in enumerate(values)}
+
+
+def _rss_mib() -> float:
+    """Current resident memory of this process [MiB] (Linux /proc)."""
+    with open("/proc/self/statm") as handle:
+        return int(handle.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def _driver_memory(samples: int, tmp: Path) -> tuple[float, float, float]:
+    """Largest RSS growth of this (driver) process during a `samples`-sample study, the time [s],
+    and the whole table's size in memory [MiB]."""
+    study = Study(cheap_task, {}, n=samples, seed=2)
+    before = _rss_mib()
+    peak = [before]
+
+    def progress(done, total, label):
+        peak[0] = max(peak[0], _rss_mib())
+
+    t = time.perf_counter()
+    result = run_study(study, tmp / "memory", executor=LocalExecutor(2), progress=progress)
+    elapsed = time.perf_counter() - t
+    table_mib = result.table().nbytes / 2**20
+    return peak[0] - before, table_mib, elapsed
+
+
 def _rounds_for(cost_ms: float) -> int:
     probe = Study(costly_task, {"rounds": 5}, n=1)
     from mlrt_design.study import Sample
@@ -86,6 +115,7 @@ def main(argv=None) -> int:
     parser.add_argument("--cost-ms", type=float, default=100.0)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-dask", action="store_true")
+    parser.add_argument("--memory-samples", type=int, default=10_000, help="0 skips the memory run")
     args = parser.parse_args(argv)
 
     rounds = _rounds_for(args.cost_ms)
@@ -106,6 +136,11 @@ def main(argv=None) -> int:
             runs = [_run(study, LocalExecutor(workers), tmp, f"pool{workers}") for _ in range(args.repeats)]
             rows.append(("local pool", workers, runs))
         pool_rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+        memory = (
+            _driver_memory(args.memory_samples, tmp)
+            if args.memory_samples and os.path.exists("/proc/self/statm")
+            else None
+        )
         dask_rss = None
         if not args.no_dask:
             import distributed
@@ -143,6 +178,13 @@ def main(argv=None) -> int:
         print(f"{name:<18} {workers:>7} {wall:>11.2f} {steady:>13.2f} {wall / bw:>9.2f} {steady / bs:>11.2f}")
     print(f"\npeak RSS of a local pool worker: {pool_rss:.0f} MiB", end="")
     print(f"; of a Dask worker: {dask_rss:.0f} MiB" if dask_rss is not None else "")
+    if memory is not None:
+        grown, table_mib, elapsed = memory
+        print(
+            f"driver of a {args.memory_samples}-sample study (100 floats a row, local pool, {elapsed:.1f} s): "
+            f"RSS grew at most {grown:.1f} MiB during the run; the whole table is {table_mib:.1f} MiB "
+            f"in memory (read back after the run)"
+        )
     return 0
 
 
