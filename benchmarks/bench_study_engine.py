@@ -9,7 +9,9 @@ configuration runs the same study `--repeats` times; the table gives the medians
 - steady: samples after the first chunk / (time from the first to the last chunk written), the
   rate once every worker is busy (what a long study sees);
 
-and the ratio of the 2-worker to the 1-worker rate, measured in this one run. The peak resident
+and the ratio of the 2-worker to the 1-worker rate, measured in this one run, and the CPU
+seconds the samples got per wall second ("cores got": below the worker count when other
+processes share the cores, which then bounds the scaling whatever the engine). The peak resident
 memory of a worker process is printed too. BLAS threads are pinned to 1 (as Dask's nanny does
 for its workers), so that one worker uses one core.
 
@@ -40,6 +42,7 @@ SIZE = 200_000
 
 def costly_task(plan, sample):
     """About `plan["rounds"]` × 10 ms of single-threaded numpy work; a few statistics back."""
+    cpu = time.process_time()
     rng = sample.rng
     x = rng.normal(size=SIZE)
     acc = 0.0
@@ -47,7 +50,8 @@ def costly_task(plan, sample):
         y = np.sin(x) * np.exp(-0.5 * x * x) + np.sqrt(np.abs(x))
         acc += float(np.cumsum(y)[-1])
         x = x + 1e-3 * y
-    return {"acc": acc, "mean": float(x.mean()), "ok": bool(acc > 0)}
+    # the CPU time this sample got (the benchmark's own column: not reproducible, not compared)
+    return {"acc": acc, "mean": float(x.mean()), "ok": bool(acc > 0), "cpu_s": time.process_time() - cpu}
 
 
 def cheap_task(plan, sample):
@@ -80,12 +84,11 @@ def _driver_memory(samples: int, tmp: Path) -> tuple[float, float, float]:
 
 
 def _rounds_for(cost_ms: float) -> int:
-    probe = Study(costly_task, {"rounds": 5}, n=1)
     from mlrt_design.study import Sample
 
-    t = time.perf_counter()
-    costly_task(probe.plan, Sample(0, 0))
-    per_round = (time.perf_counter() - t) / 5
+    plan = {"rounds": 5}
+    costly_task(plan, Sample(0, 0))  # warm-up
+    per_round = statistics.median(costly_task(plan, Sample(i, 0))["cpu_s"] for i in range(3)) / 5
     return max(1, round(cost_ms / 1e3 / per_round))
 
 
@@ -96,12 +99,14 @@ def _run(study: Study, executor, tmp: Path, tag: str) -> tuple[float, float]:
     def progress(done, total, label):
         marks.append((time.perf_counter(), done))
 
-    run_study(study, tmp / f"{tag}-{time.perf_counter_ns()}", executor=executor, progress=progress)
+    result = run_study(study, tmp / f"{tag}-{time.perf_counter_ns()}", executor=executor, progress=progress)
     end = time.perf_counter()
     wall = study.size / (end - start)
     (t1, d1), (tn, dn) = marks[1], marks[-1]
     steady = (dn - d1) / (tn - t1) if tn > t1 else float("nan")
-    return wall, steady
+    # CPU seconds the samples got per wall second: the cores the workers really had
+    busy = sum(result.table(["cpu_s"]).column("cpu_s").to_pylist()) / (end - start)
+    return wall, steady, busy
 
 
 def _worker_rss_mib() -> float:
@@ -122,11 +127,9 @@ def main(argv=None) -> int:
     study = Study(costly_task, {"rounds": rounds}, n=args.samples, seed=1, chunk_size=args.chunk)
     from mlrt_design.study import Sample
 
-    t = time.perf_counter()
-    costly_task(study.plan, Sample(0, 1))
-    cost = time.perf_counter() - t
+    cost = statistics.median(costly_task(study.plan, Sample(i, 1))["cpu_s"] for i in range(3))
     print(
-        f"task: {cost * 1e3:.0f} ms per sample in this process ({rounds} rounds); "
+        f"task: {cost * 1e3:.0f} ms CPU per sample in this process ({rounds} rounds); "
         f"{args.samples} samples, {args.chunk} per chunk, {args.repeats} repeats, {os.cpu_count()} CPUs"
     )
     rows = []
@@ -172,10 +175,14 @@ def main(argv=None) -> int:
     for name, workers, runs in rows:
         wall = statistics.median(r[0] for r in runs)
         steady = statistics.median(r[1] for r in runs)
+        busy = statistics.median(r[2] for r in runs)
         if workers == 1:
             base[name] = (wall, steady)
         bw, bs = base[name]
-        print(f"{name:<18} {workers:>7} {wall:>11.2f} {steady:>13.2f} {wall / bw:>9.2f} {steady / bs:>11.2f}")
+        print(
+            f"{name:<18} {workers:>7} {wall:>11.2f} {steady:>13.2f} {wall / bw:>9.2f} {steady / bs:>11.2f} "
+            f"{busy:>10.2f}"
+        )
     print(f"\npeak RSS of a local pool worker: {pool_rss:.0f} MiB", end="")
     print(f"; of a Dask worker: {dask_rss:.0f} MiB" if dask_rss is not None else "")
     if memory is not None:
