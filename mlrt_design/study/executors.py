@@ -141,7 +141,9 @@ class LocalExecutor(Executor):
     the threads that numpy, CasADi and the driver may hold, at the cost of a fresh import per
     worker; the calling script then needs an ``if __name__ == "__main__":`` guard). A worker
     that dies breaks the whole pool in the standard library: the pool is then restarted and the
-    chunks in flight are resubmitted, up to `retries` times.
+    chunks in flight are resubmitted, up to `retries` times. Workers ignore Ctrl-C; a study
+    stopped early (an error, Ctrl-C) kills them rather than waiting for their chunks, which
+    would be lost anyway.
     """
 
     name = "local pool"
