@@ -391,6 +391,19 @@ def test_progress_reports_rate_and_time_left():
     assert seen == [(20, 100, "starting"), (60, 100, "4 samples/s, 10 s left")]
 
 
+def test_the_command_line_progress_bar_takes_the_engine_progress(tmp_path):
+    import io
+
+    from mlrt_design.cli._progress import Progress
+
+    stream = io.StringIO()
+    run_study(toy_study(n=10), tmp_path / "s", progress=Progress(stream=stream))
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == 1 + 2  # the start, then each of the 2 chunks
+    assert lines[0].endswith("starting") and " 5/10 " in lines[1] and "samples/s" in lines[1]
+    assert lines[-1].startswith("[" + "#" * 28 + "]") and lines[-1].endswith("done")
+
+
 # --- summaries against independent references --------------------------------------------------
 
 
