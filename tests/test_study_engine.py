@@ -380,6 +380,18 @@ def test_bad_study_definitions_are_clear_errors(changes, message):
         toy_study(**changes)
 
 
+def test_the_plan_digest_comes_from_the_plan():
+    class Plan:
+        def digest(self):
+            return "abc123"
+
+    assert toy_study(plan=Plan()).plan_digest == "abc123"
+    assert toy_study(plan=Plan(), plan_digest="given").plan_digest == "given"
+    assert toy_study().plan_digest != toy_study(plan={**PLAN, "mu": 0.0}).plan_digest
+    with pytest.raises(MlrtInputError, match="`plan_digest` must be given when the plan has no digest"):
+        toy_study(plan={"f": lambda: 0})
+
+
 def test_progress_reports_rate_and_time_left():
     now = [100.0]
     seen = []

@@ -125,7 +125,15 @@ class Study:
             if callable(digest):
                 text = str(digest())
             else:
-                text = hashlib.sha256(pickle.dumps(self.plan, protocol=5)).hexdigest()
+                try:
+                    text = hashlib.sha256(pickle.dumps(self.plan, protocol=5)).hexdigest()
+                except (pickle.PicklingError, TypeError, AttributeError) as exc:
+                    fail(
+                        "plan_digest",
+                        "given when the plan has no digest() and cannot be pickled",
+                        None,
+                        f"{type(self.plan).__name__}: {exc}; only the in-process executor can run such a plan",
+                    )
             object.__setattr__(self, "plan_digest", text)
 
     @property
