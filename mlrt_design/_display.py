@@ -65,11 +65,13 @@ def key_numbers_html(caption: str, rows: Iterable[tuple[str, Any, str]], *, note
 
 
 def require_pandas():
-    """The pandas module, or an ImportError that says how to get it (it is optional)."""
+    """The pandas module, imported on first use (it costs ~0.3 s of import), or an ImportError saying how to get it."""
     try:
         import pandas as pd
     except ImportError as exc:
-        raise ImportError("to_pandas() needs pandas, an optional dependency: pip install pandas") from exc
+        raise ImportError(
+            "to_pandas() needs pandas (a dependency of mlrt-design that is missing here): pip install pandas"
+        ) from exc
     return pd
 
 
