@@ -168,7 +168,82 @@ def test_dumped_toml_documents_every_key_and_loads_back(tmp_path):
     assert len(keys) > 60
     undocumented = [lines[i] for i in keys if not lines[i - 1].startswith("# ")]
     assert undocumented == []
-    assert "# mover mass m [kg]" in lines and "winding_signs = [1, -1, 1]" in lines
+    # the mass's comment: its unit, then its allowed range and why
+    mass_doc = (
+        "# mover mass m [kg], 1 g to 10 t (a lighter mover cannot carry a magnet ring, no levitated table"
+    )
+    assert mass_doc in lines and "winding_signs = [1, -1, 1]" in lines
     path = tmp_path / "c.toml"
     path.write_text(text)
     assert load_config(path) == Config()
+
+
+@pytest.mark.parametrize(
+    ("content", "expected"),
+    [
+        (b"\xff\xfe[mass]\n", "must be a UTF-8 text file"),  # a UTF-16 byte-order mark
+        ("[mass]\nmass = 2,5\n".encode("latin-1") + b"\xe9\n", "must be a UTF-8 text file"),
+        (b"x = " + b"[" * 5000 + b"]" * 5000, "nested too deeply"),  # tomllib recurses per level
+        (b"[mass]\nmass = 1" + b"0" * 5000 + b"\n", "must be valid TOML"),  # > 4300 digits
+    ],
+)
+def test_cli_unreadable_bytes_exit_2_naming_the_file(tmp_path, capsys, content, expected):
+    path = tmp_path / "odd.toml"
+    path.write_bytes(content)
+    assert main(["config", "--config", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and expected in err[0] and str(path) in err[0]
+
+
+def test_cli_directory_as_config_exits_2(tmp_path, capsys):
+    assert main(["config", "--config", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "must be a readable TOML file" in err[0] and str(tmp_path) in err[0]
+
+
+@pytest.mark.parametrize(
+    ("data", "key"),
+    [
+        # the key the user wrote, not a derived quantity (kp = m·ω_c²/…, once named `gains.kp`)
+        ({"mass": {"mass": 1e308}}, "mass.mass"),
+        ({"mass": {"mass": 1e-300}}, "mass.mass"),
+        ({"mass": {"inertia_z": 1e308}}, "mass.inertia_z"),
+        ({"simulation": {"n_trials": 100_000_000}}, "simulation.n_trials"),
+        ({"simulation": {"circle_trials": 1}}, "simulation.circle_trials"),
+        ({"actuation": {"computation_delay_samples": 200}}, "actuation.computation_delay_samples"),
+        ({"actuation": {"sample_rate": 1e9}}, "actuation.sample_rate"),
+        ({"pid": {"filter_ratio": 1e308}}, "pid.filter_ratio"),
+        ({"observer": {"sigma": 1e308}}, "observer.sigma"),
+        ({"ilc": {"k_p": 1e308}}, "ilc.k_p"),
+        ({"ilc": {"q_cutoff_hz": 1e-300}}, "ilc.q_cutoff_hz"),
+        ({"working_range": {"grid_points": 1000}}, "working_range.grid_points"),
+        ({"mass": {"mass": 10**400}}, "mass.mass"),  # an integer beyond float range
+    ],
+)
+def test_implausible_magnitudes_name_the_key(data, key):
+    with pytest.raises(ConfigError, match=re.escape(f"`{key}` must be")):
+        Config.from_dict(data)
+
+
+def test_bounds_admit_wide_design_studies():
+    """The bounds refuse only mistakes: a 10 g or a 1 t mover, a 20 kHz loop with 3 samples of
+    delay, 100 trials, a stiff learning gain all load."""
+    for data in (
+        {"mass": {"mass": 0.01}},
+        {"mass": {"mass": 1000.0}},
+        {"actuation": {"sample_rate": 20_000.0, "computation_delay_samples": 3}},
+        {"simulation": {"n_trials": 100, "circle_trials": 2}},
+        {"ilc": {"k_p": 1.9, "k_d": -0.01}},
+    ):
+        Config.from_dict(data)
+
+
+def test_oversized_values_are_cut_in_the_message():
+    with pytest.raises(ConfigError) as exc:
+        Config.from_dict({"coils": {"winding_signs": list(range(10_000))}})
+    message = str(exc.value)
+    assert message.startswith("`coils.winding_signs` must be an array of 3 values; got [0, 1, 2")
+    assert "10000 items" in message and len(message) < 200
+    with pytest.raises(ConfigError) as exc:
+        Config.from_dict({"mass": {"x" * 5000 + "\n": 1}})
+    assert "\n" not in str(exc.value) and len(str(exc.value)) < 300

@@ -1,7 +1,7 @@
 """The toolkit's single configuration: frozen, validated, SI units, TOML in and out.
 
 >>> from mlrt_design.config import Config, load_config
->>> cfg = Config()                       # the embedded defaults (BRIEF §6)
+>>> cfg = Config()                       # the embedded defaults
 >>> cfg = load_config("my_table.toml")   # only the keys you change
 """
 
@@ -161,18 +161,50 @@ class Config:
 
 
 def load_config(path: str | Path | None = None) -> Config:
-    """Load a TOML configuration file; `None` gives the embedded defaults."""
+    """Load a TOML configuration file; `None` gives the embedded defaults.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        A UTF-8 TOML file; only the keys it sets differ from the defaults.
+
+    Returns
+    -------
+    config : Config
+        The validated configuration.
+
+    Raises
+    ------
+    ConfigError
+        The file cannot be read, is not UTF-8 text or not TOML, or a value is invalid; the message
+        names the file or the dotted key.
+    """
     if path is None:
         return Config()
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
     except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise ConfigError(f"`--config` must be a readable TOML file; got {str(path)!r} ({reason})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        # TOML is UTF-8 by definition (TOML 1.0, "Spec"); a UTF-16 or Latin-1 file is a saving mistake
         raise ConfigError(
-            f"`--config` must be a readable TOML file; got {str(path)!r} ({exc.strerror})"
+            f"`--config` must be a UTF-8 text file; got {str(path)!r} (byte {raw[exc.start]:#04x} at "
+            f"offset {exc.start} is not UTF-8; save the file as UTF-8)"
         ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"`--config` must be valid TOML; {path}: {exc}") from None
+    except ValueError as exc:
+        # tomllib lets int() reject an integer literal of more than 4300 digits (CPython's limit)
+        raise ConfigError(f"`--config` must be valid TOML; {path}: {exc}") from None
+    except RecursionError:
+        # tomllib parses nested arrays and inline tables recursively; no setting nests deeper than 1
+        raise ConfigError(
+            f"`--config` must be valid TOML of this toolkit's shape; {path}: arrays or tables nested too deeply"
+        ) from None
     return Config.from_dict(data)

@@ -9,12 +9,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import types
 import typing
 from typing import Any, Literal, get_args, get_origin, get_type_hints
 
-from mlrt_design._validate import fail
+from mlrt_design._validate import fail, shown
 from mlrt_design.errors import ConfigError
+
+#: the largest integer that converts to a finite float
+_FLOAT_MAX_INT = int(sys.float_info.max)
 
 
 def from_dict(cls: type, data: Any, prefix: str = "") -> Any:
@@ -26,7 +30,9 @@ def from_dict(cls: type, data: Any, prefix: str = "") -> Any:
     names = [f.name for f in dataclasses.fields(cls) if f.init]
     unknown = sorted(set(data) - set(names))
     if unknown:
-        key = f"{prefix}.{unknown[0]}" if prefix else unknown[0]
+        # a quoted TOML key may hold anything (newlines, 10 kB): show such a key as a cut repr
+        name = unknown[0] if unknown[0].isidentifier() and len(unknown[0]) <= 40 else shown(unknown[0])
+        key = f"{prefix}.{name}" if prefix else name
         raise ConfigError(
             f"unknown key `{key}`; allowed keys{' in [' + prefix + ']' if prefix else ''}: "
             + ", ".join(names)
@@ -77,6 +83,9 @@ def _convert(hint: Any, value: Any, key: str) -> Any:
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             fail(key, "a number", value)
+        # an integer beyond float range (TOML integers are unbounded in tomllib) is not finite either
+        if isinstance(value, int) and abs(value) > _FLOAT_MAX_INT:
+            fail(key, "a finite number", value)
         if not math.isfinite(value):
             fail(key, "a finite number", value)
         return float(value)

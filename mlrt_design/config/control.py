@@ -16,7 +16,9 @@ class PidSettings:
     """PID tuning targets, identical for every axis (gains scale with the axis's θ)."""
 
     crossover_hz: float = 21.0
-    """gain-crossover target [Hz] (publication: 21 Hz, from a 15 ms response time)"""
+    """gain-crossover target [Hz] (publication: 21 Hz, from a 15 ms response time), from 0.1 Hz to
+    below Nyquist (the slowest repeated reference runs at 0.5 Hz, which a loop crossing over below
+    0.1 Hz cannot track; the design's frequency grids start at 1 mHz)"""
     phase_margin_deg: float = 68.5
     """phase-margin target [deg] (publication: 68.5°)"""
     discretization: Discretization = "tustin"
@@ -37,20 +39,22 @@ class PidSettings:
     tune_for: Literal["continuous", "sampled"] = "continuous"
     """which loop meets the targets exactly: the continuous one (publication) or the sampled one"""
     filter_ratio: float = 10.0
-    """derivative-filter pole 1/tf over the crossover frequency [-] (tuning rule: one decade)"""
+    """derivative-filter pole 1/tf over the crossover frequency [-] (tuning rule: one decade), 0.1
+    to 1000 (below, the filter takes all the phase lead the tuning needs; above, 1/tf is beyond the
+    Nyquist frequency of the fastest allowed sample rate and the PID's frequency response overflows)"""
     max_sensitivity: float = 1.4
     """bound on the sensitivity peak Ms under which ki is maximised [-] (MIGO, Åström–Hägglund)"""
     max_complementary_sensitivity: float = 1.4
     """bound on the complementary-sensitivity peak Mt under which ki is maximised [-]"""
 
     def __post_init__(self):
-        v.positive("pid.crossover_hz", self.crossover_hz)
+        v.in_range("pid.crossover_hz", self.crossover_hz, 0.1, float("inf"), closed=False, unit="Hz")
         v.in_range("pid.phase_margin_deg", self.phase_margin_deg, 0.0, 90.0, closed=False)
         v.one_of(
             "pid.discretization", self.discretization, ("zoh", "tustin", "forward-euler", "backward-euler")
         )
         v.one_of("pid.tune_for", self.tune_for, ("continuous", "sampled"))
-        v.positive("pid.filter_ratio", self.filter_ratio)
+        v.in_range("pid.filter_ratio", self.filter_ratio, 0.1, 1000.0)
         v.in_range("pid.max_sensitivity", self.max_sensitivity, 1.0, float("inf"), closed=False)
         v.in_range(
             "pid.max_complementary_sensitivity",
@@ -66,7 +70,8 @@ class ObserverSettings:
     """Nonlinear disturbance observer, DC term (Eq. 9–16)."""
 
     sigma: float = 1000.0
-    """observer gain σ = L [rad/s]: estimate bandwidth for a constant disturbance"""
+    """observer gain σ = L [rad/s]: estimate bandwidth for a constant disturbance; at most 1e7
+    (100 × the fastest allowed sample rate: the sampled observer is unstable long before)"""
     lowpass_hz: float = 0.0
     """optional first-order low-pass on the estimate D̂ [Hz]; 0 = off"""
     velocity_filter_hz: float = 200.0
@@ -81,7 +86,7 @@ class ObserverSettings:
     """low-pass cut-off on D̂ whose effect the analysis reports when lowpass_hz is 0 (off) [Hz]"""
 
     def __post_init__(self):
-        v.positive("observer.sigma", self.sigma)
+        v.in_range("observer.sigma", self.sigma, 0.0, 1e7, low_open=True, unit="rad/s")
         v.in_range("observer.min_phase_margin_deg", self.min_phase_margin_deg, 0.0, 90.0, closed=False)
         v.positive("observer.lowpass_study_hz", self.lowpass_study_hz)
         v.in_range("observer.max_sensitivity", self.max_sensitivity, 1.0, float("inf"), closed=False)
@@ -99,23 +104,28 @@ class IlcSettings:
     """
 
     q_cutoff_hz: float = 60.0
-    """cut-off of the second-order low-pass Q [Hz]"""
+    """cut-off of the second-order low-pass Q [Hz], from 1 mHz (where the design's frequency grids
+    start) to below Nyquist"""
     q_damping: float = 0.707
-    """damping ratio of Q [-]"""
+    """damping ratio of Q [-], above 0, at most 10 (ζ = 10 is already two real poles 400× apart,
+    a first-order Q at cut-off/(2ζ): set the cut-off instead)"""
     k_p: float = 0.05
-    """proportional learning gain k_ip [-]"""
+    """proportional learning gain k_ip [-], |k_p| ≤ 1000: convergence (Theorem 1) needs
+    |1 − N_r·G_ILC| < 1 where Q passes, so |k_p| < 2 where the loop tracks (N_r ≈ 1); the bound
+    leaves room for any study and keeps the learning factor finite"""
     k_d: float = 0.001
-    """derivative learning gain k_id [s]"""
+    """derivative learning gain k_id [s], |k_d| ≤ 1000 s (the same reason as k_p:
+    |k_d|·2π·f < 2 up to the Q cut-off f)"""
     filtering: IlcFiltering = "zero-phase"
     """how Q and G_ILC act on a stored trial: zero-phase (forward–backward) or causal"""
     plant_range: float = 0.3
     """relative ±range of θ over which convergence is checked for robustness [-]"""
 
     def __post_init__(self):
-        v.positive("ilc.q_cutoff_hz", self.q_cutoff_hz)
-        v.positive("ilc.q_damping", self.q_damping)
-        v.finite("ilc.k_p", self.k_p)
-        v.finite("ilc.k_d", self.k_d)
+        v.in_range("ilc.q_cutoff_hz", self.q_cutoff_hz, 1e-3, float("inf"), closed=False, unit="Hz")
+        v.in_range("ilc.q_damping", self.q_damping, 0.0, 10.0, low_open=True)
+        v.in_range("ilc.k_p", self.k_p, -1000.0, 1000.0)
+        v.in_range("ilc.k_d", self.k_d, -1000.0, 1000.0, unit="s")
         v.in_range("ilc.plant_range", self.plant_range, 0.0, 1.0, closed=False)
 
 

@@ -1,4 +1,4 @@
-"""Time-domain validation settings: the true plant's mismatch, noise, scenarios (BRIEF §4–5).
+"""Time-domain validation settings: the true plant's mismatch, noise, scenarios (publication Sect. 4).
 
 The "true" table of a validation run differs from the design model in the ways listed
 here. Every default is a physical assumption stated in its docstring, not a value tuned
@@ -11,6 +11,12 @@ import math
 from dataclasses import dataclass, field
 
 from mlrt_design import _validate as v
+
+#: largest simulation.n_trials: 1000 trials of 2 s, 2000 s of table time; the ILC reaches its
+#: converged error within a few ten trials, so no learning study needs more
+MAX_TRIALS = 1000
+#: largest simulation.circle_trials: the same 2000 s in trials of 0.4 s
+MAX_CIRCLE_TRIALS = 5000
 
 
 @dataclass(frozen=True)
@@ -158,9 +164,12 @@ class SimulationSettings:
     seed: int = 20220611
     """seed of every random element of a run (noise, mismatch, foam force) [-]"""
     n_trials: int = 12
-    """trials of the repeated Track1/Track2 trajectory per run (12 × 2 s = 24 s) [-]"""
+    """trials of the repeated Track1/Track2 trajectory per run (12 × 2 s = 24 s) [-], 1 to
+    1000 (2000 s of table time: the ILC reaches its converged error within a few
+    ten trials, so no learning study needs more)"""
     circle_trials: int = 12
-    """trials of the circle per run (12 × 0.4 s = 4.8 s; indices over the last) [-]"""
+    """trials of the circle per run (12 × 0.4 s = 4.8 s; indices over the last) [-], 2 to 5000
+    (the same 2000 s; one 0.4 s trial ends before the 0.5 s start transient after which e_M is taken)"""
     rk4_substeps: int = 1
     """classical Runge–Kutta steps per controller sample for the true plant [-]; one step of
     1 ms already agrees with 16 to ~1e-6 of the tracking error (4th-order convergence, see
@@ -183,8 +192,16 @@ class SimulationSettings:
 
     def __post_init__(self):
         v.positive_int("simulation.seed", self.seed, minimum=0)
-        v.positive_int("simulation.n_trials", self.n_trials)
-        v.positive_int("simulation.circle_trials", self.circle_trials)
+        v.positive_int(
+            "simulation.n_trials", self.n_trials, maximum=MAX_TRIALS, hint="2000 s of table time at most"
+        )
+        v.positive_int(
+            "simulation.circle_trials",
+            self.circle_trials,
+            minimum=2,
+            maximum=MAX_CIRCLE_TRIALS,
+            hint="e_M is the largest error after the 0.5 s start transient; one circle trial is 0.4 s",
+        )
         v.positive_int("simulation.rk4_substeps", self.rk4_substeps)
         if self.rk4_substeps > 64:
             v.fail("simulation.rk4_substeps", "<= 64", self.rk4_substeps)
