@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 
 from mlrt_design import _validate as v
 
-#: largest simulation.n_trials: 1000 trials of 2 s, 2000 s of table time; the ILC reaches its
-#: converged error within a few ten trials, so no learning study needs more
+#: largest simulation.n_trials: 1000 trials of 2 s, 2000 s of table time; at the default learning
+#: gains the learning factor at the trial frequency is |λ| = 0.95, and 0.95^1000 ≈ 5e-23: any
+#: learning study has converged long before
 MAX_TRIALS = 1000
 #: largest simulation.circle_trials: the same 2000 s in trials of 0.4 s
 MAX_CIRCLE_TRIALS = 5000
@@ -164,9 +165,9 @@ class SimulationSettings:
     seed: int = 20220611
     """seed of every random element of a run (noise, mismatch, foam force) [-]"""
     n_trials: int = 12
-    """trials of the repeated Track1/Track2 trajectory per run (12 × 2 s = 24 s) [-], 1 to
-    1000 (2000 s of table time: the ILC reaches its converged error within a few
-    ten trials, so no learning study needs more)"""
+    """trials of the repeated Track1/Track2 trajectory per run (12 × 2 s = 24 s) [-], 1 to 1000
+    (2000 s of table time; at the default learning gains the error at the trial frequency
+    approaches its converged value by |λ| = 0.95 per trial, to 0.95^1000 ≈ 5e-23 after 1000)"""
     circle_trials: int = 12
     """trials of the circle per run (12 × 0.4 s = 4.8 s; indices over the last) [-], 2 to 5000
     (the same 2000 s; one 0.4 s trial ends before the 0.5 s start transient after which e_M is taken)"""

@@ -21,6 +21,7 @@ from mlrt_design.design.pid import DISCRETIZATIONS, PidGains, axis_pid, discrete
 from mlrt_design.dynamics import axis_inertia
 
 __all__ = [
+    "PREDICTED_TRIALS",
     "PidAnalysis",
     "IlcAnalysis",
     "IlcNorm",
@@ -31,6 +32,14 @@ __all__ = [
     "design_axis",
     "rescaled_design",
 ]
+
+
+#: Horizon of the design check's predicted learning curve e_k/e_0, k = 0 … PREDICTED_TRIALS − 1:
+#: the default run of the experiments (12 trials of 2 s, 24 s). A fixed horizon of the design's
+#: own, so that the design check is the same whatever length of simulation is configured
+#: (config.simulation.n_trials sets how long the time-domain runs are; the report compares those
+#: runs with the prediction over their own trials, mlrt_design.report.convergence).
+PREDICTED_TRIALS = 12
 
 
 @dataclass(frozen=True)
@@ -217,7 +226,7 @@ class IlcAnalysis:
     family_scales: tuple[float, ...]
     family_continuous: tuple[float, ...]
     family_sampled: tuple[float, ...]
-    trials: int
+    trials: int  # PREDICTED_TRIALS, the horizon of predicted_ratio
     trial_frequency_hz: float
     predicted_ratio: tuple[float, ...]  # |e_k/e_0| at the trial frequency, k = 0..trials−1
     frequencies_hz: np.ndarray
@@ -261,7 +270,8 @@ def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
     (sampled), the maximum refined by a bounded scalar search. The lifted norm for every trial
     length the experiments use (`ilc.trial_lengths`: 2000 and 400 samples at 1 kHz; `lifted_norm`
     is the worst). The predicted error is at the Track1/Track2 trial (fundamental) frequency
-    1/2 s after k = 0 … n_trials − 1 updates.
+    1/2 s after k = 0 … PREDICTED_TRIALS − 1 updates (Eq. 25), independent of
+    config.simulation, which only sets the length of the time-domain runs.
     """
     ts = config.actuation.sample_time
     f_c = np.geomspace(1e-3, 1e4, 3000)
@@ -273,7 +283,7 @@ def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
     scales = (1.0 - r, 1.0 + r)
     fam_c = tuple(_norm(config, axis, f_c, sampled=False, theta_scale=s)[0].norm for s in scales)
     fam_s = tuple(_norm(config, axis, f_s, sampled=True, theta_scale=s)[0].norm for s in scales)
-    trials = config.simulation.n_trials
+    trials = PREDICTED_TRIALS
     f0 = 1.0 / TRIAL_PERIODS["track"]
     lifted = tuple(
         LiftedNorm(name, TRIAL_PERIODS[name], n, lifted_norm(config, axis, n))
