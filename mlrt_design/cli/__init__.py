@@ -1,6 +1,12 @@
 """The `mlrt-design` command line: a thin shell over the public API.
 
 Exit codes: 0 success, 1 a design check failed (or a run diverged), 2 bad input.
+
+Bad input is refused by validation before any work (`mlrt_design.config`). What validation
+cannot see, a numerical failure of a computation on a valid but extreme configuration (a
+singular matrix, an overflow, numpy's floating-point warnings, an allocation that does not
+fit), still ends as one line and exit 2, naming where it failed and the sections it reads:
+`numerical_failure`.
 Each command lives in its own module exposing `add_arguments(parser)` and
 `run(args) -> int`; command modules import the heavy libraries inside `run` so that
 `--help` and quick commands start fast.
@@ -12,6 +18,8 @@ import argparse
 import importlib
 import os
 import sys
+import traceback
+import warnings
 
 from mlrt_design.errors import MlrtInputError, SimulationDiverged
 
@@ -48,12 +56,59 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: module of the package → the configuration sections its computation reads (for the one line of
+#: `numerical_failure`); the first prefix that matches the innermost frame of the package wins
+_SECTIONS_READ = (
+    ("mlrt_design.design.pid", "[pid], [mass]"),
+    ("mlrt_design.design.observer", "[observer]"),
+    ("mlrt_design.design.dob", "[observer]"),
+    ("mlrt_design.design.ilc", "[ilc]"),
+    ("mlrt_design.design.convergence", "[ilc], [pid]"),
+    ("mlrt_design.design", "[pid], [observer], [ilc], [mass], [actuation]"),
+    ("mlrt_design.dynamics", "[mass], [magnets], [coils], [working_range]"),
+    ("mlrt_design.magnetics", "[magnets], [coils], [working_range], [quadrature]"),
+    ("mlrt_design.sim", "[simulation], [actuation]"),
+)
+
+
+def _numerical_errors() -> tuple[type[BaseException], ...]:
+    import numpy as np
+
+    # RuntimeWarning: numpy's overflow/invalid-value warnings, raised as errors by `main`
+    return (np.linalg.LinAlgError, ArithmeticError, RuntimeWarning)
+
+
+def numerical_failure(exc: BaseException) -> str:
+    """The one line for a numerical failure on a validated configuration: what failed, in which
+    module, and which configuration sections that module reads (the likely cause)."""
+    frames = [f for f in traceback.extract_tb(exc.__traceback__) if "mlrt_design" in f.filename]
+    module = ""
+    if frames:
+        path = frames[-1].filename.replace(os.sep, "/")
+        module = "mlrt_design." + path.rsplit("mlrt_design/", 1)[-1].removesuffix(".py").replace("/", ".")
+    sections = next((s for prefix, s in _SECTIONS_READ if module.startswith(prefix)), "")
+    if isinstance(exc, MemoryError):
+        what = "needs more memory than this machine has"
+        hint = "shorten the run: simulation.n_trials, simulation.circle_trials"
+    else:
+        what = "failed numerically on this configuration"
+        hint = f"a value of {sections} is likely outside what it can handle" if sections else ""
+    detail = " ".join(str(exc).split())[:120]
+    where = f" in {module}" if module else ""
+    line = f"the computation {what}; {type(exc).__name__}{where}: {detail}"
+    return line + (f" ({hint})" if hint else "")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args._run(args))
+        with warnings.catch_warnings():
+            # an overflow or invalid value in a computation means its numbers are garbage: end the
+            # command with one line (`numerical_failure`), not with results built on them
+            warnings.simplefilter("error", RuntimeWarning)
+            return int(args._run(args))
     except MlrtInputError as exc:
         print(f"mlrt-design {args.command}: error: {exc}", file=sys.stderr)
         return 2
@@ -69,6 +124,14 @@ def main(argv: list[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
+    except MemoryError as exc:
+        print(f"mlrt-design {args.command}: error: {numerical_failure(exc)}", file=sys.stderr)
+        return 2
+    except Exception as exc:
+        if not isinstance(exc, _numerical_errors()):
+            raise
+        print(f"mlrt-design {args.command}: error: {numerical_failure(exc)}", file=sys.stderr)
+        return 2
 
 
 def add_config_option(parser: argparse.ArgumentParser) -> None:
