@@ -130,6 +130,23 @@ def refused_value(hint, default) -> st.SearchStrategy:
     raise AssertionError(f"no strategy for {hint!r}")
 
 
+def plausible_value(hint, default) -> st.SearchStrategy:
+    """A value of the right type near or at the edge of what a study might set: the default scaled
+    by 0 … 1e6, or ±1e-300 / 5e-324 (mostly valid, so the computation runs)."""
+    kind = _base_type(hint)
+    if kind is float:
+        return st.sampled_from(
+            [default * s for s in (0.0, -1.0, 1e-6, 1e-3, 0.5, 2.0, 1e3, 1e6)] + [1e-300, 5e-324]
+        )
+    if kind is int and not isinstance(default, bool):
+        return st.sampled_from(sorted({0, 1, default + 1, 2 * default, max(default - 1, 0)}))
+    if kind is bool:
+        return st.booleans()
+    if typing.get_origin(hint) is typing.Literal:
+        return st.sampled_from(typing.get_args(hint))
+    return st.just(default)
+
+
 def any_value(hint, default) -> st.SearchStrategy:
     """Anything for a setting of type `hint`: refused values, extremes, scaled defaults."""
     kind = _base_type(hint)
@@ -170,7 +187,8 @@ def configuration(draw, base: dict | None = None, costly: bool = False) -> bytes
     """A drawn configuration file as bytes (module docstring); `costly`: expensive keys may get
     any value too (the benchmark's long search)."""
     doc: dict = {k: dict(v) for k, v in (base or {}).items()}
-    kind = draw(st.sampled_from(["values", "values", "values", "refused", "unknown", "shape", "bytes"]))
+    kinds = ["plausible", "plausible", "values", "values", "refused", "unknown", "shape", "bytes"]
+    kind = draw(st.sampled_from(kinds))
     if kind == "bytes":
         text = tomli_w.dumps(doc).encode()
         return draw(
@@ -184,9 +202,12 @@ def configuration(draw, base: dict | None = None, costly: bool = False) -> bytes
                 st.just(b"[mass]\nmass = " + b"9" * 5000 + b"\n"),
             )
         )
-    if kind == "values":  # a few settings at once, valid extremes included
+    if kind == "plausible":  # one setting of the right type, often valid: the computation runs
+        path, hint, default = draw(st.sampled_from(LEAVES if costly else CHEAP))
+        _set(doc, path, draw(plausible_value(hint, default)))
+    elif kind == "values":  # a few settings at once, valid extremes included
         pool = LEAVES if costly else CHEAP
-        for path, hint, default in draw(st.lists(st.sampled_from(pool), min_size=1, max_size=3)):
+        for path, hint, default in draw(st.lists(st.sampled_from(pool), min_size=1, max_size=2)):
             _set(doc, path, draw(any_value(hint, default)))
     elif kind == "refused":  # one setting validation must refuse, anywhere
         path, hint, default = draw(st.sampled_from(COSTLY + CHEAP))
@@ -304,18 +325,24 @@ def folder(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("fuzz")
 
 
-@pytest.fixture(scope="module", autouse=True)
-def private_cache(tmp_path_factory):
-    """A cache folder of this module's own, seeded with links to the user's warm cache: the
-    field-model fits are reused, the drawn configurations' compiled objects land here and go."""
+def linked_cache(private: Path) -> Path:
+    """Fill the folder `private` with links to the user's warm cache and return it: used as
+    $MLRT_DESIGN_CACHE, the field-model fits are reused and the drawn configurations' compiled
+    objects land in `private`, not in the user's cache."""
     from mlrt_design import _codegen
 
     warm = _codegen.cache_dir()
-    private = tmp_path_factory.mktemp("cache")
     if warm.is_dir():
         for entry in warm.iterdir():
             if entry.is_file():
                 os.symlink(entry, private / entry.name)
+    return private
+
+
+@pytest.fixture(scope="module", autouse=True)
+def private_cache(tmp_path_factory):
+    """This module's own cache folder (`linked_cache`)."""
+    private = linked_cache(tmp_path_factory.mktemp("cache"))
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("MLRT_DESIGN_CACHE", str(private))
         yield private

@@ -1,0 +1,85 @@
+"""The long run of the property-based CLI test (tests/test_cli_fuzz.py): more examples, valid reports.
+
+The suite's run draws 30 configurations for `check` and 25 for `simulate` and `report`, with the
+same examples every time, and never lets a costly setting (geometry, working range, run lengths)
+take a valid value, nor a report run to completion. This script searches further: a random seed
+per run (or --seed), --examples per command, valid reports (`--valid-reports`), and with
+`--costly` any setting may take any value (field-model fits and long runs included: slow).
+
+Per command it prints how many draws ended with each exit code and the median time per draw,
+and stops at the first draw that breaks the contract (the shrunk example and its outcome).
+
+Run: python benchmarks/fuzz_cli.py [--examples 200] [--commands check simulate report]
+     [--seed N] [--costly] [--valid-reports]
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+import test_cli_fuzz as fuzz  # noqa: E402
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+
+
+def search(command: str, examples: int, seed: int | None, costly: bool, valid_reports: bool) -> None:
+    """Draw `examples` configurations for `command` and check the contract on each."""
+    counts: collections.Counter[int] = collections.Counter()
+    times: list[float] = []
+    folder = Path(tempfile.mkdtemp(prefix=f"fuzz-{command}-"))
+    base = None if command == "check" else fuzz.SHORT_RUN
+
+    @settings(
+        max_examples=examples,
+        deadline=None,
+        database=None,
+        suppress_health_check=list(HealthCheck),
+    )
+    @given(content=fuzz.configuration(base=base, costly=costly))
+    def draw(content):
+        if command == "report" and not valid_reports and fuzz.loads(content, folder / "probe.toml"):
+            return  # a valid draw is a whole report (~30 s)
+        t0 = time.perf_counter()
+        run = {"check": fuzz.run_check, "simulate": fuzz.run_simulate, "report": fuzz.run_report}[command]
+        outcome = run(content, folder)
+        times.append(time.perf_counter() - t0)
+        counts[outcome.code] += 1
+
+    if seed is not None:
+        from hypothesis import seed as with_seed
+
+        draw = with_seed(seed)(draw)
+    t0 = time.perf_counter()
+    draw()
+    wall = time.perf_counter() - t0
+    exits = ", ".join(f"exit {code}: {n}" for code, n in sorted(counts.items()))
+    median = statistics.median(times) if times else float("nan")
+    print(
+        f"{command:<9} {sum(counts.values()):4d} draws run ({exits}); median {median:.2f} s/draw; {wall:.0f} s"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--examples", type=int, default=200, help="draws per command (default 200)")
+    parser.add_argument("--commands", nargs="+", default=["check", "simulate", "report"])
+    parser.add_argument("--seed", type=int, default=None, help="seed of the search (default: random)")
+    parser.add_argument("--costly", action="store_true", help="let costly settings take valid values too")
+    parser.add_argument("--valid-reports", action="store_true", help="run the report on valid draws too")
+    args = parser.parse_args()
+    os.environ["MLRT_DESIGN_CACHE"] = str(fuzz.linked_cache(Path(tempfile.mkdtemp(prefix="fuzz-cache-"))))
+    for command in args.commands:
+        search(command, args.examples, args.seed, args.costly, args.valid_reports)
+
+
+if __name__ == "__main__":
+    main()
