@@ -31,9 +31,10 @@ import re
 import typing
 from pathlib import Path
 
+import numpy as np
 import pytest
 import tomli_w
-from hypothesis import HealthCheck, assume, event, given, settings
+from hypothesis import HealthCheck, assume, currently_in_test_context, event, given, settings
 from hypothesis import strategies as st
 
 from mlrt_design.cli import main
@@ -247,7 +248,8 @@ def run_cli(argv: list[str]) -> Outcome:
 
 def assert_clean(outcome: Outcome, command: str, outputs: list[Path]) -> None:
     """The contract of every command on any input (module docstring)."""
-    event(f"exit {outcome.code}")
+    if currently_in_test_context():  # exit-code counts in --hypothesis-show-statistics
+        event(f"exit {outcome.code}")
     assert outcome.code in (0, 1, 2), outcome
     assert "Traceback" not in outcome.stderr, outcome.stderr
     lines = [line for line in outcome.stderr.splitlines() if line.strip()]
@@ -422,17 +424,46 @@ def test_non_utf8_file_exits_2_naming_the_file(folder):
     assert str(folder / "drawn.toml") in outcome.stderr
 
 
-def test_numerical_failure_after_validation_is_one_line(folder, monkeypatch):
-    """The last resort for what validation cannot see: a numerical error inside the computation
-    ends as one line naming where it failed and the sections that code reads, exit 2."""
-    import numpy as np
+def _singular(config):
+    np.linalg.solve(np.zeros((2, 2)), np.ones(2))
 
-    import mlrt_design.design as design
 
-    def singular(config):
-        np.linalg.solve(np.zeros((2, 2)), np.ones(2))
+def _overflow(config):
+    return np.float64(1e308) * 10.0  # a RuntimeWarning, which `main` raises
 
-    monkeypatch.setattr(design, "run_checks", singular)
+
+def _too_big(config):
+    raise MemoryError("Unable to allocate 1.46 TiB for an array with shape (24000000000, 8)")
+
+
+@pytest.mark.parametrize(
+    ("failure", "expected"),
+    [
+        (_singular, "LinAlgError in mlrt_design.design.checks: Singular matrix (a value of [pid]"),
+        (_overflow, "RuntimeWarning in mlrt_design.design.checks: overflow encountered"),
+        (_too_big, "needs more memory than this machine has; MemoryError"),
+    ],
+)
+def test_numerical_failure_after_validation_is_one_line(folder, monkeypatch, failure, expected):
+    """The last resort for what validation cannot see: a numerical error inside the computation of
+    a valid configuration ends as one line naming where it failed and the sections that code
+    reads, exit 2 (here injected in place of the design of the axes)."""
+    import mlrt_design.design.checks as checks
+
+    monkeypatch.setattr(checks, "design_all_axes", failure)
     outcome = run_check(b"", folder)
     assert outcome.code == 2
-    assert "LinAlgError" in outcome.stderr and "Singular matrix" in outcome.stderr
+    assert expected in outcome.stderr
+
+
+def test_programming_errors_still_show_their_traceback(folder, monkeypatch):
+    """Only numerical failures are mapped to exit 2: a bug (here a TypeError) is not bad input and
+    must not be disguised as such."""
+    import mlrt_design.design.checks as checks
+
+    def bug(config):
+        return len(3)
+
+    monkeypatch.setattr(checks, "design_all_axes", bug)
+    with pytest.raises(TypeError):
+        main(["check"])
