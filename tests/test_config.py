@@ -218,6 +218,8 @@ def test_cli_directory_as_config_exits_2(tmp_path, capsys):
         ({"ilc": {"q_cutoff_hz": 1e-300}}, "ilc.q_cutoff_hz"),
         ({"working_range": {"grid_points": 1000}}, "working_range.grid_points"),
         ({"mass": {"mass": 10**400}}, "mass.mass"),  # an integer beyond float range
+        # a window of 1e300 s overflowed its sample count in the run (OverflowError)
+        ({"simulation": {"divergence": {"saturation_time": 1e300}}}, "simulation.divergence.saturation_time"),
     ],
 )
 def test_implausible_magnitudes_name_the_key(data, key):

@@ -142,20 +142,29 @@ class DivergenceBounds:
 
     translation: float = 1.0e-3
     """largest |x_d − x| on x, y, z before a run is declared diverged [m] (the working range
-    is ±0.5 mm in z around the nominal 3 mm gap; 1 mm is far outside any tracking error)"""
+    is ±0.5 mm in z around the nominal 3 mm gap; 1 mm is far outside any tracking error); at most
+    0.1 m, far beyond any air gap"""
     rotation: float = 0.05
-    """largest |error| on α, β, γ [rad] (half the γ working range)"""
+    """largest |error| on α, β, γ [rad] (half the γ working range), at most π"""
     saturation_time: float = 0.25
     """window [s] in which the ±current_limit may hold the command back on at most a quarter of
     the samples: a stable loop saturates only during transients (the 1.5 N step needs no saturation
     at all); an unstable loop on the real amplifiers does not grow without bound but settles
     into a limit cycle at the current limit, which this catches (0.25 s: several periods of any
-    such cycle, well under the shortest trial, 0.4 s)"""
+    such cycle, well under the shortest trial, 0.4 s); at most 2000 s, the longest allowed run"""
 
     def __post_init__(self):
-        v.positive("simulation.divergence.translation", self.translation)
-        v.positive("simulation.divergence.rotation", self.rotation)
-        v.positive("simulation.divergence.saturation_time", self.saturation_time)
+        v.in_range("simulation.divergence.translation", self.translation, 0.0, 0.1, low_open=True, unit="m")
+        v.in_range("simulation.divergence.rotation", self.rotation, 0.0, math.pi, low_open=True, unit="rad")
+        # the window becomes a sample count (saturation_time × sample rate): 1e300 s overflowed it
+        v.in_range(
+            "simulation.divergence.saturation_time",
+            self.saturation_time,
+            0.0,
+            2000.0,
+            low_open=True,
+            unit="s",
+        )
 
 
 @dataclass(frozen=True)
