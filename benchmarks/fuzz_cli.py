@@ -29,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import test_cli_fuzz as fuzz  # noqa: E402
 from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
 
 
 def search(command: str, examples: int, seed: int | None, costly: bool, valid_reports: bool) -> None:
@@ -44,13 +45,17 @@ def search(command: str, examples: int, seed: int | None, costly: bool, valid_re
         database=None,
         suppress_health_check=list(HealthCheck),
     )
-    @given(content=fuzz.configuration(base=base, costly=costly))
-    def draw(content):
+    @given(
+        content=fuzz.configuration(base=base, costly=costly), scenario=st.sampled_from(fuzz.SHORT_SCENARIOS)
+    )
+    def draw(content, scenario):
         if command == "report" and not valid_reports and fuzz.loads(content, folder / "probe.toml"):
             return  # a valid draw is a whole report (~30 s)
         t0 = time.perf_counter()
-        run = {"check": fuzz.run_check, "simulate": fuzz.run_simulate, "report": fuzz.run_report}[command]
-        outcome = run(content, folder)
+        if command == "simulate":
+            outcome = fuzz.run_simulate(content, folder, scenario)
+        else:
+            outcome = {"check": fuzz.run_check, "report": fuzz.run_report}[command](content, folder)
         times.append(time.perf_counter() - t0)
         counts[outcome.code] += 1
 

@@ -88,6 +88,10 @@ COSTLY = [leaf for leaf in LEAVES if _costly(leaf[0])]
 #: drawn configuration compiles nothing
 SHORT_RUN = {"simulation": {"n_trials": 1, "circle_trials": 2, "codegen": False}}
 
+#: experiments a short run covers: the coupled circle (0.8 s), the foam contact and the complex
+#: disturbance (one 2 s trial each)
+SHORT_SCENARIOS = ("circle", "track1-polyfoam", "track2-complex")
+
 # -- values ---------------------------------------------------------------------------------
 EXTREME_FLOATS = [math.nan, math.inf, -math.inf, 1e308, -1e308, 1e-300, -1e-300, 5e-324, 0.0, -0.0]
 WRONG_TYPES = st.one_of(
@@ -371,10 +375,10 @@ def test_check_never_ends_in_a_traceback(content, folder):
 
 
 @fuzz(max_examples=25)
-@given(content=configuration(base=SHORT_RUN))
-def test_simulate_never_ends_in_a_traceback(content, folder):
+@given(content=configuration(base=SHORT_RUN), scenario=st.sampled_from(SHORT_SCENARIOS))
+def test_simulate_never_ends_in_a_traceback(content, scenario, folder):
     assert_cheap(content, folder, SHORT_RUN)
-    run_simulate(content, folder)
+    run_simulate(content, folder, scenario)
 
 
 @fuzz(max_examples=25)
