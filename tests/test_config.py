@@ -249,3 +249,15 @@ def test_oversized_values_are_cut_in_the_message():
     with pytest.raises(ConfigError) as exc:
         Config.from_dict({"mass": {"x" * 5000 + "\n": 1}})
     assert "\n" not in str(exc.value) and len(str(exc.value)) < 300
+
+
+def test_cli_endless_or_huge_file_is_not_read_whole(tmp_path, capsys):
+    """`--config /dev/zero` (or a large file by mistake) stops at MAX_CONFIG_BYTES, exit 2."""
+    from mlrt_design.config import MAX_CONFIG_BYTES
+
+    big = tmp_path / "big.toml"
+    big.write_bytes(b"#" * (MAX_CONFIG_BYTES + 1))
+    for path in (str(big), "/dev/zero"):
+        assert main(["config", "--config", path]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "MiB" in err[0] and path in err[0]

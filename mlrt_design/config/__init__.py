@@ -38,6 +38,7 @@ from mlrt_design.errors import ConfigError
 __all__ = [
     "Config",
     "load_config",
+    "MAX_CONFIG_BYTES",
     "MagnetRing",
     "CoilSet",
     "MassProperties",
@@ -160,6 +161,10 @@ class Config:
         return hashlib.sha256(text.encode()).hexdigest()
 
 
+#: largest configuration file read [bytes]; the full configuration with its comments is ~14 kB
+MAX_CONFIG_BYTES = 4 * 2**20
+
+
 def load_config(path: str | Path | None = None) -> Config:
     """Load a TOML configuration file; `None` gives the embedded defaults.
 
@@ -183,10 +188,17 @@ def load_config(path: str | Path | None = None) -> Config:
         return Config()
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        with path.open("rb") as file:
+            # bounded: `--config /dev/zero` or a log file by mistake must not fill the memory
+            raw = file.read(MAX_CONFIG_BYTES + 1)
     except OSError as exc:
         reason = exc.strerror or type(exc).__name__
         raise ConfigError(f"`--config` must be a readable TOML file; got {str(path)!r} ({reason})") from None
+    if len(raw) > MAX_CONFIG_BYTES:
+        raise ConfigError(
+            f"`--config` must be a TOML file of at most {MAX_CONFIG_BYTES // 2**20} MiB; got {str(path)!r}, "
+            "which is larger (the full configuration, `mlrt-design config`, is about 14 kB)"
+        )
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
