@@ -103,10 +103,11 @@ def positive_int(
     name: str, value: int, *, minimum: int = 1, maximum: int | None = None, hint: str = ""
 ) -> None:
     """Require an integer >= `minimum` (and <= `maximum` when given); `hint` says why."""
+    what = f"an integer >= {minimum}" if maximum is None else f"an integer from {minimum} to {maximum}"
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        fail(name, f"an integer >= {minimum}", value, hint if maximum is None else "")
+        fail(name, what, value, hint)
     if maximum is not None and value > maximum:
-        fail(name, f"an integer from {minimum} to {maximum}", value, hint)
+        fail(name, what, value, hint)
 
 
 def one_of(name: str, value: Any, allowed: tuple) -> None:
