@@ -471,3 +471,18 @@ def test_programming_errors_still_show_their_traceback(folder, monkeypatch):
     monkeypatch.setattr(checks, "design_all_axes", bug)
     with pytest.raises(TypeError):
         main(["check"])
+
+
+def test_unstable_sampled_loop_is_a_failed_check_not_an_overflow(folder):
+    """Found by the search: a 400 Hz crossover at 1 kHz sampling makes the sampled loop unstable;
+    its Markov parameters overflowed (RuntimeWarning in the lifted ILC map). The lifted norm is
+    now infinite and the check fails: exit 1, the JSON still valid (infinities as null)."""
+    import json
+
+    path = folder / "fast.toml"
+    path.write_text("[pid]\ncrossover_hz = 400.0\n[observer]\nvelocity_filter_hz = 499.0\n")
+    outcome = run_cli(["check", "--json", "--config", str(path)])
+    assert_clean(outcome, "check", [])
+    assert outcome.code == 1 and "FAILED z.ilc.lifted_norm" in outcome.stderr
+    report = json.loads(outcome.stdout)
+    assert report["axes"]["z"]["ilc"]["lifted_norm"] is None

@@ -25,12 +25,20 @@ def ss_response(sys: ct.StateSpace, w: np.ndarray, output: int = 0, input: int =
 
 
 def impulse(sys: ct.StateSpace, n: int, output: int = 0, input: int = 0) -> np.ndarray:
-    """Markov parameters h[0..n−1] of one channel of a discrete `sys` (h[0] = D)."""
+    """Markov parameters h[0..n−1] of one channel of a discrete `sys` (h[0] = D).
+
+    An unstable `sys` whose parameters grow past float range within n samples gives NaN from
+    there on (unbounded, of unknown sign), without floating-point warnings.
+    """
     a, b, c = sys.A, sys.B[:, input], sys.C[output]
     h = np.empty(n)
     h[0] = sys.D[output, input]
     x = b.copy()
-    for k in range(1, n):
-        h[k] = c @ x
-        x = a @ x
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(1, n):
+            h[k] = c @ x
+            x = a @ x
+            if not np.isfinite(x).all():
+                h[k + 1 :] = np.nan
+                break
     return h

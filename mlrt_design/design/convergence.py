@@ -155,6 +155,10 @@ def lifted_operator(config: Config, axis: str, n: int, *, observer: bool = False
 def _lifted_norm_cached(
     config: Config, theta: float, axis: str, n: int, observer: bool, theta_scale: float
 ) -> float:
+    if not np.isfinite(_lifted_impulse(config, axis, n, observer, theta_scale)).all():
+        # an unstable sampled loop: its Markov parameters leave float range within the trial, the
+        # lifted map has no finite norm (and the design check fails, not the computation)
+        return float("inf")
     op = lifted_operator(config, axis, n, observer=observer, theta_scale=theta_scale)
     v0 = np.ones(op.shape[0]) / np.sqrt(op.shape[0])
     # σ̄ by Lanczos bidiagonalisation (ARPACK) on the matrix-free operator; a full SVD of the dense
