@@ -6,8 +6,8 @@ take a valid value, nor a report run to completion. This script searches further
 per run (or --seed), --examples per command, valid reports (`--valid-reports`), and with
 `--costly` any setting may take any value (field-model fits and long runs included: slow).
 
-Per command it prints how many draws ended with each exit code and the median time per draw,
-and stops at the first draw that breaks the contract (the shrunk example and its outcome).
+Per command it prints how many draws ended with each exit code, the median time of a refused
+draw (exit 2) and of one that ran (exit 0 or 1), and stops at the first draw that breaks the contract (the shrunk example and its outcome).
 
 Run: python benchmarks/fuzz_cli.py [--examples 200] [--commands check simulate report]
      [--seed N] [--costly] [--valid-reports]
@@ -34,9 +34,13 @@ from hypothesis import strategies as st  # noqa: E402
 
 def search(command: str, examples: int, seed: int | None, costly: bool, valid_reports: bool) -> None:
     """Draw `examples` configurations for `command` and check the contract on each."""
+    with tempfile.TemporaryDirectory(prefix=f"fuzz-{command}-") as tmp:
+        _search(command, Path(tmp), examples, seed, costly, valid_reports)
+
+
+def _search(command: str, folder: Path, examples: int, seed: int | None, costly: bool, valid_reports: bool):
     counts: collections.Counter[int] = collections.Counter()
-    times: list[float] = []
-    folder = Path(tempfile.mkdtemp(prefix=f"fuzz-{command}-"))
+    times: dict[bool, list[float]] = {False: [], True: []}  # refused (exit 2) / ran (exit 0, 1)
     base = None if command == "check" else fuzz.SHORT_RUN
 
     @settings(
@@ -56,7 +60,7 @@ def search(command: str, examples: int, seed: int | None, costly: bool, valid_re
             outcome = fuzz.run_simulate(content, folder, scenario)
         else:
             outcome = {"check": fuzz.run_check, "report": fuzz.run_report}[command](content, folder)
-        times.append(time.perf_counter() - t0)
+        times[outcome.code != 2].append(time.perf_counter() - t0)
         counts[outcome.code] += 1
 
     if seed is not None:
@@ -67,9 +71,10 @@ def search(command: str, examples: int, seed: int | None, costly: bool, valid_re
     draw()
     wall = time.perf_counter() - t0
     exits = ", ".join(f"exit {code}: {n}" for code, n in sorted(counts.items()))
-    median = statistics.median(times) if times else float("nan")
+    refused, ran = (statistics.median(times[k]) if times[k] else float("nan") for k in (False, True))
     print(
-        f"{command:<9} {sum(counts.values()):4d} draws run ({exits}); median {median:.2f} s/draw; {wall:.0f} s"
+        f"{command:<9} {sum(counts.values()):4d} draws ({exits}); median {refused:.3f} s refused, "
+        f"{ran:.2f} s run; {wall:.0f} s in all"
     )
 
 
@@ -81,9 +86,10 @@ def main() -> None:
     parser.add_argument("--costly", action="store_true", help="let costly settings take valid values too")
     parser.add_argument("--valid-reports", action="store_true", help="run the report on valid draws too")
     args = parser.parse_args()
-    os.environ["MLRT_DESIGN_CACHE"] = str(fuzz.linked_cache(Path(tempfile.mkdtemp(prefix="fuzz-cache-"))))
-    for command in args.commands:
-        search(command, args.examples, args.seed, args.costly, args.valid_reports)
+    with tempfile.TemporaryDirectory(prefix="fuzz-cache-") as cache:
+        os.environ["MLRT_DESIGN_CACHE"] = str(fuzz.linked_cache(Path(cache)))
+        for command in args.commands:
+            search(command, args.examples, args.seed, args.costly, args.valid_reports)
 
 
 if __name__ == "__main__":
