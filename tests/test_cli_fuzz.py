@@ -6,13 +6,15 @@ Whatever the draw, a command must end with exit 0, 1 or 2, no traceback, at most
 stderr besides progress and per-check FAILED lines, and on exit 2 no output at all: nothing on
 stdout, no plot file, no report folder content.
 
-Cost. A configuration that loads runs the real computation (check: the design of every axis,
-~3 s; simulate: a short circle run, ~2 s), so the strategies keep most draws invalid or cheap:
+Cost. A configuration that loads runs the real computation (check: the design of every axis
+and Γ compiled for the new configuration, 3–10 s; simulate: one short run, 1–3 s), so the
+strategies keep most draws invalid or cheap:
 - keys whose valid values are expensive (geometry and working range: a new field-model fit of
   tens of seconds; the force-map seed and mismatch; run lengths and step counts of the
   simulation; codegen) only ever get values that validation must refuse;
-- every other key gets anything, including valid extremes (those are the draws that found the
-  singular matrices and overflows behind the bounds in `mlrt_design.config`);
+- every other key gets anything, including valid extremes: where singular matrices and overflows
+  hide (probes with such values gave the bounds in `mlrt_design.config` and the infinite lifted
+  norm of an unstable sampled loop; their cases are pinned below);
 - `report` gets only draws that fail to load (a report run is ~30 s); the benchmark
   `benchmarks/fuzz_cli.py` runs longer searches, and valid reports.
 The search is derandomised (the same examples on every run) and runs in this process
