@@ -28,7 +28,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import test_cli_fuzz as fuzz  # noqa: E402
-from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import HealthCheck, Phase, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 
@@ -41,13 +41,15 @@ def search(command: str, examples: int, seed: int | None, costly: bool, valid_re
 def _search(command: str, folder: Path, examples: int, seed: int | None, costly: bool, valid_reports: bool):
     counts: collections.Counter[int] = collections.Counter()
     times: dict[bool, list[float]] = {False: [], True: []}  # refused (exit 2) / ran (exit 0, 1)
-    base = None if command == "check" else fuzz.SHORT_RUN
+    base = {"check": None, "simulate": fuzz.SHORT_RUN, "report": fuzz.SHORT_REPORT}[command]
 
     @settings(
         max_examples=examples,
         deadline=None,
         database=None,
         suppress_health_check=list(HealthCheck),
+        # a valid report takes ~30 s: shrinking a failing one would take hours, report it as drawn
+        phases=[Phase.explicit, Phase.generate] if command == "report" else list(Phase),
     )
     @given(
         content=fuzz.configuration(base=base, costly=costly), scenario=st.sampled_from(fuzz.SHORT_SCENARIOS)

@@ -86,9 +86,11 @@ def _costly(path: tuple[str, ...]) -> bool:
 CHEAP = [leaf for leaf in LEAVES if not _costly(leaf[0])]
 COSTLY = [leaf for leaf in LEAVES if _costly(leaf[0])]
 
-#: the base of every `simulate` draw: a short run (2 circle trials, 0.8 s) on CasADi's VM, so a
-#: drawn configuration compiles nothing
+#: the base of every `simulate` and `report` draw: short runs (one 2 s trial, 2 circle trials of
+#: 0.4 s) on CasADi's VM, so a drawn configuration compiles nothing
 SHORT_RUN = {"simulation": {"n_trials": 1, "circle_trials": 2, "codegen": False}}
+#: a report compares trials 2 onwards with the prediction: its shortest run has 2 trials
+SHORT_REPORT = {"simulation": {"n_trials": 2, "circle_trials": 2, "codegen": False}}
 
 #: experiments a short run covers: the coupled circle (0.8 s), the foam contact and the complex
 #: disturbance (one 2 s trial each)
@@ -384,7 +386,7 @@ def test_simulate_never_ends_in_a_traceback(content, scenario, folder):
 
 
 @fuzz(max_examples=25)
-@given(content=configuration(base=SHORT_RUN))
+@given(content=configuration(base=SHORT_REPORT))
 def test_report_refuses_bad_input_without_leaving_files(content, folder):
     assume(not loads(content, folder / "probe.toml"))  # a valid draw is a 30 s report: the benchmark's
     assert run_report(content, folder).code == 2
@@ -488,3 +490,14 @@ def test_unstable_sampled_loop_is_a_failed_check_not_an_overflow(folder):
     assert outcome.code == 1 and "FAILED z.ilc.lifted_norm" in outcome.stderr
     report = json.loads(outcome.stdout)
     assert report["axes"]["z"]["ilc"]["lifted_norm"] is None
+
+
+def test_report_of_one_trial_is_refused_before_running(folder):
+    """Found by the long search (benchmarks/fuzz_cli.py, valid reports): with n_trials = 1 the
+    report's learning section had no trial after the first and ended in a ValueError traceback
+    after the whole run; the command now refuses it up front."""
+    outcome = run_report(b"[simulation]\nn_trials = 1\n", folder)
+    assert outcome.code == 2
+    assert "`simulation.n_trials` must be an integer >= 2; got 1 (the report compares trials 2 onwards)" in (
+        outcome.stderr
+    )

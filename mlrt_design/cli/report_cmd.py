@@ -22,11 +22,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import sys
 
+    from mlrt_design import _validate as v
     from mlrt_design.cli._progress import Progress
     from mlrt_design.config import load_config
     from mlrt_design.report import write_report
 
     config = load_config(args.config)
+    # the report's learning section compares the trials after the first with the prediction
+    v.positive_int(
+        "simulation.n_trials",
+        config.simulation.n_trials,
+        minimum=2,
+        hint="the report compares trials 2 onwards",
+    )
     source = f"`{args.config}`" if args.config else "the embedded defaults"
     outcome = write_report(config, args.out, config_source=source, progress=Progress(), parallel=None)
     html = next(p for p in outcome.paths if p.name == "stability_report.html")
