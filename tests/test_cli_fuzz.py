@@ -30,6 +30,7 @@ import io
 import math
 import os
 import re
+import shutil
 import typing
 from pathlib import Path
 
@@ -322,6 +323,7 @@ def run_simulate(content: bytes, folder: Path, scenario: str = "circle") -> Outc
 def run_report(content: bytes, folder: Path) -> Outcome:
     path, out = folder / "drawn.toml", folder / "report"
     path.write_bytes(content)
+    shutil.rmtree(out, ignore_errors=True)  # an earlier draw's report is not this draw's output
     outcome = run_cli(["report", "--config", str(path), "--out", str(out)])
     assert_clean(outcome, "report", [out])
     if outcome.code != 2:
