@@ -1,4 +1,4 @@
-"""Time-domain validation settings: the true plant's mismatch, noise, scenarios (BRIEF §4–5).
+"""Time-domain validation settings: the true plant's mismatch, noise, scenarios (publication Sect. 4).
 
 The "true" table of a validation run differs from the design model in the ways listed
 here. Every default is a physical assumption stated in its docstring, not a value tuned
@@ -11,6 +11,13 @@ import math
 from dataclasses import dataclass, field
 
 from mlrt_design import _validate as v
+
+#: largest simulation.n_trials: 1000 trials of 2 s, 2000 s of table time; at the default learning
+#: gains the learning factor at the trial frequency is |λ| = 0.95, and 0.95^1000 ≈ 5e-23: any
+#: learning study has converged long before
+MAX_TRIALS = 1000
+#: largest simulation.circle_trials: the same 2000 s in trials of 0.4 s
+MAX_CIRCLE_TRIALS = 5000
 
 
 @dataclass(frozen=True)
@@ -135,20 +142,29 @@ class DivergenceBounds:
 
     translation: float = 1.0e-3
     """largest |x_d − x| on x, y, z before a run is declared diverged [m] (the working range
-    is ±0.5 mm in z around the nominal 3 mm gap; 1 mm is far outside any tracking error)"""
+    is ±0.5 mm in z around the nominal 3 mm gap; 1 mm is far outside any tracking error); at most
+    0.1 m, far beyond any air gap"""
     rotation: float = 0.05
-    """largest |error| on α, β, γ [rad] (half the γ working range)"""
+    """largest |error| on α, β, γ [rad] (half the γ working range), at most π"""
     saturation_time: float = 0.25
     """window [s] in which the ±current_limit may hold the command back on at most a quarter of
     the samples: a stable loop saturates only during transients (the 1.5 N step needs no saturation
     at all); an unstable loop on the real amplifiers does not grow without bound but settles
     into a limit cycle at the current limit, which this catches (0.25 s: several periods of any
-    such cycle, well under the shortest trial, 0.4 s)"""
+    such cycle, well under the shortest trial, 0.4 s); at most 2000 s, the longest allowed run"""
 
     def __post_init__(self):
-        v.positive("simulation.divergence.translation", self.translation)
-        v.positive("simulation.divergence.rotation", self.rotation)
-        v.positive("simulation.divergence.saturation_time", self.saturation_time)
+        v.in_range("simulation.divergence.translation", self.translation, 0.0, 0.1, low_open=True, unit="m")
+        v.in_range("simulation.divergence.rotation", self.rotation, 0.0, math.pi, low_open=True, unit="rad")
+        # the window becomes a sample count (saturation_time × sample rate): 1e300 s overflowed it
+        v.in_range(
+            "simulation.divergence.saturation_time",
+            self.saturation_time,
+            0.0,
+            2000.0,
+            low_open=True,
+            unit="s",
+        )
 
 
 @dataclass(frozen=True)
@@ -158,9 +174,12 @@ class SimulationSettings:
     seed: int = 20220611
     """seed of every random element of a run (noise, mismatch, foam force) [-]"""
     n_trials: int = 12
-    """trials of the repeated Track1/Track2 trajectory per run (12 × 2 s = 24 s) [-]"""
+    """trials of the repeated Track1/Track2 trajectory per run (12 × 2 s = 24 s) [-], 1 to 1000
+    (2000 s of table time; at the default learning gains the error at the trial frequency
+    approaches its converged value by |λ| = 0.95 per trial, to 0.95^1000 ≈ 5e-23 after 1000)"""
     circle_trials: int = 12
-    """trials of the circle per run (12 × 0.4 s = 4.8 s; indices over the last) [-]"""
+    """trials of the circle per run (12 × 0.4 s = 4.8 s; indices over the last) [-], 2 to 5000
+    (the same 2000 s; one 0.4 s trial ends before the 0.5 s start transient after which e_M is taken)"""
     rk4_substeps: int = 1
     """classical Runge–Kutta steps per controller sample for the true plant [-]; one step of
     1 ms already agrees with 16 to ~1e-6 of the tracking error (4th-order convergence, see
@@ -183,8 +202,16 @@ class SimulationSettings:
 
     def __post_init__(self):
         v.positive_int("simulation.seed", self.seed, minimum=0)
-        v.positive_int("simulation.n_trials", self.n_trials)
-        v.positive_int("simulation.circle_trials", self.circle_trials)
+        v.positive_int(
+            "simulation.n_trials", self.n_trials, maximum=MAX_TRIALS, hint="2000 s of table time at most"
+        )
+        v.positive_int(
+            "simulation.circle_trials",
+            self.circle_trials,
+            minimum=2,
+            maximum=MAX_CIRCLE_TRIALS,
+            hint="e_M is the largest error after the 0.5 s start transient; one circle trial is 0.4 s",
+        )
         v.positive_int("simulation.rk4_substeps", self.rk4_substeps)
         if self.rk4_substeps > 64:
             v.fail("simulation.rk4_substeps", "<= 64", self.rk4_substeps)
