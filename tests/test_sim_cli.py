@@ -112,39 +112,19 @@ def test_paper_command_runs_all_32(tmp_path, capsys):
     assert len(list((out / "figures").glob("*.png"))) == 11
 
 
-@pytest.mark.xfail(strict=False, reason="run-size guard lands with the sim runner")
-def test_run_that_cannot_fit_is_refused_before_allocating(tmp_path):
-    """Within every bound, 1000 trials × 64 RK4 steps × 100 raw sensor samples per control sample
-    is 2000 s of table time with 2·10⁸ raw samples per sensor channel (~10 GB of noise alone):
-    the run must estimate its size and refuse with exit 2 naming `simulation.n_trials`, within
-    seconds. In a child process with a 4 GiB address-space limit and a 20 s timeout, so the test
-    cannot take the machine's memory or hours of its time while the guard is missing."""
-    import resource
-    import subprocess
-    import sys
+def test_run_that_cannot_fit_is_refused_before_allocating(tmp_path, capsys, monkeypatch):
+    """On a machine too small for the run's arrays (physical memory taken as 256 MiB here: the
+    configuration's bounds already refuse what no machine could hold), 1000 trials of Track1 (about
+    0.5 GiB of signals, noise and outputs) are refused before anything is allocated: exit 2, one line
+    naming `simulation.n_trials`, nothing on stdout and no plot written."""
+    from mlrt_design.sim import plan
 
-    def limit():
-        resource.setrlimit(resource.RLIMIT_AS, (4 * 2**30, 4 * 2**30))
-
-    cfg = write_config(
-        tmp_path, "[simulation]\nn_trials = 1000\nrk4_substeps = 64\n[simulation.noise]\noversampling = 100\n"
-    )
-    argv = [
-        sys.executable,
-        "-m",
-        "mlrt_design.cli",
-        "simulate",
-        "--controller",
-        "M4",
-        "--scenario",
-        "track1-none",
-    ]
-    try:
-        done = subprocess.run(
-            [*argv, "--config", cfg], capture_output=True, text=True, timeout=20, preexec_fn=limit
-        )
-    except subprocess.TimeoutExpired:
-        pytest.fail("the run started instead of being refused")
-    assert done.returncode == 2 and done.stdout == ""
-    err = done.stderr.strip().splitlines()
-    assert len(err) == 1 and "`simulation.n_trials` must be" in err[0]
+    monkeypatch.setattr(plan, "_physical_memory", lambda: 256.0 * 2**20)
+    cfg = write_config(tmp_path, "[simulation]\nn_trials = 1000\n")
+    figure = tmp_path / "run.png"
+    argv = ["simulate", "--controller", "M4", "--scenario", "track1-none", "--plot", str(figure)]
+    assert main([*argv, "--config", cfg]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and not figure.exists()
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "`simulation.n_trials` must be at most" in lines[0]

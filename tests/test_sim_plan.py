@@ -48,11 +48,18 @@ def test_learning_law_is_a_replaceable_part(scenario):
         run_plan(dataclasses.replace(plan, learning=types.SimpleNamespace(update=lambda u, e: u[0])))
 
 
-@pytest.mark.parametrize(("key", "scenario"), [("n_trials", "track1-none"), ("circle_trials", "circle")])
-def test_a_run_too_large_is_refused_before_anything_is_allocated(key, scenario):
-    """10⁸ trials of 2000 samples would need tens of TiB; the plan refuses it naming the setting,
-    at once (an attempt to allocate would raise MemoryError or take minutes)."""
-    cfg = Config().replace(simulation={key: 100_000_000})
+@pytest.mark.parametrize(
+    ("key", "trials", "scenario"), [("n_trials", 1000, "track1-none"), ("circle_trials", 5000, "circle")]
+)
+def test_a_run_too_large_is_refused_before_anything_is_allocated(key, trials, scenario, monkeypatch):
+    """The configuration's bounds already refuse trial counts no machine could hold (10⁸ trials: tens
+    of TiB); within them the plan still checks the machine it runs on. With physical memory taken as
+    256 MiB, the largest allowed runs (0.5 GiB on Track1, 2.4 GiB on the coupled circle) are refused
+    naming the setting, before any array is allocated."""
+    from mlrt_design.sim import plan
+
+    monkeypatch.setattr(plan, "_physical_memory", lambda: 256.0 * 2**20)
+    cfg = Config().replace(simulation={key: trials})
     with pytest.raises(MlrtInputError, match=f"`simulation.{key}` must be at most"):
         build_plan(cfg, "M1", scenario)
 
