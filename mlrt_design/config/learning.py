@@ -35,6 +35,10 @@ class NormOptimalSettings:
     """w_u, weight on the input itself ‖u_{k+1}‖² [-]: > 0 keeps the directions N_r cannot move
     (its zero singular values, the trial's last samples behind the delay) from drifting, so the
     trial-to-trial map is a strict contraction; it leaves w_u/(w_e·σ² + w_u) of the error there"""
+    q_filter: bool = True
+    """apply [ilc]'s Q (cut-off, damping, filtering) to the update, u_{k+1} = Q·(Q_u·u_k + L·e_k):
+    keeps the law from inverting N_r above the cut-off, where the plant family's observer loops
+    differ most from the nominal one (robust monotonic convergence over the family)"""
 
     def __post_init__(self):
         v.positive("ilc.norm_optimal.weight_error", self.weight_error)

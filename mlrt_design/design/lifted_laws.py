@@ -19,8 +19,17 @@ of singular direction i (column i of U, singular value σ_i) obeys
     ẽ_{∞,i} = ρ_i·ẽ_{0,i},                           ρ_i = w_u/(w_e·σ_i² + w_u),
 
 and the input deviation the same λ_i along V (the trial-to-trial map Q_u − L·N_r = w_Δ·H⁻¹).
-`NormOptimalDesign` holds σ_i, λ_i and ρ_i. Robustness: on a family member N_m the map is
-M_m = Q_u − L·N_m; `lifted_law_norms` gives σ̄(M_m) over `design.family.plant_family` and every
+`NormOptimalDesign` holds σ_i, λ_i and ρ_i.
+
+Robustness filter (config.ilc.norm_optimal.q_filter, on by default): u_{k+1} = Q·(Q_u·u_k + L·e_k)
+with config.ilc's Q (the filter of Eq. 18). The law inverts N_r wherever w_e·σ² ≫ w_Δ, also at
+the 100-150 Hz peaks where the observer loops of the family differ most from the nominal one
+(|N_m| up to 3.9 against 0.55 for θ×0.7 with one more sample of delay): unfiltered, σ̄ of the
+trial-to-trial map on that member is 4.9; with Q it is below 0.75 on every member. λ_i and ρ_i
+above are exact without the filter and hold where |Q| ≈ 1 (below its cut-off) with it; the
+lifted prediction (`predicted_trial_errors`) iterates the exact map either way.
+
+On a family member N_m the map is M_m = Q·(Q_u − L·N_m); `lifted_law_norms` gives σ̄(M_m) over `design.family.plant_family` and every
 trial length (monotonic convergence of the input in the 2-norm iff < 1).
 
 The constrained law minimises the same J subject to the axis's predicted command (the controller
@@ -184,13 +193,15 @@ def _cg(apply_h, precondition, b: np.ndarray) -> np.ndarray:
 class NormOptimalLaw:
     """u_{k+1} = Q_u·u_k + L·e_k of one axis (module docstring), resolved once.
 
-    loop: N_r of the nominal design loop; weights w_e, w_Δ, w_u [-].
+    loop: N_r of the nominal design loop; weights w_e, w_Δ, w_u [-]; q: the robustness filter's
+    gains at the n-point rfft bins (config.ilc's Q, periodic as in Eq. 18), None: no filter.
     """
 
     loop: LiftedLoop
     weight_error: float
     weight_change: float
     weight_input: float
+    q: np.ndarray | None = None
     _pre: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -215,25 +226,31 @@ class NormOptimalLaw:
         """The minimiser Δu = u_{k+1} − u_k of J: H·Δu = w_e·N_rᵀ·e_k − w_u·u_k [m or rad]."""
         return self.solve(self.weight_error * self.loop.apply_t(e) - self.weight_input * u)
 
+    def filtered(self, x: np.ndarray, *, adjoint: bool = False) -> np.ndarray:
+        """Q·x (or Qᵀ·x), the identity without a robustness filter."""
+        if self.q is None:
+            return x
+        q = np.conj(self.q) if adjoint else self.q
+        return np.fft.irfft(q * np.fft.rfft(x), self.loop.n)
+
     def update(self, u: np.ndarray, e: np.ndarray) -> np.ndarray:
-        """u_{k+1} from the trial's ILC input u_k and measured error e_k (n,) [m or rad]."""
+        """u_{k+1} = Q·(u_k + Δu) from the trial's ILC input u_k and measured error e_k (n,) [m or rad]."""
         u = np.asarray(u, dtype=float)
-        return u + self.step(u, np.asarray(e, dtype=float))
+        return self.filtered(u + self.step(u, np.asarray(e, dtype=float)))
 
     def trial_map(self, plant: LiftedLoop):
-        """M = Q_u − L·N_m, the trial-to-trial map of the input on plant N_m, as a LinearOperator."""
+        """M = Q·(Q_u − L·N_m), the trial-to-trial map of the input on plant N_m (LinearOperator)."""
         n = self.loop.n
 
         def matvec(x):
             x = np.ravel(x)
-            return x + self.step(x, -plant.apply(x))
+            return self.filtered(x + self.step(x, -plant.apply(x)))
 
         def rmatvec(y):
-            # Mᵀ = I − (w_e·N_mᵀN + w_u)·H⁻¹ (H symmetric)
-            hy = self.solve(np.ravel(y))
-            return (
-                np.ravel(y) - self.weight_error * plant.apply_t(self.loop.apply(hy)) - self.weight_input * hy
-            )
+            # Mᵀ = (I − (w_e·N_mᵀN + w_u)·H⁻¹)·Qᵀ (H symmetric)
+            qy = self.filtered(np.ravel(y), adjoint=True)
+            hy = self.solve(qy)
+            return qy - self.weight_error * plant.apply_t(self.loop.apply(hy)) - self.weight_input * hy
 
         return spla.LinearOperator((n, n), matvec=matvec, rmatvec=rmatvec, dtype=float)
 
@@ -257,8 +274,13 @@ def norm_optimal_law(config: Config, axis: str, n: int, *, observer: bool = Fals
     NormOptimalLaw
     """
     w = config.ilc.norm_optimal
+    q = None
+    if w.q_filter:
+        from mlrt_design.design.ilc import _bins
+
+        q = _bins(config.ilc, config.actuation.sample_time, int(n))[0]
     return NormOptimalLaw(
-        lifted_loop(config, axis, n, observer=observer), w.weight_error, w.weight_change, w.weight_input
+        lifted_loop(config, axis, n, observer=observer), w.weight_error, w.weight_change, w.weight_input, q
     )
 
 
@@ -512,7 +534,7 @@ class LiftedLawNorms:
 
 def _sigma_max(op) -> float:
     v0 = np.ones(op.shape[0]) / np.sqrt(op.shape[0])
-    return float(spla.svds(op, k=1, which="LM", return_singular_vectors=False, v0=v0, tol=1e-8)[0])
+    return float(spla.svds(op, k=1, which="LM", return_singular_vectors=False, v0=v0, tol=1e-6)[0])
 
 
 @functools.lru_cache(maxsize=16)
@@ -533,8 +555,8 @@ def lifted_law_norms(config: Config, axis: str) -> LiftedLawNorms:
         scaled, one more sample of delay, with and without the observer, the median lag in
         every loop) and every trial length of `ilc.trial_lengths(config)`; the law is designed on
         the nominal loop with the member's observer setting (M3's law on PID members, M4's on
-        DOB members). The constrained law's bounds only shorten steps, so its unconstrained
-        map is the one checked.
+        DOB members). The constrained law is this map wherever its bounds do not bind (where they
+        bind, they keep the input from growing beyond what the amplifiers give).
     """
     from mlrt_design.design.family import plant_family
     from mlrt_design.design.ilc import trial_lengths
