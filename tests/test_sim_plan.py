@@ -41,7 +41,9 @@ def test_learning_law_is_a_replaceable_part(scenario):
     assert flat.trial_e_rms == m1.trial_e_rms
     shape = (len(plan.axes), plan.samples_per_trial)
     assert law.calls == [(shape, shape)] * plan.n_trials
-    learned = run_plan(dataclasses.replace(plan, learning=Eq18Learning(cfg)))
+    learned = run_plan(
+        dataclasses.replace(plan, learning=Eq18Learning.from_config(cfg, plan.samples_per_trial))
+    )
     assert learned.trial_e_rms == simulate(cfg, "M3", scenario).trial_e_rms
     assert learned.trial_e_rms[-1] < m1.trial_e_rms[-1]  # and the law does learn here
     with pytest.raises(MlrtInputError, match="`learning.update` must return"):

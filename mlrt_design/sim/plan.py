@@ -37,7 +37,7 @@ from mlrt_design.dynamics import AXES
 from mlrt_design.sim._kernels import trial_function
 from mlrt_design.sim.controllers import ControllerSpec, axis_controller, get_controller
 from mlrt_design.sim.coupled import CoupledPlant, coupled_gamma_functions, coupled_table_info
-from mlrt_design.sim.learning import Eq18Learning, LearningLaw
+from mlrt_design.sim.learning import LearningLaw, learning_law
 from mlrt_design.sim.loop import LoopSettings, StepFunction, initial_state, step_function
 from mlrt_design.sim.metrics import contour_error
 from mlrt_design.sim.plant import axis_force_map, sensor_noise
@@ -338,6 +338,6 @@ def build_plan(
         ),
         bounds=np.array([div.translation if a in ("x", "y", "z") else div.rotation for a in axes]),
         saturation_window=int(round(div.saturation_time * config.actuation.sample_rate)),
-        learning=Eq18Learning(config) if spec.ilc else None,
+        learning=learning_law(config, axes, n, observer=spec.dc, table=table) if spec.ilc else None,
         info=info,
     )

@@ -101,7 +101,12 @@ def run_plan(plan: RunPlan, *, raise_on_divergence: bool = True) -> SimulationRe
         outs.append(out)
         x = x_end.full().ravel()
         if plan.learning is not None:
-            u_ilc = np.asarray(plan.learning.update(u_ilc, ref[:, sl] - out["measured"]), dtype=float)
+            e = ref[:, sl] - out["measured"]
+            if getattr(plan.learning, "uses_command", False):
+                u_ilc = plan.learning.update(u_ilc, e, command=out["u_net"])
+            else:
+                u_ilc = plan.learning.update(u_ilc, e)
+            u_ilc = np.asarray(u_ilc, dtype=float)
             if u_ilc.shape != (len(plan.axes), n):
                 raise MlrtInputError(
                     f"`learning.update` must return the next ILC input of shape {(len(plan.axes), n)}; "
