@@ -438,13 +438,23 @@ def _law_for(config: Config, axis: str, n: int, observer: bool):
 
 
 def predicted_trial_errors(
-    config: Config, axis: str, e0: np.ndarray, trials: int, *, observer: bool = False
+    config: Config,
+    axis: str,
+    e0: np.ndarray,
+    trials: int,
+    *,
+    observer: bool = False,
+    first_trial: np.ndarray | None = None,
 ) -> np.ndarray:
     """The lifted model's error of trials 0…`trials` under the configured law [m or rad].
 
-    e_k = e_0 − N_r·u_k, u_0 = 0, u_{k+1} = law(u_k, e_k): the exact per-trial prediction of the
-    lifted model (for the norm-optimal law, e_k along U_i is ρ_i + λ_i^k·(1 − ρ_i) times e_0's;
-    the constrained law is its unconstrained step, which it is wherever the bounds do not bind).
+    Trials run back to back, as on the table: e_k = e_0 − (h ∗ U)[trial k], U the ILC inputs
+    u_0 = 0, u_1, … of all trials so far laid end to end and h the Markov parameters of N_r over
+    all of them, u_{k+1} = law(u_k, e_k). The law's own model is the trial from rest
+    (`lifted_loop_matrix`); the prediction adds what it leaves out, the previous trials' input
+    still acting at the start of a trial. For the norm-optimal law without the robustness filter,
+    from rest, e_k along U_i is ρ_i + λ_i^k·(1 − ρ_i) times e_0's (`NormOptimalDesign`); the
+    constrained law is predicted by its unconstrained step, which it is wherever no bound binds.
 
     Parameters
     ----------
@@ -458,33 +468,48 @@ def predicted_trial_errors(
         Updates to predict.
     observer : bool, default False
         The loop with the observer (M4) or without (M3).
+    first_trial : array_like, shape (n,), optional
+        The error of trial 0 when it is not e0: a run that starts with the controllers at rest
+        has a start transient in trial 0 only, which a fast law learns and then meets as an
+        error of opposite sign in trial 1. Default e0.
 
     Returns
     -------
     ndarray, shape (trials + 1, n)
     """
     e0 = np.asarray(e0, dtype=float)
+    first = e0 if first_trial is None else np.asarray(first_trial, dtype=float)
+    if first.shape != e0.shape:
+        raise MlrtInputError(f"`first_trial` must have the shape of `e0`, {e0.shape}; got {first.shape}")
     if e0.ndim != 1 or e0.shape[0] < 2 or not np.all(np.isfinite(e0)):
         raise MlrtInputError(f"`e0` must be a finite 1-D trial error of >= 2 samples; got shape {e0.shape}")
     v.positive_int("trials", trials, minimum=0)
     n = e0.shape[0]
-    plant = lifted_loop(config, axis, n, observer=observer)
+    total = n * (trials + 1)
+    whole = lifted_loop(config, axis, total, observer=observer)
     law = _law_for(config, axis, n, observer)
+    inputs = np.zeros(total)
     u = np.zeros(n)
-    out = [e0]
-    for _ in range(trials):
+    out = [first]
+    for k in range(1, trials + 1):
         u = law(u, out[-1])
-        out.append(e0 - plant.apply(u))
+        inputs[k * n : (k + 1) * n] = u
+        out.append(e0 - whole.apply(inputs)[k * n : (k + 1) * n])
     return np.array(out)
 
 
 def predicted_error_ratio(
-    config: Config, axis: str, e0: np.ndarray, trials: int, *, observer: bool = False
+    config: Config,
+    axis: str,
+    e0: np.ndarray,
+    trials: int,
+    *,
+    observer: bool = False,
+    first_trial: np.ndarray | None = None,
 ) -> np.ndarray:
-    """RMS(e_k)/RMS(e_0) for k = 0…`trials` of `predicted_trial_errors` [-]."""
-    errors = predicted_trial_errors(config, axis, e0, trials, observer=observer)
-    rms = np.sqrt(np.mean(errors**2, axis=1))
-    return rms / rms[0]
+    """RMS(e_k)/RMS(e0) for k = 0…`trials` of `predicted_trial_errors` [-] (e0: the periodic one)."""
+    errors = predicted_trial_errors(config, axis, e0, trials, observer=observer, first_trial=first_trial)
+    return np.sqrt(np.mean(errors**2, axis=1)) / np.sqrt(np.mean(np.asarray(e0, dtype=float) ** 2))
 
 
 @dataclass(frozen=True)
