@@ -379,7 +379,7 @@ class ConstrainedLaw:
     _basis: dict = field(default_factory=dict, init=False, repr=False)
 
     def _blocked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(B, chol(BᵀHB), T_u·B): piecewise-linear hat functions with knots every knot_spacing."""
+        """(B, chol(BᵀHB), T_u·Q·B): piecewise-linear hat functions, knots every knot_spacing."""
         if not self._basis:
             n = self.law.loop.n
             knots = np.unique(np.r_[np.arange(0, n, self.knot_spacing), n - 1])
@@ -388,7 +388,8 @@ class ConstrainedLaw:
             )
             hb = np.column_stack([self.law._apply_h(b[:, j]) for j in range(b.shape[1])])
             r = sla.cholesky(0.5 * (b.T @ hb + hb.T @ b), lower=False)
-            self._basis.update(b=b, r=r, tb=self.command.apply(b))
+            qb = np.column_stack([self.law.filtered(b[:, j]) for j in range(b.shape[1])])
+            self._basis.update(b=b, r=r, tb=self.command.apply(qb))
         return self._basis["b"], self._basis["r"], self._basis["tb"]
 
     def update(self, u: np.ndarray, e: np.ndarray, command: np.ndarray) -> np.ndarray:
@@ -400,31 +401,28 @@ class ConstrainedLaw:
         import cvxpy as cp
 
         u, e, command = (np.asarray(a, dtype=float) for a in (u, e, command))
-        du = self.law.step(u, e)
+        filt = self.law.filtered
+        du = filt(u + self.law.step(u, e)) - u  # the norm-optimal update, robustness filter included
         predicted = command + self.command.apply(du)
         if np.all(predicted <= self.high) and np.all(predicted >= self.low):
             return u + du  # the minimiser of J is feasible: it is the QP's solution
         b, r, tb = self._blocked()
-        # scaled so the solver sees O(1) numbers: z in units of the step, the violation in units
-        # of the command range
+        # scaled so the solver sees O(1) numbers: z in units of the step, the command in units of
+        # its range
         scale = max(float(np.max(np.abs(du))), 1e-12)
         span = self.high - self.low
         z = cp.Variable(b.shape[1])
         s = cp.Variable(b.shape[0], nonneg=True)
         pred = predicted / span + (tb * (scale / span)) @ z
-        problem = cp.Problem(
-            cp.Minimize(
-                cp.sum_squares(r @ z) / (r.shape[0]) + self.violation_weight * cp.sum(s) / b.shape[0]
-            ),
-            [pred <= self.high / span + s, pred >= self.low / span - s],
-        )
+        cost = cp.sum_squares(r @ z) / r.shape[0] + self.violation_weight * cp.sum(s) / b.shape[0]
+        problem = cp.Problem(cp.Minimize(cost), [pred <= self.high / span + s, pred >= self.low / span - s])
         try:
             problem.solve(solver=self.solver)
         except cp.error.SolverError:
             return u
         if problem.status not in ("optimal", "optimal_inaccurate") or z.value is None:
             return u
-        return u + du + scale * (b @ z.value)
+        return u + du + scale * filt(b @ z.value)
 
 
 def _law_for(config: Config, axis: str, n: int, observer: bool):

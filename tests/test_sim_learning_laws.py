@@ -1,0 +1,114 @@
+"""Every learning law's simulated per-trial contraction against the lifted prediction (clean table).
+
+Clean configuration (`report.convergence.clean_config`: no sensor noise, median window 1, no
+mismatch) on the design model (`force_map=False`), so the simulated loop is the analysed linear
+loop. The prediction (`design.lifted_laws.predicted_error_ratio`) runs the lifted N_r over the
+trials back to back from the periodic error e0 of the loop without learning (the baseline's last
+trial) and the run's first trial (its start transient, which the law sees): what remains is
+rounding. Tolerance 1e-4 relative per trial, ~100× the largest deviation measured (< 1e-6).
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from mlrt_design.config import Config
+from mlrt_design.design.lifted_laws import predicted_error_ratio
+from mlrt_design.report.convergence import clean_config
+from mlrt_design.sim import build_plan, run_plan, simulate
+from mlrt_design.sim.controllers import ilc_next
+from mlrt_design.sim.learning import (
+    ConstrainedLearning,
+    Eq18Learning,
+    NormOptimalLearning,
+    command_bounds,
+    learning_law,
+)
+
+LAWS = ["pd", "norm-optimal", "constrained"]
+
+
+def _clean(law: str) -> Config:
+    return clean_config(Config()).replace(ilc={"law": law})
+
+
+@pytest.mark.parametrize("law", LAWS)
+@pytest.mark.parametrize(("learner", "baseline", "observer"), [("M3", "M1", False), ("M4", "M2", True)])
+def test_simulated_contraction_is_the_lifted_prediction(law, learner, baseline, observer):
+    cfg = _clean(law)
+    base = simulate(cfg, baseline, "track1-none", force_map=False)
+    run = simulate(cfg, learner, "track1-none", force_map=False)
+    n = run.samples_per_trial
+    ratio = predicted_error_ratio(
+        cfg, "z", base.error[-n:], len(run.trial_e_rms) - 1, observer=observer, first_trial=base.error[:n]
+    )
+    predicted = ratio * base.trial_e_rms[-1]
+    np.testing.assert_allclose(run.trial_e_rms, predicted, rtol=1e-4)
+    # the error does fall (a flat curve matched by a flat prediction would not test anything)
+    assert run.trial_e_rms[-1] < 0.8 * run.trial_e_rms[0]
+
+
+@pytest.mark.parametrize("law", ["norm-optimal", "constrained"])
+def test_norm_optimal_reaches_one_percent_in_five_trials(law):
+    """e_RMS of trial 5 (after 5 updates) ≤ 1 % of trial 0's on track1-none (measured 0.31 %)."""
+    run = simulate(_clean(law), "M3", "track1-none", force_map=False)
+    assert run.trial_e_rms[5] <= 0.01 * run.trial_e_rms[0]
+
+
+def test_factory_picks_the_configured_law():
+    cfg = Config()
+    assert isinstance(learning_law(cfg, ("z",), 400), Eq18Learning)
+    axes = ("x", "y", "z", "alpha", "beta", "gamma")
+    assert isinstance(learning_law(cfg.replace(ilc={"law": "norm-optimal"}), axes, 400), NormOptimalLearning)
+    law = learning_law(cfg.replace(ilc={"law": "constrained"}), ("z",), 400)
+    assert isinstance(law, ConstrainedLearning) and law.uses_command
+
+
+def test_plans_of_every_experiment_use_the_configured_law():
+    """M3 and M4, single axis and the coupled circle, through build_plan."""
+    cfg = Config().replace(ilc={"law": "norm-optimal"})
+    for controller, scenario in (("M3", "track1-none"), ("M4", "track2-complex"), ("M4", "circle")):
+        plan = build_plan(cfg, controller, scenario)
+        assert isinstance(plan.learning, NormOptimalLearning)
+        assert len(plan.learning.laws) == len(plan.axes)
+    assert build_plan(cfg, "M2", "circle").learning is None
+
+
+@pytest.mark.parametrize("cfg", [Config(), Config().replace(ilc={"filtering": "causal", "lead": 2})])
+def test_eq18_learning_is_bit_identical_to_ilc_next(cfg):
+    """The law resolved once per plan applies exactly the operator of `ilc_next` (the old per-trial path)."""
+    rng = np.random.default_rng(7)
+    for rows, n in ((1, 2000), (6, 400)):
+        u, e = rng.standard_normal((2, rows, n))
+        old = ilc_next(u[0], e[0], cfg)[None, :] if rows == 1 else ilc_next(u, e, cfg)
+        assert np.array_equal(Eq18Learning.from_config(cfg, n).update(u, e), old)
+
+
+def test_command_bounds_are_the_current_limit():
+    """At each bound the allocation's currents put one phase exactly at ±current_limit (fraction 1)."""
+    from mlrt_design.sim.siso import hold_force
+    from mlrt_design.sim.tables import axis_pose, gamma_batch
+    from mlrt_design.sim.truth import default_table
+
+    cfg = Config().replace(ilc={"constrained": {"command_fraction": 1.0}})
+    bounds = command_bounds(cfg, ("z", "gamma"))
+    pose = axis_pose(cfg, "z", cfg.working_range.nominal_gap)
+    p = np.linalg.pinv(gamma_batch(default_table(cfg).gamma("model"), pose[None])[0])
+    for row, (axis, col) in enumerate((("z", 2), ("gamma", 5))):
+        hold = p[:, 2] * hold_force(cfg, axis)
+        for u in bounds[row]:
+            assert np.max(np.abs(hold + p[:, col] * u)) == pytest.approx(
+                cfg.actuation.current_limit, rel=1e-12
+            )
+    # a smaller amplifier limit gives a smaller range
+    half = command_bounds(cfg.replace(actuation={"current_limit": 2.0}), ("z", "gamma"))
+    assert np.all(half[:, 1] < bounds[:, 1]) and np.all(half[:, 0] > bounds[:, 0])
+
+
+def test_replaced_law_runs_through_the_plan():
+    cfg = clean_config(Config())
+    plan = build_plan(cfg, "M3", "track1-none", force_map=False)
+    law = learning_law(cfg.replace(ilc={"law": "norm-optimal"}), plan.axes, plan.samples_per_trial)
+    run = run_plan(dataclasses.replace(plan, learning=law))
+    assert run.trial_e_rms[5] <= 0.01 * run.trial_e_rms[0]
