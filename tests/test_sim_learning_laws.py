@@ -5,7 +5,7 @@ mismatch) on the design model (`force_map=False`), so the simulated loop is the 
 loop. The prediction (`design.lifted_laws.predicted_error_ratio`) runs the lifted N_r over the
 trials back to back from the periodic error e0 of the loop without learning (the baseline's last
 trial) and the run's first trial (its start transient, which the law sees): what remains is
-rounding. Tolerance 1e-4 relative per trial, ~100× the largest deviation measured (< 1e-6).
+rounding. Tolerance 1e-7 relative per trial: the largest deviation measured is 4e-10 (benchmarks/bench_learning_laws.py), from the CG solves (residual 1e-13) and FFT rounding accumulated over 12 trials.
 """
 
 import dataclasses
@@ -44,7 +44,7 @@ def test_simulated_contraction_is_the_lifted_prediction(law, learner, baseline, 
         cfg, "z", base.error[-n:], len(run.trial_e_rms) - 1, observer=observer, first_trial=base.error[:n]
     )
     predicted = ratio * base.trial_e_rms[-1]
-    np.testing.assert_allclose(run.trial_e_rms, predicted, rtol=1e-4)
+    np.testing.assert_allclose(run.trial_e_rms, predicted, rtol=1e-7)
     # the error does fall (a flat curve matched by a flat prediction would not test anything)
     assert run.trial_e_rms[-1] < 0.8 * run.trial_e_rms[0]
 
