@@ -112,3 +112,12 @@ def test_replaced_law_runs_through_the_plan():
     law = learning_law(cfg.replace(ilc={"law": "norm-optimal"}), plan.axes, plan.samples_per_trial)
     run = run_plan(dataclasses.replace(plan, learning=law))
     assert run.trial_e_rms[5] <= 0.01 * run.trial_e_rms[0]
+
+
+def test_report_clean_comparison_uses_the_lifted_prediction():
+    """The report's clean predicted-against-simulated comparison works for a lifted law."""
+    from mlrt_design.report.convergence import _clean as clean_comparison
+
+    comparison = clean_comparison(_clean("norm-optimal"), "z", "track1-none", 0.5, "M4", "M2", True)
+    assert max(abs(d) for d in comparison.relative_deviation) < 1e-7
+    assert comparison.simulated[5] <= 0.01 * comparison.simulated[0]

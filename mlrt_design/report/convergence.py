@@ -1,9 +1,11 @@
 """Predicted against simulated ILC convergence, per trial (the two halves of the toolkit side by side).
 
-Prediction (design, periodic steady state of the sampled loop, SISO): the error of trial k is
-e_k = |ρ∞ + λᵏ·(1 − ρ∞)|·e_0 at the trial's fundamental frequency f_0 = 1/period
-(`design.ilc_error_ratio`), with e_0 the error without learning: the last trial of M1 for M3,
-of M2 for M4 (the same loop without the ILC term). Simulation: the e_RMS of every trial of M3
+Prediction (design, periodic steady state of the sampled loop, SISO): for Eq. 18 (config.ilc.law
+"pd") the error of trial k is e_k = |ρ∞ + λᵏ·(1 − ρ∞)|·e_0 at the trial's fundamental frequency
+f_0 = 1/period (`design.ilc_error_ratio`), with e_0 the error without learning: the last trial of
+M1 for M3, of M2 for M4 (the same loop without the ILC term). For the lifted laws
+("norm-optimal", "constrained") the lifted model run over the trials back to back from that
+trial's error series and the baseline's first trial (`design.lifted_laws.predicted_error_ratio`). Simulation: the e_RMS of every trial of M3
 and M4 on the undisturbed tracks, the error of the true position.
 
 What the prediction leaves out (stated next to it, not fitted away): the controller and the
@@ -138,9 +140,23 @@ def lag_floor(config: Config, scenario) -> float:
     return float(measurement_lag(config) * np.sqrt(np.mean(rate**2)))
 
 
-def _predicted(config: Config, axis: str, f0: float, observer: bool, e0: float, trials: int):
-    from mlrt_design.design import ilc_error_ratio
+def _predicted(config: Config, axis: str, f0: float, observer: bool, base, trials: int):
+    """Per-trial e_RMS predicted from the baseline run `base` (the same loop without learning).
 
+    Eq. 18 ("pd"): at the fundamental f0 in the frequency domain (module docstring). The lifted
+    laws: `design.lifted_laws.predicted_error_ratio` from the baseline's periodic error (its last
+    trial) and its first trial (the start transient the law sees).
+    """
+    from mlrt_design.design import ilc_error_ratio
+    from mlrt_design.design.lifted_laws import LIFTED_LAWS, predicted_error_ratio
+
+    e0 = float(base.trial_e_rms[-1])
+    if config.ilc.law in LIFTED_LAWS:
+        n = base.samples_per_trial
+        ratio = predicted_error_ratio(
+            config, axis, base.error[-n:], trials - 1, observer=observer, first_trial=base.error[:n]
+        )
+        return tuple(float(r * e0) for r in ratio)
     return tuple(
         float(abs(ilc_error_ratio(config, axis, [f0], k, observer=observer)[0]) * e0) for k in range(trials)
     )
@@ -156,7 +172,7 @@ def _clean(config: Config, axis: str, scenario: str, f0: float, learner: str, ba
     if run.diverged or base.diverged:
         return None
     e0 = float(base.trial_e_rms[-1])
-    predicted = _predicted(config, axis, f0, observer, e0, len(run.trial_e_rms))
+    predicted = _predicted(config, axis, f0, observer, base, len(run.trial_e_rms))
     return CleanComparison(e0, predicted, tuple(float(x) for x in run.trial_e_rms))
 
 
@@ -190,7 +206,7 @@ def convergence_comparisons(config: Config, paper, *, clean: bool = True) -> lis
                     unit=run.unit,
                     frequency_hz=f0,
                     e0=e0,
-                    predicted=_predicted(config, axis, f0, observer, e0, len(run.trial_e_rms)),
+                    predicted=_predicted(config, axis, f0, observer, base, len(run.trial_e_rms)),
                     simulated=tuple(float(x) for x in run.trial_e_rms),
                     lag_floor=lag_floor(config, scen),
                     lag=measurement_lag(config),
