@@ -121,3 +121,23 @@ def test_report_clean_comparison_uses_the_lifted_prediction():
     comparison = clean_comparison(_clean("norm-optimal"), "z", "track1-none", 0.5, "M4", "M2", True)
     assert max(abs(d) for d in comparison.relative_deviation) < 1e-7
     assert comparison.simulated[5] <= 0.01 * comparison.simulated[0]
+
+
+def test_constrained_law_keeps_the_amplifiers_off_their_limit_where_the_unconstrained_hits_it():
+    """A case where the bound matters: γ, start at rest (start_on_reference false), 1.2 A amplifiers.
+
+    Trial 0's start transient is not repeated; the fast norm-optimal law learns it and commands
+    in trial 1 a feed-forward whose torque peak (1.18 N·m) is past what 1.2 A gives along γ
+    (−0.68…1.18 N·m at the nominal pose): the current limit is hit, the limited torque leaves
+    an error the law learns again. The constrained law's QP keeps the predicted command inside
+    0.9 of that range: the limit is never active and trial 2 is within 10 % of the converged
+    error, against 1.75× it for the unconstrained law (measured 48.1 against 77.8 µrad).
+    """
+    cfg = Config().replace(simulation={"start_on_reference": False}, actuation={"current_limit": 1.2})
+    free = simulate(cfg.replace(ilc={"law": "norm-optimal"}), "M3", "track2-none")
+    bounded = simulate(cfg.replace(ilc={"law": "constrained"}), "M3", "track2-none")
+    assert free.limit_fraction > 0.0 and bounded.limit_fraction == 0.0
+    assert bounded.trial_e_rms[2] < 1.1 * bounded.trial_e_rms[-1]
+    assert free.trial_e_rms[2] > 1.5 * free.trial_e_rms[-1]
+    # both converge to the same error once the transient is unlearned (the bound no longer binds)
+    assert bounded.trial_e_rms[-1] == pytest.approx(free.trial_e_rms[-1], rel=0.02)
