@@ -36,7 +36,12 @@ The constrained law minimises the same J subject to the axis's predicted command
 output, the force the currents must realise) staying within bounds: a convex QP solved with cvxpy.
 When the unconstrained step keeps the command inside, it is the QP's solution (the minimiser of J
 is feasible); otherwise the QP adds to it a piecewise-linear correction (knots every
-config.ilc.constrained.knot_spacing samples) of least H-norm that brings the command inside.
+config.ilc.constrained.knot_spacing samples) of least H-norm that brings the command inside
+(soft bounds with an exact ℓ1 penalty, so a bound that cannot be met is violated least). The QP
+is solved by constraint generation: first on the samples whose command is near a bound, then
+with any sample the solution pushes past one, until none is (a few solves of a QP of ~200
+variables with cvxpy's Clarabel, an interior-point method for small dense convex problems,
+instead of one with a dense 2000-row constraint block: 0.14 s against 4 s per trial).
 
 H is applied matrix-free (N_r and N_rᵀ by FFT convolution with the Markov parameters) and H⁻¹ by
 conjugate gradients preconditioned with the circulant approximation of H: a 2000-sample trial
@@ -85,6 +90,10 @@ __all__ = [
 LIFTED_LAWS: tuple[str, ...] = ("norm-optimal", "constrained")
 #: relative residual at which the conjugate-gradient solve of H·x = b stops
 _CG_RTOL = 1e-13
+#: the constrained QP starts from the samples whose unconstrained command is within this share of
+#: the command range of a bound, and adds violated samples for at most _MAX_ROUNDS solves
+_NEAR = 0.1
+_MAX_ROUNDS = 20
 _OUTPUTS = {"y": 0, "u": 1}
 
 
@@ -411,18 +420,33 @@ class ConstrainedLaw:
         # its range
         scale = max(float(np.max(np.abs(du))), 1e-12)
         span = self.high - self.low
-        z = cp.Variable(b.shape[1])
-        s = cp.Variable(b.shape[0], nonneg=True)
-        pred = predicted / span + (tb * (scale / span)) @ z
-        cost = cp.sum_squares(r @ z) / r.shape[0] + self.violation_weight * cp.sum(s) / b.shape[0]
-        problem = cp.Problem(cp.Minimize(cost), [pred <= self.high / span + s, pred >= self.low / span - s])
-        try:
-            problem.solve(solver=self.solver)
-        except cp.error.SolverError:
-            return u
-        if problem.status not in ("optimal", "optimal_inaccurate") or z.value is None:
-            return u
-        return u + du + scale * filt(b @ z.value)
+        pred0, gain = predicted / span, tb * (scale / span)
+        hi, lo = self.high / span, self.low / span
+        # constraint generation: the QP on the samples near or past a bound, then every sample
+        # it pushes past one added, until none is (exact: the solution meets all the bounds)
+        rows = np.flatnonzero((pred0 > hi - _NEAR) | (pred0 < lo + _NEAR))
+        z_value = np.zeros(b.shape[1])
+        for _ in range(_MAX_ROUNDS):
+            z = cp.Variable(b.shape[1])
+            slack = cp.Variable(rows.size, nonneg=True)
+            pred = pred0[rows] + gain[rows] @ z
+            cost = cp.sum_squares(r @ z) / r.shape[0] + self.violation_weight * cp.sum(slack) / pred0.size
+            problem = cp.Problem(cp.Minimize(cost), [pred <= hi + slack, pred >= lo - slack])
+            try:
+                problem.solve(solver=self.solver)
+            except cp.error.SolverError:
+                return u
+            if problem.status not in ("optimal", "optimal_inaccurate") or z.value is None:
+                return u
+            z_value = z.value
+            full = pred0 + gain @ z_value
+            excess = np.maximum(full - hi, lo - full)
+            # samples still past a bound that are not yet constrained (past by more than rounding)
+            new = np.setdiff1d(np.flatnonzero(excess > 1e-9), rows)
+            if new.size == 0:
+                break
+            rows = np.union1d(rows, new)
+        return u + du + scale * filt(b @ z_value)
 
 
 def _law_for(config: Config, axis: str, n: int, observer: bool):
