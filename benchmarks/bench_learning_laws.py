@@ -10,7 +10,12 @@ Per law, printed as JSON:
   (no learning, so its trial-to-trial difference is the non-repetitive part alone), track1-none
   (z) and track2-none (γ); 1 = no amplification;
 - the lifted family check of the lifted laws (`lifted_law_norms`, worst σ̄ and member) and its time;
-- the law's time per update (median) on a 2000-sample trial.
+- the law's time per update (median) on a 2000-sample trial;
+- the default table: last-trial e_RMS of M3 over M1 on track1-complex, of M4 over M2 on
+  track1-complex, track2-complex and the circle (coupled 6-DOF table);
+- a case where the constrained law's bound matters (γ started at rest, 1.2 A amplifiers): the
+  share of samples at the current limit and the per-trial e_RMS of the norm-optimal and the
+  constrained law (`constrained_case`).
 
 Run: python benchmarks/bench_learning_laws.py [--laws pd norm-optimal constrained]
 """
@@ -70,6 +75,32 @@ def evidence(law: str) -> dict:
         learner.update(u, e, **kwargs)
         times.append(time.perf_counter() - t)
     out["update_median_ms"] = 1e3 * float(np.median(times))
+    ratio = {}
+    for learner, baseline, scenario in (
+        ("M3", "M1", "track1-complex"),
+        ("M4", "M2", "track1-complex"),
+        ("M4", "M2", "track2-complex"),
+        ("M4", "M2", "circle"),
+    ):
+        ratio[f"{learner}/{baseline} {scenario}"] = (
+            simulate(cfg, learner, scenario).e_rms / simulate(cfg, baseline, scenario).e_rms
+        )
+    out["default_table_last_trial_ratio"] = ratio
+    return out
+
+
+def constrained_case() -> dict:
+    """γ from rest with 1.2 A amplifiers: the bound binds in trial 1 (tests/test_sim_learning_laws.py)."""
+    cfg = Config().replace(simulation={"start_on_reference": False}, actuation={"current_limit": 1.2})
+    out = {}
+    for law in ("norm-optimal", "constrained"):
+        t = time.perf_counter()
+        run = simulate(cfg.replace(ilc={"law": law}), "M3", "track2-none")
+        out[law] = {
+            "run_s": time.perf_counter() - t,
+            "limit_fraction": run.limit_fraction,
+            "trial_e_rms_urad": [1e6 * x for x in run.trial_e_rms],
+        }
     return out
 
 
@@ -77,7 +108,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--laws", nargs="+", default=["pd", "norm-optimal", "constrained"])
     args = parser.parse_args()
-    print(json.dumps([evidence(law) for law in args.laws], indent=2))
+    print(
+        json.dumps(
+            {"laws": [evidence(law) for law in args.laws], "constrained_case": constrained_case()}, indent=2
+        )
+    )
 
 
 if __name__ == "__main__":
