@@ -1,4 +1,4 @@
-"""Lifted learning laws: norm-optimal ILC and its constrained form (a QP per trial).
+"""Norm-optimal ILC in lifted form: closed form, per-direction contraction, prediction, family check.
 
 The ILC input u (added to the reference of the PID(DC) loop, Eq. 17-18) reaches the measured
 output through N_r, the sampled closed loop with the median lag, lifted over one n-sample trial:
@@ -29,19 +29,12 @@ trial-to-trial map on that member is 4.9; with Q it is below 0.75 on every membe
 above are exact without the filter and hold where |Q| ≈ 1 (below its cut-off) with it; the
 lifted prediction (`predicted_trial_errors`) iterates the exact map either way.
 
-On a family member N_m the map is M_m = Q·(Q_u − L·N_m); `lifted_law_norms` gives σ̄(M_m) over `design.family.plant_family` and every
-trial length (monotonic convergence of the input in the 2-norm iff < 1).
+On a family member N_m the map is M_m = Q·(Q_u − L·N_m); `lifted_law_norms` gives σ̄(M_m) over
+`design.family.plant_family` and every trial length (monotonic convergence of the input in the
+2-norm iff < 1).
 
-The constrained law minimises the same J subject to the axis's predicted command (the controller
-output, the force the currents must realise) staying within bounds: a convex QP solved with cvxpy.
-When the unconstrained step keeps the command inside, it is the QP's solution (the minimiser of J
-is feasible); otherwise the QP adds to it a piecewise-linear correction (knots every
-config.ilc.constrained.knot_spacing samples) of least H-norm that brings the command inside
-(soft bounds with an exact ℓ1 penalty, so a bound that cannot be met is violated least). The QP
-is solved by constraint generation: first on the samples whose command is near a bound, then
-with any sample the solution pushes past one, until none is (a few solves of a QP of ~200
-variables with cvxpy's Clarabel, an interior-point method for small dense convex problems,
-instead of one with a dense 2000-row constraint block: 0.14 s against 4 s per trial).
+The constrained law (`design.constrained_ilc`) minimises the same J as a QP per trial that
+keeps the predicted controller command within the amplifiers' range.
 
 H is applied matrix-free (N_r and N_rᵀ by FFT convolution with the Markov parameters) and H⁻¹ by
 conjugate gradients preconditioned with the circulant approximation of H: a 2000-sample trial
@@ -79,7 +72,6 @@ __all__ = [
     "norm_optimal_law",
     "NormOptimalDesign",
     "norm_optimal_design",
-    "ConstrainedLaw",
     "predicted_trial_errors",
     "predicted_error_ratio",
     "LiftedLawNorms",
@@ -90,10 +82,6 @@ __all__ = [
 LIFTED_LAWS: tuple[str, ...] = ("norm-optimal", "constrained")
 #: relative residual at which the conjugate-gradient solve of H·x = b stops
 _CG_RTOL = 1e-13
-#: the constrained QP starts from the samples whose unconstrained command is within this share of
-#: the command range of a bound, and adds violated samples for at most _MAX_ROUNDS solves
-_NEAR = 0.1
-_MAX_ROUNDS = 20
 _OUTPUTS = {"y": 0, "u": 1}
 
 
@@ -369,89 +357,9 @@ def norm_optimal_design(config: Config, axis: str, n: int, *, observer: bool = F
     return NormOptimalDesign(axis, int(n), bool(observer), w.weight_error, w.weight_change, w.weight_input, s)
 
 
-@dataclass(frozen=True, eq=False)
-class ConstrainedLaw:
-    """The norm-optimal step, or the QP that keeps the predicted command within [low, high].
-
-    law: the unconstrained norm-optimal law; command: the lifted channel ILC input → controller
-    command (`lifted_loop(..., output="u")`); low, high: bounds on the command [N or N·m];
-    knot_spacing [samples], violation_weight [-], solver: config.ilc.constrained.
-    """
-
-    law: NormOptimalLaw
-    command: LiftedLoop
-    low: float
-    high: float
-    knot_spacing: int
-    violation_weight: float
-    solver: str
-    _basis: dict = field(default_factory=dict, init=False, repr=False)
-
-    def _blocked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(B, chol(BᵀHB), T_u·Q·B): piecewise-linear hat functions, knots every knot_spacing."""
-        if not self._basis:
-            n = self.law.loop.n
-            knots = np.unique(np.r_[np.arange(0, n, self.knot_spacing), n - 1])
-            b = np.column_stack(
-                [np.interp(np.arange(n), knots, np.eye(knots.size)[j]) for j in range(knots.size)]
-            )
-            hb = np.column_stack([self.law._apply_h(b[:, j]) for j in range(b.shape[1])])
-            r = sla.cholesky(0.5 * (b.T @ hb + hb.T @ b), lower=False)
-            qb = np.column_stack([self.law.filtered(b[:, j]) for j in range(b.shape[1])])
-            self._basis.update(b=b, r=r, tb=self.command.apply(qb))
-        return self._basis["b"], self._basis["r"], self._basis["tb"]
-
-    def update(self, u: np.ndarray, e: np.ndarray, command: np.ndarray) -> np.ndarray:
-        """u_{k+1} from u_k, the error e_k and the controller command of trial k (n,) [N or N·m].
-
-        The command of trial k+1 is predicted as command_k + T_u·Δu (linear loop, repetitive
-        disturbance). If the QP fails the input is held (u_{k+1} = u_k).
-        """
-        import cvxpy as cp
-
-        u, e, command = (np.asarray(a, dtype=float) for a in (u, e, command))
-        filt = self.law.filtered
-        du = filt(u + self.law.step(u, e)) - u  # the norm-optimal update, robustness filter included
-        predicted = command + self.command.apply(du)
-        if np.all(predicted <= self.high) and np.all(predicted >= self.low):
-            return u + du  # the minimiser of J is feasible: it is the QP's solution
-        b, r, tb = self._blocked()
-        # scaled so the solver sees O(1) numbers: z in units of the step, the command in units of
-        # its range
-        scale = max(float(np.max(np.abs(du))), 1e-12)
-        span = self.high - self.low
-        pred0, gain = predicted / span, tb * (scale / span)
-        hi, lo = self.high / span, self.low / span
-        # constraint generation: the QP on the samples near or past a bound, then every sample
-        # it pushes past one added, until none is (exact: the solution meets all the bounds)
-        rows = np.flatnonzero((pred0 > hi - _NEAR) | (pred0 < lo + _NEAR))
-        z_value = np.zeros(b.shape[1])
-        for _ in range(_MAX_ROUNDS):
-            z = cp.Variable(b.shape[1])
-            slack = cp.Variable(rows.size, nonneg=True)
-            pred = pred0[rows] + gain[rows] @ z
-            cost = cp.sum_squares(r @ z) / r.shape[0] + self.violation_weight * cp.sum(slack) / pred0.size
-            problem = cp.Problem(cp.Minimize(cost), [pred <= hi + slack, pred >= lo - slack])
-            try:
-                problem.solve(solver=self.solver)
-            except cp.error.SolverError:
-                return u
-            if problem.status not in ("optimal", "optimal_inaccurate") or z.value is None:
-                return u
-            z_value = z.value
-            full = pred0 + gain @ z_value
-            excess = np.maximum(full - hi, lo - full)
-            # samples still past a bound that are not yet constrained (past by more than rounding)
-            new = np.setdiff1d(np.flatnonzero(excess > 1e-9), rows)
-            if new.size == 0:
-                break
-            rows = np.union1d(rows, new)
-        return u + du + scale * filt(b @ z_value)
-
-
 def _law_for(config: Config, axis: str, n: int, observer: bool):
     """The learning law the prediction iterates: the configured lifted law, or Eq. 18."""
-    law = getattr(config.ilc, "law", "pd")
+    law = config.ilc.law
     if law in LIFTED_LAWS:
         return norm_optimal_law(config, axis, n, observer=observer).update
     from mlrt_design.design.ilc import ilc_update
@@ -616,4 +524,4 @@ def lifted_law_norms(config: Config, axis: str) -> LiftedLawNorms:
                 member.config, axis, n, observer=member.observer, theta_scale=member.theta_scale
             )
             norms[(member.name, n)] = _sigma_max(law.trial_map(plant))
-    return LiftedLawNorms(axis, getattr(config.ilc, "law", "pd"), norms, config.checks.ilc_norm_max)
+    return LiftedLawNorms(axis, config.ilc.law, norms, config.checks.ilc_norm_max)

@@ -13,7 +13,7 @@ allocation decouples the axes):
 
 - "pd": `Eq18Learning`, u_k = Q·(u_{k−1} + G_ILC·e_{k−1}) (Eq. 18), its DFT-bin gains resolved once;
 - "norm-optimal": `NormOptimalLearning`, one `design.lifted_laws.NormOptimalLaw` per axis;
-- "constrained": `ConstrainedLearning`, one `design.lifted_laws.ConstrainedLaw` per axis, with the
+- "constrained": `ConstrainedLearning`, one `design.constrained_ilc.ConstrainedLaw` per axis, with the
   axis's command range from the allocation at the nominal pose (`command_bounds`).
 
 Another law replaces it with ``dataclasses.replace(plan, learning=law)``.
@@ -28,8 +28,9 @@ import numpy as np
 
 from mlrt_design import _validate as v
 from mlrt_design.config import Config
+from mlrt_design.design.constrained_ilc import ConstrainedLaw
 from mlrt_design.design.ilc import g_ilc_response, q_response
-from mlrt_design.design.lifted_laws import ConstrainedLaw, NormOptimalLaw, lifted_loop, norm_optimal_law
+from mlrt_design.design.lifted_laws import NormOptimalLaw, lifted_loop, norm_optimal_law
 from mlrt_design.dynamics import AXES
 
 __all__ = [
