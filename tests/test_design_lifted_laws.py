@@ -48,6 +48,8 @@ def test_per_direction_contraction_is_the_lifted_map():
     cfg = Config().replace(ilc={"norm_optimal": {"q_filter": False}})
     nr, lmat, qmat = _dense(cfg)
     design = norm_optimal_design(cfg, "x", N)
+    assert design.to_dict()["contraction_max"] == pytest.approx(design.contraction.max())
+    assert "contraction" in design._repr_html_() and design.method
     eig = np.sort(np.linalg.eigvalsh(0.5 * ((qmat - lmat @ nr) + (qmat - lmat @ nr).T)))
     np.testing.assert_allclose(eig, np.sort(design.contraction), rtol=1e-9, atol=1e-12)
     # and the error along U_i after K trials is ρ_i + λ_i^K(1 − ρ_i) of e_0's (from rest)
@@ -67,6 +69,9 @@ def test_robust_monotonic_convergence_over_the_family():
     norms = lifted_law_norms(Config(), "z")
     assert len(norms.norms) == 24 and norms.passed and norms.worst < 0.8
     assert norms.norms[("nominal", 400)] < 1.0
+    d = norms.to_dict()
+    assert d["passed"] and d["worst"] == norms.worst and len(d["norms"]) == 24
+    assert f"{norms.worst:.4g}" in norms._repr_html_()
     # without the robustness filter the law inverts N_r at the observer loop's 100 Hz peak of the
     # member θ×0.7, one more sample of delay (measured σ̄ = 4.9): that member is outside
     import scipy.sparse.linalg as spla

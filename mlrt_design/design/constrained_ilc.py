@@ -56,6 +56,13 @@ class ConstrainedLaw:
     violation_weight: float
     solver: str
     _basis: dict = field(default_factory=dict, init=False, repr=False)
+    method: str = field(
+        default=(
+            "closed-form norm-optimal step when its predicted command is within bounds, else a cvxpy QP "
+            "(piecewise-linear correction of least H-norm, ℓ1-soft bounds) by constraint generation"
+        ),
+        init=False,
+    )
 
     def _blocked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(B, chol(BᵀHB), T_u·Q·B): piecewise-linear hat functions, knots every knot_spacing."""

@@ -474,6 +474,14 @@ class LiftedLawNorms:
         """Monotonic convergence on every member: worst < limit."""
         return self.worst < self.limit
 
+    def _repr_html_(self) -> str:
+        member, n = self.worst_case
+        verdict = "converges monotonically on every member" if self.passed else "fails"
+        return (
+            f"<b>Lifted law check</b>, axis {self.axis} ({self.law}): worst σ̄ = {self.worst:.4g} "
+            f"(limit {self.limit:g}) on {member}, n = {n}; {verdict} ({len(self.norms)} member × length pairs)"
+        )
+
     def to_dict(self) -> dict:
         return {
             "axis": self.axis,
