@@ -141,3 +141,11 @@ def test_constrained_law_keeps_the_amplifiers_off_their_limit_where_the_unconstr
     assert free.trial_e_rms[2] > 1.5 * free.trial_e_rms[-1]
     # both converge to the same error once the transient is unlearned (the bound no longer binds)
     assert bounded.trial_e_rms[-1] == pytest.approx(free.trial_e_rms[-1], rel=0.02)
+
+
+def test_norm_optimal_learns_on_the_coupled_circle():
+    """The circle (coupled 6-DOF table, each axis on its own N_r): M4's last-trial contour error
+    with the norm-optimal law is below a tenth of M2's (measured 0.035; Eq. 18: 0.71)."""
+    cfg = Config().replace(ilc={"law": "norm-optimal"})
+    m2, m4 = simulate(cfg, "M2", "circle"), simulate(cfg, "M4", "circle")
+    assert m4.e_rms < 0.1 * m2.e_rms
