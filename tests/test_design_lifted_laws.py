@@ -97,5 +97,7 @@ def test_lifted_loop_command_channel_and_input_errors():
         predicted_trial_errors(cfg, "z", np.array([np.nan, 1.0]), 2)
     with pytest.raises(MlrtInputError, match="`ilc.norm_optimal.weight_change` must be"):
         Config().replace(ilc={"norm_optimal": {"weight_change": 0.0}})
+    with pytest.raises(MlrtInputError, match="`ilc.norm_optimal.q_filter` must be true or false"):
+        Config().replace(ilc={"norm_optimal": {"q_filter": "yes"}})
     with pytest.raises(MlrtInputError, match="`ilc.constrained.command_fraction` must be"):
         Config().replace(ilc={"constrained": {"command_fraction": 1.5}})

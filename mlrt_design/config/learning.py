@@ -44,6 +44,8 @@ class NormOptimalSettings:
         v.positive("ilc.norm_optimal.weight_error", self.weight_error)
         v.positive("ilc.norm_optimal.weight_change", self.weight_change)
         v.non_negative("ilc.norm_optimal.weight_input", self.weight_input)
+        if not isinstance(self.q_filter, bool):
+            v.fail("ilc.norm_optimal.q_filter", "true or false", self.q_filter)
 
 
 @dataclass(frozen=True)
@@ -61,10 +63,13 @@ class ConstrainedSettings:
     """samples between the knots of the piecewise-linear correction the QP adds to the
     unconstrained step (1: every sample free; larger: a smaller QP) [samples]"""
     violation_weight: float = 1e6
-    """weight of the ℓ1 penalty on command-bound violations that the QP cannot avoid (the bound
-    is soft so the QP always has a solution, exact whenever the bound can be met) [m²/N or rad²/(N·m)]"""
+    """weight of the ℓ1 penalty on command-bound violations that the QP cannot avoid, the
+    violation in units of the command range and the correction's cost in units of the
+    unconstrained step (the bound is soft so the QP always has a solution; with a large weight
+    it is exact whenever the bound can be met) [-]"""
     solver: str = "CLARABEL"
-    """cvxpy solver of the QP (an interior-point method: dense, small, convex problem)"""
+    """cvxpy solver of the QP: CLARABEL (interior point, the default: a small dense convex QP),
+    OSQP, SCS or HIGHS"""
 
     def __post_init__(self):
         v.positive("ilc.constrained.command_fraction", self.command_fraction)

@@ -100,7 +100,8 @@ class ConstrainedLaw:
         pred0, gain = predicted / span, tb * (scale / span)
         hi, lo = self.high / span, self.low / span
         # constraint generation: the QP on the samples near or past a bound, then every sample
-        # it pushes past one added, until none is (exact: the solution meets all the bounds)
+        # it pushes past one added, until none is; the other samples' bounds then hold at the
+        # solution, so it solves the full QP (after _MAX_ROUNDS the last solution is used)
         rows = np.flatnonzero((pred0 > hi - _NEAR) | (pred0 < lo + _NEAR))
         z_value = np.zeros(b.shape[1])
         for _ in range(_MAX_ROUNDS):
