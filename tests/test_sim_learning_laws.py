@@ -149,3 +149,26 @@ def test_norm_optimal_learns_on_the_coupled_circle():
     cfg = Config().replace(ilc={"law": "norm-optimal"})
     m2, m4 = simulate(cfg, "M2", "circle"), simulate(cfg, "M4", "circle")
     assert m4.e_rms < 0.1 * m2.e_rms
+
+
+def test_a_law_the_family_check_rejects_diverges_on_that_member():
+    """Without its robustness filter the norm-optimal law fails the lifted check on the member
+    θ×0.7 with one more sample of delay and the observer (σ̄ 4.9, tests/test_design_lifted_laws.py):
+    run on that member (design-model plant, clean), M4's error grows trial by trial (measured
+    ×1.7 per trial from trial 3, 21× the first trial's by the last); the filtered law, which
+    passes the check (σ̄ ≤ 0.73), converges on the same member (1.3e-4 of the first trial)."""
+    nominal = clean_config(Config())
+    mismatch = nominal.to_dict()["simulation"]["mismatch"]
+    member = nominal.replace(
+        actuation={"computation_delay_samples": nominal.actuation.computation_delay_samples + 1},
+        simulation={"mismatch": {**mismatch, "inertia": -0.3, "mass": -0.3}},
+    )
+    plan = build_plan(member, "M4", "track1-none", force_map=False)
+    runs = {}
+    for q_filter in (False, True):
+        law_config = nominal.replace(ilc={"law": "norm-optimal", "norm_optimal": {"q_filter": q_filter}})
+        law = learning_law(law_config, plan.axes, plan.samples_per_trial, observer=True)
+        runs[q_filter] = np.array(run_plan(dataclasses.replace(plan, learning=law)).trial_e_rms)
+    rejected, accepted = runs[False], runs[True]
+    assert np.all(np.diff(rejected[-6:]) > 0) and rejected[-1] > 5.0 * rejected[0]
+    assert accepted[-1] < 0.01 * accepted[0]
