@@ -288,6 +288,8 @@ class NormOptimalDesign:
     singular_values σ_i of N_r (descending) [-]; contraction λ_i = w_Δ/(w_e·σ_i² + w_Δ + w_u),
     the factor by which the error along U_i approaches its limit every trial [-];
     converged_ratio ρ_i = w_u/(w_e·σ_i² + w_u), e_∞/e_0 along U_i [-] (module docstring).
+    Exact for the law without its robustness filter (ilc.norm_optimal.q_filter false), each trial
+    from rest; with the filter they hold where |Q| ≈ 1, below its cut-off. `method`: how it is computed.
     """
 
     axis: str
