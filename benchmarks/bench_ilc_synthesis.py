@@ -5,11 +5,13 @@ harmonics), the sampled ∞-norm over the plant family below 1 by ilc.synthesis_
 the lifted σ̄ over the family likewise. Prints the before (the publication's law) / after table,
 what binds, the time of `synthesize_learning` in this process (median of `--runs`, the first
 call, which fills the in-process caches of loops and responses, reported apart), and with
-`--simulate` the last-trial e_RMS of M1 and M3 on every Track1/Track2 experiment with the
-publication's law and with the tuned one (the default simulated table's plant: force map,
-noise, median filter, mismatch).
+`--simulate` the last-trial e_RMS of M1–M4 on every experiment, M3 and M4 with the
+publication's law and with the tuned one (the default simulated table: force map, noise,
+median filter, mismatch; the circle on the coupled 6-DOF model).
 
-Run: python benchmarks/bench_ilc_synthesis.py [--runs 3] [--simulate]
+`--sweep` re-solves for a range of noise-gain bounds: the learning speed it costs.
+
+Run: python benchmarks/bench_ilc_synthesis.py [--runs 3] [--simulate] [--sweep]
 """
 
 from __future__ import annotations
@@ -22,13 +24,12 @@ import time
 from mlrt_design.config import Config
 from mlrt_design.design.ilc_synthesis import METRIC_KEYS, synthesize_learning
 
-SCENARIOS = ("track1-none", "track1-complex", "track2-none", "track2-complex")
-
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--simulate", action="store_true")
+    parser.add_argument("--sweep", action="store_true", help="learning factor against the noise-gain bound")
     args = parser.parse_args()
     cfg = Config()
     t0 = time.perf_counter()
@@ -51,7 +52,8 @@ def main() -> None:
     a = result.after_metrics
     print(
         f"worst family member: sampled {a.sampled_norm_member} ({a.sampled_norm_peak_hz:.3g} Hz); "
-        f"lifted {a.lifted_norm_member}; converged error in the band {a.converged_error_band:.4f}"
+        f"lifted {a.lifted_norm_member}; noise gain {a.noise_gain_member} ({a.noise_gain_peak_hz:.3g} Hz); "
+        f"converged error in the band {a.converged_error_band:.4f}"
     )
     margin = cfg.ilc.synthesis_margin
     print(
@@ -61,15 +63,28 @@ def main() -> None:
         f"{'met' if a.sampled_norm_family <= 1 - margin else 'MISSED'}; lifted σ̄ ≤ {1 - margin:g}: "
         f"{'met' if a.lifted_norm_family <= 1 - margin else 'MISSED'}"
     )
+    if args.sweep:
+        print("noise_gain_max  learning factor (band, family)  noise gain  trials to 10x  feasible")
+        for bound in (1.1, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0):
+            r = synthesize_learning(cfg.replace(ilc={"noise_gain_max": bound}))
+            m = r.after_metrics
+            print(
+                f"{bound:14.2f}  {m.learning_factor_band_family:30.4f}  {m.noise_gain:10.3f}  "
+                f"{m.trials_to_10x:13g}  {r.feasible}"
+            )
     if args.simulate:
-        from mlrt_design.sim import simulate
+        from mlrt_design.sim import SCENARIO_NAMES, simulate
 
-        print(f"{'scenario':16s} {'M1':>10s} {'M3 publ.':>10s} {'M3 tuned':>10s} {'tuned/M1':>9s}")
-        for name in SCENARIOS:
-            m1 = simulate(cfg, "M1", name).e_rms
-            m3p = simulate(cfg, "M3", name).e_rms
+        print("last-trial e_RMS [µm or µrad]; publ. = the publication's law, tuned = the synthesis'")
+        head = ("M1", "M3 publ.", "M3 tuned", "M3t/M1", "M2", "M4 publ.", "M4 tuned", "M4t/M2")
+        print(f"{'scenario':16s}" + "".join(f"{h:>10s}" for h in head))
+        for name in SCENARIO_NAMES:
+            m1, m2 = simulate(cfg, "M1", name).e_rms, simulate(cfg, "M2", name).e_rms
+            m3p, m4p = simulate(cfg, "M3", name).e_rms, simulate(cfg, "M4", name).e_rms
             m3t = simulate(result.config, "M3", name).e_rms
-            print(f"{name:16s} {m1:10.3e} {m3p:10.3e} {m3t:10.3e} {m3t / m1:9.4f}")
+            m4t = simulate(result.config, "M4", name).e_rms
+            row = (m1 * 1e6, m3p * 1e6, m3t * 1e6, m3t / m1, m2 * 1e6, m4p * 1e6, m4t * 1e6, m4t / m2)
+            print(f"{name:16s}" + "".join(f"{x:10.4g}" for x in row))
 
 
 if __name__ == "__main__":

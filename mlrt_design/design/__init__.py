@@ -3,6 +3,18 @@
 Kernels shared with the simulation (the analysed and the simulated controller are the same):
 `axis_pid`/`tune_pid` → `PidGains`, `discrete_pid`, `discrete_observer`, `ilc_update`, and the
 predictions `learning_factor`, `ilc_error_ratio`.
+
+The results show themselves in a notebook: `CheckReport`, `AxisDesign`, `PidAnalysis`,
+`DobAnalysis`, `IlcAnalysis` and `SigmaSweep` render a table of their key numbers with units
+(``_repr_html_``), and the tabular ones have ``to_pandas()`` (pandas is optional)::
+
+    from mlrt_design.config import Config
+    from mlrt_design.design import run_checks
+
+    report = run_checks(Config())
+    report                          # one row per check: value, limit, passed
+    report.to_pandas()              # the same as a DataFrame, indexed by check name
+    report.axes["z"].dob.sweep.to_pandas()  # margins against σ, one row per σ
 """
 
 from mlrt_design.design.analysis import (
@@ -44,13 +56,7 @@ from mlrt_design.design.ilc import (
     q_response,
     trial_samples,
 )
-from mlrt_design.design.ilc_synthesis import (
-    LearningSynthesis,
-    PdMetrics,
-    learning_band_hz,
-    pd_metrics,
-    synthesize_learning,
-)
+from mlrt_design.design.ilc_synthesis import LearningSynthesis, synthesize_learning
 from mlrt_design.design.loops import LoopParts, closed_loop, loop_gain, loop_parts
 from mlrt_design.design.margins import LoopMargins, loop_margins, step_overshoot
 from mlrt_design.design.observer import (
@@ -59,6 +65,7 @@ from mlrt_design.design.observer import (
     observer_from_parameters,
     velocity_estimator,
 )
+from mlrt_design.design.pd_law import PdMetrics, learning_band_hz, pd_metrics
 from mlrt_design.design.pid import (
     DISCRETIZATIONS,
     PidGains,

@@ -11,6 +11,7 @@ import scipy.optimize as so
 
 from mlrt_design.config import Config
 from mlrt_design.config.experiments import TRIAL_PERIODS
+from mlrt_design.design import _tables
 from mlrt_design.design._freq import ss_response
 from mlrt_design.design._json import json_safe
 from mlrt_design.design.convergence import _factor, ilc_error_ratio, lifted_norm, reference_response
@@ -41,21 +42,37 @@ class PidAnalysis:
     """The PID loop of one axis: gains, continuous and sampled margins, step overshoot."""
 
     axis: str
+    """the axis (x, y, z, alpha, beta, gamma)"""
     gains: PidGains
+    """the tuned gains (SI: N/m or N·m/rad and their integral and derivative forms)"""
     tuned_for: str
+    """the loop that meets the targets exactly: ``"continuous"`` or ``"sampled"``"""
     discretization: str
+    """the controller's discretisation method (config.pid.discretization)"""
     delay_samples: int
+    """computation delay of the sampled loop [samples]"""
     continuous: LoopMargins
-    sampled: LoopMargins  # configured computation delay
-    sampled_one_delay: LoopMargins  # one sample more
+    """margins of the continuous loop"""
+    sampled: LoopMargins
+    """margins of the sampled loop, configured delay"""
+    sampled_one_delay: LoopMargins
+    """margins of the sampled loop with one sample more of delay"""
     overshoot_pct: float
+    """unit-step overshoot of the continuous closed loop [%]"""
     sampled_overshoot_pct: float
+    """unit-step overshoot of the sampled closed loop [%]"""
     frequencies_hz: np.ndarray
-    loop_continuous: np.ndarray  # L(jω), complex
-    loop_sampled: np.ndarray  # L(e^{jωT}), complex (NaN above Nyquist)
-    by_method: dict[str, LoopMargins]  # sampled margins, the same gains discretised by each method
+    """frequency grid of the responses [Hz]"""
+    loop_continuous: np.ndarray
+    """L(jω) on frequencies_hz, complex [-]"""
+    loop_sampled: np.ndarray
+    """L(e^(jωT)) on frequencies_hz, complex [-] (NaN above the Nyquist frequency)"""
+    by_method: dict[str, LoopMargins]
+    """sampled margins, the same gains discretised by each method"""
     by_method_overshoot_pct: dict[str, float]
-    loop_by_method: dict[str, np.ndarray]  # L(e^{jωT}) per method on frequencies_hz (NaN above Nyquist)
+    """sampled step overshoot per method [%]"""
+    loop_by_method: dict[str, np.ndarray]
+    """L(e^(jωT)) per method on frequencies_hz [-] (NaN above the Nyquist frequency)"""
 
     @property
     def tuned(self) -> LoopMargins:
@@ -113,12 +130,37 @@ class PidAnalysis:
 
         return plot_pid(self, kind=kind, fig=fig)
 
+    def _repr_html_(self) -> str:
+        return _tables.pid_html(self)
+
+    def to_pandas(self):
+        """`method_table` as a pandas DataFrame, one row per discretisation method (needs pandas)."""
+        return _tables.pid_frame(self)
+
 
 def analyse_pid(config: Config, axis: str) -> PidAnalysis:
-    """Margins of `axis`'s PID loop, continuous and sampled (config's discretisation and delay).
+    """Margins of one axis's PID loop, continuous and sampled (configured discretisation and delay).
 
-    `by_method`: the sampled loop with the same gains discretised by every method offered
-    (zoh, tustin, forward-euler, backward-euler), so the effect of the choice is visible.
+    ``by_method`` holds the sampled loop with the same gains discretised by every method
+    offered (zoh, tustin, forward-euler, backward-euler), so the effect of the choice is visible.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+
+    Returns
+    -------
+    analysis : PidAnalysis
+        Gains (`axis_pid`), margins (frequencies [Hz], phase [deg], gain ratios and dB),
+        step overshoot [%], and the loop's frequency responses.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3 (the PID term, 68.5° at 21 Hz, discretised at 1 kHz).
     """
     gains = axis_pid(config, axis)
     cont = loop_parts(config, axis, sampled=False)
@@ -168,7 +210,9 @@ class IlcNorm:
     """‖Q(1 − N_r·G_ILC)‖∞ on the grid and where it peaks [Hz]."""
 
     norm: float
+    """‖Q(1 − N_r·G_ILC)‖∞ [-]"""
     peak_hz: float
+    """frequency of the peak [Hz]"""
 
     def to_dict(self) -> dict:
         return {"convergence_norm": self.norm, "peak_hz": self.peak_hz}
@@ -197,10 +241,14 @@ def _norm(config, axis, f, *, sampled, observer=False, theta_scale=1.0) -> tuple
 class LiftedNorm:
     """σ̄ of the lifted trial-to-trial map over one trial of an experiment's repeated reference."""
 
-    trial: str  # "track" (Track1/Track2) or "circle" (config.experiments.TRIAL_PERIODS)
+    trial: str
+    """the trial: "track" (Track1/Track2) or "circle" (config.experiments.TRIAL_PERIODS)"""
     period_s: float
+    """trial period [s]"""
     samples: int
+    """samples per trial N [-]"""
     norm: float
+    """largest singular value of the lifted trial-to-trial map [-]"""
 
     def to_dict(self) -> dict:
         return {"period_s": self.period_s, "samples": self.samples, "norm": self.norm}
@@ -238,6 +286,14 @@ class IlcAnalysis:
     def family_norm(self) -> float:
         """The worst sampled ∞-norm over the plant family (PD law; NaN if not computed) [-]."""
         return max(self.family_members.values()) if self.family_members else float("nan")
+
+    def _repr_html_(self) -> str:
+        return _tables.ilc_html(self)
+
+    def to_pandas(self):
+        """The learning factor |Q(1 − N_r·G_ILC)| [-] on `frequencies_hz` [Hz] (index), continuous,
+        sampled and sampled with the observer, as a pandas DataFrame (needs pandas)."""
+        return _tables.ilc_frame(self)
 
     def to_dict(self) -> dict:
         return json_safe(
@@ -345,10 +401,15 @@ class AxisDesign:
     """The complete design analysis of one axis."""
 
     axis: str
+    """the axis (x, y, z, alpha, beta, gamma)"""
     theta: float
+    """θ: mass [kg] or moment of inertia [kg·m²]"""
     pid: PidAnalysis
+    """the PID loop"""
     dob: DobAnalysis
+    """the disturbance observer"""
     ilc: IlcAnalysis
+    """the ILC convergence"""
 
     def to_dict(self) -> dict:
         return json_safe(
@@ -371,9 +432,30 @@ class AxisDesign:
             return self.ilc.plot(fig=fig)
         return self.pid.plot(kind=kind, fig=fig)
 
+    def _repr_html_(self) -> str:
+        return _tables.axis_design_html(self)
+
 
 def design_axis(config: Config, axis: str) -> AxisDesign:
-    """Tune and analyse `axis` for `config`: PID margins, observer, ILC convergence."""
+    """Tune and analyse one axis: PID margins, observer, ILC convergence.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (controller settings, θ, sample rate, delay, median filter).
+    axis : {"x", "y", "z", "alpha", "beta", "gamma"}
+        The axis.
+
+    Returns
+    -------
+    design : AxisDesign
+        θ [kg or kg·m²] and the `PidAnalysis`, `DobAnalysis` and `IlcAnalysis` of the axis.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, "Development of Magnetically Levitated Rotary Table for
+       Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Eq. 7–25.
+    """
     return AxisDesign(
         axis=axis,
         theta=float(axis_inertia(config, axis)),
@@ -384,12 +466,34 @@ def design_axis(config: Config, axis: str) -> AxisDesign:
 
 
 def rescaled_design(design: AxisDesign, axis: str, theta: float, gains: PidGains) -> AxisDesign:
-    """`design` carried over to an axis of inertia `theta` whose tuned gains are `gains`.
+    """A design carried over to an axis of another θ whose tuned gains are the θ-scaled ones.
 
-    Exact when gains/θ are equal: the loop L = C·G, the observer's loop and every dimensionless
-    result are then identical, and only the dimensional ones scale — the gains and the
-    noise-to-input gains with θ, the disturbance-to-position gains with 1/θ (tested against a
-    direct `design_axis`). Raises ValueError if the normalised gains differ (relative 1e-9).
+    Exact when gains/θ are equal: the loop L = C·G, the observer's loop and every
+    dimensionless result are then identical, and only the dimensional ones scale (the gains
+    and the noise-to-input gains with θ, the disturbance-to-position gains with 1/θ; tested
+    against a direct `design_axis`).
+
+    Parameters
+    ----------
+    design : AxisDesign
+        The analysed axis.
+    axis : str
+        The axis it is carried over to.
+    theta : float
+        Its mass [kg] or moment of inertia [kg·m²].
+    gains : PidGains
+        Its tuned gains.
+
+    Returns
+    -------
+    design : AxisDesign
+        The design of `axis`.
+
+    Raises
+    ------
+    ValueError
+        If `gains` are not `design`'s gains times theta/design.theta (relative 1e-9), or the
+        derivative filters differ.
     """
     k = theta / design.theta
     ref = design.pid.gains

@@ -28,7 +28,11 @@ lines of special cases. So the exact solution is used once, offline, to fit a sm
 Trade-off: accuracy is bounded by the fit (≈1e-4 relative, tested against Magpylib), the box
 is finite (outside it the series extrapolate: `flux_density` refuses such points), and the
 kernel costs a few ten seconds of Magpylib once per geometry (cached on disk in
-`mlrt_design._codegen.cache_dir()`, keyed by a hash of the geometry and the grid).
+`mlrt_design._codegen.cache_dir()`, keyed by a hash of the geometry and the grid). The default
+geometry needs no kernel at all for its ideal ring and for the simulated true table
+(`imperfections.simulated_table_imperfections`): their fitted terms ship with the package
+(`magnetics.shipped`), loaded when the key — geometry, grid, degrees, tolerance — and the
+segments' polarisations match.
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ import json
 import math
 import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -46,11 +51,15 @@ import numpy as np
 from mlrt_design._codegen import cache_dir
 from mlrt_design.config import Config
 from mlrt_design.errors import MlrtInputError
+from mlrt_design.magnetics import shipped
 from mlrt_design.magnetics.geometry import _config, ideal_polarization_local, rotation_matrix
 from mlrt_design.magnetics.imperfections import Imperfections
 
 __all__ = [
     "FieldModel",
+    "fit_field_model",
+    "shipped_field_model",
+    "write_shipped_field_model",
     "field_domain",
     "field_model",
     "field_function",
@@ -65,6 +74,10 @@ GRID_R, GRID_Z, AZIMUTHS_PER_SEGMENT = 44, 14, 6
 #: Chebyshev degrees in r and z of each harmonic's fit.
 DEGREE_R, DEGREE_Z = 28, 7
 _KERNEL_VERSION = 1
+#: bump when the fit of the terms from the kernel changes (invalidates the shipped model)
+_FIT_VERSION = 1
+#: name of the shipped ideal field model of the default geometry (`magnetics.shipped`)
+SHIPPED_FIELD = "field_model_default"
 
 
 def field_domain(params: Config | None = None) -> tuple[float, float, float, float]:
@@ -219,10 +232,77 @@ def _prune(coef: np.ndarray, tol: float) -> np.ndarray:
     return out.reshape(coef.shape)
 
 
+def _model_key(config: Config, domain) -> str:
+    """Key of the ideal ring's fitted terms: everything they depend on (magnets, box, grid, fit)."""
+    return shipped.key_digest(
+        "field_model",
+        _KERNEL_VERSION,
+        _FIT_VERSION,
+        config.to_dict()["magnets"],
+        list(domain),
+        [GRID_R, GRID_Z, AZIMUTHS_PER_SEGMENT, DEGREE_R, DEGREE_Z, TOLERANCE],
+    )
+
+
+def _polarization_name(config: Config, imperfections: Imperfections | None) -> str:
+    """Name of a ring's entry in the shipped file: a digest of its segments' local polarisations
+    (all the field depends on besides the geometry of the key; turn errors do not enter)."""
+    local = ideal_polarization_local(config)
+    if imperfections is not None:
+        local = imperfections.apply_to_polarization(local)
+    return "p" + hashlib.sha256(np.ascontiguousarray(local, dtype=np.float64).tobytes()).hexdigest()[:20]
+
+
+def _to_arrays(model: FieldModel, name: str) -> dict[str, np.ndarray]:
+    keys = sorted(model.terms)
+    return {
+        f"{name}_terms": np.array(keys, dtype=np.int64).reshape(-1, 3),
+        f"{name}_coefficients": np.stack([model.terms[k] for k in keys]),
+        f"{name}_b_max": np.array(model.b_max),
+        f"{name}_domain": np.array(model.domain),
+    }
+
+
+def _from_arrays(data: dict[str, np.ndarray], name: str) -> FieldModel:
+    terms = {
+        tuple(int(i) for i in k): c
+        for k, c in zip(data[f"{name}_terms"], data[f"{name}_coefficients"], strict=True)
+    }
+    return FieldModel(tuple(float(d) for d in data[f"{name}_domain"]), terms, float(data[f"{name}_b_max"]))
+
+
+def write_shipped_field_model(config: Config, imperfections: tuple = (None,)) -> Path:
+    """Fit the ring of `config` with each of `imperfections` (None: the ideal ring) from its
+    kernel and write them as the shipped field models."""
+    arrays = {}
+    for imp in imperfections:
+        arrays.update(_to_arrays(fit_field_model(config, imp), _polarization_name(config, imp)))
+    return shipped.save(SHIPPED_FIELD, _model_key(config, field_domain(config)), **arrays)
+
+
+def shipped_field_model(config: Config, imperfections: Imperfections | None = None) -> FieldModel | None:
+    """The shipped field model of the ring of `config` with `imperfections` when one was fitted
+    for that geometry and those polarisations, else None."""
+    data = shipped.load(SHIPPED_FIELD, _model_key(config, field_domain(config)))
+    if data is None:
+        return None
+    name = _polarization_name(config, imperfections)
+    return _from_arrays(data, name) if f"{name}_terms" in data else None
+
+
 @functools.lru_cache(maxsize=16)
 def field_model(params: Config | None = None, imperfections: Imperfections | None = None) -> FieldModel:
-    """The fitted field of the ring of `params` with `imperfections` (cached)."""
+    """The fitted field of the ring of `params` with `imperfections` (cached; the rings shipped
+    with the package — the default geometry's ideal ring and its simulated true table — load
+    from the package data without Magpylib)."""
     config = _config(params)
+    model = shipped_field_model(config, imperfections)
+    return fit_field_model(config, imperfections) if model is None else model
+
+
+def fit_field_model(config: Config, imperfections: Imperfections | None = None) -> FieldModel:
+    """The field of the ring of `config` with `imperfections`, fitted from the Magpylib kernel
+    (disk-cached) by steps 2–3 of the module docstring."""
     domain = field_domain(config)
     r_lo, r_hi, z_lo, z_hi = domain
     kernel = _kernel(config, domain)
