@@ -71,17 +71,24 @@ def _plain_text_bars(app, what, name, obj, options, lines):
 # ``__init__``, so ``automodule`` leaves such constants out. The directive
 # ``.. public-data:: package`` documents every non-class, non-function name of the
 # package's ``__all__`` with ``autodata``, and ``_data_doc_comment`` finds its comment.
+# Constants with a doc comment in the ``__init__`` itself are automodule's already.
 class PublicData(SphinxDirective):
     required_arguments = 1
 
     def run(self):
+        from sphinx.pycode import ModuleAnalyzer
+
         package = self.arguments[0]
         module = importlib.import_module(package)
+        own = ModuleAnalyzer.for_module(package).find_attr_docs()
         lines = [
             f".. autodata:: {package}.{name}"
             for name in module.__all__
-            if not (inspect.isclass(getattr(module, name)) or callable(getattr(module, name)))
-            or typing.get_origin(getattr(module, name)) is not None
+            if ("", name) not in own
+            and (
+                not (inspect.isclass(getattr(module, name)) or callable(getattr(module, name)))
+                or typing.get_origin(getattr(module, name)) is not None
+            )
         ]
         return self.parse_text_to_nodes("\n\n".join(lines)) if lines else []
 
