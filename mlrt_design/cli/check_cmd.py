@@ -95,8 +95,10 @@ def _dob_table(report) -> list[str]:
     dob = report.axes[axis].dob
     c = dob.configured
     lines = [
-        f"observer of axis {axis}: σ = {dob.sigma:g} rad/s (estimate bandwidth {dob.bandwidth_hz:.1f} Hz); "
-        f"sampled loop PM / Ms / stable:"
+        f"observer of axis {axis}: σ = {dob.sigma:g} rad/s (σ/2π = {dob.bandwidth_hz:.1f} Hz; effective "
+        f"bandwidth D → D̂ with the {dob.velocity_filter_hz:g} Hz velocity filter "
+        f"{c.effective_bandwidth_hz:.1f} Hz sampled, {c.effective_bandwidth_continuous_hz:.1f} Hz continuous)",
+        "  sampled loop PM / Ms / stable:",
     ]
     for label, m in (("configured delay", c.sampled), ("one more sample", c.sampled_one_delay)):
         lines.append(f"  {label:<17} {m.phase_margin_deg:6.2f}° / {m.sensitivity_peak:6.3f} / {m.stable}")

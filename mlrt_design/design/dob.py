@@ -17,13 +17,20 @@ import dataclasses
 import functools
 from dataclasses import dataclass
 
+import control as ct
 import numpy as np
 import scipy.optimize as so
 
 from mlrt_design.config import Config
 from mlrt_design.design._freq import ss_response
 from mlrt_design.design._json import json_safe
-from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts, measurement_lag
+from mlrt_design.design.loops import (
+    _lagged_sampled_plant,
+    closed_loop,
+    loop_gain,
+    loop_parts,
+    measurement_lag,
+)
 from mlrt_design.design.margins import LoopMargins, frequency_grid, loop_margins, phase_margin_fast
 from mlrt_design.design.observer import observer_from_parameters
 from mlrt_design.dynamics import axis_inertia
@@ -33,6 +40,7 @@ __all__ = [
     "DobVariant",
     "SigmaSweep",
     "analyse_dob",
+    "effective_bandwidth_hz",
     "estimate_bandwidth_hz",
     "max_sigma",
     "sigma_sweep",
@@ -55,6 +63,87 @@ def estimate_bandwidth_hz(sigma: float, lowpass_hz: float) -> float:
         return sigma / np.hypot(w, sigma) * wl / np.hypot(w, wl) - 1.0 / np.sqrt(2.0)
 
     return so.brentq(mag, 1e-9, min(sigma, wl)) / (2.0 * np.pi)
+
+
+def effective_bandwidth_hz(
+    config: Config,
+    axis: str,
+    *,
+    sigma: float | None = None,
+    velocity_filter_hz: float | None = None,
+    lowpass_hz: float | None = None,
+    sampled: bool = True,
+) -> float:
+    """−3 dB bandwidth [Hz] of the estimate, disturbance D → D̂, *with* the velocity filter (Eq. 15–16).
+
+    `estimate_bandwidth_hz` is σ/2π, the bandwidth of D̂/D = σ/(s + σ) for an exact velocity.
+    The observer differentiates a filtered velocity x̂2 = s/(s/ω_v + 1)·y instead, so with the
+    control input's path cancelled (u = 0) D̂/D = σ/(s + σ) · ω_v/(s + ω_v) (· ω_l/(s + ω_l)
+    with the low-pass): two lags, and a lower −3 dB point (113.8 Hz for σ = 1000 rad/s and a
+    200 Hz filter, against σ/2π = 159.2 Hz). `sampled` (default): the discrete observer on the
+    ZOH-sampled plant seen through the median filter's lag (`loops.measurement_lag`), D held
+    over the sample; the exact discretisation's gain σ_d = (1 − e^(−σT))/T < σ lowers it
+    further (109 Hz at T = 1 ms). Other parameters: None takes the configured value.
+
+    Parameters
+    ----------
+    config : Config
+        Sample time, θ of `axis` and the observer's configured parameters.
+    axis : str
+        The axis (the ratio D̂/D does not depend on θ; θ only fixes the units).
+    sigma : float, optional
+        Observer gain σ [rad/s].
+    velocity_filter_hz, lowpass_hz : float, optional
+        Velocity filter bandwidth and low-pass on D̂ (0: off) [Hz].
+    sampled : bool
+        Discrete observer and sampled plant (True) or the continuous transfer function.
+
+    Returns
+    -------
+    float
+        The −3 dB frequency of |D̂/D| [Hz] (its DC gain is 1); inf if it stays above −3 dB
+        up to the Nyquist frequency.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Sect. 3, Eq. 15–16.
+    """
+    obs = config.observer
+    sig = float(obs.sigma if sigma is None else sigma)
+    fv = float(obs.velocity_filter_hz if velocity_filter_hz is None else velocity_filter_hz)
+    lp = float(obs.lowpass_hz if lowpass_hz is None else lowpass_hz)
+    ts = config.actuation.sample_time
+    if sampled:
+        resp = _estimate_response(float(axis_inertia(config, axis)), sig, fv, lp, ts, measurement_lag(config))
+        w_max = np.pi / ts
+    else:
+        wv, wl = 2.0 * np.pi * fv, 2.0 * np.pi * lp
+
+        def resp(w):
+            s = 1j * np.asarray(w, dtype=float)
+            h = sig / (s + sig) * wv / (s + wv)
+            return h * wl / (s + wl) if lp > 0 else h
+
+        w_max = 10.0 * max(sig, wv)
+    w = np.geomspace(1e-2, w_max, 2000)
+    excess = np.abs(resp(w)) - 1.0 / np.sqrt(2.0)
+    below = np.nonzero(excess < 0)[0]
+    if not below.size:
+        return float("inf")
+    i = int(below[0])
+    root = so.brentq(lambda x: float(np.abs(resp(np.array([x]))[0])) - 1.0 / np.sqrt(2.0), w[i - 1], w[i])
+    return float(root / (2.0 * np.pi))
+
+
+@functools.lru_cache(maxsize=64)
+def _estimate_response(theta: float, sigma: float, fv: float, lp: float, ts: float, lag: float):
+    """ω ↦ D̂/D of the sampled observer on the sampled plant (u = 0), D as an acceleration."""
+    plant = _lagged_sampled_plant(theta, ts, lag)
+    o = observer_from_parameters(theta, sigma, lp, fv, ts)
+    # y input only (u = 0), output D̂ = u_d/θ; the plant driven by the force θ·D
+    o_y = ct.ss(o.A, o.B[:, :1], o.C / theta, o.D[:, :1] / theta, ts)
+    chain = ct.series(plant * theta, o_y)
+    return lambda w: ss_response(chain, w)
 
 
 def _sigma_loop_factory(
@@ -189,7 +278,9 @@ class DobVariant:
     """The observer analysed with one low-pass setting (lowpass_hz = 0: none)."""
 
     lowpass_hz: float
-    bandwidth_hz: float
+    bandwidth_hz: float  # σ/2π (with the low-pass: of σ/(s + σ)·ω_l/(s + ω_l))
+    effective_bandwidth_hz: float  # D → D̂ with the velocity filter, sampled (`effective_bandwidth_hz`)
+    effective_bandwidth_continuous_hz: float  # the same, continuous transfer function
     sampled: LoopMargins  # configured computation delay
     sampled_one_delay: LoopMargins  # one sample more than configured
     rejection_ratio: tuple[float, ...]  # |T_dy,DOB| / |T_dy,PID| at REJECTION_FREQUENCIES_HZ (sampled)
@@ -205,6 +296,8 @@ class DobVariant:
             {
                 "lowpass_hz": self.lowpass_hz,
                 "bandwidth_hz": self.bandwidth_hz,
+                "effective_bandwidth_hz": self.effective_bandwidth_hz,
+                "effective_bandwidth_continuous_hz": self.effective_bandwidth_continuous_hz,
                 "sampled": self.sampled.to_dict(),
                 "sampled_delay_1": self.sampled_one_delay.to_dict(),
                 "rejection_ratio": dict(
@@ -227,6 +320,7 @@ class DobAnalysis:
 
     axis: str
     sigma: float
+    velocity_filter_hz: float
     min_phase_margin_deg: float
     max_sensitivity: float
     continuous: LoopMargins
@@ -245,6 +339,10 @@ class DobAnalysis:
         return self.configured.bandwidth_hz
 
     @property
+    def effective_bandwidth_hz(self) -> float:
+        return self.configured.effective_bandwidth_hz
+
+    @property
     def sampled_stable(self) -> bool:
         return self.configured.sampled.stable
 
@@ -252,7 +350,10 @@ class DobAnalysis:
         return json_safe(
             {
                 "sigma": self.sigma,
+                "velocity_filter_hz": self.velocity_filter_hz,
                 "bandwidth_hz": self.bandwidth_hz,
+                "effective_bandwidth_hz": self.configured.effective_bandwidth_hz,
+                "effective_bandwidth_continuous_hz": self.configured.effective_bandwidth_continuous_hz,
                 "continuous": self.continuous.to_dict(),
                 "sampled": {**self.configured.sampled.to_dict()},
                 "sampled_delay_1": self.configured.sampled_one_delay.to_dict(),
@@ -306,6 +407,10 @@ def _variant(config: Config, axis: str, lowpass_hz: float, w_table: np.ndarray) 
     return DobVariant(
         lowpass_hz=float(lowpass_hz),
         bandwidth_hz=float(estimate_bandwidth_hz(obs.sigma, lowpass_hz)),
+        effective_bandwidth_hz=effective_bandwidth_hz(config, axis, lowpass_hz=lowpass_hz),
+        effective_bandwidth_continuous_hz=effective_bandwidth_hz(
+            config, axis, lowpass_hz=lowpass_hz, sampled=False
+        ),
         sampled=loop_margins(loop_gain(parts)),
         sampled_one_delay=loop_margins(loop_gain(parts_1)),
         rejection_ratio=tuple(float(x) for x in t_dy / t_dy_pid),
@@ -350,6 +455,7 @@ def analyse_dob(config: Config, axis: str) -> DobAnalysis:
     return DobAnalysis(
         axis=axis,
         sigma=float(obs.sigma),
+        velocity_filter_hz=float(obs.velocity_filter_hz),
         min_phase_margin_deg=float(obs.min_phase_margin_deg),
         max_sensitivity=float(obs.max_sensitivity),
         continuous=loop_margins(loop_gain(loop_parts(config, axis, sampled=False, observer=True))),

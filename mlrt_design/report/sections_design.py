@@ -162,6 +162,9 @@ def dob_section(data, figures: dict, groups: list[list[str]]) -> Section:
             {
                 "sigma": Quantity(first.sigma, "rad/s"),
                 "bandwidth": Quantity(first.bandwidth_hz, "Hz"),
+                "velocity_filter": Quantity(first.velocity_filter_hz, "Hz"),
+                "effective_bandwidth": Quantity(conf.effective_bandwidth_hz, "Hz"),
+                "effective_bandwidth_continuous": Quantity(conf.effective_bandwidth_continuous_hz, "Hz"),
                 "pm_min": Quantity(first.min_phase_margin_deg, "°"),
                 "ms_max": Quantity(first.max_sensitivity),
                 "sigma_search_max": _power_text(SIGMA_SEARCH_MAX, "rad/s"),
