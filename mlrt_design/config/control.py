@@ -79,6 +79,11 @@ class ObserverSettings:
     PM ≥ 29°); the analysis reports the largest σ that keeps it [-]"""
     lowpass_study_hz: float = 100.0
     """low-pass cut-off on D̂ whose effect the analysis reports when lowpass_hz is 0 (off) [Hz]"""
+    max_noise_gain_ratio: float = 2.0
+    """bound `mlrt-design tune` keeps on the observer's noise gain: the peak of sensor noise →
+    commanded force with the observer over the same peak with the PID alone, worst over the plant
+    family [-] (2: the observer may at most double, +6 dB, the noise reaching the coils; the
+    publication's σ = 1000 rad/s with the 200 Hz filter has 15)"""
 
     def __post_init__(self):
         v.positive("observer.sigma", self.sigma)
@@ -87,6 +92,9 @@ class ObserverSettings:
         v.in_range("observer.max_sensitivity", self.max_sensitivity, 1.0, float("inf"), closed=False)
         v.non_negative("observer.lowpass_hz", self.lowpass_hz)
         v.positive("observer.velocity_filter_hz", self.velocity_filter_hz)
+        v.in_range(
+            "observer.max_noise_gain_ratio", self.max_noise_gain_ratio, 1.0, float("inf"), closed=False
+        )
 
 
 @dataclass(frozen=True)

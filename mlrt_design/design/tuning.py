@@ -1,0 +1,210 @@
+"""Tune the design: the observer first, then the learning law on the loop with that observer.
+
+Order: the learning law converges over a family that holds the loop *with* the observer
+(`design.family`), so it must be synthesised for the observer the table will run; the
+observer's design does not depend on the learning law (the ILC adds a feed-forward to the
+reference, outside the feedback loop). `tune` therefore runs `synthesize_observer` on the
+input configuration and `synthesize_learning` (`design.ilc_synthesis`) on its result, and puts
+the two syntheses' before/after figures into one table per axis.
+
+Every loop of the design is the same on every axis once normalised by θ (the PID is tuned per
+axis for the same crossover and margin, the observer uses the axis's θ): both syntheses run on
+one axis and hold for all (the observer's per-axis figures are computed and tested equal).
+"""
+
+from __future__ import annotations
+
+import textwrap
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from mlrt_design.config import Config
+from mlrt_design.design._json import json_safe
+from mlrt_design.design.observer_synthesis import ObserverSynthesis, synthesize_observer
+from mlrt_design.dynamics import AXES
+
+__all__ = ["TuneResult", "tune", "TABLE_ROWS", "changed_keys"]
+
+Progress = Callable[[int, int, str], None]
+
+#: rows of the before/after table: (source, key, label, unit); source "learning" or "observer"
+TABLE_ROWS = (
+    ("learning", "learning_factor_band", "learning factor in the band (worst over the family)", "-"),
+    ("learning", "trials_to_10x", "trials to a 10× reduction of a repetitive error", "trials"),
+    ("learning", "sampled_norm_family", "sampled ∞-norm ‖Q(1 − L·N_r)‖∞, worst over the family", "-"),
+    ("learning", "lifted_norm_family", "lifted σ̄ over the family and the trial lengths", "-"),
+    ("learning", "noise_gain", "learning's noise gain", "-"),
+    ("observer", "sigma", "observer gain σ", "rad/s"),
+    ("observer", "velocity_filter_hz", "velocity filter", "Hz"),
+    ("observer", "effective_bandwidth_hz", "estimate bandwidth D → D̂ (sampled, with the filter)", "Hz"),
+    ("observer", "ms", "Ms with the observer, configured delay", "-"),
+    ("observer", "ms_extra_delay", "Ms with the observer, one more sample of delay", "-"),
+    ("observer", "ms_family", "Ms with the observer, worst over the family", "-"),
+    ("observer", "rejection_2hz", "rejection at 2 Hz, |T_dy| with / without the observer", "-"),
+    ("observer", "noise_gain", "observer's noise gain, noise → input peak with / without", "-"),
+)
+
+#: share of the progress bar the observer synthesis takes (it is the shorter one)
+_OBSERVER_SHARE = 0.35
+_STEPS = 100
+
+
+def changed_keys(before: Config, after: Config) -> list[tuple[str, Any, Any]]:
+    """(dotted key, before, after) of every parameter that differs between two configurations."""
+    out = []
+    a, b = before.to_dict(), after.to_dict()
+
+    def walk(x, y, prefix):
+        for k in x:
+            key = f"{prefix}.{k}" if prefix else k
+            if isinstance(x[k], dict):
+                walk(x[k], y[k], key)
+            elif x[k] != y[k]:
+                out.append((key, x[k], y[k]))
+
+    walk(a, b, "")
+    return out
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """Result of `tune`.
+
+    config: the tuned configuration (the input one where a synthesis was infeasible);
+    original: the input; observer: the `ObserverSynthesis`; learning: the `LearningSynthesis`
+    (run on the observer's result); feasible: both syntheses met their constraints; binding: what
+    binds in each ("observer: …; learning: …").
+    """
+
+    original: Config
+    config: Config
+    observer: ObserverSynthesis
+    learning: Any
+    feasible: bool
+    binding: str
+
+    def table(self) -> list[dict]:
+        """One row per (axis, quantity): axis, source, key, label, unit, before, after."""
+        rows = []
+        for axis in AXES:
+            obs_before, obs_after = self.observer.axes[axis]
+            for source, key, label, unit in TABLE_ROWS:
+                if source == "observer":
+                    before, after = obs_before.get(key), obs_after.get(key)
+                else:
+                    before, after = self.learning.before.get(key), self.learning.after.get(key)
+                rows.append(
+                    {
+                        "axis": axis,
+                        "source": source,
+                        "key": key,
+                        "label": label,
+                        "unit": unit,
+                        "before": before,
+                        "after": after,
+                    }
+                )
+        return rows
+
+    def changed(self) -> list[tuple[str, Any, Any]]:
+        """(dotted key, before, after) of every tuned parameter."""
+        return changed_keys(self.original, self.config)
+
+    def to_toml(self, source: str | None = None) -> str:
+        """The tuned configuration as a complete commented TOML document, headed by what changed.
+
+        source: where the input configuration came from (a file name), for the header."""
+        origin = f"from {source}" if source else "from the embedded defaults (the publication's design)"
+        text = [
+            f"Tuned by `mlrt-design tune` {origin}.",
+            f"Observer: {self.observer.binding} binds.",
+            f"Learning: {self.learning.binding} binds.",
+        ]
+        lines = ["# " + w for t in text for w in textwrap.wrap(t, 94)]
+        lines.append("# Tuned keys (before -> after):")
+        for key, a, b in self.changed() or [("(none)", "", "")]:
+            lines.append(f"#   {key}: {a!r} -> {b!r}" if key != "(none)" else "#   (none)")
+        return "\n".join(lines) + "\n" + self.config.to_toml()
+
+    def to_dict(self) -> dict:
+        return json_safe(
+            {
+                "feasible": self.feasible,
+                "binding": self.binding,
+                "changed": [{"key": k, "before": a, "after": b} for k, a, b in self.changed()],
+                "table": self.table(),
+                "observer": self.observer.to_dict(),
+                "learning": self.learning.to_dict(),
+            }
+        )
+
+    def _repr_html_(self) -> str:
+        head = "<tr><th>quantity</th><th>unit</th><th>before</th><th>after</th></tr>"
+        rows = "".join(
+            f"<tr><td>{r['label']}</td><td>{r['unit']}</td><td>{_num(r['before'])}</td>"
+            f"<td>{_num(r['after'])}</td></tr>"
+            for r in self.table()
+            if r["axis"] == "z"
+        )
+        verdict = "feasible" if self.feasible else "infeasible"
+        return f"<b>Tuned design</b> ({verdict}; binding: {self.binding})<table>{head}{rows}</table>"
+
+
+def _num(x) -> str:
+    if isinstance(x, bool) or x is None:
+        return str(x)
+    if isinstance(x, (int, float)):
+        return f"{x:.4g}"
+    return str(x)
+
+
+def tune(
+    config: Config,
+    *,
+    progress: Progress | None = None,
+    band_hz: float | None = None,
+    learning_synthesis: Callable[..., Any] | None = None,
+) -> TuneResult:
+    """Synthesise the observer, then the learning law on the loop with that observer.
+
+    Parameters
+    ----------
+    config : Config
+        The design to start from (the embedded default: the publication's).
+    progress : callable, optional
+        `progress(done, total, label)` across both syntheses.
+    band_hz : float, optional
+        Upper edge of the learning band [Hz] (default: config.ilc.band_hz, else the experiments'
+        significant harmonics; `design.ilc_synthesis.learning_band_hz`).
+    learning_synthesis : callable, optional
+        Replaces `design.ilc_synthesis.synthesize_learning` (same signature and result).
+
+    Returns
+    -------
+    TuneResult
+        The tuned configuration and both syntheses' figures.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Sect. 3, Eq. 15–18 and Theorem 1.
+    """
+    if learning_synthesis is None:
+        from mlrt_design.design.ilc_synthesis import synthesize_learning as learning_synthesis
+
+    split = int(_STEPS * _OBSERVER_SHARE)
+
+    def part(offset: int, width: int) -> Progress:
+        def tell(done: int, total: int, label: str) -> None:
+            if progress is not None:
+                progress(offset + min(int(width * done / max(total, 1)), width), _STEPS, label)
+
+        return tell
+
+    obs = synthesize_observer(config, progress=part(0, split))
+    learning = learning_synthesis(obs.config, band_hz=band_hz, progress=part(split, _STEPS - split - 1))
+    feasible = bool(obs.feasible and learning.feasible)
+    binding = f"observer: {obs.binding}; learning: {learning.binding}"
+    if progress is not None:
+        progress(_STEPS, _STEPS, "tuned" if feasible else "no design meets the constraints")
+    return TuneResult(config, learning.config if feasible else config, obs, learning, feasible, binding)
