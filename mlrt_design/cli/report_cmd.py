@@ -17,6 +17,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     add_config_option(parser)
     parser.add_argument("--out", metavar="DIR", default="reports", help="output folder (default: reports)")
+    parser.add_argument(
+        "--tuned",
+        action="store_true",
+        help="add the section comparing the design with the one `mlrt-design tune` makes (about 60 s more)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -28,7 +33,9 @@ def run(args: argparse.Namespace) -> int:
 
     config = load_config(args.config)
     source = f"`{args.config}`" if args.config else "the embedded defaults"
-    outcome = write_report(config, args.out, config_source=source, progress=Progress(), parallel=None)
+    outcome = write_report(
+        config, args.out, config_source=source, progress=Progress(), parallel=None, tuned=args.tuned
+    )
     html = next(p for p in outcome.paths if p.name == "stability_report.html")
     checks = outcome.data.checks
     print(f"wrote {len(outcome.paths)} files to {args.out}/ in {outcome.wall_time:.1f} s; open {html}")

@@ -6,7 +6,14 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import ScalarFormatter
 
-__all__ = ["plot_pid", "plot_dob", "plot_sigma_sweep", "plot_learning_factor"]
+__all__ = [
+    "plot_pid",
+    "plot_dob",
+    "plot_sigma_sweep",
+    "plot_learning_factor",
+    "plot_observer_tradeoff",
+    "plot_learning_comparison",
+]
 
 _CONT, _SAMP, _DOB = "tab:blue", "tab:orange", "tab:red"
 _METHOD_COLOURS = {
@@ -228,4 +235,69 @@ def plot_learning_factor(ilc, fig: Figure | None = None) -> Figure:
     ax.set_ylabel("|Q(1 − N_r·G_ILC)|")
     ax.set_title(f"ILC learning factor, axis {ilc.axis} ({ilc.filtering}; lifted σ̄ = {ilc.lifted_norm:.4f})")
     ax.legend(fontsize=8)
+    return fig
+
+
+def plot_observer_tradeoff(tradeoff, fig: Figure | None = None, *, marks=()) -> Figure:
+    """Rejection at 2 Hz against the worst Ms over the family and against the noise gain, σ along
+    the curve (`design.observer_synthesis.ObserverTradeoff`); `marks`: (label, metrics dict) points
+    (keys rejection_2hz, ms_family, noise_gain), e.g. the publication's and the tuned design."""
+    fig, axes = _new(fig, 1, 2, (10.0, 4.2))
+    ok = np.isfinite(tradeoff.ms_family)
+    for ax, key, bound, name in (
+        (axes[0, 0], "ms_family", tradeoff.max_sensitivity, "Ms, worst over the family"),
+        (
+            axes[0, 1],
+            "noise_gain",
+            tradeoff.max_noise_gain_ratio,
+            "noise gain (noise → input peak, DOB / PID)",
+        ),
+    ):
+        x, y = getattr(tradeoff, key)[ok], tradeoff.rejection_2hz[ok]
+        feas = tradeoff.feasible[ok]
+        ax.loglog(x, y, "-", color="0.6", lw=1.0)
+        ax.loglog(x[feas], y[feas], "o", color=_CONT, ms=4, label="feasible σ")
+        ax.loglog(x[~feas], y[~feas], "x", color="0.4", ms=4, label="infeasible σ")
+        for i in (0, int(np.argmin(np.abs(np.log(tradeoff.sigma[ok]) - np.log(1000.0))))):
+            ax.annotate(
+                f"σ = {tradeoff.sigma[ok][i]:.3g}",
+                (x[i], y[i]),
+                fontsize=7,
+                xytext=(4, 4),
+                textcoords="offset points",
+            )
+        ax.axvline(bound, color="k", ls=":", lw=0.8, label=f"bound {bound:g}")
+        for (label, m), colour in zip(marks, ("tab:red", "tab:green", "tab:purple"), strict=False):
+            if m.get(key) is not None and np.isfinite(m[key]):
+                ax.loglog([m[key]], [m["rejection_2hz"]], "*", color=colour, ms=11, label=label)
+        ax.set_xlabel(name)
+        ax.set_ylabel("rejection at 2 Hz, |T_dy| DOB / PID alone")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(
+        f"Observer trade-off against σ (velocity filter {tradeoff.velocity_filter_hz:.0f} Hz)", fontsize=10
+    )
+    return fig
+
+
+def plot_learning_comparison(frequencies_hz, curves, fig: Figure | None = None, *, band_hz=None) -> Figure:
+    """Learning factor |λ(f)| of several designs: `curves` maps a label to (nominal, worst over the
+    family) arrays on `frequencies_hz` [Hz]; the learning band's edge `band_hz` [Hz] dotted."""
+    fig, axes = _new(fig, 1, 1, (7.5, 4.2))
+    ax = axes[0, 0]
+    for (label, (nominal, worst)), colour in zip(
+        curves.items(), ("tab:red", "tab:green", "tab:blue"), strict=False
+    ):
+        ax.semilogx(frequencies_hz, nominal, color=colour, lw=1.6, label=f"{label}, nominal loop")
+        ax.semilogx(
+            frequencies_hz, worst, color=colour, lw=0.9, ls="--", label=f"{label}, worst family member"
+        )
+    ax.axhline(1.0, color="k", lw=0.8)
+    if band_hz:
+        ax.axvline(band_hz, color="k", ls=":", lw=0.8, label=f"learning band edge {band_hz:g} Hz")
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("learning factor |Q(1 − L·N_r)|")
+    ax.set_ylim(0.0, 1.2)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
     return fig

@@ -40,6 +40,7 @@ class ReportData:
     provenance: dict = field(default_factory=dict)  # report.provenance.provenance(config)
     windows: dict[str, tuple[float, float]] = field(default_factory=dict)  # last_trial_windows
     step_table: Any = None  # PaperResult.step_table(step interval): (header, rows) or None
+    tuning: Any = None  # report.tuned.TuningData (collect(..., tuned=True)), else None
 
     @property
     def passed(self) -> bool:
@@ -73,6 +74,7 @@ def collect(
     controllers: tuple[str, ...] = CONTROLLER_NAMES,
     scenarios: tuple[str, ...] = SCENARIO_NAMES,
     parallel: bool | None = False,
+    tuned: bool = False,
 ) -> ReportData:
     """Design, check and simulate `config`; `progress(done, total, label)` is told each stage.
 
@@ -81,7 +83,9 @@ def collect(
     process while this one designs and simulates (None: when the machine has more than one
     CPU). The results are the same either way. Off by default, because a spawned process
     re-imports the calling script, which then needs an `if __name__ == "__main__":` guard;
-    `mlrt-design report` turns it on.
+    `mlrt-design report` turns it on. `tuned`: also tune the design (`design.tuning.tune`) and run
+    the suite on the tuned configuration for the comparison section (`report.tuned`; about 60 s
+    more on 2 cores, so off by default).
     """
     import concurrent.futures
     import multiprocessing
@@ -98,7 +102,7 @@ def collect(
         parallel = (os.cpu_count() or 1) > 1
     timing: dict[str, float] = {}
     n_runs = len(controllers) * len(scenarios)
-    total = 4 + n_runs
+    total = 4 + n_runs + (1 + n_runs if tuned else 0)
 
     def stage(done: int, label: str) -> float:
         if progress is not None:
@@ -138,7 +142,22 @@ def collect(
         comparisons = convergence_comparisons(config, paper)
         timing["ilc_convergence"] = time.perf_counter() - t
 
-        t = stage(3 + n_runs, "coupling over the working range")
+        tuning = None
+        if tuned:
+            from mlrt_design.report.tuned import collect_tuning
+
+            t = stage(3 + n_runs, "tuned design: observer and learning synthesis")
+
+            def tuned_progress(done: int, runs: int, label: str) -> None:
+                if progress is not None and done < runs:
+                    progress(4 + n_runs + done, total, f"tuned {label}")
+
+            tuning = collect_tuning(
+                config, progress=tuned_progress, controllers=controllers, scenarios=scenarios
+            )
+            timing.update(tuning.timing)
+
+        t = stage(total - 1, "coupling over the working range")
         coupling, timing["coupling"] = pending.result() if pending is not None else _timed_coupling(config)
         timing["coupling_wait"] = time.perf_counter() - t
     finally:
@@ -157,4 +176,5 @@ def collect(
         provenance=provenance(config),
         windows=last_trial_windows(config),
         step_table=step_table,
+        tuning=tuning,
     )

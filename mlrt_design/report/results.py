@@ -5,7 +5,8 @@ description), `design` (the `mlrt-design check --json` document: per-axis PID, D
 wrench map), `force_constants`, `field_accuracy` (the field model against the exact field at the
 quadrature nodes), `coupling`, `ilc_convergence` (predicted and simulated per-trial
 e_RMS), `experiments` (the 32 runs as `mlrt-design paper --json` gives them), `provenance`
-(config SHA-256, versions), `generated` (UTC time), `timing` (stage wall times [s]) and `files`
+(config SHA-256, versions), `tuned_design` (only with the comparison section: the `tune` result,
+the tuned design's experiments, convergence comparisons and learning factors), `generated` (UTC time), `timing` (stage wall times [s]) and `files`
 (the report's own files, so a later report replaces exactly these).
 """
 
@@ -35,6 +36,7 @@ def results_dict(data, *, generated: str, files: list[str]) -> dict:
             "coupling": data.coupling.to_dict(),
             "ilc_convergence": [c.to_dict() for c in data.comparisons],
             "experiments": experiments,
+            **({"tuned_design": data.tuning.to_dict()} if getattr(data, "tuning", None) is not None else {}),
             "provenance": data.provenance,
             "generated": generated,
             "timing": dict(data.timing),

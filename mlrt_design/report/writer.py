@@ -87,17 +87,25 @@ def write_report(
     controllers: tuple[str, ...] = CONTROLLER_NAMES,
     scenarios: tuple[str, ...] = SCENARIO_NAMES,
     parallel: bool | None = False,
+    tuned: bool = False,
 ) -> ReportOutcome:
     """Design, check and simulate `config` and write its report into `out_dir`, all or nothing.
 
     Only the report's own files are replaced; figures a previous report in `out_dir` listed
     (in its results.json) and this one no longer has are removed. The report is written
-    whether or not the checks pass (`ReportOutcome.passed` says). `parallel`: see `collect`.
+    whether or not the checks pass (`ReportOutcome.passed` says). `parallel`, `tuned`: see `collect`.
     """
     start = time.perf_counter()
     out = Path(out_dir)
     check_output_dir(out)
-    data = collect(config, progress=progress, controllers=controllers, scenarios=scenarios, parallel=parallel)
+    data = collect(
+        config,
+        progress=progress,
+        controllers=controllers,
+        scenarios=scenarios,
+        parallel=parallel,
+        tuned=tuned,
+    )
     files = build_report_files(data, config_source=config_source)
     stale = [name for name in _previous_files(out) if name not in files]
     paths = write_files_atomically(out, files)
