@@ -30,7 +30,7 @@ Progress = Callable[[int, int, str], None]
 
 #: rows of the before/after table: (source, key, label, unit); source "learning" or "observer"
 TABLE_ROWS = (
-    ("learning", "learning_factor_band", "learning factor in the band (worst over the family)", "-"),
+    ("learning", "learning_factor_band", "learning factor in the band (nominal loop)", "-"),
     ("learning", "trials_to_10x", "trials to a 10× reduction of a repetitive error", "trials"),
     ("learning", "sampled_norm_family", "sampled ∞-norm ‖Q(1 − L·N_r)‖∞, worst over the family", "-"),
     ("learning", "lifted_norm_family", "lifted σ̄ over the family and the trial lengths", "-"),

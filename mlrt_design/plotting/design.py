@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import ScalarFormatter
+from matplotlib.ticker import FormatStrFormatter, LogLocator, ScalarFormatter
 
 __all__ = [
     "plot_pid",
@@ -270,6 +270,10 @@ def plot_observer_tradeoff(tradeoff, fig: Figure | None = None, *, marks=()) -> 
         for (label, m), colour in zip(marks, ("tab:red", "tab:green", "tab:purple"), strict=False):
             if m.get(key) is not None and np.isfinite(m[key]):
                 ax.loglog([m[key]], [m["rejection_2hz"]], "*", color=colour, ms=11, label=label)
+        for axis in (ax.xaxis, ax.yaxis):  # plain numbers at 1, 2, 5 per decade
+            axis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
+            axis.set_major_formatter(FormatStrFormatter("%g"))
+            axis.set_minor_formatter(FormatStrFormatter("%g"))
         ax.set_xlabel(name)
         ax.set_ylabel("rejection at 2 Hz, |T_dy| DOB / PID alone")
         ax.grid(True, which="both", alpha=0.3)

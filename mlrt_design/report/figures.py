@@ -117,6 +117,34 @@ def render_figures(data) -> dict[str, Figure]:
             "configuration (no noise, no median lag, no mismatch, design-model plant); right: the report's "
             "configuration.",
         )
+    tuning = getattr(data, "tuning", None)
+    if tuning is not None:
+        from mlrt_design.plotting.design import plot_learning_comparison
+
+        add(
+            "tuning_learning",
+            "tuning_learning_factor",
+            plot_learning_comparison(tuning.frequencies_hz, tuning.curves, band_hz=tuning.band_hz),
+            "Learning factor |Q(1 − L·N_r)| against frequency, the configured and the tuned PD law: nominal "
+            "loop (solid) and worst member of the plant family (dashed); convergence needs it below 1.",
+        )
+        obs = tuning.result.observer
+        add(
+            "tuning_tradeoff",
+            "tuning_observer_tradeoff",
+            obs.tradeoff.plot(marks=(("configured", obs.before), ("tuned", obs.after))),
+            "Observer trade-off along σ at the tuned velocity filter: rejection at 2 Hz against the worst Ms "
+            "over the plant family (left) and against the noise gain (right); stars: the configured and the "
+            "tuned design (the configured one at its own velocity filter).",
+        )
+        if tuning.comparisons:
+            add(
+                "tuning_convergence",
+                "tuning_ilc_predicted_vs_simulated",
+                plot_comparisons(tuning.comparisons),
+                "The tuned design's ILC convergence per trial, design prediction (lines) and simulation "
+                "(markers); left: the clean configuration, right: the report's.",
+            )
     paper = data.paper
     for key in paper.table_keys():
         title = next(t for k, t, _ in TABLES if k == key)
