@@ -19,8 +19,17 @@ of singular direction i (column i of U, singular value σ_i) obeys
     ẽ_{∞,i} = ρ_i·ẽ_{0,i},                           ρ_i = w_u/(w_e·σ_i² + w_u),
 
 and the input deviation the same λ_i along V (the trial-to-trial map Q_u − L·N_r = w_Δ·H⁻¹).
-`NormOptimalDesign` holds σ_i, λ_i and ρ_i. Robustness: on a family member N_m the map is
-M_m = Q_u − L·N_m; `lifted_law_norms` gives σ̄(M_m) over `design.family.plant_family` and every
+`NormOptimalDesign` holds σ_i, λ_i and ρ_i.
+
+Robustness filter (config.ilc.norm_optimal.q_filter, on by default): u_{k+1} = Q·(Q_u·u_k + L·e_k)
+with config.ilc's Q (the filter of Eq. 18). The law inverts N_r wherever w_e·σ² ≫ w_Δ, also at
+the 100-150 Hz peaks where the observer loops of the family differ most from the nominal one
+(|N_m| up to 3.9 against 0.55 for θ×0.7 with one more sample of delay): unfiltered, σ̄ of the
+trial-to-trial map on that member is 4.9; with Q it is below 0.75 on every member. λ_i and ρ_i
+above are exact without the filter and hold where |Q| ≈ 1 (below its cut-off) with it; the
+lifted prediction (`predicted_trial_errors`) iterates the exact map either way.
+
+On a family member N_m the map is M_m = Q·(Q_u − L·N_m); `lifted_law_norms` gives σ̄(M_m) over `design.family.plant_family` and every
 trial length (monotonic convergence of the input in the 2-norm iff < 1).
 
 The constrained law minimises the same J subject to the axis's predicted command (the controller
@@ -184,13 +193,15 @@ def _cg(apply_h, precondition, b: np.ndarray) -> np.ndarray:
 class NormOptimalLaw:
     """u_{k+1} = Q_u·u_k + L·e_k of one axis (module docstring), resolved once.
 
-    loop: N_r of the nominal design loop; weights w_e, w_Δ, w_u [-].
+    loop: N_r of the nominal design loop; weights w_e, w_Δ, w_u [-]; q: the robustness filter's
+    gains at the n-point rfft bins (config.ilc's Q, periodic as in Eq. 18), None: no filter.
     """
 
     loop: LiftedLoop
     weight_error: float
     weight_change: float
     weight_input: float
+    q: np.ndarray | None = None
     _pre: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -215,25 +226,31 @@ class NormOptimalLaw:
         """The minimiser Δu = u_{k+1} − u_k of J: H·Δu = w_e·N_rᵀ·e_k − w_u·u_k [m or rad]."""
         return self.solve(self.weight_error * self.loop.apply_t(e) - self.weight_input * u)
 
+    def filtered(self, x: np.ndarray, *, adjoint: bool = False) -> np.ndarray:
+        """Q·x (or Qᵀ·x), the identity without a robustness filter."""
+        if self.q is None:
+            return x
+        q = np.conj(self.q) if adjoint else self.q
+        return np.fft.irfft(q * np.fft.rfft(x), self.loop.n)
+
     def update(self, u: np.ndarray, e: np.ndarray) -> np.ndarray:
-        """u_{k+1} from the trial's ILC input u_k and measured error e_k (n,) [m or rad]."""
+        """u_{k+1} = Q·(u_k + Δu) from the trial's ILC input u_k and measured error e_k (n,) [m or rad]."""
         u = np.asarray(u, dtype=float)
-        return u + self.step(u, np.asarray(e, dtype=float))
+        return self.filtered(u + self.step(u, np.asarray(e, dtype=float)))
 
     def trial_map(self, plant: LiftedLoop):
-        """M = Q_u − L·N_m, the trial-to-trial map of the input on plant N_m, as a LinearOperator."""
+        """M = Q·(Q_u − L·N_m), the trial-to-trial map of the input on plant N_m (LinearOperator)."""
         n = self.loop.n
 
         def matvec(x):
             x = np.ravel(x)
-            return x + self.step(x, -plant.apply(x))
+            return self.filtered(x + self.step(x, -plant.apply(x)))
 
         def rmatvec(y):
-            # Mᵀ = I − (w_e·N_mᵀN + w_u)·H⁻¹ (H symmetric)
-            hy = self.solve(np.ravel(y))
-            return (
-                np.ravel(y) - self.weight_error * plant.apply_t(self.loop.apply(hy)) - self.weight_input * hy
-            )
+            # Mᵀ = (I − (w_e·N_mᵀN + w_u)·H⁻¹)·Qᵀ (H symmetric)
+            qy = self.filtered(np.ravel(y), adjoint=True)
+            hy = self.solve(qy)
+            return qy - self.weight_error * plant.apply_t(self.loop.apply(hy)) - self.weight_input * hy
 
         return spla.LinearOperator((n, n), matvec=matvec, rmatvec=rmatvec, dtype=float)
 
@@ -257,8 +274,13 @@ def norm_optimal_law(config: Config, axis: str, n: int, *, observer: bool = Fals
     NormOptimalLaw
     """
     w = config.ilc.norm_optimal
+    q = None
+    if w.q_filter:
+        from mlrt_design.design.ilc import _bins
+
+        q = _bins(config.ilc, config.actuation.sample_time, int(n))[0]
     return NormOptimalLaw(
-        lifted_loop(config, axis, n, observer=observer), w.weight_error, w.weight_change, w.weight_input
+        lifted_loop(config, axis, n, observer=observer), w.weight_error, w.weight_change, w.weight_input, q
     )
 
 
@@ -357,7 +379,7 @@ class ConstrainedLaw:
     _basis: dict = field(default_factory=dict, init=False, repr=False)
 
     def _blocked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(B, chol(BᵀHB), T_u·B): piecewise-linear hat functions with knots every knot_spacing."""
+        """(B, chol(BᵀHB), T_u·Q·B): piecewise-linear hat functions, knots every knot_spacing."""
         if not self._basis:
             n = self.law.loop.n
             knots = np.unique(np.r_[np.arange(0, n, self.knot_spacing), n - 1])
@@ -366,7 +388,8 @@ class ConstrainedLaw:
             )
             hb = np.column_stack([self.law._apply_h(b[:, j]) for j in range(b.shape[1])])
             r = sla.cholesky(0.5 * (b.T @ hb + hb.T @ b), lower=False)
-            self._basis.update(b=b, r=r, tb=self.command.apply(b))
+            qb = np.column_stack([self.law.filtered(b[:, j]) for j in range(b.shape[1])])
+            self._basis.update(b=b, r=r, tb=self.command.apply(qb))
         return self._basis["b"], self._basis["r"], self._basis["tb"]
 
     def update(self, u: np.ndarray, e: np.ndarray, command: np.ndarray) -> np.ndarray:
@@ -378,31 +401,28 @@ class ConstrainedLaw:
         import cvxpy as cp
 
         u, e, command = (np.asarray(a, dtype=float) for a in (u, e, command))
-        du = self.law.step(u, e)
+        filt = self.law.filtered
+        du = filt(u + self.law.step(u, e)) - u  # the norm-optimal update, robustness filter included
         predicted = command + self.command.apply(du)
         if np.all(predicted <= self.high) and np.all(predicted >= self.low):
             return u + du  # the minimiser of J is feasible: it is the QP's solution
         b, r, tb = self._blocked()
-        # scaled so the solver sees O(1) numbers: z in units of the step, the violation in units
-        # of the command range
+        # scaled so the solver sees O(1) numbers: z in units of the step, the command in units of
+        # its range
         scale = max(float(np.max(np.abs(du))), 1e-12)
         span = self.high - self.low
         z = cp.Variable(b.shape[1])
         s = cp.Variable(b.shape[0], nonneg=True)
         pred = predicted / span + (tb * (scale / span)) @ z
-        problem = cp.Problem(
-            cp.Minimize(
-                cp.sum_squares(r @ z) / (r.shape[0]) + self.violation_weight * cp.sum(s) / b.shape[0]
-            ),
-            [pred <= self.high / span + s, pred >= self.low / span - s],
-        )
+        cost = cp.sum_squares(r @ z) / r.shape[0] + self.violation_weight * cp.sum(s) / b.shape[0]
+        problem = cp.Problem(cp.Minimize(cost), [pred <= self.high / span + s, pred >= self.low / span - s])
         try:
             problem.solve(solver=self.solver)
         except cp.error.SolverError:
             return u
         if problem.status not in ("optimal", "optimal_inaccurate") or z.value is None:
             return u
-        return u + du + scale * (b @ z.value)
+        return u + du + scale * filt(b @ z.value)
 
 
 def _law_for(config: Config, axis: str, n: int, observer: bool):
@@ -416,13 +436,23 @@ def _law_for(config: Config, axis: str, n: int, observer: bool):
 
 
 def predicted_trial_errors(
-    config: Config, axis: str, e0: np.ndarray, trials: int, *, observer: bool = False
+    config: Config,
+    axis: str,
+    e0: np.ndarray,
+    trials: int,
+    *,
+    observer: bool = False,
+    first_trial: np.ndarray | None = None,
 ) -> np.ndarray:
     """The lifted model's error of trials 0…`trials` under the configured law [m or rad].
 
-    e_k = e_0 − N_r·u_k, u_0 = 0, u_{k+1} = law(u_k, e_k): the exact per-trial prediction of the
-    lifted model (for the norm-optimal law, e_k along U_i is ρ_i + λ_i^k·(1 − ρ_i) times e_0's;
-    the constrained law is its unconstrained step, which it is wherever the bounds do not bind).
+    Trials run back to back, as on the table: e_k = e_0 − (h ∗ U)[trial k], U the ILC inputs
+    u_0 = 0, u_1, … of all trials so far laid end to end and h the Markov parameters of N_r over
+    all of them, u_{k+1} = law(u_k, e_k). The law's own model is the trial from rest
+    (`lifted_loop_matrix`); the prediction adds what it leaves out, the previous trials' input
+    still acting at the start of a trial. For the norm-optimal law without the robustness filter,
+    from rest, e_k along U_i is ρ_i + λ_i^k·(1 − ρ_i) times e_0's (`NormOptimalDesign`); the
+    constrained law is predicted by its unconstrained step, which it is wherever no bound binds.
 
     Parameters
     ----------
@@ -436,33 +466,48 @@ def predicted_trial_errors(
         Updates to predict.
     observer : bool, default False
         The loop with the observer (M4) or without (M3).
+    first_trial : array_like, shape (n,), optional
+        The error of trial 0 when it is not e0: a run that starts with the controllers at rest
+        has a start transient in trial 0 only, which a fast law learns and then meets as an
+        error of opposite sign in trial 1. Default e0.
 
     Returns
     -------
     ndarray, shape (trials + 1, n)
     """
     e0 = np.asarray(e0, dtype=float)
+    first = e0 if first_trial is None else np.asarray(first_trial, dtype=float)
+    if first.shape != e0.shape:
+        raise MlrtInputError(f"`first_trial` must have the shape of `e0`, {e0.shape}; got {first.shape}")
     if e0.ndim != 1 or e0.shape[0] < 2 or not np.all(np.isfinite(e0)):
         raise MlrtInputError(f"`e0` must be a finite 1-D trial error of >= 2 samples; got shape {e0.shape}")
     v.positive_int("trials", trials, minimum=0)
     n = e0.shape[0]
-    plant = lifted_loop(config, axis, n, observer=observer)
+    total = n * (trials + 1)
+    whole = lifted_loop(config, axis, total, observer=observer)
     law = _law_for(config, axis, n, observer)
+    inputs = np.zeros(total)
     u = np.zeros(n)
-    out = [e0]
-    for _ in range(trials):
+    out = [first]
+    for k in range(1, trials + 1):
         u = law(u, out[-1])
-        out.append(e0 - plant.apply(u))
+        inputs[k * n : (k + 1) * n] = u
+        out.append(e0 - whole.apply(inputs)[k * n : (k + 1) * n])
     return np.array(out)
 
 
 def predicted_error_ratio(
-    config: Config, axis: str, e0: np.ndarray, trials: int, *, observer: bool = False
+    config: Config,
+    axis: str,
+    e0: np.ndarray,
+    trials: int,
+    *,
+    observer: bool = False,
+    first_trial: np.ndarray | None = None,
 ) -> np.ndarray:
-    """RMS(e_k)/RMS(e_0) for k = 0…`trials` of `predicted_trial_errors` [-]."""
-    errors = predicted_trial_errors(config, axis, e0, trials, observer=observer)
-    rms = np.sqrt(np.mean(errors**2, axis=1))
-    return rms / rms[0]
+    """RMS(e_k)/RMS(e0) for k = 0…`trials` of `predicted_trial_errors` [-] (e0: the periodic one)."""
+    errors = predicted_trial_errors(config, axis, e0, trials, observer=observer, first_trial=first_trial)
+    return np.sqrt(np.mean(errors**2, axis=1)) / np.sqrt(np.mean(np.asarray(e0, dtype=float) ** 2))
 
 
 @dataclass(frozen=True)
@@ -512,7 +557,7 @@ class LiftedLawNorms:
 
 def _sigma_max(op) -> float:
     v0 = np.ones(op.shape[0]) / np.sqrt(op.shape[0])
-    return float(spla.svds(op, k=1, which="LM", return_singular_vectors=False, v0=v0, tol=1e-8)[0])
+    return float(spla.svds(op, k=1, which="LM", return_singular_vectors=False, v0=v0, tol=1e-6)[0])
 
 
 @functools.lru_cache(maxsize=16)
@@ -533,8 +578,8 @@ def lifted_law_norms(config: Config, axis: str) -> LiftedLawNorms:
         scaled, one more sample of delay, with and without the observer, the median lag in
         every loop) and every trial length of `ilc.trial_lengths(config)`; the law is designed on
         the nominal loop with the member's observer setting (M3's law on PID members, M4's on
-        DOB members). The constrained law's bounds only shorten steps, so its unconstrained
-        map is the one checked.
+        DOB members). The constrained law is this map wherever its bounds do not bind (where they
+        bind, they keep the input from growing beyond what the amplifiers give).
     """
     from mlrt_design.design.family import plant_family
     from mlrt_design.design.ilc import trial_lengths
