@@ -30,6 +30,7 @@ from mlrt_design.design.dob import (
     DobVariant,
     SigmaSweep,
     analyse_dob,
+    effective_bandwidth_hz,
     estimate_bandwidth_hz,
     max_sigma,
     sigma_sweep,
@@ -51,6 +52,7 @@ from mlrt_design.design.observer import (
     observer_from_parameters,
     velocity_estimator,
 )
+from mlrt_design.design.observer_synthesis import ObserverSynthesis, ObserverTradeoff, synthesize_observer
 from mlrt_design.design.pid import (
     DISCRETIZATIONS,
     PidGains,
@@ -60,6 +62,7 @@ from mlrt_design.design.pid import (
     tune_pid,
 )
 from mlrt_design.design.sampling import lagged_output, measurement_lag, sampled_plant
+from mlrt_design.design.tuning import TuneResult, tune
 
 __all__ = [
     "AxisDesign",
@@ -76,7 +79,13 @@ __all__ = [
     "analyse_pid",
     "design_all_axes",
     "design_axis",
+    "effective_bandwidth_hz",
     "estimate_bandwidth_hz",
+    "ObserverSynthesis",
+    "ObserverTradeoff",
+    "synthesize_observer",
+    "TuneResult",
+    "tune",
     "loop_margins",
     "max_sigma",
     "sigma_sweep",
