@@ -119,7 +119,7 @@ def evidence(path: str | None) -> int:
             m2, m4 = run(cfg, "M2", s), run(cfg, "M4", s)
             less = (not m4.diverged) and (m2.diverged or m4.e_rms < m2.e_rms)
             rows[f"m4_vs_m2_{s}"] = [m2.e_rms, m4.e_rms]
-            print(f"  {s}: M2 {m2.summary()}\n  {' ' * len(s)}  M4 {m4.summary()}  -> M4 < M2: {less}")
+            print(f"  {m2.summary()}\n  {m4.summary()}  -> M4 < M2: {less}")
             if name == "tuned":
                 ok &= less
         for law in _laws() if name == "tuned" else ("pd",):

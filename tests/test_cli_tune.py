@@ -166,3 +166,17 @@ def test_cli_subprocess_help_and_bad_out(tmp_path):
     )
     assert run.returncode == 2 and "must be a file name" in run.stderr
     assert "Traceback" not in run.stderr
+
+
+def test_tune_end_to_end_the_tuned_design_passes_check(tmp_path, capsys):
+    """The real syntheses: the tuned file passes every design check, PD law gate included."""
+    from mlrt_design.design import run_checks
+
+    out = tmp_path / "tuned.toml"
+    assert main(["tune", "--out", str(out)]) == 0
+    cfg = load_config(out)
+    report = run_checks(cfg)
+    assert report.ok, [c.name for c in report.failed]
+    assert cfg.observer.sigma < 1000.0  # Ms ≤ 2 over the family forbids the publication's σ
+    assert cfg.ilc.k_p > 0.05  # learns faster than Eq. 18's k_ip = 0.05
+    assert "learning:" in capsys.readouterr().out
