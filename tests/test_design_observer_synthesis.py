@@ -153,3 +153,34 @@ def test_metrics_of_the_default_are_the_publication_figures():
     dob = analyse_dob(Config(), "z")
     assert m["rejection_2hz"] == pytest.approx(dob.configured.rejection_ratio[1], rel=1e-9)
     assert m["ms"] == pytest.approx(dob.configured.sampled.sensitivity_peak, rel=0.01)
+
+
+def _non_repetitive_rms(result, signal: str) -> float:
+    """RMS of (x_K − x_{K−1})/√2 over the last two trials: the part that changes from trial to
+    trial, i.e. what sensor noise drives (track1-none has no disturbance)."""
+    x = np.asarray(getattr(result, signal), dtype=float)
+    n = result.samples_per_trial
+    k = x.size // n
+    return float(np.sqrt(np.mean((x[(k - 1) * n : k * n] - x[(k - 2) * n : (k - 1) * n]) ** 2) / 2))
+
+
+def test_noise_bound_holds_in_simulation_and_the_rejected_observer_breaks_it(synthesis):
+    """On the family's worst member (plant θ × 0.7, one more sample of delay) in the simulated table,
+    the noise-driven command with the observer over the PID alone's. The design bounds the peak of
+    that ratio over frequency; with sensor noise spread over the band the RMS ratio stays below the
+    peak ratio, so the tuned observer must keep it ≤ max_noise_gain_ratio, and the publication's
+    σ = 1000 rad/s (noise gain 25.8 on this member, rejected by the synthesis) must exceed it
+    several times."""
+    from mlrt_design.sim import simulate
+
+    bound = synthesis.config.observer.max_noise_gain_ratio
+    ratios = {}
+    for name, cfg in (("tuned", synthesis.config), ("publication", Config())):
+        member = cfg.replace(
+            simulation={"mismatch": {"mass": -0.3}}, actuation={"computation_delay_samples": 1}
+        )
+        pid, dob = (simulate(member, c, "track1-none", raise_on_divergence=False) for c in ("M1", "M2"))
+        assert not (pid.diverged or dob.diverged)
+        ratios[name] = _non_repetitive_rms(dob, "u_applied") / _non_repetitive_rms(pid, "u_applied")
+    assert ratios["tuned"] <= bound
+    assert ratios["publication"] > 2 * bound
