@@ -20,7 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--tuned",
         action="store_true",
-        help="add the section comparing the design with the one `mlrt-design tune` makes (about 60 s more)",
+        help="add the section comparing the design with the one `mlrt-design tune` makes (about 35 s more)",
     )
 
 

@@ -198,7 +198,7 @@ def observer_metrics(config: Config, axis: str = DESIGN_AXIS) -> dict:
     }
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=16)  # two configurations × six axes in one synthesis
 def _evaluator(config: Config, axis: str) -> _Evaluator:
     return _Evaluator(config, axis)
 

@@ -84,7 +84,7 @@ def collect(
     CPU). The results are the same either way. Off by default, because a spawned process
     re-imports the calling script, which then needs an `if __name__ == "__main__":` guard;
     `mlrt-design report` turns it on. `tuned`: also tune the design (`design.tuning.tune`) and run
-    the suite on the tuned configuration for the comparison section (`report.tuned`; about 60 s
+    the suite on the tuned configuration for the comparison section (`report.tuned`; about 35 s
     more on 2 cores, so off by default).
     """
     import concurrent.futures

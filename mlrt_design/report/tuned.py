@@ -3,9 +3,11 @@
 `collect_tuning` runs `design.tuning.tune` on the report's configuration, the experiment suite
 on the tuned configuration, the per-trial prediction against simulation for it, and the
 learning factor of both designs against frequency (nominal loop and worst family member).
-Cost on 2 cores: the tuning about 15 s, the 32-run suite about 40 s, the clean comparison runs
-about 2 s; hence off in the default report (`collect(..., tuned=False)`), on with
-`mlrt-design report --tuned`.
+Cost on 2 cores (measured, `mlrt-design report --tuned`, load ≈ 5): the syntheses 12–24 s, the
+32-run suite on the tuned design 10 s with compiled C (about 40 s in the VM), the comparisons 2 s,
+three more figures; 77.5 s for the whole report against about 30–40 s without. So the default
+report, whose subject is the publication's design, leaves it out (`collect(..., tuned=False)`);
+`mlrt-design report --tuned` adds it.
 """
 
 from __future__ import annotations
