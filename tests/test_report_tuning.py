@@ -80,3 +80,15 @@ def test_default_report_has_no_tuned_section():
     cfg = Config().replace(simulation={"codegen": False})
     plain = collect(cfg, controllers=("M1",), scenarios=("track1-none",))
     assert plain.tuning is None and tuning_section(plain, {}) is None
+
+
+def test_worse_runs_are_named_from_the_results(data):
+    from mlrt_design.report.sections_tuning import WORSE_FACTOR, _worse_runs
+
+    worse = _worse_runs(data.paper, data.tuning.paper, list(CONTROLLERS))
+    expected = {
+        (r.controller, r.scenario)
+        for r in data.paper.runs
+        if data.tuning.paper.get(r.controller, r.scenario).e_rms > WORSE_FACTOR * r.e_rms
+    }
+    assert {(w["controller"], w["scenario"]) for w in worse} == expected

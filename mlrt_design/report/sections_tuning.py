@@ -102,4 +102,51 @@ def tuning_section(data, figures: dict) -> Section | None:
                 "(the same simulated table, noise and disturbances).",
             )
         )
+    worse = _worse_runs(data.paper, tuning.paper, controllers)
+    if worse:
+        sec.add(
+            Prose(
+                "tuning_worse",
+                {
+                    "runs": worse,
+                    "learning_noise": Quantity(result.learning.after.get("noise_gain"), digits=3),
+                    "learning_noise_before": Quantity(result.learning.before.get("noise_gain"), digits=3),
+                    "ms_max": Quantity(data.config.observer.max_sensitivity),
+                    "foam_hz": Quantity(data.config.simulation.polyfoam.random_bandwidth_hz, "Hz", 3),
+                    "band": Quantity(tuning.band_hz, "Hz", 3),
+                    "rejection_after": Quantity(result.observer.after["rejection_2hz"], digits=3),
+                    "rejection_before": Quantity(result.observer.before["rejection_2hz"], digits=3),
+                },
+            )
+        )
     return sec
+
+
+#: a tuned run counts as worse when its last-trial e_RMS exceeds the configured one's by this factor
+WORSE_FACTOR = 1.05
+
+
+def _worse_runs(configured, tuned, controllers) -> list[dict]:
+    """Runs (controller, scenario) where the tuned design's last-trial e_RMS is > WORSE_FACTOR × the
+    configured one's, or only the tuned run diverged."""
+    out = []
+    for run in configured.runs:
+        if run.controller not in controllers:
+            continue
+        try:
+            other = tuned.get(run.controller, run.scenario)
+        except KeyError:
+            continue
+        if run.diverged:
+            continue
+        if other.diverged or other.e_rms > WORSE_FACTOR * run.e_rms:
+            name, factor = DISPLAY_UNITS[run.unit]
+            out.append(
+                {
+                    "controller": run.controller,
+                    "scenario": run.scenario,
+                    "configured": Quantity(run.e_rms * factor, name, 3),
+                    "tuned": Text("diverged") if other.diverged else Quantity(other.e_rms * factor, name, 3),
+                }
+            )
+    return out
