@@ -173,6 +173,13 @@ def _largest_sigma(ev: _Evaluator, fv: float) -> float:
 def observer_metrics(config: Config, axis: str = DESIGN_AXIS) -> dict:
     """The observer's figures for `config` on `axis` (the `before`/`after` keys of `ObserverSynthesis`).
 
+    Parameters
+    ----------
+    config : Config
+        The design (observer.sigma, observer.velocity_filter_hz, the PID, ilc.plant_range).
+    axis : str
+        The axis (every axis gives the same figures, module docstring).
+
     Returns
     -------
     dict
@@ -235,8 +242,21 @@ class ObserverTradeoff:
 def observer_tradeoff(
     config: Config, *, velocity_filter_hz: float | None = None, sigmas=None
 ) -> ObserverTradeoff:
-    """`ObserverTradeoff` of `config` at `velocity_filter_hz` [Hz] (default the configured one) over
-    `sigmas` [rad/s] (default 25 values, 10 to 10⁴, log-spaced)."""
+    """The observer's trade-off curve: rejection at 2 Hz, Ms and noise gain against σ.
+
+    Parameters
+    ----------
+    config : Config
+        The design; its bounds mark the feasible points.
+    velocity_filter_hz : float, optional
+        Velocity filter [Hz]; default the configured one.
+    sigmas : array_like, optional
+        σ values [rad/s]; default 25 log-spaced from 10 to 10⁴.
+
+    Returns
+    -------
+    ObserverTradeoff
+    """
     fv = float(config.observer.velocity_filter_hz if velocity_filter_hz is None else velocity_filter_hz)
     sig = np.geomspace(*SIGMA_RANGE, 25) if sigmas is None else np.asarray(sigmas, dtype=float)
     ev = _evaluator(config, DESIGN_AXIS)

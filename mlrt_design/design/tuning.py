@@ -34,7 +34,7 @@ TABLE_ROWS = (
     ("learning", "trials_to_10x", "trials to a 10× reduction of a repetitive error", "trials"),
     ("learning", "sampled_norm_family", "sampled ∞-norm ‖Q(1 − L·N_r)‖∞, worst over the family", "-"),
     ("learning", "lifted_norm_family", "lifted σ̄ over the family and the trial lengths", "-"),
-    ("learning", "noise_gain", "learning's noise gain", "-"),
+    ("learning", "noise_gain", "learning law's noise gain (non-repetitive error, worst)", "-"),
     ("observer", "sigma", "observer gain σ", "rad/s"),
     ("observer", "velocity_filter_hz", "velocity filter", "Hz"),
     ("observer", "effective_bandwidth_hz", "estimate bandwidth D → D̂ (sampled, with the filter)", "Hz"),
