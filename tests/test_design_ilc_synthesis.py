@@ -8,13 +8,8 @@ from mlrt_design.config.experiments import LEARNING_BAND_HZ
 from mlrt_design.design import g_ilc_response, ilc_update, learning_factor, q_response, run_checks
 from mlrt_design.design.convergence import ilc_error_ratio
 from mlrt_design.design.family import NOMINAL, plant_family
-from mlrt_design.design.ilc_synthesis import (
-    METRIC_KEYS,
-    learning_band_hz,
-    pd_metrics,
-    significant_band_hz,
-    synthesize_learning,
-)
+from mlrt_design.design.ilc_synthesis import synthesize_learning
+from mlrt_design.design.pd_law import METRIC_KEYS, learning_band_hz, pd_metrics, significant_band_hz
 from mlrt_design.errors import MlrtInputError
 from mlrt_design.sim import simulate
 
@@ -128,8 +123,31 @@ def test_learning_band_is_the_experiments_significant_harmonics(default_config):
 
 
 @pytest.fixture(scope="module")
-def synthesis():
-    return synthesize_learning(Config())
+def progress_calls():
+    return []
+
+
+@pytest.fixture(scope="module")
+def synthesis(progress_calls):
+    return synthesize_learning(Config(), progress=lambda *a: progress_calls.append(a))
+
+
+def test_synthesis_result_shows_itself(synthesis, progress_calls):
+    """JSON-safe to_dict, an HTML view with the parameters, a progress bar that ends at total."""
+    import json
+
+    data = json.loads(json.dumps(synthesis.to_dict()))
+    assert data["parameters"]["lead"] == synthesis.config.ilc.lead
+    assert "k_p" in synthesis._repr_html_() and "binding" in synthesis._repr_html_().lower()
+    done, total, _ = progress_calls[-1]
+    assert done == total and len(progress_calls) > 3
+
+
+def test_synthesis_rejects_a_bad_band():
+    with pytest.raises(MlrtInputError, match="`band_hz` must be > 0"):
+        synthesize_learning(Config(), band_hz=-1.0)
+    with pytest.raises(MlrtInputError, match="`band_hz` must be below the Nyquist"):
+        synthesize_learning(Config(), band_hz=500.0)
 
 
 def test_synthesis_meets_the_targets(synthesis):
@@ -172,9 +190,10 @@ def test_synthesis_is_not_beaten_by_a_grid_search(synthesis):
     finds no feasible law learning faster than the synthesis (slack 1e-3 for the grid's coarseness
     against the optimiser's continuous optimum)."""
     from mlrt_design.design import ilc_synthesis as s
+    from mlrt_design.design.pd_law import family_responses
 
     cfg = Config()
-    grid = s._grid(cfg, LEARNING_BAND_HZ)
+    grid = family_responses(cfg, LEARNING_BAND_HZ)
     ilc = cfg.ilc
     kp, kd, fq = np.meshgrid(
         np.linspace(0.3, 1.2, 19), np.linspace(-3e-3, 3e-3, 7), np.log10(np.geomspace(8, 60, 9))
@@ -297,3 +316,55 @@ def test_gate_uses_the_lifted_check_for_lifted_laws(monkeypatch):
     assert names["z.ilc.lifted_law.family"].value == 1.2 and not names["z.ilc.lifted_law.family"].passed
     assert names["z.ilc.lifted_law.family.N400"].passed
     assert not report.ok
+
+
+def test_noise_gain_is_the_stationary_error_amplification(synthesis):
+    """`noise_gain` against a trial-domain Monte Carlo with the operator the simulation applies:
+    e_k = n_k − N_r·u_k (n_k white, independent between trials; N_r the nominal sampled loop as a
+    circular convolution, its periodic steady state), u_{k+1} = ilc_update(u_k, e_k). The
+    per-bin stationary variance of e over 3000 trials (the first 50 dropped) against
+    noise_gain² at the bin: relative standard error of each estimate 1/√2950 ≈ 1.8 %, asserted
+    within 10 % per bin and 2 % on the mean over bins."""
+    from mlrt_design.design.pd_law import FamilyResponses, noise_gain, pd_factors
+
+    cfg = synthesis.config
+    n, ts = 400, cfg.actuation.sample_time
+    f = np.fft.rfftfreq(n, d=ts)
+    nr = plant_family(cfg, "z")[0].reference_response("z", f)
+    ilc = cfg.ilc
+    grid = FamilyResponses(
+        ("nominal",), f, nr[None], f.size, ts, ilc.q_damping, ilc.filtering == "zero-phase"
+    )
+    lam, qlnr, _ = pd_factors(grid, np.array([[ilc.k_p], [ilc.k_d], [np.log10(ilc.q_cutoff_hz)]]), ilc.lead)
+    predicted = noise_gain(lam, qlnr)[0, 0] ** 2
+    rng = np.random.default_rng(7)
+    u = np.zeros(n)
+    power = np.zeros(f.size)
+    trials, skip = 3000, 50
+    for k in range(trials):
+        noise = rng.standard_normal(n)
+        e = noise - np.fft.irfft(nr * np.fft.rfft(u), n)
+        if k >= skip:
+            power += np.abs(np.fft.rfft(e)) ** 2 / n
+        u = ilc_update(u, e, cfg)
+    measured = power / (trials - skip)
+    inner = slice(1, -1)  # DC and Nyquist bins are real: a χ² of one degree, twice the spread
+    assert np.allclose(measured[inner], predicted[inner], rtol=0.10)
+    assert np.mean(measured[inner]) == pytest.approx(np.mean(predicted[inner]), rel=0.02)
+    assert predicted.max() > 1.5  # the learning does amplify noise here: the test can see it
+
+
+def test_pd_metrics_agree_with_the_check(default_config):
+    """pd_metrics and the check's analysis use one ∞-norm: the nominal and the observer members
+    are exactly the analysis' sampled and sampled-with-DOB norms, the θ members its family
+    norms, and the publication's learning factor in the band is 1 − k_ip at 0 Hz."""
+    from mlrt_design.design.analysis import analyse_ilc
+
+    m = pd_metrics(default_config, lifted=False)
+    a = analyse_ilc(default_config, "z")
+    assert m.members[NOMINAL] == a.sampled.norm
+    assert m.members["θ×1.00, DOB"] == a.sampled_with_dob.norm
+    assert (m.members["θ×0.70, PID"], m.members["θ×1.30, PID"]) == a.family_sampled
+    assert m.members == a.family_members
+    assert np.isnan(m.lifted_norm_family)
+    assert m.learning_factor_band == pytest.approx(1 - default_config.ilc.k_p, abs=1e-4)

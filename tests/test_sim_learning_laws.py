@@ -5,7 +5,7 @@ mismatch) on the design model (`force_map=False`), so the simulated loop is the 
 loop. The prediction (`design.lifted_laws.predicted_error_ratio`) runs the lifted N_r over the
 trials back to back from the periodic error e0 of the loop without learning (the baseline's last
 trial) and the run's first trial (its start transient, which the law sees): what remains is
-rounding. Tolerance 1e-4 relative per trial, ~100× the largest deviation measured (< 1e-6).
+rounding. Tolerance 1e-7 relative per trial: the largest deviation measured is 4e-10 (benchmarks/bench_learning_laws.py), from the CG solves (residual 1e-13) and FFT rounding accumulated over 12 trials.
 """
 
 import dataclasses
@@ -44,7 +44,7 @@ def test_simulated_contraction_is_the_lifted_prediction(law, learner, baseline, 
         cfg, "z", base.error[-n:], len(run.trial_e_rms) - 1, observer=observer, first_trial=base.error[:n]
     )
     predicted = ratio * base.trial_e_rms[-1]
-    np.testing.assert_allclose(run.trial_e_rms, predicted, rtol=1e-4)
+    np.testing.assert_allclose(run.trial_e_rms, predicted, rtol=1e-7)
     # the error does fall (a flat curve matched by a flat prediction would not test anything)
     assert run.trial_e_rms[-1] < 0.8 * run.trial_e_rms[0]
 
@@ -112,3 +112,63 @@ def test_replaced_law_runs_through_the_plan():
     law = learning_law(cfg.replace(ilc={"law": "norm-optimal"}), plan.axes, plan.samples_per_trial)
     run = run_plan(dataclasses.replace(plan, learning=law))
     assert run.trial_e_rms[5] <= 0.01 * run.trial_e_rms[0]
+
+
+def test_report_clean_comparison_uses_the_lifted_prediction():
+    """The report's clean predicted-against-simulated comparison works for a lifted law."""
+    from mlrt_design.report.convergence import _clean as clean_comparison
+
+    comparison = clean_comparison(_clean("norm-optimal"), "z", "track1-none", 0.5, "M4", "M2", True)
+    assert max(abs(d) for d in comparison.relative_deviation) < 1e-7
+    assert comparison.simulated[5] <= 0.01 * comparison.simulated[0]
+
+
+def test_constrained_law_keeps_the_amplifiers_off_their_limit_where_the_unconstrained_hits_it():
+    """A case where the bound matters: γ, start at rest (start_on_reference false), 1.2 A amplifiers.
+
+    Trial 0's start transient is not repeated; the fast norm-optimal law learns it and commands
+    in trial 1 a feed-forward whose torque peak (1.18 N·m) is past what 1.2 A gives along γ
+    (−0.68…1.18 N·m at the nominal pose): the current limit is hit, the limited torque leaves
+    an error the law learns again. The constrained law's QP keeps the predicted command inside
+    0.9 of that range: the limit is never active and trial 2 is within 10 % of the converged
+    error, against 1.75× it for the unconstrained law (measured 48.1 against 77.8 µrad).
+    """
+    cfg = Config().replace(simulation={"start_on_reference": False}, actuation={"current_limit": 1.2})
+    free = simulate(cfg.replace(ilc={"law": "norm-optimal"}), "M3", "track2-none")
+    bounded = simulate(cfg.replace(ilc={"law": "constrained"}), "M3", "track2-none")
+    assert free.limit_fraction > 0.0 and bounded.limit_fraction == 0.0
+    assert bounded.trial_e_rms[2] < 1.1 * bounded.trial_e_rms[-1]
+    assert free.trial_e_rms[2] > 1.5 * free.trial_e_rms[-1]
+    # both converge to the same error once the transient is unlearned (the bound no longer binds)
+    assert bounded.trial_e_rms[-1] == pytest.approx(free.trial_e_rms[-1], rel=0.02)
+
+
+def test_norm_optimal_learns_on_the_coupled_circle():
+    """The circle (coupled 6-DOF table, each axis on its own N_r): M4's last-trial contour error
+    with the norm-optimal law is below a tenth of M2's (measured 0.035; Eq. 18: 0.71)."""
+    cfg = Config().replace(ilc={"law": "norm-optimal"})
+    m2, m4 = simulate(cfg, "M2", "circle"), simulate(cfg, "M4", "circle")
+    assert m4.e_rms < 0.1 * m2.e_rms
+
+
+def test_a_law_the_family_check_rejects_diverges_on_that_member():
+    """Without its robustness filter the norm-optimal law fails the lifted check on the member
+    θ×0.7 with one more sample of delay and the observer (σ̄ 4.9, tests/test_design_lifted_laws.py):
+    run on that member (design-model plant, clean), M4's error grows trial by trial (measured
+    ×1.7 per trial from trial 3, 21× the first trial's by the last); the filtered law, which
+    passes the check (σ̄ ≤ 0.73), converges on the same member (1.3e-4 of the first trial)."""
+    nominal = clean_config(Config())
+    mismatch = nominal.to_dict()["simulation"]["mismatch"]
+    member = nominal.replace(
+        actuation={"computation_delay_samples": nominal.actuation.computation_delay_samples + 1},
+        simulation={"mismatch": {**mismatch, "inertia": -0.3, "mass": -0.3}},
+    )
+    plan = build_plan(member, "M4", "track1-none", force_map=False)
+    runs = {}
+    for q_filter in (False, True):
+        law_config = nominal.replace(ilc={"law": "norm-optimal", "norm_optimal": {"q_filter": q_filter}})
+        law = learning_law(law_config, plan.axes, plan.samples_per_trial, observer=True)
+        runs[q_filter] = np.array(run_plan(dataclasses.replace(plan, learning=law)).trial_e_rms)
+    rejected, accepted = runs[False], runs[True]
+    assert np.all(np.diff(rejected[-6:]) > 0) and rejected[-1] > 5.0 * rejected[0]
+    assert accepted[-1] < 0.01 * accepted[0]

@@ -3,6 +3,18 @@
 Kernels shared with the simulation (the analysed and the simulated controller are the same):
 `axis_pid`/`tune_pid` → `PidGains`, `discrete_pid`, `discrete_observer`, `ilc_update`, and the
 predictions `learning_factor`, `ilc_error_ratio`.
+
+The results show themselves in a notebook: `CheckReport`, `AxisDesign`, `PidAnalysis`,
+`DobAnalysis`, `IlcAnalysis` and `SigmaSweep` render a table of their key numbers with units
+(``_repr_html_``), and the tabular ones have ``to_pandas()`` (pandas is optional)::
+
+    from mlrt_design.config import Config
+    from mlrt_design.design import run_checks
+
+    report = run_checks(Config())
+    report                          # one row per check: value, limit, passed
+    report.to_pandas()              # the same as a DataFrame, indexed by check name
+    report.axes["z"].dob.sweep.to_pandas()  # margins against σ, one row per σ
 """
 
 from mlrt_design.design.analysis import (
@@ -35,6 +47,7 @@ from mlrt_design.design.dob import (
     max_sigma,
     sigma_sweep,
 )
+from mlrt_design.design.family import FamilyMember, plant_family
 from mlrt_design.design.ilc import (
     g_ilc_response,
     ilc_update,
@@ -44,6 +57,7 @@ from mlrt_design.design.ilc import (
     q_response,
     trial_samples,
 )
+from mlrt_design.design.ilc_synthesis import LearningSynthesis, synthesize_learning
 from mlrt_design.design.loops import LoopParts, closed_loop, loop_gain, loop_parts
 from mlrt_design.design.margins import LoopMargins, loop_margins, step_overshoot
 from mlrt_design.design.observer import (
@@ -53,6 +67,7 @@ from mlrt_design.design.observer import (
     velocity_estimator,
 )
 from mlrt_design.design.observer_synthesis import ObserverSynthesis, ObserverTradeoff, synthesize_observer
+from mlrt_design.design.pd_law import PdMetrics, learning_band_hz, pd_metrics
 from mlrt_design.design.pid import (
     DISCRETIZATIONS,
     PidGains,
@@ -65,6 +80,13 @@ from mlrt_design.design.sampling import lagged_output, measurement_lag, sampled_
 from mlrt_design.design.tuning import TuneResult, tune
 
 __all__ = [
+    "FamilyMember",
+    "plant_family",
+    "LearningSynthesis",
+    "PdMetrics",
+    "learning_band_hz",
+    "pd_metrics",
+    "synthesize_learning",
     "AxisDesign",
     "Check",
     "CheckReport",

@@ -83,7 +83,7 @@ def collect_tuning(
     scenarios=None,
 ) -> TuningData:
     """Tune `config`, run the suite on the tuned design and compare it with `config`'s (module docstring)."""
-    from mlrt_design.design.ilc_synthesis import learning_band_hz
+    from mlrt_design.design.pd_law import learning_band_hz
     from mlrt_design.design.tuning import tune
     from mlrt_design.report.convergence import convergence_comparisons
     from mlrt_design.sim import CONTROLLER_NAMES, SCENARIO_NAMES, run_paper
