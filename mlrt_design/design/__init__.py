@@ -42,6 +42,7 @@ from mlrt_design.design.dob import (
     DobVariant,
     SigmaSweep,
     analyse_dob,
+    effective_bandwidth_hz,
     estimate_bandwidth_hz,
     max_sigma,
     sigma_sweep,
@@ -65,6 +66,7 @@ from mlrt_design.design.observer import (
     observer_from_parameters,
     velocity_estimator,
 )
+from mlrt_design.design.observer_synthesis import ObserverSynthesis, ObserverTradeoff, synthesize_observer
 from mlrt_design.design.pd_law import PdMetrics, learning_band_hz, pd_metrics
 from mlrt_design.design.pid import (
     DISCRETIZATIONS,
@@ -75,6 +77,7 @@ from mlrt_design.design.pid import (
     tune_pid,
 )
 from mlrt_design.design.sampling import lagged_output, measurement_lag, sampled_plant
+from mlrt_design.design.tuning import TuneResult, tune
 
 __all__ = [
     "FamilyMember",
@@ -98,7 +101,13 @@ __all__ = [
     "analyse_pid",
     "design_all_axes",
     "design_axis",
+    "effective_bandwidth_hz",
     "estimate_bandwidth_hz",
+    "ObserverSynthesis",
+    "ObserverTradeoff",
+    "synthesize_observer",
+    "TuneResult",
+    "tune",
     "loop_margins",
     "max_sigma",
     "sigma_sweep",
