@@ -82,7 +82,7 @@ def test_results_show_themselves_and_convert_to_pandas(paper):
 
 
 def test_circle_series_have_x_and_y_columns():
-    cfg = Config().replace(simulation={"circle_trials": 1})
+    cfg = Config().replace(simulation={"circle_trials": 2})
     frame = run_plan(build_plan(cfg, "M1", "circle")).to_pandas()
     assert {"reference_x", "reference_y", "position_x", "position_y", "error"} <= set(frame.columns)
     assert np.hypot(frame.reference_x, frame.reference_y).to_numpy() == pytest.approx(0.6e-3, rel=1e-12)
