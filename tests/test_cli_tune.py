@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from mlrt_design.cli import main, tune_cmd
+from mlrt_design._atomic import write_bytes_atomically
+from mlrt_design.cli import main
 from mlrt_design.config import Config, load_config
 from mlrt_design.design import tuning
 
@@ -122,7 +123,7 @@ def test_infeasible_observer_bound(stub, tmp_path, capsys):
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["--out", "{tmp}"], "`--out` must be a file name"),
+        (["--out", "{tmp}"], "`--out` must name a .toml file"),
         (["--out", "{tmp}/missing/t.toml"], "`--out` must be in an existing folder"),
         (["--config", "{tmp}/nope.toml"], "`--config` must be a readable TOML file"),
         (["--band-hz", "-1", "--out", "{tmp}/t.toml"], "`--band-hz` must be"),
@@ -147,7 +148,7 @@ def test_write_is_atomic(monkeypatch, tmp_path):
 
     monkeypatch.setattr(os, "replace", boom)
     with pytest.raises(OSError):
-        tune_cmd.write_atomically(out, "new\n")
+        write_bytes_atomically(out, b"new\n")
     assert out.read_text(encoding="utf-8") == "old\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.toml"]  # no temporary left
 
@@ -164,7 +165,7 @@ def test_cli_subprocess_help_and_bad_out(tmp_path):
         text=True,
         env=env,
     )
-    assert run.returncode == 2 and "must be a file name" in run.stderr
+    assert run.returncode == 2 and "`--out` must name a .toml file" in run.stderr
     assert "Traceback" not in run.stderr
 
 

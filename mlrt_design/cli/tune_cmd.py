@@ -9,9 +9,6 @@ written), 2 bad input.
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
-from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -32,40 +29,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="HZ",
         help="upper edge of the learning band [Hz] (default: ilc.band_hz, else the experiments' harmonics)",
     )
-
-
-def check_output_file(path: str | Path) -> Path:
-    """`path` as a file that can be written (its folder exists and is writable), before the long work."""
-    from mlrt_design.errors import MlrtInputError
-
-    out = Path(path)
-    if out.is_dir():
-        raise MlrtInputError(f"`--out` must be a file name; got {str(out)!r}, which is a directory")
-    folder = out.parent if str(out.parent) else Path(".")
-    if not folder.is_dir():
-        raise MlrtInputError(f"`--out` must be in an existing folder; got {str(out)!r}")
-    try:
-        with tempfile.TemporaryFile(dir=folder):
-            pass
-    except OSError as exc:
-        raise MlrtInputError(
-            f"`--out` must be in a writable folder; got {str(out)!r} ({exc.strerror})"
-        ) from None
-    return out
-
-
-def write_atomically(path: Path, text: str) -> None:
-    """Write `text` to `path` all or nothing: a temporary file beside it, fsync, `os.replace`."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _fmt(x) -> str:
@@ -104,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from mlrt_design import _validate as v
+    from mlrt_design._atomic import write_bytes_atomically
+    from mlrt_design.cli._paths import require_output_file
     from mlrt_design.cli._progress import Progress
     from mlrt_design.config import load_config
     from mlrt_design.design.tuning import tune
@@ -111,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     if args.band_hz is not None:
         v.positive("--band-hz", args.band_hz)
-    out = check_output_file(args.out)
+    out = require_output_file(args.out, "--out", ".toml")
     result = tune(config, progress=Progress(), band_hz=args.band_hz)
     if args.json:
         print(json.dumps(result.to_dict(), indent=2, allow_nan=False))
@@ -120,6 +85,6 @@ def run(args: argparse.Namespace) -> int:
     if not result.feasible:
         print(f"mlrt-design tune: no design meets the constraints; {result.binding}", file=sys.stderr)
         return 1
-    write_atomically(out, result.to_toml(args.config))
+    write_bytes_atomically(out, result.to_toml(args.config).encode("utf-8"))
     print(f"mlrt-design tune: wrote {out}", file=sys.stderr)
     return 0

@@ -15,7 +15,6 @@ study is resumed), and a reader never sees a partial file. One run at a time per
 from __future__ import annotations
 
 import json
-import os
 import re
 import tempfile
 from collections.abc import Iterator, Sequence
@@ -26,6 +25,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from mlrt_design._atomic import TMP_PREFIX, write_atomically, write_bytes_atomically
 from mlrt_design.errors import MlrtInputError
 from mlrt_design.study._chunk import INDEX
 
@@ -35,34 +35,6 @@ MANIFEST = "study.json"
 SUMMARY = "summary.json"
 ROWS = "rows"
 _CHUNK_RE = re.compile(r"^chunk-(\d{6,})\.parquet$")
-_TMP_PREFIX = ".tmp-"
-
-
-def _fsync_dir(path: Path) -> None:
-    # makes the rename itself durable; not available (nor needed) on Windows
-    if os.name == "posix":
-        fd = os.open(path, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
-def write_bytes_atomically(path: str | Path, data: bytes) -> Path:
-    """Write `data` to `path` via a temporary file in the same folder and `os.replace`."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=_TMP_PREFIX + path.name + "-", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    _fsync_dir(path.parent)
-    return path
 
 
 def write_json_atomically(path: str | Path, obj: Any) -> Path:
@@ -147,26 +119,14 @@ class StudyStore:
         for folder in (self.root, self.rows_dir):
             if folder.is_dir():
                 for path in folder.iterdir():
-                    if path.name.startswith(_TMP_PREFIX):
+                    if path.name.startswith(TMP_PREFIX):
                         path.unlink(missing_ok=True)
                         removed.append(path)
         return removed
 
     def write_chunk(self, chunk: int, table: pa.Table) -> Path:
         """Write a chunk's rows as one Parquet file, atomically."""
-        target = self.chunk_path(chunk)
-        fd, tmp = tempfile.mkstemp(prefix=_TMP_PREFIX + target.name + "-", dir=self.rows_dir)
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                pq.write_table(table, handle)
-                handle.flush()
-                os.fsync(handle.fileno())
-            os.replace(tmp, target)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        _fsync_dir(self.rows_dir)
-        return target
+        return write_atomically(self.chunk_path(chunk), lambda handle: pq.write_table(table, handle))
 
     # --- reading -------------------------------------------------------------------------
     def iter_tables(self, columns: Sequence[str] | None = None) -> Iterator[pa.Table]:
