@@ -301,7 +301,7 @@ def test_no_partial_chunk_file_is_ever_visible(tmp_path, monkeypatch):
             seen.append((pq.read_table(src).num_rows, Path(dst).exists()))
         real_replace(src, dst)
 
-    monkeypatch.setattr(store_module.os, "replace", checking_replace)
+    monkeypatch.setattr(os, "replace", checking_replace)
     run_study(toy_study(n=12), tmp_path / "ok")
     assert seen == [(5, False), (5, False), (2, False)]
 
@@ -340,7 +340,7 @@ def test_summary_json_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
     def failing_fsync(fd):
         raise OSError(5, "Input/output error")
 
-    monkeypatch.setattr(store_module.os, "fsync", failing_fsync)
+    monkeypatch.setattr(os, "fsync", failing_fsync)
     with pytest.raises(OSError, match="Input/output"):
         write_summary(out, {"samples": 11, "yield": {"fraction": 0.5}})
     assert json.loads(first.read_text()) == {"samples": 10}  # the old file, intact
