@@ -8,7 +8,7 @@ import pytest
 
 from mlrt_design.config import Config
 from mlrt_design.design import analyse_dob, loop_margins, loop_parts, observer_from_parameters
-from mlrt_design.design.dob import effective_bandwidth_hz
+from mlrt_design.design.estimate_bandwidth import effective_bandwidth_hz
 from mlrt_design.design.loops import loop_gain
 from mlrt_design.design.observer_synthesis import (
     DESIGN_AXIS,

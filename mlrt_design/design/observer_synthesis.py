@@ -42,7 +42,8 @@ import scipy.optimize as so
 from mlrt_design.config import Config
 from mlrt_design.design._freq import ss_response
 from mlrt_design.design._json import json_safe
-from mlrt_design.design.dob import _pm_ms, effective_bandwidth_hz
+from mlrt_design.design.dob import _pm_ms
+from mlrt_design.design.estimate_bandwidth import effective_bandwidth_hz
 from mlrt_design.design.family import plant_family
 from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts
 from mlrt_design.design.margins import frequency_grid
