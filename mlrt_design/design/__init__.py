@@ -42,11 +42,10 @@ from mlrt_design.design.dob import (
     DobVariant,
     SigmaSweep,
     analyse_dob,
-    effective_bandwidth_hz,
-    estimate_bandwidth_hz,
     max_sigma,
     sigma_sweep,
 )
+from mlrt_design.design.estimate_bandwidth import effective_bandwidth_hz, estimate_bandwidth_hz
 from mlrt_design.design.family import FamilyMember, plant_family
 from mlrt_design.design.ilc import (
     g_ilc_response,
