@@ -19,12 +19,13 @@ class MeasuredDataError(MlrtInputError):
     """A measurement file (indices or trial log) is missing, too large or holds a bad value."""
 
 
-def cell_error(source: str, row: int | None, column: str, what: str, value) -> MeasuredDataError:
+def cell_error(source: str, row: int | str | None, column: str, what: str, value) -> MeasuredDataError:
     """The one-line error of a bad cell: "<file>: row <r>, column `<col>` must be <what>; got <value>".
 
-    row: 1-based data row (the header and comment lines not counted); None for the whole column.
+    row: 1-based data row (the header and comment lines not counted); None for a fault of the
+    column as a whole (missing: named "header row"; too few samples: "all rows").
     """
-    where = f"{source}: " + (f"row {row}, " if row is not None else "")
+    where = f"{source}: " + (f"row {row}, " if isinstance(row, int) else f"{row or 'header row'}, ")
     return MeasuredDataError(f"{where}column `{column}` must be {what}; got {shown(value)}")
 
 

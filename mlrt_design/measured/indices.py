@@ -196,8 +196,8 @@ def from_frame(frame, source: str = "<table>", comments: tuple[str, ...] = ()) -
         limit = error_limit(scenario)
         shown_limit = f"{limit * DISPLAY_UNITS[unit][1]:g} {DISPLAY_UNITS[unit][0]}"
         what = (
-            f"an error in SI {unit}, in [0, {limit:g}] (at most the reference's amplitude "
-            f"{shown_limit}; a larger value is a unit slip, e.g. µm or mm written where {unit} is required)"
+            f"a finite number in [0, {limit:g}] {unit} (SI; at most the reference's amplitude "
+            f"{shown_limit}: a larger value is a unit slip, µm or mm where {unit} is required)"
         )
         value = _number(rec["value"], source, i, "value", what)
         if not 0.0 <= value <= limit:

@@ -167,6 +167,12 @@ class TrialLog:
         """The publication's indices of this log (see `log_indices`)."""
         return log_indices(self)
 
+    def plot(self, simulated=None, fig=None):
+        """This log's error and per-trial e_RMS, over a simulated run's when given (matplotlib Figure)."""
+        from mlrt_design.plotting.measured import plot_overlay
+
+        return plot_overlay(self, simulated, fig=fig)
+
     def to_pandas(self):
         """The log in its file's column scheme as a `pandas.DataFrame`."""
         import pandas as pd
@@ -227,7 +233,7 @@ def _numbers(frame, column: str, source: str, limit: float, what: str) -> np.nda
 def _time(frame, source: str) -> np.ndarray:
     t = _numbers(frame, "t", source, np.inf, "")
     if t.size < 2:
-        raise cell_error(source, None, "t", "at least 2 samples", t.size)
+        raise cell_error(source, "all rows", "t", "at least 2 samples", t.size)
     dt = np.diff(t)
     if np.any(dt <= 0):
         i = int(np.argmax(dt <= 0))
@@ -409,7 +415,11 @@ def log_indices(log: TrialLog) -> LogIndices:
     trials = log.time.size // n
     if trials < 1:
         raise cell_error(
-            log.source, None, "t", f"at least one trial of {scenario.period:g} s ({n} samples)", log.time.size
+            log.source,
+            "all rows",
+            "t",
+            f"at least one trial of {scenario.period:g} s ({n} samples)",
+            log.time.size,
         )
     error = log.error
     last = slice((trials - 1) * n, trials * n)

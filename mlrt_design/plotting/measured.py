@@ -1,0 +1,71 @@
+"""Figures of measured data: measured against simulated error traces and per-trial e_RMS."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from mlrt_design.measured.logs import TrialLog, log_from_result, log_indices
+from mlrt_design.plotting.simulation import _envelope, _new
+from mlrt_design.sim.results import DISPLAY_UNITS, SimulationResult
+
+__all__ = ["plot_overlay", "plot_traces", "plot_trial_rms"]
+
+_MEASURED, _SIMULATED = "black", "tab:red"
+
+
+def _as_log(run: TrialLog | SimulationResult) -> TrialLog:
+    return log_from_result(run) if isinstance(run, SimulationResult) else run
+
+
+def _label(log: TrialLog, kind: str) -> str:
+    return f"{kind} {log.controller}" if log.controller else kind
+
+
+def plot_traces(measured, simulated=None, *, ax=None, fig: Figure | None = None):
+    """The error of `measured` (a `TrialLog`) and of `simulated` (a `SimulationResult` or a
+    `TrialLog`, optional) against time [s], in µm or mrad (contour error for the circle)."""
+    if ax is None:
+        fig, axes = _new(fig, 1, 1, (7.0, 3.5))
+        ax = axes[0, 0]
+    logs = [(_as_log(measured), "measured", _MEASURED)]
+    if simulated is not None:
+        logs.append((_as_log(simulated), "simulated", _SIMULATED))
+    name, factor = DISPLAY_UNITS[logs[0][0].unit]
+    for log, kind, colour in logs:
+        ax.plot(*_envelope(log.time, log.error * factor), lw=0.6, color=colour, label=_label(log, kind))
+    kind = "contour error" if logs[0][0].scenario == "circle" else "tracking error x_d − x"
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(f"{kind} [{name}]")
+    ax.set_title(logs[0][0].scenario, fontsize=9)
+    ax.legend(fontsize=7)
+    return ax.figure
+
+
+def plot_trial_rms(measured, simulated=None, *, ax=None, fig: Figure | None = None):
+    """e_RMS of every trial of `measured` and `simulated` (log scale, µm or mrad)."""
+    if ax is None:
+        fig, axes = _new(fig, 1, 1, (5.0, 3.5))
+        ax = axes[0, 0]
+    logs = [(_as_log(measured), "measured", _MEASURED, "o")]
+    if simulated is not None:
+        logs.append((_as_log(simulated), "simulated", _SIMULATED, "s"))
+    name, factor = DISPLAY_UNITS[logs[0][0].unit]
+    for log, kind, colour, marker in logs:
+        values = np.asarray(log_indices(log).trial_e_rms) * factor
+        ax.plot(
+            np.arange(1, values.size + 1), values, marker=marker, ms=3, color=colour, label=_label(log, kind)
+        )
+    ax.set_yscale("log")
+    ax.set_xlabel("trial")
+    ax.set_ylabel(f"e_RMS [{name}]")
+    ax.legend(fontsize=7)
+    return ax.figure
+
+
+def plot_overlay(measured, simulated=None, fig: Figure | None = None) -> Figure:
+    """Measured against simulated: error traces (left) and per-trial e_RMS (right)."""
+    fig, axes = _new(fig, 1, 2, (10.0, 3.5))
+    plot_traces(measured, simulated, ax=axes[0, 0])
+    plot_trial_rms(measured, simulated, ax=axes[0, 1])
+    return fig
