@@ -8,8 +8,14 @@ import pandas as pd
 import pytest
 
 from mlrt_design.config import Config
-from mlrt_design.measured import MeasuredDataError, log_from_result, log_indices, read_log
-from mlrt_design.measured.logs import from_frame
+from mlrt_design.measured import (
+    MeasuredDataError,
+    compare,
+    log_from_frame,
+    log_from_result,
+    log_indices,
+    read_log,
+)
 from mlrt_design.sim import simulate
 
 CASES = (("M4", "track1-step"), ("M1", "track2-complex"), ("M2", "circle"), ("M3", "track1-polyfoam"))
@@ -61,7 +67,7 @@ def _synthetic(trials=3, h=1e-3):
 
 
 def test_indices_of_a_known_synthetic_log():
-    got = log_indices(from_frame(_synthetic()))
+    got = log_indices(log_from_frame(_synthetic()))
     # whole periods of a sine sampled uniformly: sample mean of sin² = 1/2 (rounding only);
     # the sine's peak at t = 0.05 s + k/5 s falls on a sample
     assert got.trial_e_rms[1:] == pytest.approx([2e-6 / math.sqrt(2), 3e-6 / math.sqrt(2)], rel=1e-9)
@@ -71,7 +77,7 @@ def test_indices_of_a_known_synthetic_log():
     assert got.e_max == pytest.approx(3e-6, rel=1e-9)
     assert got.e_max_all == pytest.approx(3e-6, rel=1e-9)  # the spike at 0.4 s is before the window
     assert len(got.trial_e_rms) == 3
-    short = log_indices(from_frame(_synthetic().iloc[:5000]))  # 2.5 trials: the last complete is trial 2
+    short = log_indices(log_from_frame(_synthetic().iloc[:5000]))  # 2.5 trials: the last complete is trial 2
     assert short.e_rms == pytest.approx(2e-6 / math.sqrt(2), rel=1e-9)
     measured = got.to_measured()
     assert measured.value("M1", "track1-none", "e_rms", 2) == got.trial_e_rms[1]
@@ -165,3 +171,18 @@ def test_a_diverged_result_makes_no_log(runs):
     result = dataclasses.replace(runs[CASES[0]], diverged_at=1.0)
     with pytest.raises(MeasuredDataError, match="did not diverge"):
         log_from_result(result)
+
+
+def test_compare_takes_indices_of_simulated_logs_like_runs(runs):
+    run = runs[("M4", "track1-step")]
+    measured = log_indices(log_from_result(run)).to_measured()
+    through_runs = compare(measured, [run]).to_pandas()
+    through_logs = compare(measured, [log_indices(log_from_result(run))]).to_pandas()
+    assert through_runs.equals(through_logs)
+    assert (through_runs["ratio"] == 1.0).all() and (through_runs["log_ratio"] == 0.0).all()
+
+
+def test_the_callers_frame_is_left_alone():
+    frame = _synthetic(trials=1).rename(columns={"t": " t "})
+    log_from_frame(frame)
+    assert " t " in frame.columns

@@ -31,10 +31,18 @@ from mlrt_design.measured.indices import (
     PUBLICATION_MEASUREMENTS,
     MeasuredIndex,
     MeasuredIndices,
+    indices_from_frame,
     publication_measurements,
     read_indices,
 )
-from mlrt_design.measured.logs import LogIndices, TrialLog, log_from_result, log_indices, read_log
+from mlrt_design.measured.logs import (
+    LogIndices,
+    TrialLog,
+    log_from_frame,
+    log_from_result,
+    log_indices,
+    read_log,
+)
 
 __all__ = [
     "MAX_MEASURED_BYTES",
@@ -44,10 +52,12 @@ __all__ = [
     "MeasuredIndex",
     "MeasuredIndices",
     "read_indices",
+    "indices_from_frame",
     "publication_measurements",
     "TrialLog",
     "LogIndices",
     "read_log",
+    "log_from_frame",
     "log_from_result",
     "log_indices",
     "Residual",

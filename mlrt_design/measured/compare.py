@@ -119,9 +119,10 @@ def compare(measured: MeasuredIndices, simulated) -> Comparison:
     ----------
     measured : MeasuredIndices
         From `read_indices` (or `LogIndices.to_measured`).
-    simulated : PaperResult or iterable of SimulationResult
-        The simulated runs (`mlrt_design.sim.run_paper`); cells without a run are kept, status
-        "not simulated".
+    simulated : PaperResult, or iterable of SimulationResult or LogIndices
+        The simulated runs (`mlrt_design.sim.run_paper`), or the indices of simulated logs
+        (`log_indices(log_from_result(run))`, the measured logs' code path); cells without a run
+        are kept, status "not simulated".
 
     Returns
     -------
@@ -136,7 +137,7 @@ def compare(measured: MeasuredIndices, simulated) -> Comparison:
         value, status = None, "ok"
         if run is None:
             status = "not simulated"
-        elif run.diverged:
+        elif getattr(run, "diverged", False):
             status = "diverged"
         else:
             value = _simulated(run, m.index, m.trial)

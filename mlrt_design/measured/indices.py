@@ -41,6 +41,7 @@ __all__ = [
     "MeasuredIndex",
     "MeasuredIndices",
     "read_indices",
+    "indices_from_frame",
     "error_limit",
     "publication_measurements",
     "PUBLICATION_MEASUREMENTS",
@@ -174,7 +175,7 @@ def _text(value) -> str:
     return "" if value is None or (isinstance(value, float) and math.isnan(value)) else str(value).strip()
 
 
-def from_frame(frame, source: str = "<table>", comments: tuple[str, ...] = ()) -> MeasuredIndices:
+def indices_from_frame(frame, source: str = "<table>", comments: tuple[str, ...] = ()) -> MeasuredIndices:
     """`MeasuredIndices` from a DataFrame of the file format (validated as `read_indices` does)."""
     missing = [c for c in REQUIRED if c not in frame.columns]
     if missing:
@@ -264,7 +265,7 @@ def read_indices(path) -> MeasuredIndices:
         the file, the row (1-based, header not counted) and the column.
     """
     frame, comments = read_table(path, text_columns=_TEXT)
-    return from_frame(frame, str(path), tuple(comments))
+    return indices_from_frame(frame, str(path), tuple(comments))
 
 
 def publication_measurements() -> MeasuredIndices:

@@ -47,6 +47,7 @@ __all__ = [
     "TrialLog",
     "LogIndices",
     "read_log",
+    "log_from_frame",
     "log_from_result",
     "log_indices",
     "tracked_axes",
@@ -95,6 +96,9 @@ class LogIndices:
     sample_time: float
     samples_per_trial: int
     source: str = ""
+
+    #: a log is never a diverged run (lets `compare` take it in place of a `SimulationResult`)
+    diverged = False
 
     def to_measured(self) -> MeasuredIndices:
         """As `MeasuredIndices`: e_rms, e_max of the last trial, e_rms of every trial, e_max_all."""
@@ -254,11 +258,11 @@ def _time(frame, source: str) -> np.ndarray:
     return t
 
 
-def from_frame(
+def log_from_frame(
     frame, source: str = "<table>", *, scenario: str | None = None, controller: str | None = None
 ) -> TrialLog:
     """A `TrialLog` from a DataFrame of the column scheme, validated as `read_log` does."""
-    frame.columns = [str(c).strip() for c in frame.columns]
+    frame = frame.rename(columns=lambda c: str(c).strip())  # a copy: the caller's frame is left alone
     if len(frame) == 0:
         raise MeasuredDataError(f"{source}: the log must hold data rows; got none")
     label = _label(frame, "scenario", SCENARIO_NAMES, source)
@@ -356,7 +360,7 @@ def read_log(path, *, scenario: str | None = None, controller: str | None = None
         names the file, the row (1-based, header not counted) and the column.
     """
     frame, _ = read_table(path, text_columns=("scenario", "controller"))
-    return from_frame(frame, str(path), scenario=scenario, controller=controller)
+    return log_from_frame(frame, str(path), scenario=scenario, controller=controller)
 
 
 def log_from_result(result: SimulationResult) -> TrialLog:
