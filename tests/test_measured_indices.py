@@ -188,6 +188,11 @@ def test_compare_ratio_and_log_ratio_per_cell(short_runs):
     assert isinstance(frame, pd.DataFrame) and len(frame) == len(data)
     assert frame["status"].eq("ok").sum() == 4
     assert "simulated / measured" in comparison._repr_html_()
+    markdown = comparison.to_markdown().splitlines()
+    assert len(markdown) == 2 + len(data)
+    assert markdown[2].startswith("| M1 | track1-none | e_rms | 3.083 µm | ")
+    assert f"| {run.e_rms / 3.083e-6:.3g} |" in markdown[2]
+    assert "not simulated" in comparison.to_markdown()
 
 
 def test_compare_marks_a_diverged_run_and_a_missing_trial(short_runs, tmp_path):

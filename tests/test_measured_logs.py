@@ -79,6 +79,8 @@ def test_indices_of_a_known_synthetic_log():
     assert len(got.trial_e_rms) == 3
     short = log_indices(log_from_frame(_synthetic().iloc[:5000]))  # 2.5 trials: the last complete is trial 2
     assert short.e_rms == pytest.approx(2e-6 / math.sqrt(2), rel=1e-9)
+    assert got.to_pandas()["e_rms"].tolist() == list(got.trial_e_rms)
+    assert f"{3e-6 / math.sqrt(2) * 1e6:.4g}" in got._repr_html_()  # µm, last-trial e_RMS
     measured = got.to_measured()
     assert measured.value("M1", "track1-none", "e_rms", 2) == got.trial_e_rms[1]
     assert measured.value("M1", "track1-none", "e_max_all") == got.e_max_all

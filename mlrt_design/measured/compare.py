@@ -81,6 +81,22 @@ class Comparison:
         ]
         return pd.DataFrame(rows, columns=[*keys, "ratio", "log_ratio", "status"])
 
+    def to_markdown(self) -> str:
+        """The residual table as Markdown (µm or mrad; ratio = simulated / measured)."""
+        lines = [
+            "| controller | experiment | index | measured | simulated | simulated / measured |",
+            "|---|---|---|---|---|---|",
+        ]
+        for r in self.residuals:
+            name, factor = DISPLAY_UNITS[r.unit]
+            sim = r.status if r.simulated is None else f"{r.simulated * factor:.4g} {name}"
+            index = r.index + ("" if r.trial is None else f" (trial {r.trial})")
+            ratio = "—" if r.ratio is None else f"{r.ratio:.3g}"
+            lines.append(
+                f"| {r.controller} | {r.scenario} | {index} | {r.measured * factor:.4g} {name} | {sim} | {ratio} |"
+            )
+        return "\n".join(lines) + "\n"
+
     def _repr_html_(self) -> str:
         head = "".join(
             f"<th>{h}</th>"
