@@ -136,12 +136,16 @@ def _set(frame, row, column, value):
             lambda f: f.assign(**{f"current.{i}": 0.5 for i in range(1, 8)}),
             "header row, column `current.8` must be present",
         ),
+        (
+            lambda f: f.assign(**{"ref.z": f["ref.z"] * 0.1, "pos.z": f["ref.z"] * 0.1}),
+            "all rows, column `ref.z` must be a reference of amplitude 500 µm",
+        ),
         (lambda f: f.iloc[:1500], "all rows, column `t` must be at least one trial"),
     ],
 )
 def test_a_bad_log_names_file_row_and_column(tmp_path, change, expected):
     frame = change(_synthetic(trials=1))
-    if expected.startswith("all rows"):  # a short log reads; its indices are refused
+    if "at least one trial" in expected:  # a short log reads; its indices are refused
         path = tmp_path / "short.csv"
         frame.to_csv(path, index=False)
         with pytest.raises(MeasuredDataError, match=expected.replace("`", ".")):

@@ -22,7 +22,8 @@ complete trial; e_RMS of every complete trial; e_max_all over t − t₀ ≥ 0.5
 
 Unit checks (a unit slip, e.g. mm or µm where m is required, fails them by a factor ≥ 1000):
 |ref| of a tracked axis at most twice the reference's largest value (Track1 z: 3.5 mm, Track2 γ:
-0.1 rad, circle x, y: 0.6 mm); |pos − ref| at most the reference's amplitude (0.5 mm, 0.1 rad,
+0.1 rad, circle x, y: 0.6 mm), and over a log of at least one period half its peak-to-peak value
+within a factor 2 of the reference's amplitude (0.5 mm, 0.1 rad, 0.6 mm); |pos − ref| at most the reference's amplitude (0.5 mm, 0.1 rad,
 0.6 mm); any other axis at most `TRANSLATION_LIMIT` / `ROTATION_LIMIT`; currents at most
 `CURRENT_LIMIT`.
 """
@@ -293,6 +294,10 @@ def log_from_frame(
     unit = get_scenario(scenario).unit
     name, factor = DISPLAY_UNITS[unit]
     reference, position = {}, {}
+    # n samples of step h cover n·h seconds (the last sample holds until t_end + h)
+    covers_period = time[-1] - time[0] + float(np.median(np.diff(time))) >= get_scenario(scenario).period * (
+        1 - 1e-9
+    )
     big, amp = _largest_reference(scenario), error_limit(scenario)
     for axis in AXES:
         if f"ref.{axis}" not in frame.columns and f"pos.{axis}" not in frame.columns:
@@ -314,6 +319,18 @@ def log_from_frame(
             what = f"SI {'rad' if rotation else 'm'}, |value| <= {limit:g} (a larger value is a unit slip)"
         reference[axis] = _numbers(frame, f"ref.{axis}", source, limit, what)
         position[axis] = _numbers(frame, f"pos.{axis}", source, limit, what)
+        if axis in tracked and covers_period:
+            # a whole period of the reference spans its full amplitude; far less is a wrong unit or experiment
+            half_span = 0.5 * float(np.ptp(reference[axis]))
+            if not 0.5 * amp <= half_span <= 2.0 * amp:
+                raise cell_error(
+                    source,
+                    "all rows",
+                    f"ref.{axis}",
+                    f"a reference of amplitude {amp * factor:g} {name} within a factor 2 (SI {unit}; "
+                    "half its peak-to-peak value over the log)",
+                    half_span,
+                )
         if axis in tracked:
             gap = np.abs(position[axis] - reference[axis]) > amp
             if np.any(gap):
