@@ -2,8 +2,10 @@
 
 import dataclasses
 import importlib.resources
+import json
 import math
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -156,6 +158,18 @@ def test_round_trip_csv_and_parquet(tmp_path):
     assert read_indices(trial).get("M1", "track1-none", "e_rms", 3).value == 2e-6
 
 
+def test_to_dict_is_json_safe():
+    data = publication_measurements()
+    rows = json.loads(json.dumps(data.to_dict(), allow_nan=False))["rows"]
+    assert rows[0] == {
+        **rows[0],
+        "controller": "M1",
+        "scenario": "track1-none",
+        "value": 3.083e-6,
+        "trial": None,
+    }
+
+
 def test_repr_html_shows_display_units():
     text = publication_measurements()._repr_html_()
     assert "3.083 µm" in text and "2.159 mrad" in text and "approximate" in text
@@ -193,6 +207,11 @@ def test_compare_ratio_and_log_ratio_per_cell(short_runs):
     assert markdown[2].startswith("| M1 | track1-none | e_rms | 3.083 µm | ")
     assert f"| {run.e_rms / 3.083e-6:.3g} |" in markdown[2]
     assert "not simulated" in comparison.to_markdown()
+    as_json = json.loads(json.dumps(comparison.to_dict(), allow_nan=False))
+    assert as_json["residuals"][0]["ratio"] == cell.ratio
+    fig = comparison.plot()
+    points = fig.axes[0].get_lines()[-1]
+    np.testing.assert_array_equal(points.get_xdata(), [r for r in frame["ratio"] if r == r])
 
 
 def test_compare_marks_a_diverged_run_and_a_missing_trial(short_runs, tmp_path):

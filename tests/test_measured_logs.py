@@ -1,6 +1,7 @@
 """Trial logs: indices equal to the simulation's, a known synthetic log, validation, round trips."""
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -79,6 +80,7 @@ def test_indices_of_a_known_synthetic_log():
     assert len(got.trial_e_rms) == 3
     short = log_indices(log_from_frame(_synthetic().iloc[:5000]))  # 2.5 trials: the last complete is trial 2
     assert short.e_rms == pytest.approx(2e-6 / math.sqrt(2), rel=1e-9)
+    assert json.loads(json.dumps(got.to_dict()))["trial_e_rms"] == list(got.trial_e_rms)
     assert got.to_pandas()["e_rms"].tolist() == list(got.trial_e_rms)
     assert f"{3e-6 / math.sqrt(2) * 1e6:.4g}" in got._repr_html_()  # µm, last-trial e_RMS
     measured = got.to_measured()

@@ -81,6 +81,33 @@ class Comparison:
         ]
         return pd.DataFrame(rows, columns=[*keys, "ratio", "log_ratio", "status"])
 
+    def to_dict(self) -> dict:
+        """JSON-safe residual table (SI): {"source": …, "residuals": [{controller, …, ratio, log_ratio, status}]}."""
+        keys = (
+            "controller",
+            "scenario",
+            "index",
+            "trial",
+            "unit",
+            "measured",
+            "simulated",
+            "uncertainty",
+            "status",
+        )
+        return {
+            "source": self.source,
+            "residuals": [
+                {**{k: getattr(r, k) for k in keys}, "ratio": r.ratio, "log_ratio": r.log_ratio}
+                for r in self.residuals
+            ],
+        }
+
+    def plot(self, fig=None):
+        """simulated / measured per cell on a log axis, with the factor-1.5 band (matplotlib Figure)."""
+        from mlrt_design.plotting.measured import plot_comparison
+
+        return plot_comparison(self, fig=fig)
+
     def to_markdown(self) -> str:
         """The residual table as Markdown (µm or mrad; ratio = simulated / measured)."""
         lines = [

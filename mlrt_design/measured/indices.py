@@ -19,6 +19,7 @@ thousandth of the amplitude written in mm are not detectable this way.
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import io
 import math
@@ -111,6 +112,14 @@ class MeasuredIndices:
     def value(self, controller: str, scenario: str, index: str, trial: int | None = None) -> float:
         """The measured value [m or rad] of one cell (see `get`)."""
         return self.get(controller, scenario, index, trial).value
+
+    def to_dict(self) -> dict:
+        """JSON-safe: {"source": …, "comments": […], "rows": [{controller, scenario, index, trial, value, unit, …}]}."""
+        return {
+            "source": self.source,
+            "comments": list(self.comments),
+            "rows": [dataclasses.asdict(r) for r in self.rows],
+        }
 
     def to_pandas(self):
         """One row per index as a `pandas.DataFrame` (SI; columns as the file plus "unit")."""

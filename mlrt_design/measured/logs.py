@@ -30,6 +30,7 @@ within a factor 2 of the reference's amplitude (0.5 mm, 0.1 rad, 0.6 mm); |pos â
 
 from __future__ import annotations
 
+import dataclasses
 import html
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -113,6 +114,12 @@ class LogIndices:
         if self.e_max_all is not None:
             rows.append(MeasuredIndex(c, s, "e_max_all", self.e_max_all, u))
         return MeasuredIndices(tuple(rows), self.source)
+
+    def to_dict(self) -> dict:
+        """JSON-safe indices (SI): controller, scenario, unit, e_rms, e_max, trial_e_rms, e_max_all, â€¦"""
+        out = dataclasses.asdict(self)
+        out["trial_e_rms"] = list(self.trial_e_rms)
+        return out
 
     def to_pandas(self):
         """One row per trial: trial, e_rms [SI]; the last-trial indices are `e_rms`, `e_max`."""

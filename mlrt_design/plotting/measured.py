@@ -9,9 +9,11 @@ from mlrt_design.measured.logs import TrialLog, log_from_result, log_indices
 from mlrt_design.plotting.simulation import _envelope, _new
 from mlrt_design.sim.results import DISPLAY_UNITS, SimulationResult
 
-__all__ = ["plot_overlay", "plot_traces", "plot_trial_rms"]
+__all__ = ["plot_overlay", "plot_traces", "plot_trial_rms", "plot_comparison", "AGREEMENT_FACTOR"]
 
 _MEASURED, _SIMULATED = "black", "tab:red"
+#: the band drawn around simulated = measured: the calibration's target of agreement
+AGREEMENT_FACTOR = 1.5
 
 
 def _as_log(run: TrialLog | SimulationResult) -> TrialLog:
@@ -68,4 +70,28 @@ def plot_overlay(measured, simulated=None, fig: Figure | None = None) -> Figure:
     fig, axes = _new(fig, 1, 2, (10.0, 3.5))
     plot_traces(measured, simulated, ax=axes[0, 0])
     plot_trial_rms(measured, simulated, ax=axes[0, 1])
+    return fig
+
+
+def plot_comparison(comparison, fig: Figure | None = None) -> Figure:
+    """simulated / measured of every comparable cell (log axis), the band 1/1.5 … 1.5 shaded."""
+    cells = [r for r in comparison.residuals if r.ratio is not None and r.ratio > 0]
+    fig = fig if fig is not None else Figure(figsize=(7.0, 0.25 * max(len(cells), 4) + 1.2))
+    ax = fig.subplots()
+    fig.subplots_adjust(left=0.38, right=0.97, bottom=0.12, top=0.92)
+    labels = [
+        f"{r.controller} {r.scenario} {r.index}" + ("" if r.trial is None else f" trial {r.trial}")
+        for r in cells
+    ]
+    y = np.arange(len(cells))
+    ax.axvspan(
+        1 / AGREEMENT_FACTOR, AGREEMENT_FACTOR, color="0.9", label=f"within a factor {AGREEMENT_FACTOR:g}"
+    )
+    ax.axvline(1.0, color="0.5", lw=0.8)
+    ax.plot([r.ratio for r in cells], y, "o", color=_SIMULATED, ms=4, label="simulated / measured")
+    ax.set_xscale("log")
+    ax.set_yticks(y, labels, fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlabel("simulated / measured")
+    ax.legend(fontsize=7, loc="lower right")
     return fig
