@@ -33,6 +33,7 @@ from mlrt_design.config.machine import (
     WorkingRange,
 )
 from mlrt_design.config.simulation import SimulationSettings
+from mlrt_design.config.tolerances import Tolerances
 from mlrt_design.errors import ConfigError
 
 __all__ = [
@@ -49,6 +50,7 @@ __all__ = [
     "IlcSettings",
     "CheckLimits",
     "SimulationSettings",
+    "Tolerances",
     "N_PHASES",
     "COILS_PER_PHASE",
     "COIL_PITCH",
@@ -71,6 +73,7 @@ class Config:
     ilc: IlcSettings = field(default_factory=IlcSettings)
     checks: CheckLimits = field(default_factory=CheckLimits)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    tolerances: Tolerances = field(default_factory=Tolerances)
 
     def __post_init__(self):
         for name, section_type in get_type_hints(Config).items():

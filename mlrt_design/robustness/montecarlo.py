@@ -1,0 +1,357 @@
+"""Monte-Carlo tolerance analysis: the yield of built tables under the nominal design.
+
+The controller is designed once on the nominal configuration. Each sample is one built table
+(`table.draw_table`: its own magnet and coil errors, mass properties, air-gap offset, sensor
+noise and latency, from ``config.tolerances``) and evaluates the design conditions on it
+(`conditions.design_conditions`) and, optionally, simulated experiments of chosen controllers
+(e_RMS and e_M with that table's Γ_true and mass properties). The study engine
+(`mlrt_design.study`) runs the samples in chunks on any executor with identical rows, and
+writes one row per sample (``index``, ``tol.*``, ``m.*``, ``pass.*``, ``passed``) and a
+summary.json: the yield with its confidence interval, quantiles, worst samples and a
+rank-correlation sensitivity ranking per failing check.
+
+Poses. Γ_true is evaluated at a reduced set of the working range's poses (`study_poses`): the
+nominal levitation pose, and the poses where the nominal Γ is worst conditioned or weakest
+(largest κ, smallest σ_min) over `magnetics.conditioning.working_range_poses`. Errors of a few
+per cent move κ by a few per cent, not its worst pose far, so these poses carry the extremes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mlrt_design import _validate as v
+from mlrt_design.config import Config
+from mlrt_design.robustness.conditions import NominalModel, design_conditions
+from mlrt_design.robustness.table import TableSample, draw_table, true_gamma_at
+
+__all__ = [
+    "MonteCarloPlan",
+    "MonteCarloResult",
+    "montecarlo_task",
+    "nominal_model",
+    "run_montecarlo",
+    "study_poses",
+]
+
+#: poses kept from the working range besides the nominal one: the worst κ and the weakest σ_min
+N_WORST_POSES = 8
+
+
+def study_poses(config: Config, gamma_model: np.ndarray | None = None) -> np.ndarray:
+    """The measured poses (N, 6) [m, rad] a sample evaluates Γ at (module docstring).
+
+    Parameters
+    ----------
+    config : Config
+        The nominal configuration.
+    gamma_model : ndarray, optional
+        Γ_model at `working_range_poses(config)`; computed when omitted.
+    """
+    from mlrt_design.magnetics import wrench_matrix_function
+    from mlrt_design.magnetics.conditioning import (
+        evaluate_gamma,
+        torque_radius,
+        working_range_poses,
+        wrench_scaling,
+    )
+
+    grid = working_range_poses(config)
+    g = evaluate_gamma(wrench_matrix_function(config), grid) if gamma_model is None else gamma_model
+    sv = np.linalg.svd(wrench_scaling(torque_radius(config)) @ g, compute_uv=False)
+    kappa, weakest = sv[:, 0] / sv[:, -1], sv[:, -1]
+    nominal = np.array([0.0, 0.0, config.working_range.nominal_gap, 0.0, 0.0, 0.0])
+    chosen = [
+        *np.argsort(-kappa, kind="stable")[:N_WORST_POSES],
+        *np.argsort(weakest, kind="stable")[:N_WORST_POSES],
+    ]
+    rest = np.unique(grid[chosen], axis=0)
+    rest = rest[~np.all(np.isclose(rest, nominal, atol=1e-15), axis=1)]
+    return np.vstack([nominal, rest])
+
+
+def nominal_model(config: Config) -> NominalModel:
+    """Γ_model and its pseudoinverse at `study_poses(config)`, with the nominal configuration."""
+    from mlrt_design.magnetics import wrench_matrix_function
+    from mlrt_design.magnetics.conditioning import evaluate_gamma, torque_radius
+
+    poses = study_poses(config)
+    gm = evaluate_gamma(wrench_matrix_function(config), poses)
+    return NominalModel(config, poses, gm, np.linalg.pinv(gm), float(torque_radius(config)))
+
+
+@dataclass(frozen=True)
+class MonteCarloPlan:
+    """What every sample shares: the nominal model and the experiments to run."""
+
+    model: NominalModel
+    experiments: tuple[str, ...] = ()
+    controllers: tuple[str, ...] = ("M4",)
+
+    def digest(self) -> str:
+        """Fingerprint: the configuration's digest, the poses and the experiments."""
+        h = hashlib.sha256(self.model.config.digest().encode())
+        h.update(np.ascontiguousarray(self.model.poses).tobytes())
+        h.update(repr((self.experiments, self.controllers)).encode())
+        return h.hexdigest()
+
+
+def _experiments(plan: MonteCarloPlan, sample: TableSample) -> dict[str, Any]:
+    """e_RMS and e_M [m or rad] of each controller on each experiment, on this table."""
+    import casadi as ca
+
+    from mlrt_design.magnetics import wrench_matrix_function
+    from mlrt_design.sim import build_plan, run_plan
+    from mlrt_design.sim.truth import SimulatedTable
+
+    config = plan.model.config
+    noise = config.simulation.noise
+    run_config = config.replace(
+        simulation={
+            "noise": {
+                "position": noise.position * sample.noise_factor,
+                "angle": noise.angle * sample.noise_factor,
+            }
+        }
+    )
+    from mlrt_design.magnetics import wrench
+
+    true_fn = wrench.wrench_matrix_function.__wrapped__(config, sample.imperfections)
+    pose = ca.MX.sym("pose", 6)
+    # the true table at the measured pose sits sample.gap_offset higher (the sensors' zero)
+    offset = ca.DM([0.0, 0.0, sample.gap_offset, 0.0, 0.0, 0.0])
+    shifted = ca.Function("wrench_matrix", [pose], [true_fn(pose + offset)], ["pose"], ["gamma"])
+    mass, inertia = sample.true_mass(config)
+    table = SimulatedTable(mass, inertia, wrench_matrix_function(config), shifted, None)
+    row: dict[str, Any] = {}
+    for controller in plan.controllers:
+        for scenario in plan.experiments:
+            result = run_plan(
+                build_plan(run_config, controller, scenario, table=table), raise_on_divergence=False
+            )
+            key = f"{controller}.{scenario}"
+            row[f"m.{key}.e_rms"] = None if result.e_rms is None else float(result.e_rms)
+            row[f"m.{key}.e_max"] = None if result.e_max is None else float(result.e_max)
+            row[f"pass.{key}.converged"] = not result.diverged
+    return row
+
+
+def montecarlo_task(plan: MonteCarloPlan, sample) -> dict[str, Any]:
+    """One sample: draw the table, evaluate the design conditions (and experiments) on it."""
+    model = plan.model
+    table = draw_table(model.config, sample.rng)
+    true_poses = model.poses + np.array([0.0, 0.0, table.gap_offset, 0.0, 0.0, 0.0])
+    gamma_true = true_gamma_at(model.config, table, true_poses)
+    row: dict[str, Any] = {**table.values(), **design_conditions(model, table, gamma_true)}
+    if plan.experiments:
+        row.update(_experiments(plan, table))
+    row["passed"] = all(bool(v_) for k, v_ in row.items() if k.startswith("pass."))
+    return row
+
+
+def _margins(checks: Sequence[str]) -> dict[str, str]:
+    """Each check's metric column, for the sensitivity ranking (a margin carries more than pass/fail)."""
+    out = {}
+    for name in checks:
+        body = name[len("pass.") :]
+        axis, _, rest = body.partition(".")
+        metric = {
+            "pid.sampled.phase_margin": "pid_pm",
+            "pid.sampled_stable": "pid_pole",
+            "dob.sampled_stable": "dob_pole",
+            "ilc.sampled.convergence_norm": "ilc_norm",
+            "ilc.sampled_with_dob.convergence_norm": "ilc_norm_dob",
+            "gain_error": "theta_scale",
+        }.get(rest)
+        if metric:
+            out[name] = f"m.{axis}.{metric}"
+        elif body == "wrench_map.condition_number":
+            out[name] = "m.wrench_map.condition_number"
+        elif body == "levitation_current":
+            out[name] = "m.levitation_current"
+    return out
+
+
+#: metrics where a high value is bad (norms, poles, currents, errors); the others (margins) low
+_HIGH_IS_WORSE = (
+    "pole",
+    "ilc_norm",
+    "condition_number",
+    "current",
+    "gain_error",
+    "coupling",
+    "e_rms",
+    "e_max",
+)
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """A finished Monte-Carlo study: its folder, summary and rows (read from the folder)."""
+
+    out: Path
+    summary: dict[str, Any]
+    limits: dict[str, dict[str, Any]]
+
+    def table(self, columns=None):
+        """Every row as a pyarrow Table, sorted by index."""
+        from mlrt_design.study import StudyStore
+
+        return StudyStore(self.out).read_table(columns)
+
+    def to_pandas(self, columns=None):
+        """Every row as a pandas DataFrame indexed by sample index."""
+        from mlrt_design.study import StudyStore
+
+        return StudyStore(self.out).to_pandas(columns)
+
+    @property
+    def yield_fraction(self) -> float:
+        return float(self.summary["yield"]["fraction"])
+
+    def plot_distributions(self, metrics=None, fig=None):
+        """Histograms of the metrics with their limits drawn (a Figure)."""
+        from mlrt_design.plotting.montecarlo import plot_distributions
+
+        return plot_distributions(self, metrics=metrics, fig=fig)
+
+    def plot_sensitivity(self, fig=None):
+        """The sensitivity ranking of each failing check (a Figure)."""
+        from mlrt_design.plotting.montecarlo import plot_sensitivity
+
+        return plot_sensitivity(self, fig=fig)
+
+    def _repr_html_(self) -> str:
+        y = self.summary["yield"]
+        rows = "".join(
+            f"<tr><td>{k}</td><td>{c['passed']}/{self.summary['samples']}</td></tr>"
+            for k, c in self.summary["checks"].items()
+            if c["passed"] < self.summary["samples"]
+        )
+        return (
+            f"<p>Monte Carlo, {self.summary['samples']} built tables: yield {y['fraction']:.3f} "
+            f"({y['confidence']:.0%} CI {y['low']:.3f}–{y['high']:.3f})</p>"
+            f"<table><thead><tr><th>failing check</th><th>passed</th></tr></thead><tbody>{rows}</tbody></table>"
+        )
+
+
+def _limits(config: Config) -> dict[str, dict[str, Any]]:
+    """Metric-suffix → limit and sense, for figures and the summary."""
+    c = config.checks
+    return {
+        "pid_pm": {"limit": c.sampled_phase_margin_min_deg, "sense": ">=", "unit": "deg"},
+        "pid_pole": {"limit": 1.0, "sense": "<", "unit": "-"},
+        "dob_pole": {"limit": 1.0, "sense": "<", "unit": "-"},
+        "ilc_norm": {"limit": c.ilc_norm_max, "sense": "<", "unit": "-"},
+        "ilc_norm_dob": {"limit": c.ilc_norm_max, "sense": "<", "unit": "-"},
+        "theta_scale": {
+            "limit": [1 - config.ilc.plant_range, 1 + config.ilc.plant_range],
+            "sense": "in",
+            "unit": "-",
+        },
+        "condition_number": {"limit": c.condition_number_max, "sense": "<", "unit": "-"},
+        "levitation_current": {"limit": config.actuation.current_limit, "sense": "<=", "unit": "A"},
+    }
+
+
+def run_montecarlo(
+    config: Config,
+    n: int,
+    *,
+    out: str | Path,
+    experiments: Sequence[str] = (),
+    controllers: Sequence[str] = ("M4",),
+    seed: int | None = None,
+    chunk_size: int | None = None,
+    executor=None,
+    progress=None,
+    resume: bool = False,
+) -> MonteCarloResult:
+    """Run a Monte-Carlo study of `n` built tables of `config` into `out`.
+
+    Parameters
+    ----------
+    config : Config
+        The nominal configuration: the controller is designed from it; ``config.tolerances``
+        gives the spreads of the tables.
+    n : int
+        Number of samples.
+    out : path
+        The study folder (Parquet rows per chunk, study.json, summary.json).
+    experiments : sequence of str
+        Simulated experiments per sample (names of `sim.SCENARIO_NAMES`); none by default.
+    controllers : sequence of str
+        Controllers of the experiments (M1–M4).
+    seed : int, optional
+        Seed of the samples' streams; default ``config.simulation.seed``.
+    chunk_size : int, optional
+        Samples per chunk (`study.default_chunk_size`).
+    executor : Executor, optional
+        Where the chunks run (`study.make_executor`); default this process.
+    progress : callable, optional
+        ``progress(done, total, label)``.
+    resume : bool
+        Finish a study already in `out`.
+
+    Returns
+    -------
+    MonteCarloResult
+    """
+    from mlrt_design.sim import CONTROLLER_NAMES, SCENARIO_NAMES
+    from mlrt_design.study import Study, run_study, summarize, write_summary
+
+    if not isinstance(config, Config):
+        v.fail("config", "a mlrt_design.config.Config", type(config).__name__)
+    v.positive_int("n", n)
+    for name in experiments:
+        v.one_of("experiments", name, tuple(SCENARIO_NAMES))
+    for name in controllers:
+        v.one_of("controllers", name, tuple(CONTROLLER_NAMES))
+    seed = config.simulation.seed if seed is None else seed
+    plan = MonteCarloPlan(nominal_model(config), tuple(experiments), tuple(controllers))
+    definition = {
+        "kind": "montecarlo",
+        "config": config.to_dict(),
+        "experiments": list(experiments),
+        "controllers": list(controllers),
+    }
+    study = Study(montecarlo_task, plan, n=n, seed=seed, chunk_size=chunk_size, definition=_json(definition))
+    result = run_study(study, out, executor=executor, progress=progress, resume=resume)
+    from mlrt_design.study import StudyStore
+
+    columns = StudyStore(result.out).column_names()
+    checks = [c for c in columns if c.startswith("pass.")]
+    metrics = [c for c in columns if c.startswith("m.") and not c.endswith(".rank")]
+    inputs = [c for c in columns if c.startswith("tol.")]
+    worse_low = {m: not any(s in m for s in _HIGH_IS_WORSE) for m in metrics}
+    summary = summarize(
+        result.out,
+        checks=checks,
+        metrics=metrics,
+        inputs=inputs,
+        margins=_margins(checks),
+        lower_is_worse=worse_low,
+    )
+    limits = _limits(config)
+    summary["limits"] = limits
+    summary["study"] = {"digest": result.digest, "seed": seed, "executor": result.executor}
+    write_summary(result.out, summary)
+    return MonteCarloResult(Path(result.out), summary, limits)
+
+
+def _json(value):
+    """Config dicts may hold inf/NaN-free floats only; tuples become lists."""
+    if isinstance(value, dict):
+        return {k: _json(x) for k, x in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json(x) for x in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    return value
