@@ -30,6 +30,9 @@ class Tolerances:
     turns: float = 0.5
     """per-coil error of the effective number of turns, 1σ [turns] (coils of 100 turns wound to
     ±1 turn, taken as 2σ)"""
+    coil_position: float = 0.05e-3
+    """per-coil displacement along each stator axis x, y, z, 1σ [m] (coils bonded into machined
+    pockets to about ±0.15 mm, taken as 3σ)"""
     mass: float = 0.01
     """relative error of the mover's mass, 1σ [-] (a built mover weighed before use rarely
     differs, but glue, screws and cables of a batch vary by about ±3 %, assumed 3σ)"""
@@ -51,6 +54,7 @@ class Tolerances:
         v.in_range("tolerances.remanence", self.remanence, 0.0, 0.2)
         v.in_range("tolerances.polarization_angle", self.polarization_angle, 0.0, 0.2)
         v.in_range("tolerances.turns", self.turns, 0.0, 10.0)
+        v.in_range("tolerances.coil_position", self.coil_position, 0.0, 1.0e-3)
         v.in_range("tolerances.mass", self.mass, 0.0, 0.2)
         v.in_range("tolerances.inertia", self.inertia, 0.0, 0.2)
         v.in_range("tolerances.gap_offset", self.gap_offset, 0.0, 1.0e-3)

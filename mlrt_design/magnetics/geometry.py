@@ -252,9 +252,11 @@ def coil_nodes(params: Config | None = None, imperfections=None, nodes: int | No
         cs.r_inner, cs.r_outer, cs.span, cs.bundle_width, cs.bundle_height, cs.top_z, n
     )
     pos, cur, coil_idx, phase_idx = [], [], [], []
+    offsets = getattr(imperfections, "coil_offset", None)
     for coil in coils(config, imperfections):
         rot = _rz(coil.azimuth)
-        pos.append(ref_pos @ rot.T)
+        shift = np.zeros(3) if offsets is None else np.asarray(offsets[coil.index], dtype=float)
+        pos.append(ref_pos @ rot.T + shift)
         cur.append(coil.sign * coil.turns * (ref_cur @ rot.T))
         coil_idx.append(np.full(len(ref_pos), coil.index))
         phase_idx.append(np.full(len(ref_pos), coil.phase))

@@ -25,11 +25,13 @@ __all__ = ["Imperfections", "simulated_table_imperfections"]
 @dataclass(frozen=True)
 class Imperfections:
     """Errors of one physical table. remanence_factor (n_segments,) [-]; polarization_tilt
-    (n_segments, 2) [rad]; turns (24,) [turns], added to coils.turns."""
+    (n_segments, 2) [rad]; turns (24,) [turns], added to coils.turns; coil_offset (24, 3) [m],
+    each coil's displacement in the stator frame (x, y, z), or None for coils in place."""
 
     remanence_factor: tuple[float, ...]
     polarization_tilt: tuple[tuple[float, float], ...]
     turns: tuple[float, ...]
+    coil_offset: tuple[tuple[float, float, float], ...] | None = None
 
     def __post_init__(self):
         n = len(self.remanence_factor)
@@ -41,7 +43,20 @@ class Imperfections:
             raise MlrtInputError(
                 f"`turns` must have {N_PHASES * COILS_PER_PHASE} entries; got {len(self.turns)}"
             )
-        values = [*self.remanence_factor, *(a for t in self.polarization_tilt for a in t), *self.turns]
+        if self.coil_offset is not None and (
+            len(self.coil_offset) != N_PHASES * COILS_PER_PHASE or any(len(d) != 3 for d in self.coil_offset)
+        ):
+            raise MlrtInputError(
+                f"`coil_offset` must have {N_PHASES * COILS_PER_PHASE} (x, y, z) triples; got "
+                f"{len(self.coil_offset)} entries"
+            )
+        offsets = [] if self.coil_offset is None else [a for d in self.coil_offset for a in d]
+        values = [
+            *self.remanence_factor,
+            *(a for t in self.polarization_tilt for a in t),
+            *self.turns,
+            *offsets,
+        ]
         if not all(np.isfinite(values)):
             raise MlrtInputError("`imperfections` must be finite numbers; got NaN or inf")
         if min(self.remanence_factor) <= 0:
@@ -62,13 +77,17 @@ class Imperfections:
         remanence: float = 0.0,
         polarization_angle: float = 0.0,
         turns: float = 0.0,
+        position: float = 0.0,
     ) -> Imperfections:
         """Draw independent normal errors: remanence 1σ relative [-], polarisation tilt 1σ per
-        perpendicular axis [rad], turns 1σ [turns] (config.simulation.mismatch)."""
+        perpendicular axis [rad], turns 1σ [turns] (config.simulation.mismatch), and coil
+        displacement 1σ per stator axis [m] (drawn last, only when > 0, so the other draws do
+        not depend on it)."""
         for name, value in (
             ("remanence", remanence),
             ("polarization_angle", polarization_angle),
             ("turns", turns),
+            ("position", position),
         ):
             v.non_negative(name, value)
         if not isinstance(rng, np.random.Generator):
@@ -79,10 +98,17 @@ class Imperfections:
         dturns = turns * rng.standard_normal(N_PHASES * COILS_PER_PHASE)
         if np.any(rem <= 0) or np.any(config.coils.turns + dturns <= 0):
             raise MlrtInputError("`remanence`/`turns` errors so large that a remanence or turn count is <= 0")
+        offset = None
+        if position > 0:
+            offset = tuple(
+                tuple(float(a) for a in d)
+                for d in position * rng.standard_normal((N_PHASES * COILS_PER_PHASE, 3))
+            )
         return cls(
             tuple(float(x) for x in rem),
             tuple((float(a), float(b)) for a, b in tilt),
             tuple(float(x) for x in dturns),
+            offset,
         )
 
     def apply_to_polarization(self, local: np.ndarray) -> np.ndarray:

@@ -59,7 +59,8 @@ class NominalModel:
     """What every sample shares: the nominal configuration and Γ_model at the study's poses.
 
     poses (N, 6) [m, rad] are measured poses (what the allocation evaluates Γ_model at); the
-    first is the nominal levitation pose. gamma_model (N, 6, 8), its pseudoinverses (N, 8, 6).
+    first is the nominal levitation pose. gamma_model (N, 6, 8), its pseudoinverses (N, 8, 6);
+    basis: the `magnetics.perturbation.GammaBasis` at the poses (None: Γ_true by the field model).
     """
 
     config: Config
@@ -67,6 +68,7 @@ class NominalModel:
     gamma_model: np.ndarray
     gamma_model_pinv: np.ndarray
     torque_radius: float
+    basis: object = None
 
 
 def _pole_bound(loop) -> float:

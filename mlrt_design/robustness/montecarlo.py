@@ -77,14 +77,20 @@ def study_poses(config: Config, gamma_model: np.ndarray | None = None) -> np.nda
     return np.vstack([nominal, rest])
 
 
-def nominal_model(config: Config) -> NominalModel:
-    """Γ_model and its pseudoinverse at `study_poses(config)`, with the nominal configuration."""
+def nominal_model(config: Config, *, fast: bool = True) -> NominalModel:
+    """Γ_model and its pseudoinverse at `study_poses(config)`, with the nominal configuration.
+
+    fast: also the `magnetics.perturbation.GammaBasis` at those poses (built once per geometry,
+    disk-cached), so that a sample's Γ_true costs a contraction instead of a field fit.
+    """
     from mlrt_design.magnetics import wrench_matrix_function
     from mlrt_design.magnetics.conditioning import evaluate_gamma, torque_radius
+    from mlrt_design.magnetics.perturbation import gamma_basis
 
     poses = study_poses(config)
     gm = evaluate_gamma(wrench_matrix_function(config), poses)
-    return NominalModel(config, poses, gm, np.linalg.pinv(gm), float(torque_radius(config)))
+    basis = gamma_basis(config, poses) if fast else None
+    return NominalModel(config, poses, gm, np.linalg.pinv(gm), float(torque_radius(config)), basis)
 
 
 @dataclass(frozen=True)
@@ -99,6 +105,7 @@ class MonteCarloPlan:
         """Fingerprint: the configuration's digest, the poses and the experiments."""
         h = hashlib.sha256(self.model.config.digest().encode())
         h.update(np.ascontiguousarray(self.model.poses).tobytes())
+        h.update(b"fast" if self.model.basis is not None else b"exact")
         h.update(repr((self.experiments, self.controllers)).encode())
         return h.hexdigest()
 
@@ -147,8 +154,7 @@ def montecarlo_task(plan: MonteCarloPlan, sample) -> dict[str, Any]:
     """One sample: draw the table, evaluate the design conditions (and experiments) on it."""
     model = plan.model
     table = draw_table(model.config, sample.rng)
-    true_poses = model.poses + np.array([0.0, 0.0, table.gap_offset, 0.0, 0.0, 0.0])
-    gamma_true = true_gamma_at(model.config, table, true_poses)
+    gamma_true = true_gamma_at(model.config, table, model.poses, basis=model.basis)
     row: dict[str, Any] = {**table.values(), **design_conditions(model, table, gamma_true)}
     if plan.experiments:
         row.update(_experiments(plan, table))

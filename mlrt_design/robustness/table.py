@@ -43,6 +43,9 @@ class TableSample:
             "tol.remanence_rms": float(np.sqrt(np.mean((np.asarray(imp.remanence_factor) - 1.0) ** 2))),
             "tol.polarization_tilt_rms": float(np.sqrt(np.mean(np.asarray(imp.polarization_tilt) ** 2))),
             "tol.turns_rms": float(np.sqrt(np.mean(np.asarray(imp.turns) ** 2))),
+            "tol.coil_offset_rms": float(
+                0.0 if imp.coil_offset is None else np.sqrt(np.mean(np.asarray(imp.coil_offset) ** 2))
+            ),
             "tol.mass": self.mass_error,
             "tol.inertia_x": self.inertia_error[0],
             "tol.inertia_y": self.inertia_error[1],
@@ -79,7 +82,12 @@ def draw_table(config: Config, rng: np.random.Generator) -> TableSample:
     """
     tol = config.tolerances
     imperfections = Imperfections.sample(
-        config, rng, remanence=tol.remanence, polarization_angle=tol.polarization_angle, turns=tol.turns
+        config,
+        rng,
+        remanence=tol.remanence,
+        polarization_angle=tol.polarization_angle,
+        turns=tol.turns,
+        position=tol.coil_position,
     )
     mass = float(tol.mass * rng.standard_normal())
     inertia = tuple(float(x) for x in tol.inertia * rng.standard_normal(3))
@@ -91,18 +99,26 @@ def draw_table(config: Config, rng: np.random.Generator) -> TableSample:
     return TableSample(imperfections, mass, inertia, gap, noise, latency)
 
 
-def true_gamma_at(config: Config, sample: TableSample, poses: np.ndarray) -> np.ndarray:
-    """Γ_true (N, 6, 8) [N/A, N·m/A] of the table `sample` at the true poses (N, 6) [m, rad].
+def true_gamma_at(config: Config, sample: TableSample, poses: np.ndarray, *, basis=None) -> np.ndarray:
+    """Γ_true (N, 6, 8) [N/A, N·m/A] of the table `sample` at the measured `poses` (N, 6) [m, rad].
 
-    Fits the field model of that ring from the geometry's cached kernel and builds its
-    quadrature Γ (`magnetics.wrench_matrix_function`, bypassing its cache so a study does not
-    hold every sample's Function), then evaluates it at `poses` in one mapped call.
+    The true pose is the measured one raised by ``sample.gap_offset``. With `basis` (a
+    `magnetics.perturbation.GammaBasis` at these poses) by superposition, in about a
+    millisecond; without, by the field model of that ring fitted from the geometry's cached
+    kernel and its quadrature Γ (`magnetics.wrench_matrix_function`, seconds; the reference).
     """
+    if basis is not None:
+        from mlrt_design.magnetics.geometry import ideal_polarization_local
+
+        return basis.gamma(
+            sample.imperfections, ideal_polarization_local(config), (0.0, 0.0, sample.gap_offset)
+        )
     from mlrt_design.magnetics import field, wrench
     from mlrt_design.magnetics.conditioning import evaluate_gamma
 
+    true_poses = np.asarray(poses, dtype=float) + np.array([0.0, 0.0, sample.gap_offset, 0.0, 0.0, 0.0])
+    # bypass the caches, so that a study does not hold every sample's Function and field model
     fn = wrench.wrench_matrix_function.__wrapped__(config, sample.imperfections)
-    out = evaluate_gamma(fn, np.asarray(poses, dtype=float))
-    # the field model's cache holds fitted rings by value; drop this table's so memory stays flat
+    out = evaluate_gamma(fn, true_poses)
     field.field_model.cache_clear()
     return out
