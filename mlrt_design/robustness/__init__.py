@@ -1,5 +1,22 @@
-"""Robustness studies: Monte-Carlo tolerance analysis of built tables (`montecarlo`)."""
+"""Robustness studies: Monte-Carlo tolerance analysis of built tables (`montecarlo`).
 
-from mlrt_design.robustness.montecarlo import MonteCarloResult, run_montecarlo
+The controller is designed once on the nominal configuration; each sample is one built table
+drawn from ``config.tolerances`` (`table`), and evaluates the design conditions on it
+(`conditions`) and, optionally, simulated experiments.
+"""
 
-__all__ = ["MonteCarloResult", "run_montecarlo"]
+from mlrt_design.robustness.montecarlo import (
+    MonteCarloResult,
+    montecarlo_study,
+    resume_montecarlo,
+    run_montecarlo,
+    summarize_montecarlo,
+)
+
+__all__ = [
+    "MonteCarloResult",
+    "montecarlo_study",
+    "resume_montecarlo",
+    "run_montecarlo",
+    "summarize_montecarlo",
+]

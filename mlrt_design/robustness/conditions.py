@@ -17,10 +17,12 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse.linalg as spla
 
 from mlrt_design.config import Config
-from mlrt_design.design._freq import ss_response
+from mlrt_design.design._freq import impulse, ss_response
 from mlrt_design.design.convergence import _factor
+from mlrt_design.design.ilc import ilc_update, ilc_update_adjoint, trial_lengths
 from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts, measurement_lag
 from mlrt_design.design.margins import frequency_grid, phase_margin_fast
 from mlrt_design.dynamics import AXES
@@ -76,12 +78,37 @@ def _pole_bound(loop) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(loop.A - loop.B @ loop.C))))
 
 
+def _lifted_norm(config: Config, closed, n: int) -> float:
+    """σ̄ of the lifted trial-to-trial map Q(I − G_ILC·N_r) of an n-sample trial, N_r the Markov
+    parameters of `closed` (as `design.convergence.lifted_norm`, matrix-free, for a given loop)."""
+    h = impulse(closed, n)
+    spec = np.fft.rfft(h, 2 * n)
+
+    def nr(x):
+        return np.fft.irfft(spec * np.fft.rfft(x, 2 * n), 2 * n)[:n]
+
+    def matvec(x):
+        x = np.ravel(x)
+        return ilc_update(x, -nr(x), config)
+
+    def rmatvec(y):
+        qy, gqy = ilc_update_adjoint(np.ravel(y), config)
+        return qy - nr(gqy[::-1])[::-1]
+
+    op = spla.LinearOperator((n, n), matvec=matvec, rmatvec=rmatvec, dtype=float)
+    # 1e-6: the checks compare with a limit a few per cent away
+    s = spla.svds(op, k=1, which="LM", return_singular_vectors=False, v0=np.ones(n) / np.sqrt(n), tol=1e-6)
+    return float(s[0])
+
+
 def _ilc_grid(config: Config, n: int = 600) -> np.ndarray:
     ts = config.actuation.sample_time
     return np.geomspace(1e-2, 0.5 / ts * (1 - 1e-9), n)
 
 
-def axis_conditions(config: Config, axis: str, *, theta_scale: float, extra_lag: float) -> dict[str, float]:
+def axis_conditions(
+    config: Config, axis: str, *, theta_scale: float, extra_lag: float, lifted: bool = True
+) -> dict[str, float]:
     """Sampled-loop conditions of one axis: the nominal controller on a plant of θ·theta_scale.
 
     Parameters
@@ -94,13 +121,17 @@ def axis_conditions(config: Config, axis: str, *, theta_scale: float, extra_lag:
         θ_true/θ_nominal of the effective plant [-] (loop-gain factor included).
     extra_lag : float
         Computation latency added to the median filter's measurement lag [s].
+    lifted : bool
+        Also the lifted norm (about 0.1 s per call).
 
     Returns
     -------
     dict
         ``pid_pm`` [deg], ``pid_pole`` and ``dob_pole`` (largest closed-loop |z|), ``ilc_norm``
         and ``ilc_norm_dob`` (‖Q(1 − N_r·G_ILC)‖∞ on a 600-point grid to Nyquist, sampled PID
-        loop and with the observer, Theorem 1).
+        loop and with the observer, Theorem 1), and with `lifted` ``ilc_lifted``: the largest
+        singular value of the lifted map of the sampled PID loop, the worst over the
+        experiments' trial lengths (`design.ilc.trial_lengths`), as the design check has it.
 
     References
     ----------
@@ -116,16 +147,26 @@ def axis_conditions(config: Config, axis: str, *, theta_scale: float, extra_lag:
     f = _ilc_grid(config)
     wf = 2.0 * np.pi * f
     norms = []
-    for parts in (pid, dob):
-        nr = ss_response(closed_loop(parts), wf)
+    closed = [closed_loop(parts) for parts in (pid, dob)]
+    for cl in closed:
+        nr = ss_response(cl, wf)
         norms.append(float(np.max(np.abs(_factor(config, f, nr, True)[2]))))
-    return {
+    out = {
         "pid_pm": float(pm),
         "pid_pole": float(pid_pole),
         "dob_pole": float(dob_pole),
         "ilc_norm": norms[0],
         "ilc_norm_dob": norms[1],
     }
+    if lifted:
+        # an unstable loop has no lifted steady state worth a norm: it fails the stability checks
+        stable = pid_pole < 1.0
+        out["ilc_lifted"] = (
+            max(_lifted_norm(config, closed[0], n) for n in trial_lengths(config).values())
+            if stable
+            else np.inf
+        )
+    return out
 
 
 def gamma_conditions(model: NominalModel, gamma_true: np.ndarray, weight: float) -> dict[str, object]:
@@ -167,7 +208,9 @@ def gamma_conditions(model: NominalModel, gamma_true: np.ndarray, weight: float)
     }
 
 
-def design_conditions(model: NominalModel, sample, gamma_true: np.ndarray) -> dict[str, object]:
+def design_conditions(
+    model: NominalModel, sample, gamma_true: np.ndarray, *, lifted: bool = True
+) -> dict[str, object]:
     """Every design condition of the built table `sample`: metrics ``m.*`` and checks ``pass.*``.
 
     Parameters
@@ -178,6 +221,8 @@ def design_conditions(model: NominalModel, sample, gamma_true: np.ndarray) -> di
         The table (mass properties, latency; its Γ_true is `gamma_true`).
     gamma_true : ndarray, shape (N, 6, 8)
         Γ_true at the true poses [N/A, N·m/A].
+    lifted : bool
+        Also the lifted ILC norm per axis (``m.<axis>.ilc_lifted``, ``pass.<axis>.ilc.lifted_norm``).
 
     Returns
     -------
@@ -206,7 +251,9 @@ def design_conditions(model: NominalModel, sample, gamma_true: np.ndarray) -> di
         # axes whose loops are scale-identical (equal θ_true/θ_nom and gain) share one evaluation
         key = round(scale, 12)
         if key not in memo:
-            memo[key] = axis_conditions(config, axis, theta_scale=scale, extra_lag=sample.latency)
+            memo[key] = axis_conditions(
+                config, axis, theta_scale=scale, extra_lag=sample.latency, lifted=lifted
+            )
         c = memo[key]
         gain_error = float(np.max(np.abs(gains - 1.0)))
         row[f"m.{axis}.theta_scale"] = scale
@@ -220,6 +267,8 @@ def design_conditions(model: NominalModel, sample, gamma_true: np.ndarray) -> di
         row[f"pass.{axis}.dob.sampled_stable"] = bool(c["dob_pole"] < 1.0)
         row[f"pass.{axis}.ilc.sampled.convergence_norm"] = bool(c["ilc_norm"] < lim.ilc_norm_max)
         row[f"pass.{axis}.ilc.sampled_with_dob.convergence_norm"] = bool(c["ilc_norm_dob"] < lim.ilc_norm_max)
+        if lifted:
+            row[f"pass.{axis}.ilc.lifted_norm"] = bool(c["ilc_lifted"] < lim.ilc_norm_max)
         row[f"pass.{axis}.gain_error"] = bool(abs(scale - 1.0) <= lim.gain_error_max)
     row["m.wrench_map.rank"] = g["rank"]
     row["m.wrench_map.condition_number"] = g["condition_number"]

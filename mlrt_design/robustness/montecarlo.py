@@ -35,9 +35,12 @@ from mlrt_design.robustness.table import TableSample, draw_table, true_gamma_at
 __all__ = [
     "MonteCarloPlan",
     "MonteCarloResult",
+    "montecarlo_study",
     "montecarlo_task",
     "nominal_model",
+    "resume_montecarlo",
     "run_montecarlo",
+    "summarize_montecarlo",
     "study_poses",
 ]
 
@@ -100,13 +103,14 @@ class MonteCarloPlan:
     model: NominalModel
     experiments: tuple[str, ...] = ()
     controllers: tuple[str, ...] = ("M4",)
+    lifted: bool = True
 
     def digest(self) -> str:
         """Fingerprint: the configuration's digest, the poses and the experiments."""
         h = hashlib.sha256(self.model.config.digest().encode())
         h.update(np.ascontiguousarray(self.model.poses).tobytes())
         h.update(b"fast" if self.model.basis is not None else b"exact")
-        h.update(repr((self.experiments, self.controllers)).encode())
+        h.update(repr((self.experiments, self.controllers, self.lifted)).encode())
         return h.hexdigest()
 
 
@@ -155,7 +159,10 @@ def montecarlo_task(plan: MonteCarloPlan, sample) -> dict[str, Any]:
     model = plan.model
     table = draw_table(model.config, sample.rng)
     gamma_true = true_gamma_at(model.config, table, model.poses, basis=model.basis)
-    row: dict[str, Any] = {**table.values(), **design_conditions(model, table, gamma_true)}
+    row: dict[str, Any] = {
+        **table.values(),
+        **design_conditions(model, table, gamma_true, lifted=plan.lifted),
+    }
     if plan.experiments:
         row.update(_experiments(plan, table))
     row["passed"] = all(bool(v_) for k, v_ in row.items() if k.startswith("pass."))
@@ -174,6 +181,7 @@ def _margins(checks: Sequence[str]) -> dict[str, str]:
             "dob.sampled_stable": "dob_pole",
             "ilc.sampled.convergence_norm": "ilc_norm",
             "ilc.sampled_with_dob.convergence_norm": "ilc_norm_dob",
+            "ilc.lifted_norm": "ilc_lifted",
             "gain_error": "theta_scale",
         }.get(rest)
         if metric:
@@ -257,6 +265,7 @@ def _limits(config: Config) -> dict[str, dict[str, Any]]:
         "dob_pole": {"limit": 1.0, "sense": "<", "unit": "-"},
         "ilc_norm": {"limit": c.ilc_norm_max, "sense": "<", "unit": "-"},
         "ilc_norm_dob": {"limit": c.ilc_norm_max, "sense": "<", "unit": "-"},
+        "ilc_lifted": {"limit": c.ilc_norm_max, "sense": "<", "unit": "-"},
         "theta_scale": {
             "limit": [1 - config.ilc.plant_range, 1 + config.ilc.plant_range],
             "sense": "in",
@@ -265,6 +274,80 @@ def _limits(config: Config) -> dict[str, dict[str, Any]]:
         "condition_number": {"limit": c.condition_number_max, "sense": "<", "unit": "-"},
         "levitation_current": {"limit": config.actuation.current_limit, "sense": "<=", "unit": "A"},
     }
+
+
+def montecarlo_study(
+    config: Config,
+    n: int,
+    *,
+    experiments: Sequence[str] = (),
+    controllers: Sequence[str] = ("M4",),
+    seed: int | None = None,
+    chunk_size: int | None = None,
+    lifted: bool = True,
+):
+    """The `study.Study` of a Monte-Carlo run (arguments as `run_montecarlo`), not yet run."""
+    from mlrt_design.sim import CONTROLLER_NAMES, SCENARIO_NAMES
+    from mlrt_design.study import Study
+
+    if not isinstance(config, Config):
+        v.fail("config", "a mlrt_design.config.Config", type(config).__name__)
+    v.positive_int("n", n)
+    for name in experiments:
+        v.one_of("experiments", name, tuple(SCENARIO_NAMES))
+    for name in controllers:
+        v.one_of("controllers", name, tuple(CONTROLLER_NAMES))
+    if not controllers and experiments:
+        v.fail("controllers", "at least one controller when experiments are asked for", list(controllers))
+    seed = config.simulation.seed if seed is None else seed
+    plan = MonteCarloPlan(nominal_model(config), tuple(experiments), tuple(controllers), bool(lifted))
+    definition = {
+        "kind": "montecarlo",
+        "config": _json(config.to_dict()),
+        "experiments": list(experiments),
+        "controllers": list(controllers),
+        "lifted": bool(lifted),
+    }
+    return Study(montecarlo_task, plan, n=n, seed=seed, chunk_size=chunk_size, definition=definition)
+
+
+def summarize_montecarlo(out: str | Path, config: Config, *, executor_name: str = "") -> MonteCarloResult:
+    """Summarise the rows in `out` (`study.summarize`) and write summary.json atomically.
+
+    Adds to the engine's summary: ``limits`` (metric suffix → limit, sense, unit) and
+    ``sensitivity_metrics`` (the ranking against the metrics of the conditions nearest their
+    limits: the levitation current, Γ's condition number, every axis's plant-gain error).
+    """
+    from mlrt_design.study import StudyStore, sensitivity, summarize, write_summary
+
+    store = StudyStore(out)
+    manifest = store.read_manifest() or {}
+    columns = store.column_names()
+    checks = [c for c in columns if c.startswith("pass.")]
+    metrics = [c for c in columns if c.startswith("m.") and not c.endswith(".rank")]
+    inputs = [c for c in columns if c.startswith("tol.")]
+    worse_low = {m: not any(s in m for s in _HIGH_IS_WORSE) for m in metrics}
+    summary = summarize(
+        store,
+        checks=checks,
+        metrics=metrics,
+        inputs=inputs,
+        margins=_margins(checks),
+        lower_is_worse=worse_low,
+    )
+    watched = [c for c in ("m.levitation_current", "m.wrench_map.condition_number") if c in columns]
+    watched += [c for c in columns if c.endswith(".theta_scale")]
+    summary["sensitivity_metrics"] = sensitivity(store, inputs, watched) if inputs and watched else {}
+    limits = _limits(config)
+    summary["limits"] = limits
+    summary["study"] = {
+        "seed": manifest.get("seed"),
+        "size": manifest.get("size"),
+        "executor": executor_name,
+        "tolerances": config.to_dict().get("tolerances", {}),
+    }
+    write_summary(store, summary)
+    return MonteCarloResult(Path(store.root), summary, limits)
 
 
 def run_montecarlo(
@@ -276,6 +359,7 @@ def run_montecarlo(
     controllers: Sequence[str] = ("M4",),
     seed: int | None = None,
     chunk_size: int | None = None,
+    lifted: bool = True,
     executor=None,
     progress=None,
     resume: bool = False,
@@ -299,6 +383,8 @@ def run_montecarlo(
         Seed of the samples' streams; default ``config.simulation.seed``.
     chunk_size : int, optional
         Samples per chunk (`study.default_chunk_size`).
+    lifted : bool
+        Evaluate the lifted ILC norm per axis (about 0.1 s per axis and sample).
     executor : Executor, optional
         Where the chunks run (`study.make_executor`); default this process.
     progress : callable, optional
@@ -310,46 +396,44 @@ def run_montecarlo(
     -------
     MonteCarloResult
     """
-    from mlrt_design.sim import CONTROLLER_NAMES, SCENARIO_NAMES
-    from mlrt_design.study import Study, run_study, summarize, write_summary
+    from mlrt_design.study import run_study
 
-    if not isinstance(config, Config):
-        v.fail("config", "a mlrt_design.config.Config", type(config).__name__)
-    v.positive_int("n", n)
-    for name in experiments:
-        v.one_of("experiments", name, tuple(SCENARIO_NAMES))
-    for name in controllers:
-        v.one_of("controllers", name, tuple(CONTROLLER_NAMES))
-    seed = config.simulation.seed if seed is None else seed
-    plan = MonteCarloPlan(nominal_model(config), tuple(experiments), tuple(controllers))
-    definition = {
-        "kind": "montecarlo",
-        "config": config.to_dict(),
-        "experiments": list(experiments),
-        "controllers": list(controllers),
-    }
-    study = Study(montecarlo_task, plan, n=n, seed=seed, chunk_size=chunk_size, definition=_json(definition))
-    result = run_study(study, out, executor=executor, progress=progress, resume=resume)
-    from mlrt_design.study import StudyStore
-
-    columns = StudyStore(result.out).column_names()
-    checks = [c for c in columns if c.startswith("pass.")]
-    metrics = [c for c in columns if c.startswith("m.") and not c.endswith(".rank")]
-    inputs = [c for c in columns if c.startswith("tol.")]
-    worse_low = {m: not any(s in m for s in _HIGH_IS_WORSE) for m in metrics}
-    summary = summarize(
-        result.out,
-        checks=checks,
-        metrics=metrics,
-        inputs=inputs,
-        margins=_margins(checks),
-        lower_is_worse=worse_low,
+    study = montecarlo_study(
+        config,
+        n,
+        experiments=experiments,
+        controllers=controllers,
+        seed=seed,
+        chunk_size=chunk_size,
+        lifted=lifted,
     )
-    limits = _limits(config)
-    summary["limits"] = limits
-    summary["study"] = {"digest": result.digest, "seed": seed, "executor": result.executor}
-    write_summary(result.out, summary)
-    return MonteCarloResult(Path(result.out), summary, limits)
+    result = run_study(study, out, executor=executor, progress=progress, resume=resume)
+    return summarize_montecarlo(result.out, config, executor_name=result.executor)
+
+
+def resume_montecarlo(out: str | Path, *, executor=None, progress=None) -> MonteCarloResult:
+    """Finish the Monte-Carlo study in `out`, rebuilt from its study.json, without recomputing its chunks."""
+    from mlrt_design.errors import MlrtInputError
+    from mlrt_design.study import StudyStore, run_study
+
+    manifest = StudyStore(out).read_manifest()
+    definition = (manifest or {}).get("definition") or {}
+    if definition.get("kind") != "montecarlo":
+        raise MlrtInputError(
+            f"`--resume` must be a Monte-Carlo study folder (with study.json); got {str(out)!r}"
+        )
+    config = Config.from_dict(definition["config"])
+    study = montecarlo_study(
+        config,
+        int(manifest["size"]),
+        experiments=definition.get("experiments", ()),
+        controllers=definition.get("controllers", ("M4",)),
+        seed=int(manifest["seed"]),
+        chunk_size=int(manifest["chunk_size"]),
+        lifted=bool(definition.get("lifted", True)),
+    )
+    result = run_study(study, out, executor=executor, progress=progress, resume=True)
+    return summarize_montecarlo(result.out, config, executor_name=result.executor)
 
 
 def _json(value):

@@ -1,0 +1,144 @@
+"""`mlrt-design montecarlo`: the yield of built tables under the nominal design.
+
+Writes into --out DIR: study.json, one Parquet file of rows per chunk (``rows.csv`` too with
+--csv), summary.json, and figures/distributions.png and figures/sensitivity.png. Exit 0 when
+the yield (the fraction of samples passing every check) is at least --min-yield, 1 when it is
+not, 2 on bad input (including an unreachable --scheduler, within 15 s).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+#: the yield a study must reach for exit 0 when --min-yield is not given
+DEFAULT_MIN_YIELD = 0.95
+
+
+def _names(text: str) -> list[str]:
+    return [x.strip() for x in text.split(",") if x.strip()]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from mlrt_design.cli import add_config_option
+
+    add_config_option(parser)
+    parser.add_argument("-n", "--samples", type=int, default=200, help="number of built tables (default 200)")
+    where = parser.add_mutually_exclusive_group(required=True)
+    where.add_argument("--out", metavar="DIR", help="a new study folder")
+    where.add_argument(
+        "--resume", metavar="DIR", help="finish the study in DIR without recomputing its chunks"
+    )
+    parser.add_argument(
+        "--experiments",
+        metavar="LIST",
+        default="",
+        help="comma-separated experiments simulated on every table (e.g. track1-complex,circle); default none",
+    )
+    parser.add_argument(
+        "--controllers", metavar="LIST", default="M4", help="controllers of the experiments (default M4)"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=None, help="seed of the samples (default simulation.seed)"
+    )
+    parser.add_argument(
+        "--chunk-size", type=int, default=None, help="samples per chunk (default: about 100 chunks)"
+    )
+    parser.add_argument(
+        "--min-yield",
+        type=float,
+        default=DEFAULT_MIN_YIELD,
+        help=f"exit 1 when the yield is below this fraction (default {DEFAULT_MIN_YIELD})",
+    )
+    parser.add_argument("--no-lifted", action="store_true", help="skip the lifted ILC norms (faster)")
+    parser.add_argument("--csv", action="store_true", help="also write every row to rows.csv")
+    parser.add_argument("--no-figures", action="store_true", help="do not draw the figures")
+    parser.add_argument(
+        "--workers", type=int, default=None, help="local worker processes (default: the CPUs)"
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="a Dask scheduler (default DASK_SCHEDULER_ADDRESS)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _write_figures(result) -> list:
+    import os
+
+    folder = result.out / "figures"
+    folder.mkdir(exist_ok=True)
+    written = []
+    for name, fig in (
+        ("distributions", result.plot_distributions()),
+        ("sensitivity", result.plot_sensitivity()),
+    ):
+        path = folder / f"{name}.png"
+        partial = folder / f".{name}.{os.getpid()}.tmp.png"
+        fig.savefig(partial, dpi=110)
+        os.replace(partial, path)
+        written.append(path)
+    return written
+
+
+def _write_csv(result) -> None:
+    import os
+
+    path = result.out / "rows.csv"
+    partial = result.out / f".rows.{os.getpid()}.tmp.csv"
+    result.to_pandas().to_csv(partial)
+    os.replace(partial, path)
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+
+    from mlrt_design import _validate as v
+    from mlrt_design.cli._progress import Progress
+    from mlrt_design.config import load_config
+    from mlrt_design.robustness import resume_montecarlo, run_montecarlo
+    from mlrt_design.study import make_executor
+
+    v.in_range("--min-yield", args.min_yield, 0.0, 1.0)
+    executor = make_executor(workers=args.workers, scheduler=args.scheduler)
+    progress = None if args.quiet else Progress()
+    if args.resume:
+        result = resume_montecarlo(args.resume, executor=executor, progress=progress)
+    else:
+        config = load_config(args.config)
+        result = run_montecarlo(
+            config,
+            args.samples,
+            out=args.out,
+            experiments=_names(args.experiments),
+            controllers=_names(args.controllers),
+            seed=args.seed,
+            chunk_size=args.chunk_size,
+            lifted=not args.no_lifted,
+            executor=executor,
+            progress=progress,
+        )
+    if args.csv:
+        _write_csv(result)
+    if not args.no_figures:
+        _write_figures(result)
+    s = result.summary
+    y = s["yield"]
+    print(
+        f"yield {y['fraction']:.4f} ({y['passed']}/{y['n']}; {y['confidence']:.0%} {y['method']} CI "
+        f"{y['low']:.4f}–{y['high']:.4f}); summary in {result.out / 'summary.json'}"
+    )
+    for name, c in s["checks"].items():
+        if c["passed"] < s["samples"]:
+            ranking = s["sensitivity"].get(name, {}).get("ranking", [])
+            top = next((r for r in ranking if r["rho"] is not None), None)
+            driver = f"; driven most by {top['input']} (ρ = {top['rho']:+.2f})" if top else ""
+            print(f"  {name}: {c['passed']}/{s['samples']} pass{driver}")
+    if y["fraction"] < args.min_yield:
+        print(
+            f"mlrt-design montecarlo: yield {y['fraction']:.4f} is below --min-yield {args.min_yield:g}",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
