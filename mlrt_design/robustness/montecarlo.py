@@ -114,11 +114,47 @@ class MonteCarloPlan:
         return h.hexdigest()
 
 
-def _experiments(plan: MonteCarloPlan, sample: TableSample) -> dict[str, Any]:
-    """e_RMS and e_M [m or rad] of each controller on each experiment, on this table."""
+def _vm_gamma(fn):
+    """`fn` behind a CasADi Callback: the simulation's tables then evaluate it in the virtual
+    machine instead of compiling it to C — ~20 s of compilation per table, for ~100 evaluations
+    of ~10 ms (CasADi warns once that the Callback cannot be code-generated)."""
     import casadi as ca
 
-    from mlrt_design.magnetics import wrench_matrix_function
+    class _Gamma(ca.Callback):
+        def __init__(self):
+            ca.Callback.__init__(self)
+            self.construct("true_gamma_vm", {})
+
+        def get_n_in(self):
+            return 1
+
+        def get_n_out(self):
+            return 1
+
+        def get_sparsity_in(self, i):
+            return ca.Sparsity.dense(6, 1)
+
+        def get_sparsity_out(self, i):
+            return ca.Sparsity.dense(6, 8)
+
+        def eval(self, arg):
+            return [fn(arg[0])]
+
+    return _Gamma()
+
+
+def _experiments(plan: MonteCarloPlan, sample: TableSample) -> dict[str, Any]:
+    """e_RMS and e_M [m or rad] of each controller on each experiment, on this table.
+
+    The simulated table: Γ_true of this ring, turns and coil offsets (its own field model, the
+    quadrature Γ), seen ``gap_offset`` higher than measured; this table's mass properties; the
+    sensor noise times ``noise_factor``. The controller is the nominal one (built from the
+    nominal configuration). Not modelled here: the latency (the simulation's delay is whole
+    samples, actuation.computation_delay_samples).
+    """
+    import casadi as ca
+
+    from mlrt_design.magnetics import wrench, wrench_matrix_function
     from mlrt_design.sim import build_plan, run_plan
     from mlrt_design.sim.truth import SimulatedTable
 
@@ -132,13 +168,12 @@ def _experiments(plan: MonteCarloPlan, sample: TableSample) -> dict[str, Any]:
             }
         }
     )
-    from mlrt_design.magnetics import wrench
-
     true_fn = wrench.wrench_matrix_function.__wrapped__(config, sample.imperfections)
+    callback = _vm_gamma(true_fn)
     pose = ca.MX.sym("pose", 6)
-    # the true table at the measured pose sits sample.gap_offset higher (the sensors' zero)
+    # the true table at the measured pose sits gap_offset higher (the sensors' zero)
     offset = ca.DM([0.0, 0.0, sample.gap_offset, 0.0, 0.0, 0.0])
-    shifted = ca.Function("wrench_matrix", [pose], [true_fn(pose + offset)], ["pose"], ["gamma"])
+    shifted = ca.Function("wrench_matrix", [pose], [callback(pose + offset)], ["pose"], ["gamma"])
     mass, inertia = sample.true_mass(config)
     table = SimulatedTable(mass, inertia, wrench_matrix_function(config), shifted, None)
     row: dict[str, Any] = {}
@@ -151,6 +186,9 @@ def _experiments(plan: MonteCarloPlan, sample: TableSample) -> dict[str, Any]:
             row[f"m.{key}.e_rms"] = None if result.e_rms is None else float(result.e_rms)
             row[f"m.{key}.e_max"] = None if result.e_max is None else float(result.e_max)
             row[f"pass.{key}.converged"] = not result.diverged
+    from mlrt_design.magnetics import field
+
+    field.field_model.cache_clear()
     return row
 
 
