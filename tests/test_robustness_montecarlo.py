@@ -273,3 +273,26 @@ def test_result_shows_itself(serial):
     assert "yield" in html and "6 built tables" in html
     frame = serial.to_pandas()
     assert len(frame) == 6 and "tol.gap_offset" in frame.columns
+
+
+def test_markov_parameters_by_doubling_are_the_impulse_response(default_config):
+    from mlrt_design.design._freq import impulse
+    from mlrt_design.design.loops import closed_loop
+    from mlrt_design.robustness.conditions import markov_parameters
+
+    closed = closed_loop(loop_parts(default_config, "z", sampled=True, observer=True, theta_scale=1.2))
+    h = impulse(closed, 2000)
+    assert np.allclose(markov_parameters(closed, 2000), h, rtol=0, atol=1e-12 * np.max(np.abs(h)))
+
+
+@pytest.mark.parametrize("scale", [0.7, 1.3])
+def test_warm_started_lanczos_gives_the_arpack_lifted_norm(default_config, model, scale):
+    """The warm-started bidiagonalisation against ARPACK (the design check's solver, tol 1e-10)
+    on tables 30 % off the nominal θ, the edge of the ILC family: agree to 1e-8."""
+    from mlrt_design.design.loops import closed_loop
+    from mlrt_design.robustness.conditions import lifted_norm_from, markov_parameters
+
+    h = markov_parameters(closed_loop(loop_parts(default_config, "z", sampled=True, theta_scale=scale)), 2000)
+    reference, _ = lifted_norm_from(default_config, h)
+    fast, _ = lifted_norm_from(default_config, h, model.lifted_start[2000])
+    assert fast == pytest.approx(reference, abs=1e-8)

@@ -22,8 +22,8 @@ class Tolerances:
     """Spreads of the uncertain quantities of a built table (1σ of a normal distribution)."""
 
     remanence: float = 0.01
-    """per-segment relative error of the remanence B_r, 1σ [-] (sintered NdFeB of one grade
-    varies by about ±1–2 % in B_r between magnets, assumed ±3 % = 3σ)"""
+    """per-segment relative error of the remanence B_r, 1σ [-] (sintered NdFeB magnets of one
+    grade vary by up to about ±3 % in B_r, taken as 3σ)"""
     polarization_angle: float = math.radians(1.0)
     """per-segment tilt of the polarisation direction, 1σ per perpendicular axis [rad]
     (magnetisation direction tolerance of about ±2–3°, taken as 3σ)"""
@@ -43,8 +43,9 @@ class Tolerances:
     """offset of the levitation air gap from working_range.nominal_gap, 1σ [m] (sensor
     zero and assembly stack-up of about ±0.3 mm, taken as 3σ)"""
     sensor_noise: float = 0.2
-    """relative spread of the sensor noise level around simulation.noise, 1σ of a log-normal
-    factor [-] (sensors of one type differ by about ±50 % in noise floor, taken as ~2σ)"""
+    """relative spread of the sensor noise level around simulation.noise, 1σ of the log of a
+    log-normal factor [-] (sensors of one type differ by up to about +50 %/−33 % in noise
+    floor, taken as 2σ)"""
     latency_max: float = 1.0e-4
     """extra computation latency beyond actuation.computation_delay_samples, uniform on
     [0, latency_max] [s] (interrupt and ADC conversion jitter of a real-time target, up to

@@ -20,7 +20,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from mlrt_design.config import Config
-from mlrt_design.design._freq import impulse, ss_response
+from mlrt_design.design._freq import ss_response
 from mlrt_design.design.convergence import _factor
 from mlrt_design.design.ilc import ilc_update, ilc_update_adjoint, trial_lengths
 from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts, measurement_lag
@@ -28,7 +28,15 @@ from mlrt_design.design.margins import frequency_grid, phase_margin_fast
 from mlrt_design.dynamics import AXES
 from mlrt_design.magnetics.conditioning import RANK_RTOL, wrench_scaling
 
-__all__ = ["Limits", "NominalModel", "axis_conditions", "design_conditions", "gamma_conditions"]
+__all__ = [
+    "Limits",
+    "NominalModel",
+    "axis_conditions",
+    "design_conditions",
+    "gamma_conditions",
+    "lifted_norm_from",
+    "markov_parameters",
+]
 
 #: Γ-row (F_x, F_y, F_z, T_x, T_y, T_z) of each axis, in pose order
 _ROW = {axis: i for i, axis in enumerate(AXES)}
@@ -62,7 +70,8 @@ class NominalModel:
 
     poses (N, 6) [m, rad] are measured poses (what the allocation evaluates Γ_model at); the
     first is the nominal levitation pose. gamma_model (N, 6, 8), its pseudoinverses (N, 8, 6);
-    basis: the `magnetics.perturbation.GammaBasis` at the poses (None: Γ_true by the field model).
+    basis: the `magnetics.perturbation.GammaBasis` at the poses (None: Γ_true by the field model);
+    lifted_start: trial length → right singular vector of the nominal loop's lifted map.
     """
 
     config: Config
@@ -71,6 +80,7 @@ class NominalModel:
     gamma_model_pinv: np.ndarray
     torque_radius: float
     basis: object = None
+    lifted_start: dict | None = None
 
 
 def _pole_bound(loop) -> float:
@@ -78,10 +88,24 @@ def _pole_bound(loop) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(loop.A - loop.B @ loop.C))))
 
 
-def _lifted_norm(config: Config, closed, n: int) -> float:
-    """σ̄ of the lifted trial-to-trial map Q(I − G_ILC·N_r) of an n-sample trial, N_r the Markov
-    parameters of `closed` (as `design.convergence.lifted_norm`, matrix-free, for a given loop)."""
-    h = impulse(closed, n)
+def markov_parameters(closed, n: int) -> np.ndarray:
+    """h[0..n−1] of the (r → y) channel of a discrete system: h[0] = D, h[k] = C·A^(k−1)·B,
+    by doubling ([B, AB, …] and A^m squared: log2(n) products instead of n)."""
+    a, b, c = closed.A, closed.B[:, :1], closed.C[:1]
+    cols, power = b, a
+    while cols.shape[1] < n - 1:
+        cols = np.hstack([cols, power @ cols])
+        power = power @ power
+    h = np.empty(n)
+    h[0] = closed.D[0, 0]
+    h[1:] = (c @ cols[:, : n - 1])[0]
+    return h
+
+
+def _lifted_operator(config: Config, h: np.ndarray):
+    """M = Q(I − G_ILC·N_r) of an n-sample trial (n = len(h)), matrix-free, N_r from its Markov
+    parameters h (as `design.convergence.lifted_operator`, for a given loop): (matvec, rmatvec)."""
+    n = h.size
     spec = np.fft.rfft(h, 2 * n)
 
     def nr(x):
@@ -93,12 +117,51 @@ def _lifted_norm(config: Config, closed, n: int) -> float:
 
     def rmatvec(y):
         qy, gqy = ilc_update_adjoint(np.ravel(y), config)
-        return qy - nr(gqy[::-1])[::-1]
+        return qy - nr(gqy[::-1])[::-1]  # N_rᵀ = J N_r J (J: reversal)
 
-    op = spla.LinearOperator((n, n), matvec=matvec, rmatvec=rmatvec, dtype=float)
-    # 1e-6: the checks compare with a limit a few per cent away
-    s = spla.svds(op, k=1, which="LM", return_singular_vectors=False, v0=np.ones(n) / np.sqrt(n), tol=1e-6)
-    return float(s[0])
+    return matvec, rmatvec
+
+
+def lifted_norm_from(
+    config: Config, h: np.ndarray, start: np.ndarray | None = None
+) -> tuple[float, np.ndarray]:
+    """σ̄ of the lifted map of Markov parameters `h`, and its right singular vector.
+
+    Without `start`: ARPACK (`scipy.sparse.linalg.svds`, as the design check). With `start` (the
+    nominal table's right singular vector): Golub–Kahan–Lanczos bidiagonalisation from it, with
+    full reorthogonalisation, until the bidiagonal's largest singular value (a lower bound that
+    converges to σ̄ from below, fast for a table near the nominal one) changes by less than 1e-10
+    relative in a step (at most 80 steps); tested against ARPACK to 1e-8.
+    """
+    matvec, rmatvec = _lifted_operator(config, h)
+    n = h.size
+    if start is None:
+        op = spla.LinearOperator((n, n), matvec=matvec, rmatvec=rmatvec, dtype=float)
+        _, s, vt = spla.svds(op, k=1, which="LM", v0=np.ones(n) / np.sqrt(n), tol=1e-10)
+        return float(s[0]), vt[0]
+    steps = 80
+    v_basis = np.zeros((steps + 1, n))
+    u_basis = np.zeros((steps, n))
+    alpha, beta = np.zeros(steps), np.zeros(steps)
+    v_basis[0] = np.asarray(start, dtype=float) / np.linalg.norm(start)
+    sigma, vec = 0.0, v_basis[0]
+    for j in range(steps):
+        u = matvec(v_basis[j]) - (beta[j - 1] * u_basis[j - 1] if j else 0.0)
+        u -= u_basis[:j].T @ (u_basis[:j] @ u)
+        alpha[j] = np.linalg.norm(u)
+        u_basis[j] = u / alpha[j]
+        w = rmatvec(u_basis[j]) - alpha[j] * v_basis[j]
+        w -= v_basis[: j + 1].T @ (v_basis[: j + 1] @ w)
+        beta[j] = np.linalg.norm(w)
+        b = np.diag(alpha[: j + 1]) + np.diag(beta[:j], 1)
+        _, sv, right = np.linalg.svd(b)
+        new = float(sv[0])
+        done = new - sigma <= 1e-10 * new or beta[j] <= 1e-14 * new
+        sigma, vec = new, right[0] @ v_basis[: j + 1]
+        if done:
+            break
+        v_basis[j + 1] = w / beta[j]
+    return sigma, vec
 
 
 def _ilc_grid(config: Config, n: int = 600) -> np.ndarray:
@@ -107,7 +170,13 @@ def _ilc_grid(config: Config, n: int = 600) -> np.ndarray:
 
 
 def axis_conditions(
-    config: Config, axis: str, *, theta_scale: float, extra_lag: float, lifted: bool = True
+    config: Config,
+    axis: str,
+    *,
+    theta_scale: float,
+    extra_lag: float,
+    lifted: bool = True,
+    lifted_start: dict[int, np.ndarray] | None = None,
 ) -> dict[str, float]:
     """Sampled-loop conditions of one axis: the nominal controller on a plant of θ·theta_scale.
 
@@ -122,7 +191,10 @@ def axis_conditions(
     extra_lag : float
         Computation latency added to the median filter's measurement lag [s].
     lifted : bool
-        Also the lifted norm (about 0.1 s per call).
+        Also the lifted norm.
+    lifted_start : dict, optional
+        Trial length → the nominal loop's right singular vector (`NominalModel.lifted_start`):
+        the start of a power iteration (milliseconds) instead of ARPACK (~0.1 s).
 
     Returns
     -------
@@ -161,11 +233,14 @@ def axis_conditions(
     if lifted:
         # an unstable loop has no lifted steady state worth a norm: it fails the stability checks
         stable = pid_pole < 1.0
-        out["ilc_lifted"] = (
-            max(_lifted_norm(config, closed[0], n) for n in trial_lengths(config).values())
-            if stable
-            else np.inf
-        )
+        lengths = sorted(set(trial_lengths(config).values()))
+        if stable:
+            # the shorter trials' Markov parameters are the first ones of the longest
+            h = markov_parameters(closed[0], lengths[-1])
+            start = lifted_start or {}
+            out["ilc_lifted"] = max(lifted_norm_from(config, h[:n], start.get(n))[0] for n in lengths)
+        else:
+            out["ilc_lifted"] = np.inf
     return out
 
 
@@ -252,7 +327,12 @@ def design_conditions(
         key = round(scale, 12)
         if key not in memo:
             memo[key] = axis_conditions(
-                config, axis, theta_scale=scale, extra_lag=sample.latency, lifted=lifted
+                config,
+                axis,
+                theta_scale=scale,
+                extra_lag=sample.latency,
+                lifted=lifted,
+                lifted_start=model.lifted_start,
             )
         c = memo[key]
         gain_error = float(np.max(np.abs(gains - 1.0)))

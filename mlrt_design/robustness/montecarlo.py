@@ -93,7 +93,17 @@ def nominal_model(config: Config, *, fast: bool = True) -> NominalModel:
     poses = study_poses(config)
     gm = evaluate_gamma(wrench_matrix_function(config), poses)
     basis = gamma_basis(config, poses) if fast else None
-    return NominalModel(config, poses, gm, np.linalg.pinv(gm), float(torque_radius(config)), basis)
+    start = None
+    if fast:
+        from mlrt_design.design.ilc import trial_lengths
+        from mlrt_design.design.loops import closed_loop, loop_parts
+        from mlrt_design.robustness.conditions import lifted_norm_from, markov_parameters
+
+        # every axis's nominal loop is the same dimensionless loop (gains ∝ θ): one vector per length
+        lengths = sorted(set(trial_lengths(config).values()))
+        h = markov_parameters(closed_loop(loop_parts(config, "z", sampled=True)), lengths[-1])
+        start = {n: lifted_norm_from(config, h[:n])[1] for n in lengths}
+    return NominalModel(config, poses, gm, np.linalg.pinv(gm), float(torque_radius(config)), basis, start)
 
 
 @dataclass(frozen=True)
