@@ -296,3 +296,14 @@ def test_warm_started_lanczos_gives_the_arpack_lifted_norm(default_config, model
     reference, _ = lifted_norm_from(default_config, h)
     fast, _ = lifted_norm_from(default_config, h, model.lifted_start[2000])
     assert fast == pytest.approx(reference, abs=1e-8)
+
+
+def test_command_line_unreachable_scheduler_is_exit_2_within_15_s(tmp_path, capsys):
+    import time
+
+    start = time.perf_counter()
+    code = main(
+        ["montecarlo", "-n", "2", "--out", str(tmp_path / "x"), "--quiet", "--scheduler", "tcp://127.0.0.1:9"]
+    )
+    assert code == 2 and time.perf_counter() - start < 15.0
+    assert "scheduler" in capsys.readouterr().err.lower()

@@ -103,22 +103,25 @@ def run(args: argparse.Namespace) -> int:
     v.in_range("--min-yield", args.min_yield, 0.0, 1.0)
     executor = make_executor(workers=args.workers, scheduler=args.scheduler)
     progress = None if args.quiet else Progress()
-    if args.resume:
-        result = resume_montecarlo(args.resume, executor=executor, progress=progress)
-    else:
-        config = load_config(args.config)
-        result = run_montecarlo(
-            config,
-            args.samples,
-            out=args.out,
-            experiments=_names(args.experiments),
-            controllers=_names(args.controllers),
-            seed=args.seed,
-            chunk_size=args.chunk_size,
-            lifted=not args.no_lifted,
-            executor=executor,
-            progress=progress,
-        )
+    # opened here, before the nominal model is built, so an unreachable scheduler is reported at
+    # once (the engine's own `with` inside does not open it again)
+    with executor:
+        if args.resume:
+            result = resume_montecarlo(args.resume, executor=executor, progress=progress)
+        else:
+            config = load_config(args.config)
+            result = run_montecarlo(
+                config,
+                args.samples,
+                out=args.out,
+                experiments=_names(args.experiments),
+                controllers=_names(args.controllers),
+                seed=args.seed,
+                chunk_size=args.chunk_size,
+                lifted=not args.no_lifted,
+                executor=executor,
+                progress=progress,
+            )
     if args.csv:
         _write_csv(result)
     if not args.no_figures:

@@ -39,7 +39,9 @@ def plot_distributions(result, metrics=None, fig: Figure | None = None) -> Figur
     fig : Figure, optional
         Drawn into; a new one otherwise.
     """
-    names = result.table().column_names
+    from mlrt_design.study import StudyStore
+
+    names = StudyStore(result.out).column_names()
     metrics = list(metrics) if metrics is not None else list(DEFAULT_METRICS)
     panels = []
     for suffix in metrics:
@@ -74,6 +76,7 @@ def plot_distributions(result, metrics=None, fig: Figure | None = None) -> Figur
         for c, d in zip(cols, data, strict=True):
             label = c.split(".")[1] if len(cols) > 1 else None
             ax.hist(d[np.isfinite(d)], bins=bins, histtype="step", lw=1.1, label=label)
+        ax.ticklabel_format(axis="x", useOffset=False)
         ax.set_xlabel(DEFAULT_METRICS.get(suffix, suffix), fontsize=8)
         ax.set_ylabel("tables")
         if len(cols) > 1:

@@ -9,6 +9,9 @@ pose where it is furthest from 1 — and the sample's computation latency added 
 measurement lag (for a SISO LTI loop a delay in front of the plant and one behind it give the
 same loop; the observer sees the command it computed). Globally: Γ_true's rank and condition
 number at the study's poses, and the phase currents the true table needs to carry its weight.
+
+The plant-gain check: the ILC design holds for θ·(1 ± ilc.plant_range) (its family check), so a
+table whose effective θ_true/(θ·g) leaves that band is outside what the design covers.
 """
 
 from __future__ import annotations
