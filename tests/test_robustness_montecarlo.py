@@ -307,3 +307,37 @@ def test_command_line_unreachable_scheduler_is_exit_2_within_15_s(tmp_path, caps
     )
     assert code == 2 and time.perf_counter() - start < 15.0
     assert "scheduler" in capsys.readouterr().err.lower()
+
+
+def test_experiments_run_on_the_sample_table(tmp_path):
+    """With every tolerance 0 the built table is the design model (Γ_true = Γ_model, nominal
+    mass properties, nominal noise): the sample's e_RMS must be that of the same run on a
+    `SimulatedTable` made of the model itself (same seeded noise; Γ through the VM instead of C
+    agrees to rounding, so 1e-9 relative)."""
+    from mlrt_design.sim import build_plan, run_plan
+    from mlrt_design.sim.truth import SimulatedTable
+
+    zero = {
+        k: 0.0
+        for k in (
+            "remanence",
+            "polarization_angle",
+            "turns",
+            "coil_position",
+            "mass",
+            "inertia",
+            "gap_offset",
+            "sensor_noise",
+            "latency_max",
+        )
+    }
+    config = Config().replace(tolerances=zero)
+    plan = MonteCarloPlan(nominal_model(config), ("track1-none",), ("M4",), lifted=False)
+    row = montecarlo_task(plan, Sample(0, 1))
+    m = config.mass
+    gm = wrench_matrix_function(config)
+    table = SimulatedTable(m.mass, (m.inertia_x, m.inertia_y, m.inertia_z), gm, gm, None)
+    ref = run_plan(build_plan(config, "M4", "track1-none", table=table))
+    assert row["pass.M4.track1-none.converged"]
+    assert row["m.M4.track1-none.e_rms"] == pytest.approx(ref.e_rms, rel=1e-9)
+    assert row["m.M4.track1-none.e_max"] == pytest.approx(ref.e_max, rel=1e-9)
