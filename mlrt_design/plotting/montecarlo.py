@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 __all__ = ["plot_distributions", "plot_sensitivity", "DEFAULT_METRICS"]
 
@@ -70,13 +71,27 @@ def plot_distributions(result, metrics=None, fig: Figure | None = None) -> Figur
             # show the limit when it is near the data (within the data's span again)
             span = max(hi - lo, 1e-12 * max(abs(hi), 1.0))
             near = [float(v) for v in vals if lo - span <= float(v) <= hi + span]
+            far = [float(v) for v in vals if float(v) not in near]
             lo, hi = min([lo, *near]), max([hi, *near])
             _limit_lines(ax, near)
+            if far:
+                # a limit far from every sample would squeeze the histogram into one bin: say it
+                text = ", ".join(f"{v:g}" for v in far)
+                ax.text(
+                    0.02,
+                    0.95,
+                    f"limit {text} (off scale)",
+                    transform=ax.transAxes,
+                    fontsize=7,
+                    va="top",
+                    color="tab:red",
+                )
         bins = np.linspace(lo, hi if hi > lo else lo + 1e-12, 31)
         for c, d in zip(cols, data, strict=True):
             label = c.split(".")[1] if len(cols) > 1 else None
             ax.hist(d[np.isfinite(d)], bins=bins, histtype="step", lw=1.1, label=label)
         ax.ticklabel_format(axis="x", useOffset=False)
+        ax.xaxis.set_major_locator(MaxNLocator(4))
         ax.set_xlabel(DEFAULT_METRICS.get(suffix, suffix), fontsize=8)
         ax.set_ylabel("tables")
         if len(cols) > 1:
@@ -104,9 +119,13 @@ def plot_sensitivity(result, fig: Figure | None = None, top: int = 6) -> Figure:
     n = max(len(rankings), 1)
     ncols = min(2, n)
     nrows = int(np.ceil(n / ncols))
-    fig = fig if fig is not None else Figure(figsize=(5.5 * ncols, 2.6 * nrows))
+    height = 2.6 * nrows + 0.8
+    fig = fig if fig is not None else Figure(figsize=(5.5 * ncols, height))
     axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
-    fig.subplots_adjust(left=0.25, right=0.97, bottom=0.12, top=0.86, wspace=0.7, hspace=0.6)
+    # margins in inches, so one row of panels keeps room for its labels
+    fig.subplots_adjust(
+        left=0.2, right=0.97, bottom=0.55 / height, top=1 - 0.45 / height, wspace=0.7, hspace=0.8
+    )
     if not rankings:
         axes[0].text(0.5, 0.5, "nothing to rank", ha="center", va="center", transform=axes[0].transAxes)
     for ax, (name, rows) in zip(axes, rankings.items(), strict=False):
