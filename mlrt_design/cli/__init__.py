@@ -34,6 +34,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "mlrt_design.cli.tune_cmd",
         "synthesise the observer and the learning law; write the tuned TOML",
     ),
+    "montecarlo": ("mlrt_design.cli.montecarlo_cmd", "the yield of built tables under the nominal design"),
 }
 
 
