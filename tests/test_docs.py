@@ -17,7 +17,17 @@ import mlrt_design.config as config_module
 from mlrt_design.config import Config
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
-SUBPACKAGES = ("config", "magnetics", "dynamics", "design", "sim", "study", "measured", "report")
+SUBPACKAGES = (
+    "config",
+    "magnetics",
+    "dynamics",
+    "design",
+    "sim",
+    "study",
+    "robustness",
+    "measured",
+    "report",
+)
 
 docutils_core = pytest.importorskip("docutils.core")
 pytest.importorskip("sphinx")
