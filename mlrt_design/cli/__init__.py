@@ -22,6 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("mlrt_design.cli.simulate_cmd", "run one controller on one experiment"),
     "paper": ("mlrt_design.cli.paper_cmd", "run all 32 controller × scenario combinations"),
     "report": ("mlrt_design.cli.report_cmd", "write the stability report (the main job)"),
+    "sweep": ("mlrt_design.cli.sweep_cmd", "the design conditions over a grid of configuration keys"),
 }
 
 
