@@ -2,9 +2,12 @@
 
 Runs the design, the design checks and the 32 experiment runs on the configuration and writes
 stability_report.html (self-contained), stability_report.md with figures/*.png and
-results.json into --out (default reports/), all or nothing. Exit 0 when every check passes,
-1 when a design check fails or a run diverges (the report is still written, the failure at its
-top), 2 on bad input.
+results.json into --out (default reports/), all or nothing. With ``--montecarlo N`` it also runs
+a Monte-Carlo study of N built tables (into DIR/montecarlo/, on --workers or --scheduler) and
+adds a robustness section: the yield, the metrics' distributions against their limits and the
+sensitivity ranking. Exit 0 when every check passes, 1 when a design check fails or a run
+diverges (the report is still written, the failure at its top), 2 on bad input. The yield
+does not change the exit code (`mlrt-design montecarlo --min-yield` gates on it).
 """
 
 from __future__ import annotations
@@ -17,6 +20,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     add_config_option(parser)
     parser.add_argument("--out", metavar="DIR", default="reports", help="output folder (default: reports)")
+    parser.add_argument(
+        "--montecarlo",
+        metavar="N",
+        type=int,
+        default=None,
+        help="add a robustness section from a Monte-Carlo study of N built tables (kept in DIR/montecarlo/)",
+    )
+    parser.add_argument(
+        "--workers", metavar="N", type=int, default=None, help="local processes of the Monte-Carlo study"
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="a Dask scheduler for the Monte-Carlo study (default: $DASK_SCHEDULER_ADDRESS)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -26,14 +45,39 @@ def run(args: argparse.Namespace) -> int:
     from mlrt_design.config import load_config
     from mlrt_design.report import write_report
 
+    executor = None
+    if args.montecarlo is not None:
+        from mlrt_design._validate import positive_int
+        from mlrt_design.study import make_executor
+
+        positive_int("--montecarlo", args.montecarlo)
+        executor = make_executor(args.workers, args.scheduler)
+    elif args.workers is not None or args.scheduler is not None:
+        from mlrt_design._validate import fail
+
+        fail("--workers/--scheduler", "given with --montecarlo N (they run its study)", None)
     config = load_config(args.config)
     source = f"`{args.config}`" if args.config else "the embedded defaults"
-    outcome = write_report(config, args.out, config_source=source, progress=Progress(), parallel=None)
+    outcome = write_report(
+        config,
+        args.out,
+        config_source=source,
+        progress=Progress(),
+        parallel=None,
+        montecarlo=args.montecarlo,
+        executor=executor,
+    )
     html = next(p for p in outcome.paths if p.name == "stability_report.html")
     checks = outcome.data.checks
     print(f"wrote {len(outcome.paths)} files to {args.out}/ in {outcome.wall_time:.1f} s; open {html}")
     if outcome.passed:
         print(f"all {len(checks.checks)} design checks passed")
+    if outcome.data.robustness is not None:
+        y = outcome.data.robustness.summary["yield"]
+        print(
+            f"Monte Carlo: yield {y['passed']}/{y['n']} = {y['fraction']:.3f} "
+            f"({100 * y['confidence']:.0f} % CI {y['low']:.3f}–{y['high']:.3f})"
+        )
     for c in checks.failed:
         print(f"mlrt-design report: FAILED {c.name}: value {c.value}, limit {c.limit}", file=sys.stderr)
     for name in outcome.diverged:

@@ -5,7 +5,8 @@ checks (`design.run_checks`, which also evaluates Γ's rank and conditioning ove
 range), the magnetic model's force constants, its measured accuracy and Γ over one electrical
 turn, the experiment suite (`sim.run_paper`), the predicted-against-simulated ILC convergence
 (its own clean runs), the cross-axis coupling left after allocation
-(`dynamics.coupling_analysis`) and the provenance. After `collect` nothing is designed,
+(`dynamics.coupling_analysis`), the provenance and, when asked for, a Monte-Carlo study of
+built tables (`robustness.run_montecarlo`, its folder kept beside the report). After `collect` nothing is designed,
 analysed or simulated: the report's sections only select and convert these results.
 """
 
@@ -40,6 +41,8 @@ class ReportData:
     provenance: dict = field(default_factory=dict)  # report.provenance.provenance(config)
     windows: dict[str, tuple[float, float]] = field(default_factory=dict)  # last_trial_windows
     step_table: Any = None  # PaperResult.step_table(step interval): (header, rows) or None
+    robustness: Any = None  # robustness.MonteCarloResult, or None without --montecarlo
+    robustness_sensitivity: dict | None = None  # metric column → ranking (`montecarlo_sensitivity`)
 
     @property
     def passed(self) -> bool:
@@ -58,6 +61,64 @@ def last_trial_windows(config: Config) -> dict[str, tuple[float, float]]:
     return out
 
 
+#: metrics whose tolerances the report ranks when no check fails: the closest to their limits
+N_CRITICAL_METRICS = 3
+
+
+def montecarlo_sensitivity(result, k: int = N_CRITICAL_METRICS) -> dict[str, list]:
+    """Spearman's ρ of every tolerance with the `k` metrics whose worst sample is closest to its limit.
+
+    A study in which no check fails has no failure to rank; these metrics are where the first
+    failures would come from. Returns ``{metric column: ranking}`` (`study.sensitivity`).
+    """
+    from mlrt_design.report.sections_robustness import metric_families
+    from mlrt_design.robustness.sweep import relative_margin
+    from mlrt_design.study import StudyStore, sensitivity
+
+    scored = []
+    for fam in metric_families(result.summary):
+        meta, worst = fam["limit"], fam["worst"]
+        if meta and worst is not None:
+            scored.append((relative_margin(worst["value"], meta["limit"], meta["sense"]), fam["column"]))
+    columns = [c for _, c in sorted(scored)[:k]]
+    inputs = [c for c in StudyStore(result.out).column_names() if c.startswith("tol.")]
+    return sensitivity(result.out, inputs, columns) if columns and inputs else {}
+
+
+def run_robustness(config: Config, n: int, out, *, executor=None, progress: Progress | None = None):
+    """The report's Monte-Carlo study of `n` built tables in folder `out`, and its sensitivity.
+
+    The folder is the report's own: a study of the same configuration and size there is
+    finished (`resume`), not recomputed; one of another configuration or size is replaced
+    (only the engine's files: study.json, summary.json, rows/chunk-*.parquet).
+    """
+    import json
+    from pathlib import Path
+
+    from mlrt_design.robustness import run_montecarlo
+    from mlrt_design.study import StudyStore
+
+    store = StudyStore(out)
+    stored = store.read_manifest() if Path(out).is_dir() else None
+    same = False
+    if stored is not None:
+        definition = stored.get("definition") or {}
+        wanted = json.loads(json.dumps(config.to_dict()))
+        same = (
+            definition.get("kind") == "montecarlo"
+            and definition.get("config") == wanted
+            and stored.get("size") == n
+            and not definition.get("experiments")
+        )
+        if not same:
+            for path in store.done_chunks().values():
+                path.unlink()
+            store.summary_path.unlink(missing_ok=True)
+            store.manifest_path.unlink()
+    result = run_montecarlo(config, n, out=out, executor=executor, progress=progress, resume=same)
+    return result, montecarlo_sensitivity(result)
+
+
 def _timed_coupling(config: Config):
     from mlrt_design.dynamics import coupling_analysis
 
@@ -73,6 +134,9 @@ def collect(
     controllers: tuple[str, ...] = CONTROLLER_NAMES,
     scenarios: tuple[str, ...] = SCENARIO_NAMES,
     parallel: bool | None = False,
+    montecarlo: int | None = None,
+    montecarlo_out=None,
+    executor=None,
 ) -> ReportData:
     """Design, check and simulate `config`; `progress(done, total, label)` is told each stage.
 
@@ -82,6 +146,10 @@ def collect(
     CPU). The results are the same either way. Off by default, because a spawned process
     re-imports the calling script, which then needs an `if __name__ == "__main__":` guard;
     `mlrt-design report` turns it on.
+
+    `montecarlo`: the number of built tables of a Monte-Carlo study (`run_robustness`) run into
+    the folder `montecarlo_out` on `executor` (`study.make_executor`; default this process);
+    None runs none.
     """
     import concurrent.futures
     import multiprocessing
@@ -98,7 +166,7 @@ def collect(
         parallel = (os.cpu_count() or 1) > 1
     timing: dict[str, float] = {}
     n_runs = len(controllers) * len(scenarios)
-    total = 4 + n_runs
+    total = 4 + n_runs + (montecarlo is not None)
 
     def stage(done: int, label: str) -> float:
         if progress is not None:
@@ -141,6 +209,23 @@ def collect(
         t = stage(3 + n_runs, "coupling over the working range")
         coupling, timing["coupling"] = pending.result() if pending is not None else _timed_coupling(config)
         timing["coupling_wait"] = time.perf_counter() - t
+
+        robustness = ranking = None
+        if montecarlo is not None:
+            if montecarlo_out is None:
+                from mlrt_design._validate import fail
+
+                fail("montecarlo_out", "a folder for the Monte-Carlo study", None)
+            t = stage(4 + n_runs, f"Monte Carlo: {montecarlo} built tables")
+
+            def mc_progress(done: int, samples: int, label: str) -> None:
+                if progress is not None and done < samples:
+                    progress(4 + n_runs, total, f"Monte Carlo {done}/{samples}: {label}")
+
+            robustness, ranking = run_robustness(
+                config, montecarlo, montecarlo_out, executor=executor, progress=mc_progress
+            )
+            timing["montecarlo"] = time.perf_counter() - t
     finally:
         if pool is not None:
             pool.shutdown(cancel_futures=True)
@@ -157,4 +242,6 @@ def collect(
         provenance=provenance(config),
         windows=last_trial_windows(config),
         step_table=step_table,
+        robustness=robustness,
+        robustness_sensitivity=ranking,
     )

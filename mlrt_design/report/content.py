@@ -2,7 +2,8 @@
 
 Order (the order an engineer reads it): the design checks; the configuration and its
 assumptions; the magnetic model (geometry, force constants, Γ conditioning, coupling); the PID
-loops; the disturbance observer; the ILC convergence; the experiments; provenance. The
+loops; the disturbance observer; the ILC convergence; the experiments; the robustness of built tables (with a Monte-Carlo study);
+provenance. The
 sections select values from the result objects and convert them to display units; they
 compute no physics and run nothing (`collect` did).
 """
@@ -15,6 +16,7 @@ from mlrt_design.report.sections_checks import check_section
 from mlrt_design.report.sections_design import dob_section, ilc_section, pid_section
 from mlrt_design.report.sections_machine import config_section, magnetics_section
 from mlrt_design.report.sections_results import convergence_subsection, experiment_section, provenance_section
+from mlrt_design.report.sections_robustness import robustness_section
 
 __all__ = ["build_document"]
 
@@ -52,7 +54,9 @@ def build_document(data, figures: dict[str, Figure], *, generated: str, config_s
         dob_section(data, figures, groups),
         ilc,
         experiment_section(data, figures),
+        robustness_section(data, figures),
         provenance_section(data, generated),
     ]
+    sections = [s for s in sections if s is not None]
     ok = data.passed and not data.paper.diverged
     return Document(TITLE, ok, sections, meta={"generated": generated})

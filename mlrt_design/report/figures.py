@@ -134,4 +134,19 @@ def render_figures(data) -> dict[str, Figure]:
                     paper.plot_errors(scenario),
                     f"{scenario}: error against time, M1–M4.",
                 )
+    mc = getattr(data, "robustness", None)
+    if mc is not None:
+        add(
+            "robustness_distributions",
+            "robustness_distributions",
+            mc.plot_distributions(),
+            f"Monte Carlo, {mc.summary['samples']} built tables: distributions of the metrics with their "
+            "limits drawn.",
+        )
+        add(
+            "robustness_sensitivity",
+            "robustness_sensitivity",
+            mc.plot_sensitivity(),
+            "Sensitivity ranking: Spearman's rank correlation of each tolerance with the failing checks' margins.",
+        )
     return figs

@@ -13,10 +13,12 @@ from mlrt_design.report.atomic import check_output_dir, write_files_atomically
 from mlrt_design.report.collect import Progress, ReportData, collect
 from mlrt_design.sim import CONTROLLER_NAMES, SCENARIO_NAMES
 
-__all__ = ["REPORT_FILES", "ReportOutcome", "build_report_files", "write_report"]
+__all__ = ["MONTECARLO_DIR", "REPORT_FILES", "ReportOutcome", "build_report_files", "write_report"]
 
 #: the report's fixed files (besides figures/<name>.png)
 REPORT_FILES = ("stability_report.html", "stability_report.md", "results.json")
+#: the folder of the report's Monte-Carlo study (``--montecarlo N``), beside the report's files
+MONTECARLO_DIR = "montecarlo"
 
 
 @dataclass(frozen=True)
@@ -87,17 +89,30 @@ def write_report(
     controllers: tuple[str, ...] = CONTROLLER_NAMES,
     scenarios: tuple[str, ...] = SCENARIO_NAMES,
     parallel: bool | None = False,
+    montecarlo: int | None = None,
+    executor=None,
 ) -> ReportOutcome:
     """Design, check and simulate `config` and write its report into `out_dir`, all or nothing.
 
     Only the report's own files are replaced; figures a previous report in `out_dir` listed
     (in its results.json) and this one no longer has are removed. The report is written
     whether or not the checks pass (`ReportOutcome.passed` says). `parallel`: see `collect`.
+    `montecarlo`: add the robustness section from a Monte-Carlo study of that many built tables,
+    kept in ``out_dir/montecarlo/`` (its rows reproduce every sample), run on `executor`.
     """
     start = time.perf_counter()
     out = Path(out_dir)
     check_output_dir(out)
-    data = collect(config, progress=progress, controllers=controllers, scenarios=scenarios, parallel=parallel)
+    data = collect(
+        config,
+        progress=progress,
+        controllers=controllers,
+        scenarios=scenarios,
+        parallel=parallel,
+        montecarlo=montecarlo,
+        montecarlo_out=out / MONTECARLO_DIR,
+        executor=executor,
+    )
     files = build_report_files(data, config_source=config_source)
     stale = [name for name in _previous_files(out) if name not in files]
     paths = write_files_atomically(out, files)
