@@ -14,6 +14,9 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.i
 #: were committed that belong in the report (or a figure saved at screen resolution ×4)
 MAX_STORED_OUTPUT = 300_000
 CELL_TIMEOUT = 300  # [s]
+#: notebooks whose studies have a size read this and run a handful of samples (04_robustness:
+#: a few built tables and a 3 × 2 sweep instead of a few hundred and 8 × 6)
+QUICK_ENV = "MLRT_NOTEBOOK_QUICK"
 
 
 def _stored_output_bytes(nb: dict) -> int:
@@ -34,10 +37,12 @@ def test_notebook_is_stored_small(path):
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_notebook_runs(path, tmp_path):
+def test_notebook_runs(path, tmp_path, monkeypatch):
     import nbformat
     from nbclient import NotebookClient
 
+    # the kernel is a child process: it inherits this environment
+    monkeypatch.setenv(QUICK_ENV, "1")
     nb = nbformat.read(path, as_version=4)
     client = NotebookClient(
         nb, timeout=CELL_TIMEOUT, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
