@@ -263,3 +263,17 @@ def test_cli_sweep_exit_codes_and_files(tmp_path, capsys):
         assert main(["sweep", "--out", str(tmp_path / "bad"), *bad]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and message in err[0], err
+
+
+def test_cli_sweep_on_a_scheduler_that_does_not_answer_is_exit_2_within_15_s(tmp_path, capsys):
+    import time
+
+    from mlrt_design.cli import main
+
+    start = time.perf_counter()
+    # port 9 (discard) on loopback: nothing listens there
+    code = main(
+        ["sweep", "--set", "ilc.k_p=0.05", "--out", str(tmp_path / "s"), "--scheduler", "tcp://127.0.0.1:9"]
+    )
+    assert code == 2 and time.perf_counter() - start < 15.0
+    assert "`--scheduler` must be the address of a running Dask scheduler" in capsys.readouterr().err

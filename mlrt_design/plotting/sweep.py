@@ -62,6 +62,16 @@ def family_values(frame, limits) -> dict[str, dict]:
     return out
 
 
+def _experiment_unit(family: str) -> tuple[str, float]:
+    """Display unit and factor of an experiment's error (µm or mrad, as the publication's tables)."""
+    if not family.endswith((".e_rms", ".e_max")):
+        return "", 1.0
+    from mlrt_design.sim import get_scenario
+
+    unit = get_scenario(family.split(".")[-2]).unit
+    return ("µm", 1e6) if unit == "m" else ("mrad", 1e3)
+
+
 def _numeric_keys(result) -> list[str]:
     return [
         k
@@ -124,6 +134,7 @@ def plot_sweep_metrics(result, metrics: Sequence[str] | None = None, fig: Figure
     x_all = frame[f"set.{x_key}"].to_numpy()
     for ax, name in zip(axes.flat, names, strict=False):
         d = fams[name]
+        unit, factor = _experiment_unit(name)
         for combo in combos[:8]:
             sel = np.ones(len(frame), bool)
             for k, v in zip(others, combo, strict=True):
@@ -133,11 +144,11 @@ def plot_sweep_metrics(result, metrics: Sequence[str] | None = None, fig: Figure
                 for k, v in zip(others, combo, strict=True)
             )
             order = np.argsort(x_all[sel], kind="stable") if numeric else slice(None)
-            x, y, ok = x_all[sel][order], d["value"][sel][order], d["passed"][sel][order]
+            x, y, ok = x_all[sel][order], factor * d["value"][sel][order], d["passed"][sel][order]
             (line,) = ax.plot(x, y, marker="o", ms=3, lw=1.2, label=label or None)
             ax.plot(x[~ok], y[~ok], "x", color="tab:red", ms=7, mew=1.5)
         _draw_limit(ax, d["limit"], d["sense"])
-        ax.set_title(name, fontsize=9)
+        ax.set_title(f"{name} [{unit}]" if unit else name, fontsize=9)
         ax.set_xlabel(x_key, fontsize=8)
         ax.tick_params(labelsize=7)
     for ax in list(axes.flat)[len(names) :]:
