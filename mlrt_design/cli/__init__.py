@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "paper": ("mlrt_design.cli.paper_cmd", "run all 32 controller × scenario combinations"),
     "report": ("mlrt_design.cli.report_cmd", "write the stability report (the main job)"),
     "sweep": ("mlrt_design.cli.sweep_cmd", "the design conditions over a grid of configuration keys"),
+    "montecarlo": ("mlrt_design.cli.montecarlo_cmd", "the yield of built tables under the nominal design"),
 }
 
 
