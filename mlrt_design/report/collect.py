@@ -42,7 +42,6 @@ class ReportData:
     windows: dict[str, tuple[float, float]] = field(default_factory=dict)  # last_trial_windows
     step_table: Any = None  # PaperResult.step_table(step interval): (header, rows) or None
     robustness: Any = None  # robustness.MonteCarloResult, or None without --montecarlo
-    robustness_sensitivity: dict | None = None  # metric column → ranking (`montecarlo_sensitivity`)
 
     @property
     def passed(self) -> bool:
@@ -61,62 +60,29 @@ def last_trial_windows(config: Config) -> dict[str, tuple[float, float]]:
     return out
 
 
-#: metrics whose tolerances the report ranks when no check fails: the closest to their limits
-N_CRITICAL_METRICS = 3
-
-
-def montecarlo_sensitivity(result, k: int = N_CRITICAL_METRICS) -> dict[str, list]:
-    """Spearman's ρ of every tolerance with the `k` metrics whose worst sample is closest to its limit.
-
-    A study in which no check fails has no failure to rank; these metrics are where the first
-    failures would come from. Returns ``{metric column: ranking}`` (`study.sensitivity`).
-    """
-    from mlrt_design.report.sections_robustness import metric_families
-    from mlrt_design.robustness.sweep import relative_margin
-    from mlrt_design.study import StudyStore, sensitivity
-
-    scored = []
-    for fam in metric_families(result.summary):
-        meta, worst = fam["limit"], fam["worst"]
-        if meta and worst is not None:
-            scored.append((relative_margin(worst["value"], meta["limit"], meta["sense"]), fam["column"]))
-    columns = [c for _, c in sorted(scored)[:k]]
-    inputs = [c for c in StudyStore(result.out).column_names() if c.startswith("tol.")]
-    return sensitivity(result.out, inputs, columns) if columns and inputs else {}
-
-
 def run_robustness(config: Config, n: int, out, *, executor=None, progress: Progress | None = None):
-    """The report's Monte-Carlo study of `n` built tables in folder `out`, and its sensitivity.
+    """The report's Monte-Carlo study of `n` built tables (`robustness.montecarlo_study`) in `out`.
 
-    The folder is the report's own: a study of the same configuration and size there is
-    finished (`resume`), not recomputed; one of another configuration or size is replaced
-    (only the engine's files: study.json, summary.json, rows/chunk-*.parquet).
+    The folder is the report's own: the same study there (same digest: configuration, size,
+    seed) is finished (resumed), not recomputed; another study there is replaced (only the
+    engine's files: study.json, summary.json, rows/chunk-*.parquet).
     """
-    import json
     from pathlib import Path
 
-    from mlrt_design.robustness import run_montecarlo
-    from mlrt_design.study import StudyStore
+    from mlrt_design.robustness import montecarlo_study, summarize_montecarlo
+    from mlrt_design.study import StudyStore, run_study
 
+    study = montecarlo_study(config, n)
     store = StudyStore(out)
     stored = store.read_manifest() if Path(out).is_dir() else None
-    same = False
-    if stored is not None:
-        definition = stored.get("definition") or {}
-        wanted = json.loads(json.dumps(config.to_dict()))
-        same = (
-            definition.get("kind") == "montecarlo"
-            and definition.get("config") == wanted
-            and stored.get("size") == n
-            and not definition.get("experiments")
-        )
-        if not same:
-            for path in store.done_chunks().values():
-                path.unlink()
-            store.summary_path.unlink(missing_ok=True)
-            store.manifest_path.unlink()
-    result = run_montecarlo(config, n, out=out, executor=executor, progress=progress, resume=same)
-    return result, montecarlo_sensitivity(result)
+    same = stored is not None and stored.get("digest") == study.digest()
+    if stored is not None and not same:
+        for path in store.done_chunks().values():
+            path.unlink()
+        store.summary_path.unlink(missing_ok=True)
+        store.manifest_path.unlink()
+    ran = run_study(study, out, executor=executor, progress=progress, resume=same)
+    return summarize_montecarlo(ran.out, config, executor_name=ran.executor)
 
 
 def _timed_coupling(config: Config):
@@ -210,7 +176,7 @@ def collect(
         coupling, timing["coupling"] = pending.result() if pending is not None else _timed_coupling(config)
         timing["coupling_wait"] = time.perf_counter() - t
 
-        robustness = ranking = None
+        robustness = None
         if montecarlo is not None:
             if montecarlo_out is None:
                 from mlrt_design._validate import fail
@@ -222,7 +188,7 @@ def collect(
                 if progress is not None and done < samples:
                     progress(4 + n_runs, total, f"Monte Carlo {done}/{samples}: {label}")
 
-            robustness, ranking = run_robustness(
+            robustness = run_robustness(
                 config, montecarlo, montecarlo_out, executor=executor, progress=mc_progress
             )
             timing["montecarlo"] = time.perf_counter() - t
@@ -243,5 +209,4 @@ def collect(
         windows=last_trial_windows(config),
         step_table=step_table,
         robustness=robustness,
-        robustness_sensitivity=ranking,
     )

@@ -5,7 +5,7 @@ description), `design` (the `mlrt-design check --json` document: per-axis PID, D
 wrench map), `force_constants`, `field_accuracy` (the field model against the exact field at the
 quadrature nodes), `coupling`, `ilc_convergence` (predicted and simulated per-trial
 e_RMS), `experiments` (the 32 runs as `mlrt-design paper --json` gives them), `robustness`
-(the Monte-Carlo study's summary.json and the ranking near the limits, or None), `provenance`
+(the Monte-Carlo study's summary.json, or None), `provenance`
 (config SHA-256, versions), `generated` (UTC time), `timing` (stage wall times [s]) and `files`
 (the report's own files, so a later report replaces exactly these).
 """
@@ -36,9 +36,7 @@ def results_dict(data, *, generated: str, files: list[str]) -> dict:
             "coupling": data.coupling.to_dict(),
             "ilc_convergence": [c.to_dict() for c in data.comparisons],
             "experiments": experiments,
-            "robustness": None
-            if data.robustness is None
-            else {"summary": data.robustness.summary, "sensitivity_near_limit": data.robustness_sensitivity},
+            "robustness": None if data.robustness is None else data.robustness.summary,
             "provenance": data.provenance,
             "generated": generated,
             "timing": dict(data.timing),

@@ -4,8 +4,8 @@ From a finished Monte-Carlo study (`robustness.run_montecarlo`, run by `collect`
 its confidence interval; each metric's distribution over the built tables against its limit
 (a metric evaluated on every axis shown once, on its worst axis); the checks that fail and the
 tolerances that drive them (Spearman's ρ); and, when nothing fails, the tolerances that drive
-the metrics closest to their limits. Everything shown is in the study's summary.json and
-``robustness_sensitivity`` (computed by `collect`); nothing is computed here.
+the metrics nearest their limits. Everything shown is in the study's summary.json; nothing is
+computed here.
 """
 
 from __future__ import annotations
@@ -14,10 +14,13 @@ from typing import Any
 
 from mlrt_design.report.document import Limit, Prose, Quantity, Section, Table, Text
 from mlrt_design.report.labels import AXIS_LABELS
+from mlrt_design.robustness.sweep import relative_margin
 
 __all__ = ["metric_families", "robustness_section"]
 
 _UNITS = {"deg": "°", "-": "", "A": "A"}
+#: metrics ranked when no check fails: the families whose worst sample is nearest its limit
+N_NEAR_LIMIT = 3
 _DISPLAY = {"m": ("µm", 1e6), "rad": ("mrad", 1e3)}
 
 
@@ -192,10 +195,18 @@ def robustness_section(data, figures: dict) -> Section | None:
         "Tolerances that drive each failing check: Spearman's rank correlation ρ with its margin (top 3)."
     )
     if not ranking_rows:
-        for column, ranking in (getattr(data, "robustness_sensitivity", None) or {}).items():
-            ranking_rows.extend(_ranking_rows(column.removeprefix("m."), ranking))
+        # nothing fails: the watched metrics' rankings (summary "sensitivity_metrics"), for the
+        # worst axis of the families nearest their limits
+        watched = s.get("sensitivity_metrics") or {}
+        near = sorted(
+            (relative_margin(f["worst"]["value"], f["limit"]["limit"], f["limit"]["sense"]), f["column"])
+            for f in metric_families(s)
+            if f["column"] in watched and f["limit"] and f["worst"] is not None
+        )
+        for _, column in near[:N_NEAR_LIMIT]:
+            ranking_rows.extend(_ranking_rows(column.removeprefix("m."), watched[column]))
         caption = (
-            "No check fails, so no failure can be ranked: the tolerances that drive the metrics closest to "
+            "No check fails, so no failure can be ranked: the tolerances that drive the metrics nearest "
             "their limits instead (Spearman's ρ, top 3)."
         )
     if ranking_rows:
