@@ -223,7 +223,7 @@ def test_experiments_add_the_runs_errors(tmp_path):
     )
     assert row["m.M4.track1-none.e_rms"] == direct.e_rms
     assert row["m.M4.track1-none.e_max"] == direct.e_max
-    assert row["pass.M4.track1-none.bounded"] and row["passed"]
+    assert row["pass.M4.track1-none.converged"] and row["passed"]
     with pytest.raises(ConfigError, match="`--experiments` must be one of"):
         run_sweep(Config(), axes, out=tmp_path / "bad", experiments=["track3"])
 
@@ -277,3 +277,18 @@ def test_cli_sweep_on_a_scheduler_that_does_not_answer_is_exit_2_within_15_s(tmp
     )
     assert code == 2 and time.perf_counter() - start < 15.0
     assert "`--scheduler` must be the address of a running Dask scheduler" in capsys.readouterr().err
+
+
+def test_a_point_without_a_design_is_an_infeasible_row_not_a_failed_sweep(tmp_path, default_config):
+    # 89° of phase margin at 21 Hz: no filtered PID meets it within Ms, Mt ≤ 1.4, so `run_checks`
+    # refuses that configuration (an MlrtInputError naming the targets)
+    with pytest.raises(MlrtInputError) as refused:
+        run_checks(point_config(default_config, {"pid.phase_margin_deg": 89.0}))
+    result = run_sweep(default_config, {"pid.phase_margin_deg": [68.5, 89.0]}, out=tmp_path / "pm")
+    frame = result.to_pandas()
+    assert list(frame["passed"]) == [True, False]
+    assert frame.loc[0, "error"] == "" and frame.loc[1, "error"] == str(refused.value)
+    names = [c.name for c in run_checks(default_config).checks]
+    assert not frame.loc[1, [f"pass.{n}" for n in names]].any()
+    assert frame.loc[1, [f"m.{n}" for n in names]].isna().all()
+    assert result.summary["undesignable"] == {"points": 1, "first": {"index": 1, "error": str(refused.value)}}

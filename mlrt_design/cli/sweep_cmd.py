@@ -84,6 +84,13 @@ def format_summary(result) -> str:
             shown = ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in values[:12])
             more = "" if len(values) <= 12 else f", … ({len(values)} values)"
             lines.append(f"  {key}: feasible at {shown}{more}")
+    undesignable = s.get("undesignable") or {}
+    if undesignable.get("points"):
+        first = undesignable["first"]
+        lines.append(
+            f"no design could be made at {undesignable['points']} points (first, point {first['index']}: "
+            f"{first['error']})"
+        )
     # a check made on every axis is one line: its name without the axis, and the axes failing
     families: dict[str, tuple[list[str], int]] = {}
     for name, v in s["checks"].items():

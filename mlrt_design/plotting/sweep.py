@@ -55,7 +55,7 @@ def family_values(frame, limits) -> dict[str, dict]:
             passed = frame[[f"pass.{c[2:]}" for c in cols]].to_numpy(dtype=bool).all(axis=1)
         else:
             value = values[:, 0]
-            check = f"pass.{cols[0][2:].removesuffix('.e_rms').removesuffix('.e_max')}.bounded"
+            check = f"pass.{cols[0][2:].removesuffix('.e_rms').removesuffix('.e_max')}.converged"
             # an experiment's metric fails with its run; the smallest margin with the point
             passed = frame[check if check in frame.columns else "passed"].to_numpy(dtype=bool)
         out[fam] = {"value": value, "passed": passed, "limit": meta.get("limit"), "sense": meta.get("sense")}

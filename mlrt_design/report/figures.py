@@ -147,6 +147,11 @@ def render_figures(data) -> dict[str, Figure]:
             "robustness_sensitivity",
             "robustness_sensitivity",
             mc.plot_sensitivity(),
-            "Sensitivity ranking: Spearman's rank correlation of each tolerance with the failing checks' margins.",
+            "Sensitivity ranking: Spearman's rank correlation of each tolerance with "
+            + (
+                "the failing checks' margins."
+                if mc.summary.get("sensitivity")
+                else "the watched metrics (no check failed on any sampled table)."
+            ),
         )
     return figs

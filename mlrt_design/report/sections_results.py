@@ -201,6 +201,7 @@ def experiment_section(data, figures: dict) -> Section:
 _STAGE_LABELS = {
     "coupling": "coupling analysis (run beside the others when in a second process)",
     "coupling_wait": "waiting for the coupling analysis after the experiments",
+    "montecarlo": "Monte-Carlo study of built tables",
 }
 
 

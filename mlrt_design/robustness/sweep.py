@@ -14,9 +14,11 @@ table's imperfections come from ``simulation.seed`` of the point's configuration
 Row columns: ``index``; ``set.<key>`` the swept values; ``m.<check>`` each check's value;
 ``margin.<check>`` its margin relative to the limit (dimensionless, negative fails; `relative_margin`);
 ``pass.<check>``; ``m.min_margin`` and ``binding`` (the smallest relative margin over the checks
-with a continuous value — Γ's rank is a count — and its check);
+with a continuous value — Γ's rank is a count — and its check); ``error`` (why no design could
+be made at the point — a target no PID meets — else ""; every check of such a point fails);
 with experiments ``m.<controller>.<experiment>.e_rms`` / ``.e_max`` [m or rad] and
-``pass.<controller>.<experiment>.bounded`` (the run did not diverge); ``passed`` (every check).
+``pass.<controller>.<experiment>.converged`` (the run did not diverge; the Monte Carlo's name);
+``passed`` (every check).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from typing import Any
 
 from mlrt_design._validate import fail, one_of
 from mlrt_design.config import Config
+from mlrt_design.errors import MlrtInputError
 from mlrt_design.robustness.axes import _plain, point_config, validate_grid
 from mlrt_design.study import Study, run_study
 from mlrt_design.study.store import StudyStore
@@ -104,10 +107,26 @@ class SweepPlan:
 
     config: Config
     experiments: tuple[tuple[str, str], ...] = ()
+    checks: tuple[str, ...] = ()
+    """names of the gate's checks (of the base configuration): the columns of a point whose
+    design cannot be made"""
 
     def digest(self) -> str:
         runs = ";".join(f"{c}/{s}" for c, s in self.experiments)
-        return f"{self.config.digest()}|{runs}"
+        return f"{self.config.digest()}|{runs}|{','.join(self.checks)}"
+
+
+def _undesignable_row(checks: Sequence[str], reason: str) -> dict[str, Any]:
+    """The row of a point the design cannot be made for: every check failed, no value."""
+    row: dict[str, Any] = {}
+    for name in checks:
+        row[f"m.{name}"] = math.nan
+        row[f"margin.{name}"] = math.nan
+        row[f"pass.{name}"] = False
+    row["m.min_margin"] = math.nan
+    row["binding"] = "design"
+    row["error"] = reason
+    return row
 
 
 def sweep_point(plan: SweepPlan, sample) -> dict[str, Any]:
@@ -116,16 +135,35 @@ def sweep_point(plan: SweepPlan, sample) -> dict[str, Any]:
 
     config = point_config(plan.config, sample.point)
     row: dict[str, Any] = {f"set.{k}": v for k, v in sample.point.items()}
-    row.update(check_row(run_checks(config)))
+    try:
+        report = run_checks(config)
+    except MlrtInputError as exc:
+        # a valid configuration whose targets no PID meets (say a 89° phase margin): at that
+        # point the design is infeasible, a result of the sweep, not an error in its input
+        row.update(_undesignable_row(plan.checks, str(exc)))
+        report = None
+    if report is not None:
+        names = tuple(c.name for c in report.checks)
+        if plan.checks and names != plan.checks:
+            raise RuntimeError(
+                f"sweep point {sample.index}: the design gate gave checks {names} instead of the base "
+                f"configuration's {plan.checks}; a sweep's rows must have the same columns"
+            )
+        row.update(check_row(report))
+        row["error"] = ""
     if plan.experiments:
         from mlrt_design.sim import simulate
 
         for controller, scenario in plan.experiments:
-            result = simulate(config, controller, scenario, raise_on_divergence=False)
             name = f"{controller}.{scenario}"
+            if report is None:
+                row[f"m.{name}.e_rms"] = row[f"m.{name}.e_max"] = math.nan
+                row[f"pass.{name}.converged"] = False
+                continue
+            result = simulate(config, controller, scenario, raise_on_divergence=False)
             row[f"m.{name}.e_rms"] = math.nan if result.e_rms is None else float(result.e_rms)
             row[f"m.{name}.e_max"] = math.nan if result.e_max is None else float(result.e_max)
-            row[f"pass.{name}.bounded"] = not result.diverged
+            row[f"pass.{name}.converged"] = not result.diverged
     row["passed"] = all(v for k, v in row.items() if k.startswith("pass."))
     return row
 
@@ -276,6 +314,13 @@ def _summary(out: Path, axes: Mapping[str, list], limits: Mapping[str, dict]) ->
         if not ok and name:
             counts[str(name)] = counts.get(str(name), 0) + 1
     summary["binding_when_infeasible"] = dict(sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))
+    errors = store.column("error") if "error" in columns else []
+    index = store.column("index") if "error" in columns else []
+    failed = [(int(i), str(e)) for i, e in zip(index, errors, strict=True) if e]
+    summary["undesignable"] = {
+        "points": len(failed),
+        "first": None if not failed else {"index": failed[0][0], "error": failed[0][1]},
+    }
     return summary
 
 
@@ -337,7 +382,8 @@ def run_sweep(
     points = validate_grid(config, axes)
     axes = {k: [_plain(v) for v in values] for k, values in axes.items()}
     runs = _experiments(tuple(experiments), tuple(controllers))
-    plan = SweepPlan(config, runs)
+    limits = _limits(config)
+    plan = SweepPlan(config, runs, tuple(name.removeprefix("m.") for name in limits))
     definition = {
         "kind": KIND,
         "config": config.to_dict(),
@@ -347,7 +393,6 @@ def run_sweep(
     }
     study = Study(sweep_point, plan, points=points, seed=0, chunk_size=chunk_size, definition=definition)
     ran = run_study(study, out, executor=executor, progress=progress, resume=resume)
-    limits = _limits(config)
     summary = _summary(ran.out, axes, limits)
     write_summary(ran.out, summary)
     return SweepResult(
