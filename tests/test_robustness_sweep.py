@@ -110,6 +110,9 @@ def test_the_grid_is_the_product_last_key_fastest_and_every_point_is_validated()
         {"observer.sigma": 1400.0, "ilc.k_p": 1.5},
     ]
     assert point_config(Config(), points[1]).ilc.k_p == 1.5
+    # NumPy arrays of values are lists of their elements, as Python scalars
+    assert grid({k: np.array(v) for k, v in AXES.items()}) == points
+    assert type(validate_grid(Config(), {"ilc.k_p": np.linspace(0.1, 0.2, 2)})[0]["ilc.k_p"]) is float
     # the configuration's own validation, with the point that carries the bad value
     with pytest.raises(ConfigError) as info:
         validate_grid(Config(), {"ilc.k_p": [0.05], "observer.sigma": [500.0, -5.0]})

@@ -206,6 +206,8 @@ def grid(axes: Mapping[str, Sequence[Any]]) -> list[dict[str, Any]]:
     """The Cartesian product of the axes, as one {key: value} dict per point (last key fastest)."""
     if not isinstance(axes, Mapping) or not axes:
         fail("axes", "at least one key with values (--set KEY=SPEC or --axes FILE)", axes)
+    # a NumPy array of values (np.linspace(...)) is a list of its elements
+    axes = {k: v.tolist() if isinstance(v, np.ndarray) and v.ndim == 1 else v for k, v in axes.items()}
     for key, values in axes.items():
         field_type(key)
         if isinstance(values, (str, bytes)) or not isinstance(values, Sequence) or not len(values):

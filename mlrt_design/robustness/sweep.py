@@ -380,7 +380,7 @@ def run_sweep(
     if not isinstance(config, Config):
         fail("config", "a Config", type(config).__name__)
     points = validate_grid(config, axes)
-    axes = {k: [_plain(v) for v in values] for k, values in axes.items()}
+    axes = {k: [_plain(v) for v in list(values)] for k, values in axes.items()}
     runs = _experiments(tuple(experiments), tuple(controllers))
     limits = _limits(config)
     plan = SweepPlan(config, runs, tuple(name.removeprefix("m.") for name in limits))
