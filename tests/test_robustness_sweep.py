@@ -183,6 +183,7 @@ def test_summary_is_written_and_counts_the_feasible_points(reference):
     ranking = s["sensitivity"]["pass.z.ilc.convergence_norm"]["ranking"]
     assert ranking[0]["input"] == "set.ilc.k_p" and ranking[0]["rho"] == pytest.approx(-1.0)
     assert s["limits"]["m.z.ilc.convergence_norm"]["sense"] == "<"
+    assert "feasible=2" in repr(reference) and "feasible (every check passes)" in reference._repr_html_()
 
 
 # --- execution -------------------------------------------------------------------------------

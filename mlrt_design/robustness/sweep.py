@@ -216,6 +216,14 @@ class SweepResult:
 
         return StudyStore(self.out).to_pandas(columns)
 
+    def __repr__(self) -> str:
+        # the dataclass's own repr would print the whole summary
+        axes = " × ".join(f"{k} ({len(v)})" for k, v in self.axes.items())
+        return (
+            f"SweepResult(out={str(self.out)!r}, points={self.summary['samples']}, axes={axes}, "
+            f"feasible={self.feasible})"
+        )
+
     @property
     def feasible(self) -> int:
         """Points passing every check."""
