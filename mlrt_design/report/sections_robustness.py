@@ -14,7 +14,6 @@ from typing import Any
 
 from mlrt_design.report.document import Limit, Prose, Quantity, Section, Table, Text
 from mlrt_design.report.labels import AXIS_LABELS
-from mlrt_design.robustness.sweep import relative_margin
 
 __all__ = ["metric_families", "robustness_section"]
 
@@ -195,6 +194,8 @@ def robustness_section(data, figures: dict) -> Section | None:
         "Tolerances that drive each failing check: Spearman's rank correlation ρ with its margin (top 3)."
     )
     if not ranking_rows:
+        from mlrt_design.robustness.sweep import relative_margin  # (pyarrow only with a study)
+
         # nothing fails: the watched metrics' rankings (summary "sensitivity_metrics"), for the
         # worst axis of the families nearest their limits
         watched = s.get("sensitivity_metrics") or {}
