@@ -65,7 +65,7 @@ def run_robustness(config: Config, n: int, out, *, executor=None, progress: Prog
 
     The folder is the report's own: the same study there (same digest: configuration, size,
     seed) is finished (resumed), not recomputed; another study there is replaced (only the
-    engine's files: study.json, summary.json, rows/chunk-*.parquet).
+    engine's files: ``study.json``, ``summary.json``, ``rows/chunk-*.parquet``).
     """
     from pathlib import Path
 

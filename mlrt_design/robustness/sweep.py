@@ -354,7 +354,7 @@ def run_sweep(
         Dotted configuration key → its values (`axes.parse_set`, `axes.load_axes`); the grid
         is their Cartesian product, the last key fastest. Validated through the configuration.
     out : path
-        The study folder: study.json, rows/chunk-*.parquet, summary.json.
+        The study folder: ``study.json``, ``rows/chunk-*.parquet``, ``summary.json``.
     experiments : sequence of str
         Experiments (`sim.SCENARIO_NAMES`) each of `controllers` runs at every point; none by
         default (design conditions only).
