@@ -1,6 +1,6 @@
 """The committed report (reports/) is what the default configuration gives today.
 
-Regenerates the whole report (design, checks, the 32 runs) into a temporary folder and
+Regenerates the whole report (design, checks, the 32 runs, the tuned design beside it) into a temporary folder and
 compares every number of its results.json with the committed reports/results.json. Runs are
 seeded from the configuration, so a fresh run repeats them; what may differ is rounding from
 another BLAS or compiler, which stays near machine precision in these stable loops: rtol 1e-6
@@ -48,7 +48,7 @@ def _differences(a, b, path="") -> list[str]:
 @pytest.mark.slow
 def test_regenerating_the_committed_report_gives_the_same_numbers(tmp_path):
     committed = json.loads(COMMITTED.read_text(encoding="utf-8"))
-    outcome = write_report(Config(), tmp_path)
+    outcome = write_report(Config(), tmp_path, tuned=True)  # as `mlrt-design report` writes it
     fresh = json.loads((tmp_path / "results.json").read_text(encoding="utf-8"))
     assert outcome.passed == committed["ok"]
     assert fresh["provenance"]["config_sha256"] == committed["provenance"]["config_sha256"]

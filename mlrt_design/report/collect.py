@@ -5,7 +5,8 @@ checks (`design.run_checks`, which also evaluates Γ's rank and conditioning ove
 range), the magnetic model's force constants, its measured accuracy and Γ over one electrical
 turn, the experiment suite (`sim.run_paper`), the predicted-against-simulated ILC convergence
 (its own clean runs), the cross-axis coupling left after allocation
-(`dynamics.coupling_analysis`) and the provenance. After `collect` nothing is designed,
+(`dynamics.coupling_analysis`), the provenance and, when asked for, a Monte-Carlo study of
+built tables (`robustness.run_montecarlo`, its folder kept beside the report). After `collect` nothing is designed,
 analysed or simulated: the report's sections only select and convert these results.
 """
 
@@ -41,6 +42,7 @@ class ReportData:
     windows: dict[str, tuple[float, float]] = field(default_factory=dict)  # last_trial_windows
     step_table: Any = None  # PaperResult.step_table(step interval): (header, rows) or None
     tuning: Any = None  # report.tuned.TuningData (collect(..., tuned=True)), else None
+    robustness: Any = None  # robustness.MonteCarloResult, or None without --montecarlo
 
     @property
     def passed(self) -> bool:
@@ -59,6 +61,31 @@ def last_trial_windows(config: Config) -> dict[str, tuple[float, float]]:
     return out
 
 
+def run_robustness(config: Config, n: int, out, *, executor=None, progress: Progress | None = None):
+    """The report's Monte-Carlo study of `n` built tables (`robustness.montecarlo_study`) in `out`.
+
+    The folder is the report's own: the same study there (same digest: configuration, size,
+    seed) is finished (resumed), not recomputed; another study there is replaced (only the
+    engine's files: ``study.json``, ``summary.json``, ``rows/chunk-*.parquet``).
+    """
+    from pathlib import Path
+
+    from mlrt_design.robustness import montecarlo_study, summarize_montecarlo
+    from mlrt_design.study import StudyStore, run_study
+
+    study = montecarlo_study(config, n)
+    store = StudyStore(out)
+    stored = store.read_manifest() if Path(out).is_dir() else None
+    same = stored is not None and stored.get("digest") == study.digest()
+    if stored is not None and not same:
+        for path in store.done_chunks().values():
+            path.unlink()
+        store.summary_path.unlink(missing_ok=True)
+        store.manifest_path.unlink()
+    ran = run_study(study, out, executor=executor, progress=progress, resume=same)
+    return summarize_montecarlo(ran.out, config, executor_name=ran.executor)
+
+
 def _timed_coupling(config: Config):
     from mlrt_design.dynamics import coupling_analysis
 
@@ -75,6 +102,9 @@ def collect(
     scenarios: tuple[str, ...] = SCENARIO_NAMES,
     parallel: bool | None = False,
     tuned: bool = False,
+    montecarlo: int | None = None,
+    montecarlo_out=None,
+    executor=None,
 ) -> ReportData:
     """Design, check and simulate `config`; `progress(done, total, label)` is told each stage.
 
@@ -85,7 +115,11 @@ def collect(
     re-imports the calling script, which then needs an `if __name__ == "__main__":` guard;
     `mlrt-design report` turns it on. `tuned`: also tune the design (`design.tuning.tune`) and run
     the suite on the tuned configuration for the comparison section (`report.tuned`; about 35 s
-    more on 2 cores, so off by default).
+    more on 2 cores).
+
+    `montecarlo`: the number of built tables of a Monte-Carlo study (`run_robustness`) run into
+    the folder `montecarlo_out` on `executor` (`study.make_executor`; default this process);
+    None runs none.
     """
     import concurrent.futures
     import multiprocessing
@@ -102,7 +136,7 @@ def collect(
         parallel = (os.cpu_count() or 1) > 1
     timing: dict[str, float] = {}
     n_runs = len(controllers) * len(scenarios)
-    total = 4 + n_runs + (1 + n_runs if tuned else 0)
+    total = 4 + n_runs + (1 + n_runs if tuned else 0) + (montecarlo is not None)
 
     def stage(done: int, label: str) -> float:
         if progress is not None:
@@ -157,9 +191,26 @@ def collect(
             )
             timing.update(tuning.timing)
 
-        t = stage(total - 1, "coupling over the working range")
+        t = stage(total - 1 - (montecarlo is not None), "coupling over the working range")
         coupling, timing["coupling"] = pending.result() if pending is not None else _timed_coupling(config)
         timing["coupling_wait"] = time.perf_counter() - t
+
+        robustness = None
+        if montecarlo is not None:
+            if montecarlo_out is None:
+                from mlrt_design._validate import fail
+
+                fail("montecarlo_out", "a folder for the Monte-Carlo study", None)
+            t = stage(total - 1, f"Monte Carlo: {montecarlo} built tables")
+
+            def mc_progress(done: int, samples: int, label: str) -> None:
+                if progress is not None and done < samples:
+                    progress(total - 1, total, f"Monte Carlo {done}/{samples}: {label}")
+
+            robustness = run_robustness(
+                config, montecarlo, montecarlo_out, executor=executor, progress=mc_progress
+            )
+            timing["montecarlo"] = time.perf_counter() - t
     finally:
         if pool is not None:
             pool.shutdown(cancel_futures=True)
@@ -177,4 +228,5 @@ def collect(
         windows=last_trial_windows(config),
         step_table=step_table,
         tuning=tuning,
+        robustness=robustness,
     )

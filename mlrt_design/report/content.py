@@ -2,8 +2,9 @@
 
 Order (the order an engineer reads it): the design checks; the configuration and its
 assumptions; the magnetic model (geometry, force constants, Γ conditioning, coupling); the PID
-loops; the disturbance observer; the ILC convergence; the experiments; with `tuned`, the configured design beside the tuned
-one; provenance. The
+loops; the disturbance observer; the ILC convergence; the experiments; the configured design beside the
+tuned one (unless `tuned` is off); the robustness of built tables (with a Monte-Carlo study);
+provenance. The
 sections select values from the result objects and convert them to display units; they
 compute no physics and run nothing (`collect` did).
 """
@@ -16,6 +17,7 @@ from mlrt_design.report.sections_checks import check_section
 from mlrt_design.report.sections_design import dob_section, ilc_section, pid_section
 from mlrt_design.report.sections_machine import config_section, magnetics_section
 from mlrt_design.report.sections_results import convergence_subsection, experiment_section, provenance_section
+from mlrt_design.report.sections_robustness import robustness_section
 from mlrt_design.report.sections_tuning import tuning_section
 
 __all__ = ["build_document"]
@@ -55,6 +57,7 @@ def build_document(data, figures: dict[str, Figure], *, generated: str, config_s
         ilc,
         experiment_section(data, figures),
         tuning_section(data, figures),
+        robustness_section(data, figures),
         provenance_section(data, generated),
     ]
     sections = [s for s in sections if s is not None]

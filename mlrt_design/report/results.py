@@ -4,9 +4,10 @@ Top-level keys: `ok` (every design check passed), `checks` (name, passed, value,
 description), `design` (the `mlrt-design check --json` document: per-axis PID, DOB, ILC and the
 wrench map), `force_constants`, `field_accuracy` (the field model against the exact field at the
 quadrature nodes), `coupling`, `ilc_convergence` (predicted and simulated per-trial
-e_RMS), `experiments` (the 32 runs as `mlrt-design paper --json` gives them), `provenance`
-(config SHA-256, versions), `tuned_design` (only with the comparison section: the `tune` result,
-the tuned design's experiments, convergence comparisons and learning factors), `generated` (UTC time), `timing` (stage wall times [s]) and `files`
+e_RMS), `experiments` (the 32 runs as `mlrt-design paper --json` gives them), `tuned_design` (with
+the comparison section: the `tune` result, the tuned design's experiments, convergence comparisons
+and learning factors), `robustness` (the Monte-Carlo study's summary.json, or None), `provenance`
+(config SHA-256, versions), `generated` (UTC time), `timing` (stage wall times [s]) and `files`
 (the report's own files, so a later report replaces exactly these).
 """
 
@@ -37,6 +38,7 @@ def results_dict(data, *, generated: str, files: list[str]) -> dict:
             "ilc_convergence": [c.to_dict() for c in data.comparisons],
             "experiments": experiments,
             **({"tuned_design": data.tuning.to_dict()} if getattr(data, "tuning", None) is not None else {}),
+            "robustness": None if data.robustness is None else data.robustness.summary,
             "provenance": data.provenance,
             "generated": generated,
             "timing": dict(data.timing),

@@ -2,7 +2,7 @@
 side by side: what `tune` changed and what binds, the figures of merit before and after, the
 learning factor against frequency, the observer trade-off, predicted against simulated
 convergence, and the experiments' tables for both. Present only when `collect` ran with
-`tuned=True` (`mlrt-design report --tuned`); it selects from `report.tuned.TuningData`."""
+`tuned=True` (`mlrt-design report` unless `--no-tuned`); it selects from `report.tuned.TuningData`."""
 
 from __future__ import annotations
 

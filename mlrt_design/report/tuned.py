@@ -3,11 +3,12 @@
 `collect_tuning` runs `design.tuning.tune` on the report's configuration, the experiment suite
 on the tuned configuration, the per-trial prediction against simulation for it, and the
 learning factor of both designs against frequency (nominal loop and worst family member).
-Cost on 2 cores (measured, `mlrt-design report --tuned`, load ≈ 5): the syntheses 12–24 s, the
+Cost on 2 cores (measured, `mlrt-design report`, load ≈ 5): the syntheses 12–24 s, the
 32-run suite on the tuned design 10 s with compiled C (about 40 s in the VM), the comparisons 2 s,
-three more figures; 77.5 s for the whole report against about 30–40 s without. So the default
-report, whose subject is the publication's design, leaves it out (`collect(..., tuned=False)`);
-`mlrt-design report --tuned` adds it.
+three more figures; 77.5 s for the whole report against about 30–40 s without. `mlrt-design
+report` includes it (the design a tuning would give is what its reader wants to see beside the
+configured one; the rest of the report stays about the configured design); `--no-tuned` and the
+library's `collect(..., tuned=False)` default leave it out.
 """
 
 from __future__ import annotations
