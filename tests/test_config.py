@@ -1,4 +1,4 @@
-"""Configuration: defaults of BRIEF §6, TOML round trip, clear errors naming the key."""
+"""Configuration: the assumed defaults (docs/assumptions.rst), TOML round trip, clear errors naming the key."""
 
 import math
 import re

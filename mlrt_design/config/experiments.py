@@ -1,4 +1,4 @@
-"""The publication's repeated trajectories (Sect. 4, BRIEF §4): their frequencies and trial periods.
+"""The publication's repeated trajectories (Sect. 4): their frequencies and trial periods.
 
 One source of truth for the length of an ILC trial. The simulation's scenarios
 (`mlrt_design.sim.scenarios`) build their references and periods from these constants, and the
