@@ -145,3 +145,8 @@ def test_observer_sensitivity_advisory_follows_the_bound():
     calm = run_checks(cfg.replace(observer={"sigma": 0.9 * limit}))
     assert calm.axes["z"].dob.configured.sampled.sensitivity_peak <= cfg.observer.max_sensitivity
     assert not [n for n in calm.notes if n.startswith("advisory: the sampled observer loop")]
+    # the note calls σ the publication's only while it is: σ = 800 rad/s still exceeds the bound
+    assert "is the publication's value" in advisories[0]
+    other = run_checks(cfg.replace(observer={"sigma": 800.0}))
+    notes = [n for n in other.notes if n.startswith("advisory: the sampled observer loop")]
+    assert notes and "σ = 800 rad/s is the configured value" in notes[0]

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from mlrt_design.config import Config
+from mlrt_design.config.control import ObserverSettings
 from mlrt_design.design import _tables
 from mlrt_design.design._json import json_safe
 from mlrt_design.design.analysis import AxisDesign, design_axis, rescaled_design
@@ -312,18 +313,22 @@ def _condition_number(result) -> float:
 
 
 def _advisories(config: Config, designs: dict) -> list[str]:
-    """Findings that do not fail the gate (it holds the issue's design conditions: stability,
-    margins targets, convergence, rank) but that a reader of the numbers must see."""
+    """Findings that do not fail the gate (it holds the design conditions: stability, margin
+    targets, convergence, rank) but that a reader of the numbers must see."""
     ms_max = config.observer.max_sensitivity
     over = [a for a in AXES if designs[a].dob.configured.sampled.sensitivity_peak > ms_max]
     if not over:
         return []
     d = designs[over[0]].dob.configured
+    sigma = config.observer.sigma
+    # the embedded default σ is the publication's (Sect. 3, σ = 1000)
+    whose = "the publication's value" if sigma == ObserverSettings().sigma else "the configured value"
     return [
         f"advisory: the sampled observer loop's sensitivity peak Ms = {d.sampled.sensitivity_peak:.2f} "
         f"(gain margin {d.sampled.gain_margin_upper_db:.1f} dB) exceeds observer.max_sensitivity = {ms_max:g} "
         f"on axes {', '.join(over)}; σ ≤ {d.max_sigma_ms:.0f} rad/s would keep Ms ≤ {ms_max:g} "
-        f"(σ = {config.observer.sigma:g} rad/s is the publication's value; observer.lowpass_hz > 0 also lowers Ms)"
+        f"(σ = {sigma:g} rad/s is {whose}; observer.lowpass_hz > 0 also lowers Ms, and "
+        f"`mlrt-design tune` designs σ for it)"
     ]
 
 
