@@ -184,3 +184,14 @@ def test_noise_bound_holds_in_simulation_and_the_rejected_observer_breaks_it(syn
         ratios[name] = _non_repetitive_rms(dob, "u_applied") / _non_repetitive_rms(pid, "u_applied")
     assert ratios["tuned"] <= bound
     assert ratios["publication"] > 2 * bound
+
+
+def test_a_repeated_synthesis_reports_the_same_result(synthesis):
+    """The evaluator is cached per configuration, so a second synthesis finds its points computed;
+    what it reports (the design and the points its search visited) must not depend on that: the
+    committed report's results.json is compared with a fresh one made after other syntheses."""
+    _evaluator(Config(), DESIGN_AXIS)(123.0, 77.0)  # a point no search visits, now in the cache
+    again = synthesize_observer(Config())
+    assert again.config == synthesis.config
+    assert again.evaluations == synthesis.evaluations > 0
+    assert again.to_dict() == synthesis.to_dict()

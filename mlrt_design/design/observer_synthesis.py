@@ -110,8 +110,12 @@ class _Evaluator:
         self.t_dy_pid = [abs(ss_response(closed_loop(p), self.w_rej, 0, 1)[0]) for p in self.pid]
         self.memo: dict[tuple[float, float], _Point] = {}
         self.evaluations = 0
+        # points asked for, memo hits included: what one synthesis visits does not depend on what
+        # an earlier one (sharing this cached evaluator) already computed
+        self.calls = 0
 
     def __call__(self, sigma: float, fv: float) -> _Point:
+        self.calls += 1
         key = (float(sigma), float(fv))
         if key not in self.memo:
             self.memo[key] = self._evaluate(*key)
@@ -283,8 +287,8 @@ class ObserverSynthesis:
     (the input unchanged when infeasible); feasible; binding: the constraint(s) active at the
     optimum, or the one no design meets; before/after: `observer_metrics` of the input and the
     tuned design (axis `DESIGN_AXIS`); axes: {axis: (before, after)} for every axis; tradeoff: the
-    curve at the tuned filter; method: the optimiser; evaluations: loop evaluations (each over the
-    family's six observer members).
+    curve at the tuned filter; method: the optimiser; evaluations: the (σ, filter) points the search
+    visited (each a loop evaluation over the family's six observer members, unless already computed).
     """
 
     config: Config
@@ -353,6 +357,7 @@ def synthesize_observer(config: Config, *, progress: Progress | None = None) -> 
     .. [1] F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Sect. 3, Eq. 15–17.
     """
     ev = _evaluator(config, DESIGN_AXIS)
+    calls_before = ev.calls
     fv_max = VELOCITY_FILTER_MAX_FRACTION * config.actuation.sample_rate
     grid = np.geomspace(VELOCITY_FILTER_MIN_HZ, fv_max, 7)
     total = len(grid) + 12
@@ -385,7 +390,7 @@ def synthesize_observer(config: Config, *, progress: Progress | None = None) -> 
             before,
             {a: (before, before) for a in AXES},
             curve,
-            evaluations=ev.evaluations,
+            evaluations=ev.calls - calls_before,
         )
     lo = np.log(grid[max(best - 1, 0)])
     hi = np.log(grid[min(best + 1, len(grid) - 1)])
@@ -400,7 +405,14 @@ def synthesize_observer(config: Config, *, progress: Progress | None = None) -> 
     if progress is not None:
         progress(total, total, "observer synthesis done")
     return ObserverSynthesis(
-        tuned, True, binding, before, after, axes, observer_tradeoff(tuned), evaluations=ev.evaluations
+        tuned,
+        True,
+        binding,
+        before,
+        after,
+        axes,
+        observer_tradeoff(tuned),
+        evaluations=ev.calls - calls_before,
     )
 
 
