@@ -155,27 +155,17 @@ def test_two_local_workers_give_the_serial_table(tmp_path, serial):
     assert result.table().equals(serial.table())
 
 
-def test_a_dask_cluster_gives_the_serial_table(tmp_path, serial):
-    distributed = pytest.importorskip("distributed")
+def test_a_dask_cluster_gives_the_serial_table(tmp_path, serial, cluster):
     from mlrt_design.study import DaskExecutor
 
-    with distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address="127.0.0.1:0",
-        scheduler_kwargs={"dashboard": False},
-        worker_dashboard_address=None,
-    ) as cluster:
-        result = run_montecarlo(
-            Config(),
-            6,
-            out=tmp_path / "dask",
-            chunk_size=2,
-            lifted=False,
-            executor=DaskExecutor(cluster.scheduler_address),
-        )
+    result = run_montecarlo(
+        Config(),
+        6,
+        out=tmp_path / "dask",
+        chunk_size=2,
+        lifted=False,
+        executor=DaskExecutor(cluster.scheduler_address),
+    )
     assert result.table().equals(serial.table())
 
 

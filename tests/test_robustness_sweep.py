@@ -32,22 +32,6 @@ def reference(tmp_path_factory):
     return run_sweep(Config(), AXES, out=out, executor=SerialExecutor(), chunk_size=1)
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    """A real Dask LocalCluster: scheduler and 2 worker processes on the loopback address."""
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address="127.0.0.1:0",
-        scheduler_kwargs={"dashboard": False},
-        worker_dashboard_address=None,
-    ) as local:
-        yield local
-
-
 # --- axes ------------------------------------------------------------------------------------
 
 

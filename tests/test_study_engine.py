@@ -59,24 +59,6 @@ def reference(tmp_path_factory) -> pa.Table:
     return run_study(toy_study(), out, executor=SerialExecutor()).table()
 
 
-@pytest.fixture(scope="module")
-def cluster():
-    """One real Dask LocalCluster (scheduler and 2 worker processes on loopback) per module."""
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        # the scheduler's HTTP server on a free loopback port (its default, 8787, may be taken
-        # by another cluster on the machine), without the dashboard
-        dashboard_address="127.0.0.1:0",
-        scheduler_kwargs={"dashboard": False},
-        worker_dashboard_address=None,
-    ) as local:
-        yield local
-
-
 # --- seeding -------------------------------------------------------------------------------
 
 

@@ -123,7 +123,7 @@ class Polyfoam:
     damping: float = 100.0
     """contact damping c [N·s/m]: loss factor ≈ 0.15 at the 0.5 Hz stroke (c = η·k/ω, assumed)"""
     random_rms: float = 0.5
-    """RMS of the random contact force f_r [N] (the brief: of the order of 1 N; peaks ≈ 1.5 N)"""
+    """RMS of the random contact force f_r [N] (assumed: of the order of 1 N, peaks ≈ 1.5 N; the publication gives no figure)"""
     random_bandwidth_hz: float = 5.0
     """bandwidth of f_r [Hz] (slow creep and stick–slip of the foam, assumed)"""
 

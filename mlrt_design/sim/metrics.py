@@ -3,7 +3,7 @@
 Errors are sampled at the controller's sample instants (uniform step h). On a window of
 whole periods of a periodic signal the sample mean is the exact time average of every
 harmonic below the Nyquist frequency, so e_RMS = sqrt(mean(e²)) over the window's samples
-is the integral sqrt(1/T ∫ e² dt) of the brief.
+is the publication's integral sqrt(1/T ∫ e² dt).
 """
 
 from __future__ import annotations
