@@ -34,7 +34,7 @@ from pathlib import Path  # noqa: E402
 
 from mlrt_design.config import Config  # noqa: E402
 from mlrt_design.robustness.montecarlo import MonteCarloPlan, montecarlo_study, montecarlo_task  # noqa: E402
-from mlrt_design.study import DaskExecutor, LocalExecutor, Sample, run_study  # noqa: E402
+from mlrt_design.study import DaskExecutor, LocalExecutor, Sample, loopback_cluster, run_study  # noqa: E402
 
 
 def _children_cpu() -> float:
@@ -116,19 +116,9 @@ def main(argv=None) -> int:
         pool_rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
         dask_rss = None
         if not args.no_dask:
-            import distributed
-
             for workers in (1, 2):
                 with (
-                    distributed.LocalCluster(
-                        n_workers=workers,
-                        threads_per_worker=1,
-                        processes=True,
-                        host="127.0.0.1",
-                        dashboard_address="127.0.0.1:0",
-                        scheduler_kwargs={"dashboard": False},
-                        worker_dashboard_address=None,
-                    ) as cluster,
+                    loopback_cluster(workers) as cluster,
                     DaskExecutor(cluster.scheduler_address) as executor,
                 ):
 

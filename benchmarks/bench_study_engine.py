@@ -35,7 +35,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from mlrt_design.study import DaskExecutor, LocalExecutor, Study, run_study  # noqa: E402
+from mlrt_design.study import DaskExecutor, LocalExecutor, Study, loopback_cluster, run_study  # noqa: E402
 
 SIZE = 200_000
 
@@ -146,21 +146,9 @@ def main(argv=None) -> int:
         )
         dask_rss = None
         if not args.no_dask:
-            import distributed
-
             for workers in (1, 2):
                 with (
-                    distributed.LocalCluster(
-                        n_workers=workers,
-                        threads_per_worker=1,
-                        processes=True,
-                        host="127.0.0.1",
-                        # the scheduler's HTTP server on a free loopback port (its default, 8787, may be taken
-                        # by another cluster on the machine), without the dashboard
-                        dashboard_address="127.0.0.1:0",
-                        scheduler_kwargs={"dashboard": False},
-                        worker_dashboard_address=None,
-                    ) as cluster,
+                    loopback_cluster(workers) as cluster,
                     DaskExecutor(cluster.scheduler_address) as executor,
                 ):
                     runs = [_run(study, executor, tmp, f"dask{workers}") for _ in range(args.repeats)]

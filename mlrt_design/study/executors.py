@@ -37,6 +37,7 @@ __all__ = [
     "LocalExecutor",
     "SerialExecutor",
     "StudyWorkerError",
+    "loopback_cluster",
     "make_executor",
 ]
 
@@ -238,6 +239,26 @@ def _import_distributed():
             "(install it with: python -m pip install 'mlrt-design[dask]')"
         ) from None
     return distributed
+
+
+def loopback_cluster(n_workers: int = 2):
+    """A `distributed.LocalCluster` of `n_workers` single-threaded worker processes on 127.0.0.1.
+
+    For a study on this machine through Dask (tests, benchmarks, a notebook): no dashboard, and
+    the scheduler's HTTP server on a free loopback port (Dask's default 8787 may be taken by
+    another cluster). Use it as a context manager; its ``scheduler_address`` goes to
+    `DaskExecutor`.
+    """
+    distributed = _import_distributed()
+    return distributed.LocalCluster(
+        n_workers=n_workers,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address="127.0.0.1:0",
+        scheduler_kwargs={"dashboard": False},
+        worker_dashboard_address=None,
+    )
 
 
 class DaskExecutor(Executor):
