@@ -32,6 +32,7 @@ from mlrt_design.config.machine import (
     Quadrature,
     WorkingRange,
 )
+from mlrt_design.config.dataset import DatasetSettings
 from mlrt_design.config.simulation import SimulationSettings
 from mlrt_design.config.tolerances import Tolerances
 from mlrt_design.errors import ConfigError
@@ -51,6 +52,7 @@ __all__ = [
     "IlcSettings",
     "CheckLimits",
     "SimulationSettings",
+    "DatasetSettings",
     "Tolerances",
     "N_PHASES",
     "COILS_PER_PHASE",
@@ -75,6 +77,7 @@ class Config:
     checks: CheckLimits = field(default_factory=CheckLimits)
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     tolerances: Tolerances = field(default_factory=Tolerances)
+    dataset: DatasetSettings = field(default_factory=DatasetSettings)
 
     def __post_init__(self):
         for name, section_type in get_type_hints(Config).items():

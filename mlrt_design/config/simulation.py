@@ -136,6 +136,47 @@ class Polyfoam:
 
 
 @dataclass(frozen=True)
+class Vibration:
+    """A non-repetitive force on the mover that the sensors do not cause: floor vibration
+    transmitted through the frame, cable drag, air currents (input side: the observer sees it).
+
+    Seeded Gaussian noise through a 2nd-order Butterworth low-pass at `bandwidth_hz`, scaled to
+    the RMS below over the run and held over each controller sample, on the tracked axis of the
+    Track1 (z) and Track2 (γ) experiments. The circle's x and y get none (not modelled).
+    """
+
+    force: float = 0.0
+    """RMS force on z [N], 0 to 5 N (0 by default: the design is judged on an isolated table;
+    `mlrt-design calibrate` identifies it from measurements; 5 N is a third of the mover's weight,
+    far beyond any vibration a levitated table survives)"""
+    torque: float = 0.0
+    """RMS torque on γ [N·m], 0 to 0.5 N·m (0 by default, as the force; 0.5 N·m is a third of the
+    1.45 N·m step of scenario 2)"""
+    bandwidth_hz: float = 20.0
+    """bandwidth of the force [Hz], 0.1 to 200 Hz (floor vibration of a laboratory building has most
+    of its energy between a few Hz and ~30 Hz, VC-curve practice; assumed, not fitted)"""
+
+    def __post_init__(self):
+        v.in_range("simulation.vibration.force", self.force, 0.0, 5.0, unit="N")
+        v.in_range("simulation.vibration.torque", self.torque, 0.0, 0.5, unit="N·m")
+        v.in_range("simulation.vibration.bandwidth_hz", self.bandwidth_hz, 0.1, 200.0, unit="Hz")
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the sensors report beyond their noise (measurement side: the observer does not see it)."""
+
+    latency: float = 0.0
+    """time between a position and the sensor's report of it [s], 0 to 2 ms: each raw sample reports
+    x(t − τ) ≈ x(t) − τ·ẋ(t) (first order; the phase error at the 21 Hz crossover is below 0.1 %
+    for τ ≤ 1 ms). 0 by default (the delay of the median filter and the computation delay are
+    modelled apart); 2 ms is two control samples, beyond any digital laser sensor's output latency"""
+
+    def __post_init__(self):
+        v.in_range("simulation.measurement.latency", self.latency, 0.0, 2e-3, unit="s")
+
+
+@dataclass(frozen=True)
 class DivergenceBounds:
     """A run ends as diverged when a tracking error leaves these bounds (or is not finite), or when
     the current limit holds the command back on over a quarter of a `saturation_time` window."""
@@ -198,6 +239,8 @@ class SimulationSettings:
     mismatch: PlantMismatch = field(default_factory=PlantMismatch)
     step: StepDisturbance = field(default_factory=StepDisturbance)
     polyfoam: Polyfoam = field(default_factory=Polyfoam)
+    vibration: Vibration = field(default_factory=Vibration)
+    measurement: Measurement = field(default_factory=Measurement)
     divergence: DivergenceBounds = field(default_factory=DivergenceBounds)
 
     def __post_init__(self):
@@ -226,6 +269,8 @@ class SimulationSettings:
             ("mismatch", PlantMismatch),
             ("step", StepDisturbance),
             ("polyfoam", Polyfoam),
+            ("vibration", Vibration),
+            ("measurement", Measurement),
             ("divergence", DivergenceBounds),
         ):
             if not isinstance(getattr(self, name), kind):

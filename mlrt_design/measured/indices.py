@@ -284,4 +284,6 @@ def publication_measurements() -> MeasuredIndices:
     ----------
     .. [1] F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Tables 1-4 and Sect. 4.3.1.
     """
-    return read_indices(PUBLICATION_MEASUREMENTS)
+    data = read_indices(PUBLICATION_MEASUREMENTS)
+    # named by its place in the package, not this machine's path (reports and calibrated files cite it)
+    return dataclasses.replace(data, source="mlrt_design/data/publication_measurements.csv")

@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mlrt_design._validate import one_of
 from mlrt_design.dynamics.axes import AXES
 from mlrt_design.measured._files import MeasuredDataError, cell_error, read_table
 from mlrt_design.measured.indices import MeasuredIndex, MeasuredIndices, error_limit
@@ -387,19 +388,25 @@ def read_log(path, *, scenario: str | None = None, controller: str | None = None
     return log_from_frame(frame, str(path), scenario=scenario, controller=controller)
 
 
-def log_from_result(result: SimulationResult) -> TrialLog:
-    """The log of a simulated run (pos.<axis>: the true position, the one its indices use).
+def log_from_result(result: SimulationResult, signal: str = "position") -> TrialLog:
+    """The log of a simulated run: what a table's logger would have recorded.
 
     Parameters
     ----------
     result : SimulationResult
         A run that did not diverge.
+    signal : {"position", "sensor"}, default "position"
+        pos.<axis> of the log: the true position (the one the result's own indices use), or the
+        median-filtered sensor measurement the controller saw (what a real table logs, with its
+        noise and latency; `config.dataset.index_signal`).
 
     Returns
     -------
     TrialLog
-        Time, reference and position of the tracked axes; `log_indices` of it gives the result's indices.
+        Time, reference and position of the tracked axes; `log_indices` of it gives the result's
+        indices (signal "position") or the indices a logger of the sensors would report ("sensor").
     """
+    one_of("signal", signal, ("position", "sensor"))
     if result.diverged:
         raise MeasuredDataError(
             f"`result` must be a run that did not diverge; got {result.controller} {result.scenario} "
@@ -407,7 +414,7 @@ def log_from_result(result: SimulationResult) -> TrialLog:
         )
     axes = tracked_axes(result.scenario)
     ref = np.atleast_2d(np.asarray(result.reference, dtype=float))
-    pos = np.atleast_2d(np.asarray(result.position, dtype=float))
+    pos = np.atleast_2d(np.asarray(result.position if signal == "position" else result.measured, dtype=float))
     return TrialLog(
         result.scenario,
         result.controller,
@@ -415,7 +422,7 @@ def log_from_result(result: SimulationResult) -> TrialLog:
         {a: ref[i] for i, a in enumerate(axes)},
         {a: pos[i] for i, a in enumerate(axes)},
         None,
-        f"simulation {result.controller} {result.scenario}",
+        f"simulation {result.controller} {result.scenario}" + ("" if signal == "position" else " (sensor)"),
     )
 
 

@@ -120,22 +120,37 @@ def hermite(q0, v0, q1, v1, h: float, tau: float):
     return h00 * q0 + h10 * h * v0 + h01 * q1 + h11 * h * v1
 
 
+def hermite_rate(q0, v0, q1, v1, h: float, tau: float):
+    """d/dt of `hermite` at t_k + tau·h: the interpolated velocity [m/s or rad/s]."""
+    d00 = (6 * tau**2 - 6 * tau) / h
+    d10 = 3 * tau**2 - 4 * tau + 1
+    d01 = (-6 * tau**2 + 6 * tau) / h
+    d11 = 3 * tau**2 - 2 * tau
+    return d00 * q0 + d10 * v0 + d01 * q1 + d11 * v1
+
+
 def new_raw_samples(window: int, oversampling: int) -> int:
     """Raw sensor samples per controller sample that can reach the median window."""
     return min(window, oversampling)
 
 
-def sensor_buffer_next(buffer: list, q0, v0, q1, v1, h: float, oversampling: int, noise: list) -> list:
+def sensor_buffer_next(
+    buffer: list, q0, v0, q1, v1, h: float, oversampling: int, noise: list, latency=0.0
+) -> list:
     """The median filter's raw-sample window after one controller sample.
 
     buffer: the last W raw samples (oldest first, the newest taken at t_k); the sensor samples
     every h/oversampling; the samples at t_k + j·h/oversampling (j = 1..oversampling, the last
     at t_k+1) are the true position (Hermite-interpolated from the sample ends) plus `noise`
-    (one value per new sample that can reach the window, oldest first).
+    (one value per new sample that can reach the window, oldest first). A sensor latency τ [s]
+    (`config.simulation.measurement.latency`) reports x(t − τ) ≈ x(t) − τ·ẋ(t) instead.
     """
     m, w = oversampling, len(buffer)
     n_new = new_raw_samples(w, m)
-    fresh = [hermite(q0, v0, q1, v1, h, j / m) + noise[i] for i, j in enumerate(range(m - n_new + 1, m + 1))]
+    fresh = [
+        hermite(q0, v0, q1, v1, h, j / m) - latency * hermite_rate(q0, v0, q1, v1, h, j / m) + noise[i]
+        for i, j in enumerate(range(m - n_new + 1, m + 1))
+    ]
     return (list(buffer) + fresh)[-w:]
 
 

@@ -47,7 +47,8 @@ __all__ = [
 
 #: the per-sample scalar signals every loop reads (after "reference" and "ilc", one row per axis):
 #: time [s], held (step) disturbance [N or N·m], the foam's random force at both sample ends [N],
-#: and the 0/1 switches of the DC term and of the state-dependent disturbances
+#: the 0/1 switches of the DC term and of the state-dependent disturbances, and the sensors'
+#: latency [s] (config.simulation.measurement.latency)
 SCALAR_SIGNALS: tuple[str, ...] = (
     "time",
     "held",
@@ -56,6 +57,7 @@ SCALAR_SIGNALS: tuple[str, ...] = (
     "dc_on",
     "complex_on",
     "foam_on",
+    "sensor_latency",
 )
 
 
@@ -274,12 +276,12 @@ def step_function(
 
     # --- SX piece: the sensors' raw-sample windows after the sample
     p_next = ca.SX.sym("plant_next", 2 * n)
-    noise = w[ws["noise"]]
+    noise, latency = w[ws["noise"]], w[ws["sensor_latency"]]
     median_next = []
     for i in range(n):
         fresh = [noise[i * n_noise + j] for j in range(n_noise)]
         median_next += sensor_buffer_next(
-            windows[i], x[i], x[n + i], p_next[i], p_next[n + i], h, settings.oversampling, fresh
+            windows[i], x[i], x[n + i], p_next[i], p_next[n + i], h, settings.oversampling, fresh, latency
         )
     sensors = ca.Function(
         "loop_sensors",

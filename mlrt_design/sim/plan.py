@@ -51,6 +51,7 @@ from mlrt_design.sim.scenarios import (
     held_disturbance,
     reference,
     reference_rate,
+    vibration_force,
 )
 from mlrt_design.sim.siso import AxisPlant, rest_input
 from mlrt_design.sim.truth import SimulatedTable, default_table
@@ -79,11 +80,14 @@ def samples_per_trial(config: Config, scenario: Scenario) -> int:
     return int(round(scenario.period * config.actuation.sample_rate))
 
 
-def scenario_rngs(config: Config, scenario: Scenario) -> tuple[np.random.Generator, np.random.Generator]:
-    """(noise, foam) generators of `scenario`, derived from config.simulation.seed."""
+def scenario_rngs(
+    config: Config, scenario: Scenario
+) -> tuple[np.random.Generator, np.random.Generator, np.random.Generator]:
+    """(noise, foam, vibration) generators of `scenario`, derived from config.simulation.seed
+    (children of one SeedSequence by index: adding the third left the first two unchanged)."""
     ss = np.random.SeedSequence([config.simulation.seed, 2, SCENARIO_NAMES.index(scenario.name)])
-    noise, foam = ss.spawn(2)
-    return np.random.default_rng(noise), np.random.default_rng(foam)
+    noise, foam, vibration = ss.spawn(3)
+    return tuple(np.random.default_rng(s) for s in (noise, foam, vibration))
 
 
 @dataclass(frozen=True, eq=False)
@@ -294,14 +298,19 @@ def build_plan(
     rate = reference_rate(scen, 0.0, config) if config.simulation.start_on_reference else np.zeros(6)
     axes = AXES if coupled else (scen.axis,)
     rows = [AXES.index(a) for a in axes]
-    rng_noise, rng_foam = scenario_rngs(config, scen)
+    rng_noise, rng_foam, rng_vibration = scenario_rngs(config, scen)
     noise = sensor_noise(config, total, rng_noise, axes).reshape(-1, total)
-    held = held_disturbance(scen, t, config)
+    held = held_disturbance(scen, t, config) + vibration_force(scen, total, config, rng_vibration)
     foam = (
         foam_random_force(total, config, rng_foam) if scen.disturbance == "polyfoam" else np.zeros(total + 1)
     )
     complex_on, foam_on = disturbance_weights(scen)
-    switches = {"dc_on": float(spec.dc), "complex_on": complex_on, "foam_on": foam_on}
+    switches = {
+        "dc_on": float(spec.dc),
+        "complex_on": complex_on,
+        "foam_on": foam_on,
+        "sensor_latency": config.simulation.measurement.latency,
+    }
     if coupled:
         moving = ("x", "y") if scen.axis == "xy" else (scen.axis,)
         step, trial_fn, backend, info = _coupled_loop(config, settings, moving, force_map, table, n)

@@ -31,6 +31,7 @@ __all__ = [
     "disturbance_weights",
     "held_disturbance",
     "foam_random_force",
+    "vibration_force",
     "TABLES",
     "STEP_SCENARIOS",
     "STEP_TABLE_TITLE",
@@ -188,21 +189,37 @@ def held_disturbance(scenario: Scenario, t: np.ndarray, config: Config) -> np.nd
     return np.where(on, size, 0.0)
 
 
-def foam_random_force(n_samples: int, config: Config, rng: np.random.Generator) -> np.ndarray:
-    """Seeded band-limited random force at the sample instants, (n_samples + 1,) [N].
-
-    Gaussian white noise through a 2nd-order Butterworth low-pass at
-    polyfoam.random_bandwidth_hz (after a settling lead-in of 10 filter time constants),
-    scaled to RMS polyfoam.random_rms over the run.
-    """
-    foam = config.simulation.polyfoam
-    fs = config.actuation.sample_rate
-    lead = int(math.ceil(10.0 * fs / (2.0 * math.pi * foam.random_bandwidth_hz)))
-    white = rng.standard_normal(n_samples + 1 + lead)
-    sos = signal.butter(2, foam.random_bandwidth_hz, fs=fs, output="sos")
+def band_limited_noise(
+    n_samples: int, rms: float, bandwidth_hz: float, sample_rate: float, rng: np.random.Generator
+) -> np.ndarray:
+    """Seeded Gaussian noise through a 2nd-order Butterworth low-pass at `bandwidth_hz` (after a
+    settling lead-in of 10 filter time constants), scaled to `rms` over the n_samples values."""
+    lead = int(math.ceil(10.0 * sample_rate / (2.0 * math.pi * bandwidth_hz)))
+    white = rng.standard_normal(n_samples + lead)
+    sos = signal.butter(2, bandwidth_hz, fs=sample_rate, output="sos")
     coloured = signal.sosfilt(sos, white)[lead:]
-    rms = float(np.sqrt(np.mean(coloured**2)))
-    return coloured * (foam.random_rms / rms) if rms > 0 else coloured
+    actual = float(np.sqrt(np.mean(coloured**2)))
+    return coloured * (rms / actual) if actual > 0 else coloured
+
+
+def foam_random_force(n_samples: int, config: Config, rng: np.random.Generator) -> np.ndarray:
+    """Seeded band-limited random force at the sample instants, (n_samples + 1,) [N]:
+    `band_limited_noise` at polyfoam.random_bandwidth_hz, RMS polyfoam.random_rms over the run."""
+    foam = config.simulation.polyfoam
+    return band_limited_noise(
+        n_samples + 1, foam.random_rms, foam.random_bandwidth_hz, config.actuation.sample_rate, rng
+    )
+
+
+def vibration_force(scenario: Scenario, n_samples: int, config: Config, rng: np.random.Generator) -> np.ndarray:
+    """The non-repetitive force on the tracked axis per sample, (n_samples,) [N or N·m]
+    (config.simulation.vibration): `band_limited_noise` on z (Track1) or γ (Track2); zeros for the
+    circle and when the RMS is 0 (the generator is then not drawn from)."""
+    vib = config.simulation.vibration
+    size = {"z": vib.force, "gamma": vib.torque}.get(scenario.axis, 0.0)
+    if size == 0.0:
+        return np.zeros(n_samples)
+    return band_limited_noise(n_samples, size, vib.bandwidth_hz, config.actuation.sample_rate, rng)
 
 
 #: table layout of the publication: (title, scenarios as columns)
