@@ -34,6 +34,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "mlrt_design.cli.tune_cmd",
         "synthesise the observer and the learning law; write the tuned TOML",
     ),
+    "calibrate": (
+        "mlrt_design.cli.calibrate_cmd",
+        "fit the simulated table to measured indices; write the calibrated TOML",
+    ),
     "sweep": ("mlrt_design.cli.sweep_cmd", "the design conditions over a grid of configuration keys"),
     "montecarlo": ("mlrt_design.cli.montecarlo_cmd", "the yield of built tables under the nominal design"),
 }

@@ -1,0 +1,336 @@
+"""Calibration: identify the simulated table's parameters from measured indices.
+
+`calibrate(config, measured)` fits the parameters of `calibration.parameters` to the measured
+cells with scipy's `least_squares` (trust-region reflective, bounds, the ``soft_l1`` robust loss
+with f_scale = 1, i.e. cells more than one model spread off count linearly rather than
+quadratically; forward-difference Jacobian with the structural sparsity of which parameter reaches
+which cell) on the whitened log-residuals of `problem.CalibrationProblem`. The search runs from
+several starts — the best of the configured values and a scrambled Sobol sample of the bounds
+(seeded from config.simulation.seed) by their cost — in this process or as a study on any `study` executor (a local pool, a
+Dask cluster), one start per sample. The best start is kept.
+
+Identifiability is read off the Jacobian J of the whitened residuals at the optimum, in the search
+coordinates (log10 of a magnitude, the latency in s): the singular values of J·diag(range) (one
+range of each parameter's bounds: a singular value below `WEAK_DIRECTION` moves the residuals by
+less than one model spread over the whole range), and the Gauss–Newton covariance
+C = (JᵀJ)⁻¹ of the whitened residuals (each cell's spread: its stated uncertainty and the model
+spread), giving 95 % intervals with Student's t on m − n degrees of freedom. The intervals are
+conditional on the cells scattering by that spread; the reduced χ² = SSR/(m − n) says how far the
+fit is from it, and the cells no parameter in bounds reconciles are listed, not folded in. A parameter is
+*not pinned down* when its interval covers more than half its bounds' range or its column of J is
+zero (no fitted cell reaches it).
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from collections.abc import Callable
+
+import numpy as np
+from scipy import optimize, stats
+
+from mlrt_design._validate import fail
+from mlrt_design.calibration.parameters import DEFAULT_PARAMETERS, get_parameter, parameter_values
+from mlrt_design.calibration.problem import CalibrationProblem
+from mlrt_design.calibration.result import CalibrationResult, ParameterEstimate, StartRecord
+from mlrt_design.config import Config
+from mlrt_design.measured.indices import MeasuredIndices
+from mlrt_design.sim.controllers import CONTROLLER_NAMES
+from mlrt_design.sim.scenarios import SCENARIO_NAMES
+
+__all__ = ["calibrate", "DEFAULT_STARTS", "DEFAULT_SCREEN", "WEAK_DIRECTION", "MAX_STARTS"]
+
+#: local searches of the multi-start search, from the best points of the screen
+DEFAULT_STARTS = 2
+#: scrambled Sobol points of the screen (a power of 2 keeps Sobol's balance), plus the configured values
+DEFAULT_SCREEN = 16
+MAX_STARTS = 64
+#: a singular value of the range-scaled whitened Jacobian below this is a direction the data
+#: cannot see (the residuals move by less than one model spread across the whole bounds)
+WEAK_DIRECTION = 1.0
+#: evaluations of the residuals per start (each a re-simulation of the runs that changed)
+MAX_EVALUATIONS = 30
+#: forward-difference step in the normalised coordinate (a fraction of the bounds' range)
+DIFF_STEP = 0.01
+
+
+def _check_holdout(holdout) -> tuple[str, ...]:
+    names = tuple(holdout or ())
+    allowed = set(CONTROLLER_NAMES) | set(SCENARIO_NAMES)
+    for name in names:
+        if name not in allowed:
+            fail("holdout", "controller names (" + ", ".join(CONTROLLER_NAMES) + ") or experiment names", name)
+    return names
+
+
+class _Normalised:
+    """The problem in u ∈ [0, 1]ⁿ (u = 0 the lower bound, 1 the upper) for `least_squares`."""
+
+    def __init__(self, problem: CalibrationProblem):
+        self.problem = problem
+        self.low, self.high = problem.bounds
+
+    def to_x(self, u):
+        return self.low + np.clip(u, 0.0, 1.0) * (self.high - self.low)
+
+    def to_u(self, x):
+        return np.clip((np.asarray(x) - self.low) / (self.high - self.low), 0.0, 1.0)
+
+    def __call__(self, u):
+        return self.problem.residuals(self.to_x(u))
+
+
+def _solve(problem: CalibrationProblem, u0: np.ndarray) -> dict:
+    """One start: least_squares from u0; the final point, cost and counts."""
+    fun = _Normalised(problem)
+    before = problem.evaluations
+    res = optimize.least_squares(
+        fun,
+        np.clip(u0, 0.0, 1.0),
+        bounds=(np.zeros(u0.size), np.ones(u0.size)),
+        method="trf",
+        loss="soft_l1",
+        f_scale=1.0,
+        diff_step=DIFF_STEP,
+        jac_sparsity=problem.sparsity() if u0.size > 1 else None,
+        x_scale=1.0,
+        xtol=3e-3,
+        ftol=1e-3,
+        gtol=1e-6,
+        max_nfev=MAX_EVALUATIONS,
+    )
+    return {
+        "u": res.x.tolist(),
+        "cost": float(res.cost),
+        "nfev": int(res.nfev),
+        "simulations": problem.evaluations - before,
+        "status": int(res.status),
+        "message": str(res.message),
+    }
+
+
+def start_task(plan: CalibrationProblem, sample) -> dict:
+    """Study task: one start of the multi-start search (the point holds u0 as u0, u1, ...)."""
+    u0 = np.array([sample.point[f"u{i}"] for i in range(len(plan.names))])
+    row = _solve(plan, u0)
+    out = {f"u{i}": v for i, v in enumerate(row.pop("u"))}
+    return {**out, **row}
+
+
+def _starts(problem: CalibrationProblem, n: int, seed: int, screen: int) -> np.ndarray:
+    """The n best of the configured values and `screen` scrambled Sobol points (seeded), by the
+    robust cost at each: a coarse global screen, so that the local searches do not all begin on
+    a plateau (a magnitude at its lower bound moves no cell, and its gradient there is 0)."""
+    norm = _Normalised(problem)
+    configured = norm.to_u(problem.search_vector(parameter_values(problem.config, problem.names)))
+    candidates = np.vstack([configured, stats.qmc.Sobol(d=len(problem.names), scramble=True, seed=seed).random(screen)])
+    if n >= len(candidates):
+        return candidates
+    costs = []
+    for u in candidates:
+        z = norm(u) ** 2
+        costs.append(float(np.sum(2.0 * (np.sqrt(1.0 + z) - 1.0))))  # the soft_l1 cost ×2
+    return candidates[np.argsort(costs, kind="stable")[:n]]
+
+
+def _jacobian(problem: CalibrationProblem, x: np.ndarray) -> np.ndarray:
+    """Forward-difference Jacobian of the whitened residuals in the search coordinates at x."""
+    low, high = problem.bounds
+    r0 = problem.residuals(x)
+    jac = np.zeros((r0.size, x.size))
+    for j in range(x.size):
+        step = DIFF_STEP * (high[j] - low[j])
+        if x[j] + step > high[j]:
+            step = -step
+        xj = x.copy()
+        xj[j] += step
+        jac[:, j] = (problem.residuals(xj) - r0) / step
+    return jac
+
+
+def _estimates(problem: CalibrationProblem, x: np.ndarray, jac: np.ndarray, r: np.ndarray):
+    low, high = problem.bounds
+    m, n = jac.shape
+    dof = m - n
+    ssr = float(r @ r)
+    # intervals on the whitening's own spread (s² = 1): how far a parameter can move before the
+    # cells it reaches move by more than their spread; the misfit of cells no parameter reaches is
+    # reported apart (reduced χ² = SSR / dof, `CalibrationResult.residual_variance`), not folded in
+    s2 = 1.0
+    quantile = float(stats.t.ppf(0.975, dof)) if dof > 0 else 1.96
+    reached = np.linalg.norm(jac, axis=0) > 1e-12
+    cov = np.full((n, n), np.inf)
+    if reached.any():
+        sub = jac[:, reached]
+        inv = np.linalg.pinv(sub.T @ sub, rcond=1e-12)
+        idx = np.flatnonzero(reached)
+        cov[np.ix_(idx, idx)] = s2 * inv
+    scaled = jac * (high - low)[None, :]
+    singular = np.linalg.svd(scaled, compute_uv=False) if m and n else np.zeros(0)
+    _, _, vt = np.linalg.svd(scaled, full_matrices=False)
+    out = []
+    for j, p in enumerate(problem.parameters):
+        sd = math.sqrt(cov[j, j]) if np.isfinite(cov[j, j]) and cov[j, j] >= 0 else math.inf
+        half = quantile * sd
+        lo_x, hi_x = max(x[j] - half, low[j]), min(x[j] + half, high[j])
+        # pinned down: an interval no wider than half the bounds' range
+        pinned = reached[j] and math.isfinite(half) and 2 * half <= 0.5 * (high[j] - low[j])
+        at = "lower" if x[j] <= low[j] + 1e-3 * (high[j] - low[j]) else (
+            "upper" if x[j] >= high[j] - 1e-3 * (high[j] - low[j]) else ""
+        )
+        out.append(
+            ParameterEstimate(
+                name=p.name,
+                key=p.key,
+                unit=p.unit,
+                side=p.side,
+                value=p.from_search(x[j]),
+                low=p.from_search(lo_x) if math.isfinite(half) else p.low,
+                high=p.from_search(hi_x) if math.isfinite(half) else p.high,
+                bound_low=p.low,
+                bound_high=p.high,
+                pinned=bool(pinned),
+                reached=bool(reached[j]),
+                at_bound=at,
+                reason=p.reason,
+                display=p.display,
+            )
+        )
+    directions = [
+        {p.name: float(vt[k, j]) for j, p in enumerate(problem.parameters)} for k in range(vt.shape[0])
+    ]
+    return out, singular, directions, (ssr / dof if dof > 0 else math.nan), dof
+
+
+def calibrate(
+    config: Config,
+    measured: MeasuredIndices,
+    *,
+    parameters: tuple[str, ...] | None = None,
+    holdout: tuple[str, ...] = (),
+    starts: int = DEFAULT_STARTS,
+    screen: int = DEFAULT_SCREEN,
+    executor=None,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> CalibrationResult:
+    """Identify the simulated table's parameters (and the data set's controller assumptions) from
+    measured indices.
+
+    Parameters
+    ----------
+    config : Config
+        The configuration whose `[simulation]` table is calibrated; its controller is the one the
+        data set is reproduced with (plus `config.dataset`'s assumptions).
+    measured : MeasuredIndices
+        The measured cells (`measured.read_indices`, `measured.publication_measurements`); only
+        these are simulated and fitted.
+    parameters : tuple of str, optional
+        Names from `calibration.PARAMETER_NAMES`; default all of them.
+    holdout : tuple of str
+        Controller names (M1–M4) or experiment names whose cells are left out of the fit and
+        only predicted.
+    starts : int
+        Local searches of the multi-start search, 1 to `MAX_STARTS`: from the best of the configured
+        values and `screen` Sobol points of the bounds.
+    screen : int
+        Sobol points of the coarse screen, 0 to `MAX_STARTS` (at least `starts` are drawn).
+    executor : study.Executor, optional
+        Runs the starts as a study (one start per sample); default this process.
+    progress : callable, optional
+        ``progress(done, total, label)`` after each start.
+
+    Returns
+    -------
+    CalibrationResult
+        The estimates with their intervals, the identifiability, the residual tables before and
+        after, the starts, and `to_toml` for the calibrated configuration.
+
+    Raises
+    ------
+    MlrtInputError
+        Unknown parameter or holdout names, `starts` out of range, or no cell left to fit.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Sect. 4 and Tables 1–4 (the indices).
+    """
+    names = tuple(dict.fromkeys(parameters if parameters is not None else DEFAULT_PARAMETERS))
+    if not names:
+        fail("parameters", "at least one name", parameters)
+    for name in names:
+        get_parameter(name)
+    if isinstance(starts, bool) or not isinstance(starts, int) or not 1 <= starts <= MAX_STARTS:
+        fail("starts", f"an integer from 1 to {MAX_STARTS}", starts)
+    if isinstance(screen, bool) or not isinstance(screen, int) or not 0 <= screen <= MAX_STARTS:
+        fail("screen", f"an integer from 0 to {MAX_STARTS}", screen)
+    holdout = _check_holdout(holdout)
+    problem = CalibrationProblem(config, measured, names, holdout)
+    if not problem.fitted:
+        fail("holdout", "leaving at least one measured cell to fit", ",".join(holdout))
+    unreached = [p.name for p in problem.parameters if not problem.sparsity()[:, problem.names.index(p.name)].any()]
+    if unreached:
+        # a parameter no fitted cell depends on stays as configured and is reported as such
+        names = tuple(n for n in names if n not in unreached)
+        if not names:
+            fail("parameters", "at least one that a fitted cell depends on", ",".join(unreached))
+        problem = CalibrationProblem(config, measured, names, holdout)
+
+    u0s = _starts(problem, starts, config.simulation.seed, max(screen, starts))
+    records = []
+    if executor is None:
+        for i, u0 in enumerate(u0s):
+            row = _solve(problem, u0)
+            records.append(StartRecord(i, tuple(_Normalised(problem).to_x(np.array(row["u"]))), row["cost"],
+                                       row["nfev"], row["simulations"], row["message"]))
+            if progress is not None:
+                progress(i + 1, len(u0s), f"start {i + 1}/{len(u0s)}: cost {row['cost']:.3g}")
+    else:
+        records = _run_starts_as_study(problem, u0s, config.simulation.seed, executor, progress)
+
+    best = min(records, key=lambda r: r.cost)
+    x = np.array(best.x)
+    values = problem.values(x)
+    r = problem.residuals(x)
+    jac = _jacobian(problem, x)
+    estimates, singular, directions, s2, dof = _estimates(problem, x, jac, r)
+    configured = parameter_values(config, names)
+    return CalibrationResult.build(
+        config=config,
+        measured=measured,
+        problem=problem,
+        values=values,
+        configured=configured,
+        estimates=tuple(estimates),
+        singular_values=tuple(float(s) for s in singular),
+        directions=tuple(directions),
+        residual_variance=s2,
+        dof=dof,
+        starts=tuple(records),
+        unreached=tuple(unreached),
+    )
+
+
+def _run_starts_as_study(problem, u0s, seed, executor, progress) -> list[StartRecord]:
+    from mlrt_design.study import Study, run_study
+
+    points = [{f"u{i}": float(v) for i, v in enumerate(u0)} for u0 in u0s]
+    study = Study(
+        task=start_task,
+        plan=problem,
+        points=points,
+        seed=seed,
+        chunk_size=1,
+        definition={"config": problem.config.digest(), "parameters": list(problem.names)},
+        plan_digest=problem.config.digest() + ",".join(problem.names) + ",".join(problem.holdout),
+    )
+    norm = _Normalised(problem)
+    with tempfile.TemporaryDirectory(prefix="mlrt-calibrate-") as folder:
+        result = run_study(study, folder, executor=executor, progress=progress)
+        frame = result.table().to_pylist()
+    records = []
+    for row in sorted(frame, key=lambda r: r["index"]):
+        u = np.array([row[f"u{i}"] for i in range(len(problem.names))])
+        records.append(StartRecord(int(row["index"]), tuple(norm.to_x(u)), float(row["cost"]),
+                                   int(row["nfev"]), int(row["simulations"]), str(row["message"])))
+    return records

@@ -1,0 +1,122 @@
+"""`mlrt-design calibrate`: fit the simulated table to measured indices, write the calibrated TOML.
+
+Prints the identified parameters with their 95 % intervals and the residual table of every
+measured cell (fitted and held out), the default model's and the calibrated one's (or --json);
+writes the calibrated configuration as a complete commented TOML (atomically) and, with
+--figure, the residual figure. Exit 0 calibrated (cells no parameter reconciles are listed, not an
+error), 2 bad input (a malformed measured file: one line naming the file, row and column).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from mlrt_design.cli import add_config_option
+
+    add_config_option(parser)
+    parser.add_argument(
+        "--measured",
+        metavar="FILE",
+        required=True,
+        help='measured indices (CSV or Parquet: controller, scenario, index, value[, trial]); "publication" '
+        "for the shipped data set of the publication (Tables 1-4, Sect. 4.3.1)",
+    )
+    parser.add_argument(
+        "--out", metavar="FILE", default="calibrated.toml", help="calibrated configuration (default: calibrated.toml)"
+    )
+    parser.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+    parser.add_argument(
+        "--holdout",
+        metavar="NAMES",
+        default="",
+        help="comma-separated controllers (M1-M4) or experiments whose cells are left out of the fit and predicted",
+    )
+    parser.add_argument(
+        "--parameters",
+        metavar="NAMES",
+        default="",
+        help="comma-separated parameters to identify (default all: noise_position, noise_angle, latency, "
+        "vibration_force, vibration_torque, observer_lowpass)",
+    )
+    # the library's defaults (calibration.DEFAULT_STARTS, DEFAULT_SCREEN), not imported here: every
+    # command builds this parser, and the calibration package imports the simulator
+    parser.add_argument("--starts", type=int, default=2, help="local searches (default 2)")
+    parser.add_argument("--screen", type=int, default=16, help="Sobol points screened for the starts (default 16)")
+    parser.add_argument("--figure", metavar="FILE", default=None, help="also write the residual figure (PNG)")
+    parser.add_argument("--workers", type=int, default=None, help="local worker processes for the starts (default: the CPUs)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", default=None, help="a Dask scheduler (default DASK_SCHEDULER_ADDRESS)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def names(text: str) -> tuple[str, ...]:
+    return tuple(n.strip() for n in text.split(",") if n.strip())
+
+
+def load_measured(path: str):
+    """The measured indices of `--measured` ("publication": the shipped data set)."""
+    from mlrt_design.measured import publication_measurements, read_indices
+
+    return publication_measurements() if path == "publication" else read_indices(path)
+
+
+def format_result(result) -> str:
+    def table(header, rows):
+        widths = [max(len(str(h)), *(len(str(r[i])) for r in rows)) for i, h in enumerate(header)]
+        lines = ["  ".join(f"{h:<{w}}" for h, w in zip(header, widths, strict=True))]
+        lines += ["  ".join(f"{c!s:<{w}}" for c, w in zip(r, widths, strict=True)) for r in rows]
+        return "\n".join(lines)
+
+    lo, hi = result.fitted_ratio_range()
+    parts = [
+        "identified parameters (95 % intervals):",
+        table(result.PARAMETER_HEADER, result.parameter_rows()),
+        "",
+        "measured against simulated (µm or mrad):",
+        table(result.CELL_HEADER, result.cell_rows()),
+        "",
+        f"fitted cells: calibrated / measured from {lo:.3g} to {hi:.3g}; reduced chi2 {result.residual_variance:.3g}",
+    ]
+    for r in result.unreconciled():
+        parts.append(f"not reconciled: {r['controller']} {r['scenario']} {r['index']} points at {r['points_at']}")
+    return "\n".join(parts)
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+
+    from mlrt_design._atomic import write_bytes_atomically
+    from mlrt_design.calibration import calibrate
+    from mlrt_design.cli._paths import require_output_file
+    from mlrt_design.cli._progress import Progress
+    from mlrt_design.config import load_config
+    from mlrt_design.study import make_executor
+
+    config = load_config(args.config)
+    measured = load_measured(args.measured)
+    out = require_output_file(args.out, "--out", ".toml")
+    figure = require_output_file(args.figure, "--figure", ".png") if args.figure else None
+    executor = make_executor(workers=args.workers, scheduler=args.scheduler)
+    serial = args.scheduler is None and args.workers == 1
+    with executor:
+        result = calibrate(
+            config,
+            measured,
+            parameters=names(args.parameters) or None,
+            holdout=names(args.holdout),
+            starts=args.starts,
+            screen=args.screen,
+            executor=None if serial else executor,
+            progress=None if args.quiet else Progress(),
+        )
+    print(result.to_json() if args.json else format_result(result))
+    write_bytes_atomically(out, result.to_toml(args.config).encode("utf-8"))
+    if figure is not None:
+        import io
+
+        buffer = io.BytesIO()
+        result.plot().savefig(buffer, format="png", dpi=100)
+        write_bytes_atomically(figure, buffer.getvalue())
+    print(f"mlrt-design calibrate: wrote {out}" + (f" and {figure}" if figure else ""), file=sys.stderr)
+    return 0
