@@ -324,7 +324,8 @@ def run_report(content: bytes, folder: Path) -> Outcome:
     path, out = folder / "drawn.toml", folder / "report"
     path.write_bytes(content)
     shutil.rmtree(out, ignore_errors=True)  # an earlier draw's report is not this draw's output
-    outcome = run_cli(["report", "--config", str(path), "--out", str(out)])
+    # the calibration (minutes) is covered by its own tests; the fuzz is about the configuration
+    outcome = run_cli(["report", "--no-calibrated", "--config", str(path), "--out", str(out)])
     assert_clean(outcome, "report", [out])
     if outcome.code != 2:
         assert (out / "stability_report.html").is_file()

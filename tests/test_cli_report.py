@@ -50,7 +50,7 @@ def test_default_config_passes_and_replaces_only_its_own_files(tmp_path, capsys,
     (tmp_path / "results.json").write_text(json.dumps({"files": ["figures/stale.png", "../escape.txt"]}))
     (tmp_path.parent / "escape.txt").write_text("outside")
 
-    assert main(["report", "--no-tuned", "--out", str(tmp_path)]) == 0
+    assert main(["report", "--no-tuned", "--no-calibrated", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "design checks passed" in out
     assert (tmp_path / "stability_report.html").is_file()
@@ -66,7 +66,7 @@ def test_failing_check_exits_1_with_the_failure_on_top_of_the_report(tmp_path, c
     config = tmp_path / "bad.toml"
     config.write_text("[ilc]\nk_p = 1.5\n")
     out = tmp_path / "out"
-    assert main(["report", "--no-tuned", "--config", str(config), "--out", str(out)]) == 1
+    assert main(["report", "--no-tuned", "--no-calibrated", "--config", str(config), "--out", str(out)]) == 1
     err = capsys.readouterr().err
     assert "FAILED" in err and ".ilc." in err
     results = json.loads((out / "results.json").read_text(encoding="utf-8"))

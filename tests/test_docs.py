@@ -26,6 +26,7 @@ SUBPACKAGES = (
     "study",
     "robustness",
     "measured",
+    "calibration",
     "report",
 )
 
@@ -175,7 +176,17 @@ def test_docs_build_without_warnings(built_html):
 
 
 @pytest.mark.parametrize(
-    "name", (*SUBPACKAGES, "plotting.geometry", "plotting.design", "plotting.simulation")
+    "name",
+    (
+        *SUBPACKAGES,
+        "plotting.geometry",
+        "plotting.design",
+        "plotting.simulation",
+        "plotting.montecarlo",
+        "plotting.sweep",
+        "plotting.measured",
+        "plotting.calibration",
+    ),
 )
 def test_every_public_name_is_documented(built_html, name):
     _, out = built_html

@@ -121,7 +121,8 @@ def test_results_json_carries_the_summary(study):
 def test_report_cli_refuses_workers_without_montecarlo(tmp_path, capsys):
     from mlrt_design.cli import main
 
-    assert main(["report", "--out", str(tmp_path / "r"), "--workers", "2"]) == 2
+    # --workers runs the Monte-Carlo study and the calibration's starts: with neither, it is refused
+    assert main(["report", "--out", str(tmp_path / "r"), "--workers", "2", "--no-calibrated"]) == 2
     assert "given with --montecarlo N" in capsys.readouterr().err
     assert main(["report", "--out", str(tmp_path / "r"), "--montecarlo", "0"]) == 2
     assert "`--montecarlo` must be an integer >= 1" in capsys.readouterr().err

@@ -85,6 +85,7 @@ class CalibrationParameter:
         return get_scenario(scenario).axis in self.axes
 
 
+#: every identifiable parameter: name, configuration key, unit, physical bounds with their reason, side
 PARAMETERS: tuple[CalibrationParameter, ...] = (
     CalibrationParameter(
         "noise_position",

@@ -7,7 +7,9 @@ a Monte-Carlo study of N built tables (into DIR/montecarlo/, on --workers or --s
 adds a robustness section: the yield, the metrics' distributions against their limits and the
 sensitivity ranking. Exit 0 when every check passes, 1 when a design check fails or a run
 diverges (the report is still written, the failure at its top), 2 on bad input. The yield
-does not change the exit code (`mlrt-design montecarlo --min-yield` gates on it).
+does not change the exit code (`mlrt-design montecarlo --min-yield` gates on it). By default the
+report also confronts the simulated table with the shipped measurements of the publication and
+calibrates it against them (`--measured`, `--no-calibrated`); the configured design is unchanged.
 """
 
 from __future__ import annotations
@@ -35,7 +37,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="add a robustness section from a Monte-Carlo study of N built tables (kept in DIR/montecarlo/)",
     )
     parser.add_argument(
-        "--workers", metavar="N", type=int, default=None, help="local processes of the Monte-Carlo study"
+        "--measured",
+        metavar="FILE",
+        default="publication",
+        help='measured indices (CSV or Parquet) for "the model against measurement"; "publication" (default): '
+        'the shipped data set (Tables 1-4, Sect. 4.3.1); "none": leave the section out',
+    )
+    parser.add_argument(
+        "--calibrated",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="calibrate the simulated table against the measured data and add the calibrated model's "
+        "parameters, residuals and predictions (default; about 2-3 min on 2 cores); --no-calibrated: "
+        "the default model against the data only",
+    )
+    parser.add_argument(
+        "--workers", metavar="N", type=int, default=None,
+        help="local processes of the Monte-Carlo study and the calibration's starts",
     )
     parser.add_argument(
         "--scheduler",
@@ -54,17 +72,21 @@ def run(args: argparse.Namespace) -> int:
     from mlrt_design.report import write_report
 
     executor = None
-    if args.montecarlo is not None:
-        from mlrt_design._validate import positive_int
+    calibrate = args.calibrated and args.measured != "none"
+    if args.montecarlo is not None or calibrate:
         from mlrt_design.study import make_executor
 
-        positive_int("--montecarlo", args.montecarlo)
+        if args.montecarlo is not None:
+            v.positive_int("--montecarlo", args.montecarlo)
         executor = make_executor(args.workers, args.scheduler)
     elif args.workers is not None or args.scheduler is not None:
-        from mlrt_design._validate import fail
-
-        fail("--workers/--scheduler", "given with --montecarlo N (they run its study)", None)
+        v.fail("--workers/--scheduler", "given with --montecarlo N or --calibrated (they run its study)", None)
     config = load_config(args.config)
+    measured = None
+    if args.measured != "none":
+        from mlrt_design.cli.calibrate_cmd import load_measured
+
+        measured = load_measured(args.measured)
     # the report's learning section compares the trials after the first with the prediction
     v.positive_int(
         "simulation.n_trials",
@@ -82,6 +104,8 @@ def run(args: argparse.Namespace) -> int:
         tuned=args.tuned,
         montecarlo=args.montecarlo,
         executor=executor,
+        measured=measured,
+        calibrate=calibrate,
     )
     html = next(p for p in outcome.paths if p.name == "stability_report.html")
     checks = outcome.data.checks

@@ -43,6 +43,7 @@ class ReportData:
     step_table: Any = None  # PaperResult.step_table(step interval): (header, rows) or None
     tuning: Any = None  # report.tuned.TuningData (collect(..., tuned=True)), else None
     robustness: Any = None  # robustness.MonteCarloResult, or None without --montecarlo
+    measurement: Any = None  # report.measured.MeasurementData, or None without measured data
 
     @property
     def passed(self) -> bool:
@@ -105,6 +106,8 @@ def collect(
     montecarlo: int | None = None,
     montecarlo_out=None,
     executor=None,
+    measured=None,
+    calibrate: bool = False,
 ) -> ReportData:
     """Design, check and simulate `config`; `progress(done, total, label)` is told each stage.
 
@@ -120,6 +123,11 @@ def collect(
     `montecarlo`: the number of built tables of a Monte-Carlo study (`run_robustness`) run into
     the folder `montecarlo_out` on `executor` (`study.make_executor`; default this process);
     None runs none.
+
+    `measured`: a `measured.MeasuredIndices` data set for the "model against measurement" section
+    (`report.measured`); with `calibrate`, the simulated table is calibrated against it
+    (`calibration.calibrate`, its starts on `executor`; about 2–3 min on 2 cores) and the
+    calibrated model predicts M1–M4 on every experiment.
     """
     import concurrent.futures
     import multiprocessing
@@ -136,7 +144,7 @@ def collect(
         parallel = (os.cpu_count() or 1) > 1
     timing: dict[str, float] = {}
     n_runs = len(controllers) * len(scenarios)
-    total = 4 + n_runs + (1 + n_runs if tuned else 0) + (montecarlo is not None)
+    total = 4 + n_runs + (1 + n_runs if tuned else 0) + (montecarlo is not None) + (measured is not None)
 
     def stage(done: int, label: str) -> float:
         if progress is not None:
@@ -191,6 +199,22 @@ def collect(
             )
             timing.update(tuning.timing)
 
+        measurement = None
+        if measured is not None:
+            from mlrt_design.report.measured import collect_measurement
+
+            label = "model against measurement" + (": calibration" if calibrate else "")
+            t = stage(total - 2 - (montecarlo is not None), label)
+
+            def cal_progress(done: int, starts: int, text: str) -> None:
+                if progress is not None:
+                    progress(total - 2 - (montecarlo is not None), total, f"calibration {text}")
+
+            measurement = collect_measurement(
+                config, paper, measured, calibrate=calibrate, executor=executor, progress=cal_progress
+            )
+            timing["measurement"] = time.perf_counter() - t
+
         t = stage(total - 1 - (montecarlo is not None), "coupling over the working range")
         coupling, timing["coupling"] = pending.result() if pending is not None else _timed_coupling(config)
         timing["coupling_wait"] = time.perf_counter() - t
@@ -229,4 +253,5 @@ def collect(
         step_table=step_table,
         tuning=tuning,
         robustness=robustness,
+        measurement=measurement,
     )

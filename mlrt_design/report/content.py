@@ -17,6 +17,7 @@ from mlrt_design.report.sections_checks import check_section
 from mlrt_design.report.sections_design import dob_section, ilc_section, pid_section
 from mlrt_design.report.sections_machine import config_section, magnetics_section
 from mlrt_design.report.sections_results import convergence_subsection, experiment_section, provenance_section
+from mlrt_design.report.sections_measured import measurement_section
 from mlrt_design.report.sections_robustness import robustness_section
 from mlrt_design.report.sections_tuning import tuning_section
 
@@ -57,6 +58,7 @@ def build_document(data, figures: dict[str, Figure], *, generated: str, config_s
         ilc,
         experiment_section(data, figures),
         tuning_section(data, figures),
+        measurement_section(data, figures),
         robustness_section(data, figures),
         provenance_section(data, generated),
     ]

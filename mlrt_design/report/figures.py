@@ -162,6 +162,28 @@ def render_figures(data) -> dict[str, Figure]:
                     paper.plot_errors(scenario),
                     f"{scenario}: error against time, M1–M4.",
                 )
+    measurement = getattr(data, "measurement", None)
+    if measurement is not None:
+        if measurement.calibration is not None:
+            add(
+                "measured_calibration",
+                "measured_calibration",
+                measurement.calibration.plot(),
+                "Model against measurement: simulated / measured of every measured cell for the default "
+                "(open) and the calibrated (filled) simulated table, the band of a factor 1.5 shaded; right: "
+                "the singular values of the calibration's range-scaled Jacobian (below the dashed line: a "
+                "direction of the parameters the data cannot see).",
+            )
+        else:
+            from mlrt_design.plotting.measured import plot_comparison
+
+            add(
+                "measured_comparison",
+                "measured_comparison",
+                plot_comparison(measurement.default),
+                "Model against measurement: simulated / measured of every measured cell for the default "
+                "simulated table, the band of a factor 1.5 shaded.",
+            )
     mc = getattr(data, "robustness", None)
     if mc is not None:
         add(

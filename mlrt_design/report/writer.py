@@ -92,6 +92,8 @@ def write_report(
     tuned: bool = False,
     montecarlo: int | None = None,
     executor=None,
+    measured=None,
+    calibrate: bool = False,
 ) -> ReportOutcome:
     """Design, check and simulate `config` and write its report into `out_dir`, all or nothing.
 
@@ -100,6 +102,7 @@ def write_report(
     whether or not the checks pass (`ReportOutcome.passed` says). `parallel`, `tuned`: see `collect`.
     `montecarlo`: add the robustness section from a Monte-Carlo study of that many built tables,
     kept in ``out_dir/montecarlo/`` (its rows reproduce every sample), run on `executor`.
+    `measured`, `calibrate`: the "model against measurement" section (see `collect`).
     """
     start = time.perf_counter()
     out = Path(out_dir)
@@ -114,6 +117,8 @@ def write_report(
         montecarlo=montecarlo,
         montecarlo_out=out / MONTECARLO_DIR,
         executor=executor,
+        measured=measured,
+        calibrate=calibrate,
     )
     files = build_report_files(data, config_source=config_source)
     stale = [name for name in _previous_files(out) if name not in files]

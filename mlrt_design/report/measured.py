@@ -1,0 +1,82 @@
+"""The data of the report's "model against measurement" section (`collect(..., measured=...)`).
+
+The measured cells are compared with the default (configured, uncalibrated) simulated table as the
+data set's sensors would have logged it (`config.dataset.index_signal`), from the report's own 32
+runs where the data set's controller is the configured one (no extra simulation), else re-run.
+With `calibrate`, the table is calibrated (`calibration.calibrate`) and the calibrated model
+predicts M1–M4 on every experiment — the cells the data set does not contain included — beside
+the default model's own claims, both from the sensor signal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = ["MeasurementData", "collect_measurement", "sensor_indices"]
+
+
+@dataclass(frozen=True)
+class MeasurementData:
+    """measured: the cells; default: Comparison with the default model; calibration: the
+    CalibrationResult (None without calibrate); default_indices, predicted: (controller, scenario) →
+    LogIndices (None: diverged) of every run, from the sensor signal, default and calibrated tables."""
+
+    measured: Any
+    default: Any
+    calibration: Any = None
+    default_indices: dict | None = None
+    predicted: dict | None = None
+
+    def to_dict(self) -> dict:
+        def indices(table):
+            if table is None:
+                return None
+            return [
+                {"controller": c, "scenario": s, **({"diverged": True} if v is None else
+                 {"e_rms": v.e_rms, "e_max": v.e_max, "e_max_all": v.e_max_all})}
+                for (c, s), v in table.items()
+            ]
+
+        return {
+            "source": self.measured.source,
+            "default": self.default.to_dict(),
+            "calibration": None if self.calibration is None else self.calibration.to_dict(),
+            "default_sensor_indices": indices(self.default_indices),
+            "calibrated_predictions": indices(self.predicted),
+        }
+
+
+def sensor_indices(paper, signal: str) -> dict:
+    """(controller, scenario) → the indices of each run of `paper` as its sensors logged them."""
+    from mlrt_design.measured.logs import log_from_result, log_indices
+
+    return {
+        (r.controller, r.scenario): None if r.diverged else log_indices(log_from_result(r, signal))
+        for r in paper.runs
+    }
+
+
+def collect_measurement(config, paper, measured, *, calibrate: bool = False, executor=None, progress=None):
+    """The section's data (module docstring); `paper`: the report's runs on `config`."""
+    from mlrt_design.calibration import calibrate as run_calibration
+    from mlrt_design.calibration.problem import dataset_config, simulate_cells
+    from mlrt_design.calibration.result import _runs_for_compare
+    from mlrt_design.measured.compare import compare
+    from mlrt_design.sim import run_paper
+
+    signal = config.dataset.index_signal
+    default_indices = sensor_indices(paper, signal) if dataset_config(config) == config else None
+    cells = tuple(dict.fromkeys((c.controller, c.scenario) for c in measured))
+    if default_indices is not None and all(cell in default_indices for cell in cells):
+        by_cell = {cell: default_indices[cell] for cell in cells}
+    else:
+        by_cell = simulate_cells(config, cells)
+    default = compare(measured, _runs_for_compare(by_cell))
+    if not calibrate:
+        return MeasurementData(measured, default, None, default_indices, None)
+    result = run_calibration(config, measured, executor=executor, progress=progress)
+    controllers = tuple(dict.fromkeys(r.controller for r in paper.runs))
+    scenarios = tuple(dict.fromkeys(r.scenario for r in paper.runs))
+    predicted_paper = run_paper(dataset_config(result.calibrated_config), controllers=controllers, scenarios=scenarios)
+    return MeasurementData(measured, default, result, default_indices, sensor_indices(predicted_paper, signal))
