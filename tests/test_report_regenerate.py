@@ -23,8 +23,8 @@ import pytest
 from mlrt_design.config import Config
 from mlrt_design.measured import publication_measurements
 from mlrt_design.report import write_report
-from mlrt_design.study import make_executor
 from mlrt_design.report.results import VOLATILE_KEYS
+from mlrt_design.study import make_executor
 
 COMMITTED = Path(__file__).resolve().parents[1] / "reports" / "results.json"
 RTOL, ATOL = 1e-6, 1e-15

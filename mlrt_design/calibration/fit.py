@@ -60,7 +60,9 @@ def _check_holdout(holdout) -> tuple[str, ...]:
     allowed = set(CONTROLLER_NAMES) | set(SCENARIO_NAMES)
     for name in names:
         if name not in allowed:
-            fail("holdout", "controller names (" + ", ".join(CONTROLLER_NAMES) + ") or experiment names", name)
+            fail(
+                "holdout", "controller names (" + ", ".join(CONTROLLER_NAMES) + ") or experiment names", name
+            )
     return names
 
 
@@ -124,7 +126,9 @@ def _starts(problem: CalibrationProblem, n: int, seed: int, screen: int) -> np.n
     a plateau (a magnitude at its lower bound moves no cell, and its gradient there is 0)."""
     norm = _Normalised(problem)
     configured = norm.to_u(problem.search_vector(parameter_values(problem.config, problem.names)))
-    candidates = np.vstack([configured, stats.qmc.Sobol(d=len(problem.names), scramble=True, seed=seed).random(screen)])
+    candidates = np.vstack(
+        [configured, stats.qmc.Sobol(d=len(problem.names), scramble=True, seed=seed).random(screen)]
+    )
     if n >= len(candidates):
         return candidates
     costs = []
@@ -176,8 +180,10 @@ def _estimates(problem: CalibrationProblem, x: np.ndarray, jac: np.ndarray, r: n
         lo_x, hi_x = max(x[j] - half, low[j]), min(x[j] + half, high[j])
         # pinned down: an interval no wider than half the bounds' range
         pinned = reached[j] and math.isfinite(half) and 2 * half <= 0.5 * (high[j] - low[j])
-        at = "lower" if x[j] <= low[j] + 1e-3 * (high[j] - low[j]) else (
-            "upper" if x[j] >= high[j] - 1e-3 * (high[j] - low[j]) else ""
+        at = (
+            "lower"
+            if x[j] <= low[j] + 1e-3 * (high[j] - low[j])
+            else ("upper" if x[j] >= high[j] - 1e-3 * (high[j] - low[j]) else "")
         )
         out.append(
             ParameterEstimate(
@@ -268,7 +274,9 @@ def calibrate(
     problem = CalibrationProblem(config, measured, names, holdout)
     if not problem.fitted:
         fail("holdout", "leaving at least one measured cell to fit", ",".join(holdout))
-    unreached = [p.name for p in problem.parameters if not problem.sparsity()[:, problem.names.index(p.name)].any()]
+    unreached = [
+        p.name for p in problem.parameters if not problem.sparsity()[:, problem.names.index(p.name)].any()
+    ]
     if unreached:
         # a parameter no fitted cell depends on stays as configured and is reported as such
         names = tuple(n for n in names if n not in unreached)
@@ -281,8 +289,16 @@ def calibrate(
     if executor is None:
         for i, u0 in enumerate(u0s):
             row = _solve(problem, u0)
-            records.append(StartRecord(i, tuple(_Normalised(problem).to_x(np.array(row["u"]))), row["cost"],
-                                       row["nfev"], row["simulations"], row["message"]))
+            records.append(
+                StartRecord(
+                    i,
+                    tuple(_Normalised(problem).to_x(np.array(row["u"]))),
+                    row["cost"],
+                    row["nfev"],
+                    row["simulations"],
+                    row["message"],
+                )
+            )
             if progress is not None:
                 progress(i + 1, len(u0s), f"start {i + 1}/{len(u0s)}: cost {row['cost']:.3g}")
     else:
@@ -331,6 +347,14 @@ def _run_starts_as_study(problem, u0s, seed, executor, progress) -> list[StartRe
     records = []
     for row in sorted(frame, key=lambda r: r["index"]):
         u = np.array([row[f"u{i}"] for i in range(len(problem.names))])
-        records.append(StartRecord(int(row["index"]), tuple(norm.to_x(u)), float(row["cost"]),
-                                   int(row["nfev"]), int(row["simulations"]), str(row["message"])))
+        records.append(
+            StartRecord(
+                int(row["index"]),
+                tuple(norm.to_x(u)),
+                float(row["cost"]),
+                int(row["nfev"]),
+                int(row["simulations"]),
+                str(row["message"]),
+            )
+        )
     return records

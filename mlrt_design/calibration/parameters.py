@@ -148,8 +148,7 @@ PARAMETERS: tuple[CalibrationParameter, ...] = (
         "log",
         "input",
         ("gamma",),
-        "RMS non-repetitive torque on γ: 0.01 mN·m to 0.3 N·m (a fifth of the 1.45 N·m step of "
-        "scenario 2)",
+        "RMS non-repetitive torque on γ: 0.01 mN·m to 0.3 N·m (a fifth of the 1.45 N·m step of scenario 2)",
         (1e3, "N·mm"),
     ),
     CalibrationParameter(

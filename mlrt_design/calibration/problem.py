@@ -65,7 +65,9 @@ def cell_value(indices: LogIndices | None, cell: MeasuredIndex) -> float | None:
     return None if value is None else float(value)
 
 
-def simulate_cells(config: Config, runs: tuple[tuple[str, str], ...]) -> dict[tuple[str, str], LogIndices | None]:
+def simulate_cells(
+    config: Config, runs: tuple[tuple[str, str], ...]
+) -> dict[tuple[str, str], LogIndices | None]:
     """Indices of every (controller, scenario) in `runs` as the data set would have logged them
     (None for a run that diverged)."""
     from mlrt_design.sim.plan import build_plan
@@ -76,7 +78,9 @@ def simulate_cells(config: Config, runs: tuple[tuple[str, str], ...]) -> dict[tu
     out = {}
     for controller, scenario in runs:
         result = run_plan(build_plan(run_config, controller, scenario), raise_on_divergence=False)
-        out[(controller, scenario)] = None if result.diverged else log_indices(log_from_result(result, signal))
+        out[(controller, scenario)] = (
+            None if result.diverged else log_indices(log_from_result(result, signal))
+        )
     return out
 
 

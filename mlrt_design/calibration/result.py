@@ -106,7 +106,9 @@ def diagnosis(controller: str, scenario: str, ratio: float | None) -> str:
     """Which term a cell that no parameter in bounds reconciles points at (a reading of the
     residual's experiment and sign, not a fit)."""
     if ratio is None:
-        return "the run diverged on the calibrated table: the family's terms are too large for this controller"
+        return (
+            "the run diverged on the calibrated table: the family's terms are too large for this controller"
+        )
     scen, ctrl = get_scenario(scenario), get_controller(controller)
     if ratio > 1:
         return (
@@ -114,9 +116,7 @@ def diagnosis(controller: str, scenario: str, ratio: float | None) -> str:
             "disturbance model (assumed) is too strong, or the terms differ between experiments"
         )
     if scen.disturbance == "step" and ctrl.dc:
-        return (
-            "the data set's observer: its D̂ (σ, filtering) rejects the step less than the simulated one"
-        )
+        return "the data set's observer: its D̂ (σ, filtering) rejects the step less than the simulated one"
     if scen.disturbance == "step":
         return "the loop gain the data set ran with (the step peak of M1/M3 is set by the PID alone)"
     if scen.track == "circle":
@@ -157,23 +157,48 @@ class CalibrationResult:
 
     @classmethod
     def build(
-        cls, *, config, measured, problem, values, configured, estimates, singular_values, directions,
-        residual_variance, dof, starts, unreached,
+        cls,
+        *,
+        config,
+        measured,
+        problem,
+        values,
+        configured,
+        estimates,
+        singular_values,
+        directions,
+        residual_variance,
+        dof,
+        starts,
+        unreached,
     ) -> CalibrationResult:
         from mlrt_design.calibration.problem import simulate_cells
 
         calibrated = apply_parameters(config, values)
-        source = (
-            f"mlrt-design calibrate against {measured.source or 'measured indices'}: "
-            + ", ".join(f"{get_parameter(n).key} = {values[n]:.4g}" for n in problem.names)
+        source = f"mlrt-design calibrate against {measured.source or 'measured indices'}: " + ", ".join(
+            f"{get_parameter(n).key} = {values[n]:.4g}" for n in problem.names
         )
         calibrated = calibrated.replace(dataset={"source": source[:2000]})
         before = compare(measured, _runs_for_compare(simulate_cells(config, problem.runs)))
         after = compare(measured, _runs_for_compare(problem.indices(values)))
         keys = frozenset((c.controller, c.scenario, c.index, c.trial) for c in problem.fitted)
         return cls(
-            config, calibrated, measured, problem.names, keys, problem.holdout, estimates, configured,
-            singular_values, directions, residual_variance, dof, starts, unreached, before, after,
+            config,
+            calibrated,
+            measured,
+            problem.names,
+            keys,
+            problem.holdout,
+            estimates,
+            configured,
+            singular_values,
+            directions,
+            residual_variance,
+            dof,
+            starts,
+            unreached,
+            before,
+            after,
             problem.evaluations,
         )
 
@@ -216,7 +241,9 @@ class CalibrationResult:
 
     def fitted_ratio_range(self) -> tuple[float, float]:
         """(smallest, largest) calibrated / measured over the fitted cells."""
-        ratios = [r["ratio_calibrated"] for r in self.cells() if r["used"] == "fitted" and r["ratio_calibrated"]]
+        ratios = [
+            r["ratio_calibrated"] for r in self.cells() if r["used"] == "fitted" and r["ratio_calibrated"]
+        ]
         return (min(ratios), max(ratios)) if ratios else (math.nan, math.nan)
 
     def weak_directions(self, threshold: float | None = None) -> list[dict]:
@@ -228,7 +255,9 @@ class CalibrationResult:
         out = []
         for s, d in zip(self.singular_values, self.directions, strict=False):
             if s < limit:
-                out.append({"singular_value": s, "direction": dict(sorted(d.items(), key=lambda kv: -abs(kv[1])))})
+                out.append(
+                    {"singular_value": s, "direction": dict(sorted(d.items(), key=lambda kv: -abs(kv[1])))}
+                )
         return out
 
     # -- output -------------------------------------------------------------------
@@ -248,8 +277,14 @@ class CalibrationResult:
             "fitted_ratio_range": [lo, hi],
             "cells": self.cells(),
             "starts": [
-                {"start": s.start, "x": list(s.x), "cost": s.cost, "evaluations": s.evaluations,
-                 "simulations": s.simulations, "message": s.message}
+                {
+                    "start": s.start,
+                    "x": list(s.x),
+                    "cost": s.cost,
+                    "evaluations": s.evaluations,
+                    "simulations": s.simulations,
+                    "message": s.message,
+                }
                 for s in self.starts
             ],
             "simulations": self.simulations,
@@ -276,12 +311,26 @@ class CalibrationResult:
             note = {"lower": "at the lower bound", "upper": "at the upper bound"}.get(e.at_bound, "")
             if not e.pinned:
                 note = (note + "; " if note else "") + "not pinned down by these data"
-            configured_text = "as configured (off)" if (
-                e.name == "observer_lowpass" and self.config.dataset.observer_lowpass_hz == 0
-                and self.config.observer.lowpass_hz == 0
-            ) else (e.shown(configured) if configured is not None else "—")
-            rows.append([e.key, SIDE_TITLES[e.side], configured_text, e.shown(e.value), interval,
-                         "yes" if e.pinned else "no", note])
+            configured_text = (
+                "as configured (off)"
+                if (
+                    e.name == "observer_lowpass"
+                    and self.config.dataset.observer_lowpass_hz == 0
+                    and self.config.observer.lowpass_hz == 0
+                )
+                else (e.shown(configured) if configured is not None else "—")
+            )
+            rows.append(
+                [
+                    e.key,
+                    SIDE_TITLES[e.side],
+                    configured_text,
+                    e.shown(e.value),
+                    interval,
+                    "yes" if e.pinned else "no",
+                    note,
+                ]
+            )
         return rows
 
     def cell_rows(self) -> list[list[str]]:
@@ -290,18 +339,37 @@ class CalibrationResult:
         for r in self.cells():
             name, factor = DISPLAY_UNITS[r["unit"]]
 
-            def shown(v):
+            def shown(v, factor=factor):
                 return "diverged" if v is None else f"{v * factor:.4g}"
 
-            rows.append([
-                r["controller"], r["scenario"], r["index"], f"{r['measured'] * factor:.4g} {name}",
-                shown(r["default"]), format_value(r["ratio_default"], 3), shown(r["calibrated"]),
-                format_value(r["ratio_calibrated"], 3), r["used"], "yes" if r["reconciled"] else "no",
-            ])
+            rows.append(
+                [
+                    r["controller"],
+                    r["scenario"],
+                    r["index"],
+                    f"{r['measured'] * factor:.4g} {name}",
+                    shown(r["default"]),
+                    format_value(r["ratio_default"], 3),
+                    shown(r["calibrated"]),
+                    format_value(r["ratio_calibrated"], 3),
+                    r["used"],
+                    "yes" if r["reconciled"] else "no",
+                ]
+            )
         return rows
 
-    CELL_HEADER = ("controller", "experiment", "index", "measured", "default model", "default / measured",
-                   "calibrated model", "calibrated / measured", "cell", f"within {RECONCILED_FACTOR}×")
+    CELL_HEADER = (
+        "controller",
+        "experiment",
+        "index",
+        "measured",
+        "default model",
+        "default / measured",
+        "calibrated model",
+        "calibrated / measured",
+        "cell",
+        f"within {RECONCILED_FACTOR}×",
+    )
     PARAMETER_HEADER = ("key", "kind", "configured", "calibrated", "95 % interval", "pinned down", "note")
 
     def to_markdown(self) -> str:
@@ -310,19 +378,30 @@ class CalibrationResult:
             lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
             return "\n".join(lines) + "\n"
 
-        parts = ["**Identified parameters**\n", table(self.PARAMETER_HEADER, self.parameter_rows()),
-                 "\n**Measured against simulated**\n", table(self.CELL_HEADER, self.cell_rows())]
+        parts = [
+            "**Identified parameters**\n",
+            table(self.PARAMETER_HEADER, self.parameter_rows()),
+            "\n**Measured against simulated**\n",
+            table(self.CELL_HEADER, self.cell_rows()),
+        ]
         bad = self.unreconciled()
         if bad:
             parts.append("\n**Not reconciled by any parameter in bounds**\n")
-            parts += [f"- {r['controller']} {r['scenario']} {r['index']}: points at {r['points_at']}\n" for r in bad]
+            parts += [
+                f"- {r['controller']} {r['scenario']} {r['index']}: points at {r['points_at']}\n" for r in bad
+            ]
         return "".join(parts)
 
     def _repr_html_(self) -> str:
         lo, hi = self.fitted_ratio_range()
-        return html_table(self.PARAMETER_HEADER, self.parameter_rows(), caption="Calibration: identified parameters") + \
-            html_table(self.CELL_HEADER, self.cell_rows(), caption="Measured against simulated",
-                       notes=[f"fitted cells: calibrated / measured from {lo:.3g} to {hi:.3g}"])
+        return html_table(
+            self.PARAMETER_HEADER, self.parameter_rows(), caption="Calibration: identified parameters"
+        ) + html_table(
+            self.CELL_HEADER,
+            self.cell_rows(),
+            caption="Measured against simulated",
+            notes=[f"fitted cells: calibrated / measured from {lo:.3g} to {hi:.3g}"],
+        )
 
     def to_toml(self, config_source: str | None = None) -> str:
         """The calibrated configuration as a complete commented TOML document (module docstring)."""
@@ -343,8 +422,10 @@ class CalibrationResult:
         notes = {}
         for e in self.estimates:
             flag = "" if e.pinned else " (not pinned down by these data)"
-            text = (f"{e.key}: {self.configured.get(e.name, float('nan')):.4g} -> {e.value:.4g} {e.unit}, "
-                    f"[{e.low:.3g}, {e.high:.3g}]{flag}")
+            text = (
+                f"{e.key}: {self.configured.get(e.name, float('nan')):.4g} -> {e.value:.4g} {e.unit}, "
+                f"[{e.low:.3g}, {e.high:.3g}]{flag}"
+            )
             lines.append("#   " + text)
             notes[e.key] = (
                 f"CALIBRATED against {self.measured.source or 'measured indices'}: {e.value:.4g} {e.unit}, "
@@ -367,7 +448,9 @@ def _annotate(text: str, notes: dict[str, str]) -> str:
         if stripped.startswith("[") and stripped.endswith("]"):
             section = stripped[1:-1]
         elif " = " in line and not stripped.startswith("#"):
-            key = f"{section}.{line.split(' = ', 1)[0].strip()}" if section else line.split(" = ", 1)[0].strip()
+            key = (
+                f"{section}.{line.split(' = ', 1)[0].strip()}" if section else line.split(" = ", 1)[0].strip()
+            )
             if key in notes:
                 out.extend("# " + w for w in textwrap.wrap(notes[key], 94))
         out.append(line)

@@ -24,7 +24,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "for the shipped data set of the publication (Tables 1-4, Sect. 4.3.1)",
     )
     parser.add_argument(
-        "--out", metavar="FILE", default="calibrated.toml", help="calibrated configuration (default: calibrated.toml)"
+        "--out",
+        metavar="FILE",
+        default="calibrated.toml",
+        help="calibrated configuration (default: calibrated.toml)",
     )
     parser.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     parser.add_argument(
@@ -43,10 +46,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     # the library's defaults (calibration.DEFAULT_STARTS, DEFAULT_SCREEN), not imported here: every
     # command builds this parser, and the calibration package imports the simulator
     parser.add_argument("--starts", type=int, default=2, help="local searches (default 2)")
-    parser.add_argument("--screen", type=int, default=16, help="Sobol points screened for the starts (default 16)")
+    parser.add_argument(
+        "--screen", type=int, default=16, help="Sobol points screened for the starts (default 16)"
+    )
     parser.add_argument("--figure", metavar="FILE", default=None, help="also write the residual figure (PNG)")
-    parser.add_argument("--workers", type=int, default=None, help="local worker processes for the starts (default: the CPUs)")
-    parser.add_argument("--scheduler", metavar="ADDRESS", default=None, help="a Dask scheduler (default DASK_SCHEDULER_ADDRESS)")
+    parser.add_argument(
+        "--workers", type=int, default=None, help="local worker processes for the starts (default: the CPUs)"
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="a Dask scheduler (default DASK_SCHEDULER_ADDRESS)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -79,7 +91,9 @@ def format_result(result) -> str:
         f"fitted cells: calibrated / measured from {lo:.3g} to {hi:.3g}; reduced chi2 {result.residual_variance:.3g}",
     ]
     for r in result.unreconciled():
-        parts.append(f"not reconciled: {r['controller']} {r['scenario']} {r['index']} points at {r['points_at']}")
+        parts.append(
+            f"not reconciled: {r['controller']} {r['scenario']} {r['index']} points at {r['points_at']}"
+        )
     return "\n".join(parts)
 
 

@@ -52,7 +52,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "the default model against the data only",
     )
     parser.add_argument(
-        "--workers", metavar="N", type=int, default=None,
+        "--workers",
+        metavar="N",
+        type=int,
+        default=None,
         help="local processes of the Monte-Carlo study and the calibration's starts",
     )
     parser.add_argument(
@@ -80,7 +83,9 @@ def run(args: argparse.Namespace) -> int:
             v.positive_int("--montecarlo", args.montecarlo)
         executor = make_executor(args.workers, args.scheduler)
     elif args.workers is not None or args.scheduler is not None:
-        v.fail("--workers/--scheduler", "given with --montecarlo N or --calibrated (they run its study)", None)
+        v.fail(
+            "--workers/--scheduler", "given with --montecarlo N or --calibrated (they run its study)", None
+        )
     config = load_config(args.config)
     measured = None
     if args.measured != "none":

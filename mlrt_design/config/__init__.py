@@ -20,6 +20,7 @@ import tomli_w
 from mlrt_design._validate import fail
 from mlrt_design.config._io import from_dict, to_dict
 from mlrt_design.config.control import CheckLimits, IlcSettings, ObserverSettings, PidSettings
+from mlrt_design.config.dataset import DatasetSettings
 from mlrt_design.config.machine import (
     COIL_PITCH,
     COILS_PER_PHASE,
@@ -32,7 +33,6 @@ from mlrt_design.config.machine import (
     Quadrature,
     WorkingRange,
 )
-from mlrt_design.config.dataset import DatasetSettings
 from mlrt_design.config.simulation import SimulationSettings
 from mlrt_design.config.tolerances import Tolerances
 from mlrt_design.errors import ConfigError

@@ -37,7 +37,13 @@ class DatasetSettings:
     def __post_init__(self):
         v.one_of("dataset.index_signal", self.index_signal, ("sensor", "position"))
         if self.observer_lowpass_hz != 0.0:
-            v.in_range("dataset.observer_lowpass_hz", self.observer_lowpass_hz, 0.1, 499.0, unit="Hz",
-                       hint="0 means as configured")
+            v.in_range(
+                "dataset.observer_lowpass_hz",
+                self.observer_lowpass_hz,
+                0.1,
+                499.0,
+                unit="Hz",
+                hint="0 means as configured",
+            )
         if not isinstance(self.source, str) or len(self.source) > 2000:
             v.fail("dataset.source", "a text of at most 2000 characters", self.source)

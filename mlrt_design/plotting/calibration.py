@@ -21,15 +21,23 @@ def plot_calibration(result, fig: Figure | None = None) -> Figure:
     ax, ax_sv = fig.subplots(1, 2, gridspec_kw={"width_ratios": [3, 1]})
     fig.subplots_adjust(left=0.27, right=0.98, bottom=0.1, top=0.92, wspace=0.35)
     y = np.arange(len(cells))
-    ax.axvspan(1 / AGREEMENT_FACTOR, AGREEMENT_FACTOR, color="0.9", label=f"within a factor {AGREEMENT_FACTOR:g}")
+    ax.axvspan(
+        1 / AGREEMENT_FACTOR, AGREEMENT_FACTOR, color="0.9", label=f"within a factor {AGREEMENT_FACTOR:g}"
+    )
     ax.axvline(1.0, color="0.5", lw=0.8)
     default = [c["ratio_default"] or np.nan for c in cells]
     ax.plot(default, y, "o", mfc="none", color="0.45", ms=5, label="default model")
     for used, colour in (("fitted", "tab:red"), ("held out", "tab:blue")):
         rows = [i for i, c in enumerate(cells) if c["used"] == used]
         if rows:
-            ax.plot([cells[i]["ratio_calibrated"] or np.nan for i in rows], rows, "o", color=colour, ms=4,
-                    label=f"calibrated ({used})")
+            ax.plot(
+                [cells[i]["ratio_calibrated"] or np.nan for i in rows],
+                rows,
+                "o",
+                color=colour,
+                ms=4,
+                label=f"calibrated ({used})",
+            )
     ax.set_xscale("log")
     ax.set_yticks(y, [f"{c['controller']} {c['scenario']} {c['index']}" for c in cells], fontsize=7)
     ax.invert_yaxis()

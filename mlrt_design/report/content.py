@@ -16,8 +16,8 @@ from mlrt_design.report.groups import axis_groups
 from mlrt_design.report.sections_checks import check_section
 from mlrt_design.report.sections_design import dob_section, ilc_section, pid_section
 from mlrt_design.report.sections_machine import config_section, magnetics_section
-from mlrt_design.report.sections_results import convergence_subsection, experiment_section, provenance_section
 from mlrt_design.report.sections_measured import measurement_section
+from mlrt_design.report.sections_results import convergence_subsection, experiment_section, provenance_section
 from mlrt_design.report.sections_robustness import robustness_section
 from mlrt_design.report.sections_tuning import tuning_section
 

@@ -33,8 +33,15 @@ class MeasurementData:
             if table is None:
                 return None
             return [
-                {"controller": c, "scenario": s, **({"diverged": True} if v is None else
-                 {"e_rms": v.e_rms, "e_max": v.e_max, "e_max_all": v.e_max_all})}
+                {
+                    "controller": c,
+                    "scenario": s,
+                    **(
+                        {"diverged": True}
+                        if v is None
+                        else {"e_rms": v.e_rms, "e_max": v.e_max, "e_max_all": v.e_max_all}
+                    ),
+                }
                 for (c, s), v in table.items()
             ]
 
@@ -78,5 +85,9 @@ def collect_measurement(config, paper, measured, *, calibrate: bool = False, exe
     result = run_calibration(config, measured, executor=executor, progress=progress)
     controllers = tuple(dict.fromkeys(r.controller for r in paper.runs))
     scenarios = tuple(dict.fromkeys(r.scenario for r in paper.runs))
-    predicted_paper = run_paper(dataset_config(result.calibrated_config), controllers=controllers, scenarios=scenarios)
-    return MeasurementData(measured, default, result, default_indices, sensor_indices(predicted_paper, signal))
+    predicted_paper = run_paper(
+        dataset_config(result.calibrated_config), controllers=controllers, scenarios=scenarios
+    )
+    return MeasurementData(
+        measured, default, result, default_indices, sensor_indices(predicted_paper, signal)
+    )

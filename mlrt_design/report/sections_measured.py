@@ -96,8 +96,13 @@ def measurement_section(data, figures: dict) -> Section | None:
                 Table(
                     ("controller", "experiment", "index", "calibrated / measured", "points at"),
                     tuple(
-                        (Text(c["controller"]), Text(c["scenario"]), Text(c["index"]),
-                         Quantity(c["ratio_calibrated"], digits=3), Text(c["points_at"]))
+                        (
+                            Text(c["controller"]),
+                            Text(c["scenario"]),
+                            Text(c["index"]),
+                            Quantity(c["ratio_calibrated"], digits=3),
+                            Text(c["points_at"]),
+                        )
                         for c in bad
                     ),
                     caption=f"Cells no parameter in bounds brings within a factor {RECONCILED_FACTOR:g}, and the "
@@ -108,14 +113,23 @@ def measurement_section(data, figures: dict) -> Section | None:
         rows = []
         for r in m.default.residuals:
             name, factor = DISPLAY_UNITS[r.unit]
-            rows.append((
-                Text(r.controller), Text(r.scenario), Text(r.index),
-                Quantity(r.measured * factor, name, 4),
-                Quantity(None if r.simulated is None else r.simulated * factor, name, 4),
-                Quantity(r.ratio, digits=3),
-            ))
-        sec.add(Table(("controller", "experiment", "index", "measured", "default model", "simulated / measured"),
-                      tuple(rows), caption="Every measured cell against the default simulated table."))
+            rows.append(
+                (
+                    Text(r.controller),
+                    Text(r.scenario),
+                    Text(r.index),
+                    Quantity(r.measured * factor, name, 4),
+                    Quantity(None if r.simulated is None else r.simulated * factor, name, 4),
+                    Quantity(r.ratio, digits=3),
+                )
+            )
+        sec.add(
+            Table(
+                ("controller", "experiment", "index", "measured", "default model", "simulated / measured"),
+                tuple(rows),
+                caption="Every measured cell against the default simulated table.",
+            )
+        )
     sec.add(figures.get("measured_calibration"), figures.get("measured_comparison"))
     if cal is not None and m.predicted and m.default_indices:
         _prediction_tables(sec, data, m)
@@ -123,16 +137,21 @@ def measurement_section(data, figures: dict) -> Section | None:
 
 
 def _prediction_tables(sec: Section, data, m) -> None:
-    measured_cells = {(c.controller, c.scenario) for c in m.measured if c.index == "e_rms" and c.trial is None}
+    measured_cells = {
+        (c.controller, c.scenario) for c in m.measured if c.index == "e_rms" and c.trial is None
+    }
     controllers = list(dict.fromkeys(c for c, _ in m.predicted))
-    for key, title, scenarios in TABLES:
+    for _key, title, scenarios in TABLES:
         present = [s for s in scenarios if any(s == sc for _, sc in m.predicted)]
         if not present:
             continue
         unit = data.paper.get(controllers[0], present[0]).unit
         header = ["controller"]
         for s in present:
-            header += [f"{s} default [{DISPLAY_UNITS[unit][0]}]", f"{s} calibrated [{DISPLAY_UNITS[unit][0]}]"]
+            header += [
+                f"{s} default [{DISPLAY_UNITS[unit][0]}]",
+                f"{s} calibrated [{DISPLAY_UNITS[unit][0]}]",
+            ]
         body = []
         for c in controllers:
             row: list = [Text(c)]

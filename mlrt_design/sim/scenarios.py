@@ -211,7 +211,9 @@ def foam_random_force(n_samples: int, config: Config, rng: np.random.Generator) 
     )
 
 
-def vibration_force(scenario: Scenario, n_samples: int, config: Config, rng: np.random.Generator) -> np.ndarray:
+def vibration_force(
+    scenario: Scenario, n_samples: int, config: Config, rng: np.random.Generator
+) -> np.ndarray:
     """The non-repetitive force on the tracked axis per sample, (n_samples,) [N or N·m]
     (config.simulation.vibration): `band_limited_noise` on z (Track1) or γ (Track2); zeros for the
     circle and when the RMS is 0 (the generator is then not drawn from)."""
