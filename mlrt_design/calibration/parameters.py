@@ -4,7 +4,8 @@ Three kinds, reported apart:
 
 - **input side** (``side="input"``): forces on the mover that the observer sees (it estimates
   every force that enters with the command, Sect. 3.2): the non-repetitive vibration force on z and
-  torque on γ (`config.simulation.vibration`);
+  torque on γ (`config.simulation.vibration`) and the polyfoam block's random contact force
+  (`config.simulation.polyfoam.random_rms`, the assumed contact model);
 - **measurement side** (``side="measurement"``): what the sensors add, which the observer cannot
   tell from motion (it sees the measurement only) and which learning can act on only where it
   repeats: the raw-sample noise on translations and rotations (`config.simulation.noise`) and
@@ -65,6 +66,7 @@ class CalibrationParameter:
     reason: str
     display: tuple[float, str]
     dc_only: bool = False
+    disturbances: tuple[str, ...] | None = None
 
     def to_search(self, value: float) -> float:
         """The search coordinate of a value [unit]: log10(value) or value."""
@@ -82,7 +84,10 @@ class CalibrationParameter:
         """Whether the parameter changes the run of `controller` on `scenario`."""
         if self.dc_only and not get_controller(controller).dc:
             return False
-        return get_scenario(scenario).axis in self.axes
+        scen = get_scenario(scenario)
+        if self.disturbances is not None and scen.disturbance not in self.disturbances:
+            return False
+        return scen.axis in self.axes
 
 
 #: every identifiable parameter: name, configuration key, unit, physical bounds with their reason, side
@@ -150,6 +155,21 @@ PARAMETERS: tuple[CalibrationParameter, ...] = (
         ("gamma",),
         "RMS non-repetitive torque on γ: 0.01 mN·m to 0.3 N·m (a fifth of the 1.45 N·m step of scenario 2)",
         (1e3, "N·mm"),
+    ),
+    CalibrationParameter(
+        "foam_random",
+        "simulation.polyfoam.random_rms",
+        "N",
+        0.01,
+        5.0,
+        "log",
+        "input",
+        ("z",),
+        "RMS of the foam block's random contact force (the assumed polyfoam model of Sect. 4 scenario "
+        "4): 0.01 N (a foam that only creeps) to 5 N (a third of the mover's weight, the block then "
+        "lifting the table off its gap)",
+        (1.0, "N"),
+        disturbances=("polyfoam",),
     ),
     CalibrationParameter(
         "observer_lowpass",

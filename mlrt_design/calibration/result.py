@@ -22,7 +22,14 @@ from mlrt_design.sim.controllers import get_controller
 from mlrt_design.sim.results import DISPLAY_UNITS
 from mlrt_design.sim.scenarios import get_scenario
 
-__all__ = ["CalibrationResult", "ParameterEstimate", "StartRecord", "RECONCILED_FACTOR", "diagnosis"]
+__all__ = [
+    "CalibrationResult",
+    "ParameterEstimate",
+    "StartRecord",
+    "RECONCILED_FACTOR",
+    "PERIODIC_CREST",
+    "diagnosis",
+]
 
 #: a cell is reconciled when simulated and measured agree within this factor (either way)
 RECONCILED_FACTOR = 1.5
@@ -102,9 +109,24 @@ def _runs_for_compare(indices: dict) -> list:
     return [v if v is not None else _Diverged(*k) for k, v in indices.items()]
 
 
-def diagnosis(controller: str, scenario: str, ratio: float | None) -> str:
+#: crest factor e_M / e_RMS below which a measured error is read as mostly periodic: a sinusoid has
+#: √2 ≈ 1.41, Gaussian noise over one trial of ~2000 samples ≈ 3–4 (√(2 ln n) for independent samples)
+PERIODIC_CREST = 2.0
+
+
+def _crest_note(crest: float | None) -> str:
+    if crest is None or crest >= PERIODIC_CREST:
+        return ""
+    return (
+        f"; its measured e_M/e_RMS = {crest:.2f} is that of a mostly periodic error (a sinusoid has 1.41, "
+        "noise over one trial 3–4), so the missing part repeats every trial"
+    )
+
+
+def diagnosis(controller: str, scenario: str, ratio: float | None, crest: float | None = None) -> str:
     """Which term a cell that no parameter in bounds reconciles points at (a reading of the
-    residual's experiment and sign, not a fit)."""
+    residual's experiment and sign, and of the measured crest factor e_M / e_RMS of the same run
+    when the data give both, not a fit)."""
     if ratio is None:
         return (
             "the run diverged on the calibrated table: the family's terms are too large for this controller"
@@ -123,13 +145,17 @@ def diagnosis(controller: str, scenario: str, ratio: float | None) -> str:
         return (
             "a repeatable x–y error the family does not reach (no vibration on x, y): the lateral "
             "loops' tracking lag (the data set's gains may not be the stated ones) or an x–y force-map error"
+            + _crest_note(crest)
         )
     if scen.disturbance in ("complex", "polyfoam"):
-        return "the experiment's disturbance model, which is assumed (Sect. 4): its size or its spectrum"
+        return (
+            "the experiment's disturbance model, which is assumed (Sect. 4): its size or its spectrum"
+            + _crest_note(crest)
+        )
     return (
         "a repeatable error at the reference frequency, which no noise in bounds produces: the "
         "loop's tracking lag (the data set's PID gains may not be the stated ones) or a force-map "
-        "error larger than assumed"
+        "error larger than assumed" + _crest_note(crest)
     )
 
 
@@ -215,6 +241,7 @@ class CalibrationResult:
     def cells(self) -> list[dict]:
         """One row per measured cell: measured, before and after [SI], ratios, fitted or held out,
         reconciled (within `RECONCILED_FACTOR`), and for a cell that is not, what it points at."""
+        crest = self.measured_crest_factors()
         rows = []
         for b, a in zip(self.before.residuals, self.after.residuals, strict=True):
             ok = a.ratio is not None and 1 / RECONCILED_FACTOR <= a.ratio <= RECONCILED_FACTOR
@@ -231,10 +258,21 @@ class CalibrationResult:
                     "ratio_calibrated": a.ratio,
                     "used": "fitted" if self.is_fitted(a) else "held out",
                     "reconciled": ok,
-                    "points_at": "" if ok else diagnosis(a.controller, a.scenario, a.ratio),
+                    "points_at": ""
+                    if ok
+                    else diagnosis(a.controller, a.scenario, a.ratio, crest.get((a.controller, a.scenario))),
                 }
             )
         return rows
+
+    def measured_crest_factors(self) -> dict[tuple[str, str], float]:
+        """(controller, scenario) → measured e_M / e_RMS of the last trial, where the data give both."""
+        values = {(c.controller, c.scenario, c.index): c.value for c in self.measured if c.trial is None}
+        return {
+            (c, s): values[(c, s, "e_max")] / v
+            for (c, s, index), v in values.items()
+            if index == "e_rms" and v > 0 and (c, s, "e_max") in values
+        }
 
     def unreconciled(self) -> list[dict]:
         return [r for r in self.cells() if not r["reconciled"]]

@@ -111,7 +111,8 @@ def median(values: list) -> ca.SX:
 def hermite(q0, v0, q1, v1, h: float, tau: float):
     """Cubic Hermite interpolation of a position at t_k + tau·h from (q, q̇) at both sample ends.
 
-    Exact for the motion under a constant force (a quadratic); error O(h⁴·q⁽⁴⁾) otherwise.
+    Exact for polynomials of degree ≤ 3 (the motion under a constant force is a quadratic); error
+    O(h⁴·q⁽⁴⁾) otherwise.
     """
     h00 = 2 * tau**3 - 3 * tau**2 + 1
     h10 = tau**3 - 2 * tau**2 + tau
