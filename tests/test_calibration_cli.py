@@ -154,3 +154,57 @@ def test_subprocess_bad_parameter_has_no_traceback(measured, tmp_path):
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and "`parameters`" in lines[0] and "Traceback" not in run.stderr, run.stderr
     assert not (tmp_path / "c.toml").exists()
+
+
+@pytest.fixture(scope="module")
+def sensor_log(tmp_path_factory):
+    """A 'measured' trial log: M1 on track1-none simulated with 3 µm sensor noise and another seed,
+    logged from the sensor signal as a table would log it."""
+    from mlrt_design.measured import log_from_result
+    from mlrt_design.sim import simulate
+
+    config = Config().replace(simulation={"seed": 7, "noise": {"position": 3e-6}})
+    path = tmp_path_factory.mktemp("log") / "m1_track1_none.csv"
+    log_from_result(simulate(config, "M1", "track1-none"), "sensor").write(path)
+    return path
+
+
+def test_log_alone_is_a_data_set_and_its_noise_is_recovered(sensor_log, tmp_path, capsys):
+    out = tmp_path / "c.toml"
+    argv = ["calibrate", "--measured", "none", "--log", str(sensor_log), "--parameters", "noise_position"]
+    assert (
+        main([*argv, "--starts", "1", "--screen", "4", "--workers", "1", "--quiet", "--out", str(out)]) == 0
+    )
+    text = capsys.readouterr().out
+    # the log's indices: the last trial's e_rms and e_max, every trial's e_rms, e_max_all
+    assert "e_rms (trial 12)" in text and "e_max_all" in text
+    calibrated = load_config(out).simulation.noise.position
+    # generated with 3 µm on another seed: one realisation of 24 s of noise; the interval the fit
+    # states is about ±6 %, so 15 % is a loose but failing-capable bound
+    assert calibrated == pytest.approx(3e-6, rel=0.15)
+
+
+def test_log_without_controller_and_a_cell_given_twice_exit_2(sensor_log, measured, tmp_path, capsys):
+    text = sensor_log.read_text(encoding="utf-8").splitlines()
+    header = text[0].split(",")
+    keep = [i for i, name in enumerate(header) if name != "controller"]
+    bare = tmp_path / "bare.csv"
+    bare.write_text("\n".join(",".join(row.split(",")[i] for i in keep) for row in text) + "\n")
+    assert (
+        main(["calibrate", "--measured", "none", "--log", str(bare), "--out", str(tmp_path / "a.toml")]) == 2
+    )
+    assert "`--log`" in one_error_line(capsys)
+    # the measured file and the log both give M1 track1-none e_rms (last trial)
+    argv = [
+        "calibrate",
+        "--measured",
+        str(measured),
+        "--log",
+        str(sensor_log),
+        "--out",
+        str(tmp_path / "b.toml"),
+    ]
+    assert main(argv) == 2
+    line = one_error_line(capsys)
+    assert "given twice" in line and "track1-none" in line
+    assert not (tmp_path / "a.toml").exists() and not (tmp_path / "b.toml").exists()

@@ -88,3 +88,30 @@ def test_calibrated_section_shows_the_estimate_its_interval_and_predictions(repo
     assert "(prediction)" in md
     fitted = [c for c in cal["cells"] if c["used"] == "fitted"]
     assert len(fitted) == len(_track1_cells())
+
+
+def test_a_log_is_drawn_over_the_simulated_run_of_its_cell(tmp_path):
+    from mlrt_design.measured import log_from_result, log_indices
+    from mlrt_design.sim import simulate
+
+    config = Config().replace(simulation={"seed": 7, "noise": {"position": 3e-6}})
+    log = log_from_result(simulate(config, "M1", "track1-none"), "sensor")
+    mp = pytest.MonkeyPatch()
+    mp.setattr(collect_module, "_timed_coupling", _coarse_coupling)
+    try:
+        outcome = write_report(
+            Config(),
+            tmp_path,
+            scenarios=("track1-none",),
+            measured=log_indices(log).to_measured(),
+            logs=(log,),
+        )
+    finally:
+        mp.undo()
+    overlays = [p.name for p in outcome.paths if "measured_overlay" in p.name]
+    assert overlays == ["measured_overlay_0_M1_track1-none.png"]
+    md = (tmp_path / "stability_report.md").read_text(encoding="utf-8")
+    assert "figures/measured_overlay_0_M1_track1-none.png" in md
+    # the overlay's simulated trace is the default table's sensor signal of the same run
+    (pair,) = outcome.data.measurement.overlays()
+    assert pair[0] is log and (pair[1].controller, pair[1].scenario) == ("M1", "track1-none")

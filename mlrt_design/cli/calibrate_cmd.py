@@ -19,10 +19,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--measured",
         metavar="FILE",
-        required=True,
+        default=None,
         help='measured indices (CSV or Parquet: controller, scenario, index, value[, trial]); "publication" '
         "for the shipped data set of the publication (Tables 1-4, Sect. 4.3.1)",
     )
+    add_log_option(parser)
     parser.add_argument(
         "--out",
         metavar="FILE",
@@ -66,11 +67,44 @@ def names(text: str) -> tuple[str, ...]:
     return tuple(n.strip() for n in text.split(",") if n.strip())
 
 
-def load_measured(path: str):
-    """The measured indices of `--measured` ("publication": the shipped data set)."""
-    from mlrt_design.measured import publication_measurements, read_indices
+def add_log_option(parser: argparse.ArgumentParser) -> None:
+    """`--log FILE` (repeatable): trial logs whose indices join the measured cells."""
+    parser.add_argument(
+        "--log",
+        metavar="FILE",
+        action="append",
+        default=[],
+        help="a trial log (CSV or Parquet: t, ref.<axis>, pos.<axis>, scenario, controller); its indices, per "
+        "trial and of the last trial, join the measured cells (repeatable)",
+    )
 
-    return publication_measurements() if path == "publication" else read_indices(path)
+
+def load_logs(paths) -> tuple:
+    """The trial logs of `--log`, each with its controller label."""
+    from mlrt_design._validate import fail
+    from mlrt_design.measured import read_log
+
+    logs = tuple(read_log(p) for p in paths)
+    for path, log in zip(paths, logs, strict=True):
+        if log.controller is None:
+            fail("--log", f"a log with a `controller` column ({path} has none)", path)
+    return logs
+
+
+def load_measured(path: str | None, logs: tuple = ()):
+    """The measured indices of `--measured` ("publication": the shipped data set; None: none) with
+    those of the trial logs `logs` joined."""
+    from mlrt_design._validate import fail
+    from mlrt_design.measured import MeasuredIndices, log_indices, publication_measurements, read_indices
+
+    parts = [log_indices(log).to_measured() for log in logs]
+    if path is not None and path != "none":
+        parts.insert(0, publication_measurements() if path == "publication" else read_indices(path))
+    if not parts:
+        fail("--measured", 'a file of measured indices, "publication", or at least one --log', path)
+    return (
+        parts[0].combined(*parts[1:]) if len(parts) > 1 else MeasuredIndices(parts[0].rows, parts[0].source)
+    )
 
 
 def format_result(result) -> str:
@@ -108,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
     from mlrt_design.study import make_executor
 
     config = load_config(args.config)
-    measured = load_measured(args.measured)
+    measured = load_measured(args.measured, load_logs(args.log))
     out = require_output_file(args.out, "--out", ".toml")
     figure = require_output_file(args.figure, "--figure", ".png") if args.figure else None
     executor = make_executor(workers=args.workers, scheduler=args.scheduler)

@@ -19,6 +19,7 @@ import argparse
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from mlrt_design.cli import add_config_option
+    from mlrt_design.cli.calibrate_cmd import add_log_option
 
     add_config_option(parser)
     parser.add_argument("--out", metavar="DIR", default="reports", help="output folder (default: reports)")
@@ -43,6 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help='measured indices (CSV or Parquet) for "the model against measurement"; "publication" (default): '
         'the shipped data set (Tables 1-4, Sect. 4.3.1); "none": leave the section out',
     )
+    add_log_option(parser)
     parser.add_argument(
         "--calibrated",
         action=argparse.BooleanOptionalAction,
@@ -75,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     from mlrt_design.report import write_report
 
     executor = None
-    calibrate = args.calibrated and args.measured != "none"
+    calibrate = args.calibrated and (args.measured != "none" or bool(args.log))
     if args.montecarlo is not None or calibrate:
         from mlrt_design.study import make_executor
 
@@ -87,11 +89,12 @@ def run(args: argparse.Namespace) -> int:
             "--workers/--scheduler", "given with --montecarlo N or --calibrated (they run its study)", None
         )
     config = load_config(args.config)
-    measured = None
-    if args.measured != "none":
-        from mlrt_design.cli.calibrate_cmd import load_measured
+    measured, logs = None, ()
+    if args.measured != "none" or args.log:
+        from mlrt_design.cli.calibrate_cmd import load_logs, load_measured
 
-        measured = load_measured(args.measured)
+        logs = load_logs(args.log)
+        measured = load_measured(args.measured, logs)
     # the report's learning section compares the trials after the first with the prediction
     v.positive_int(
         "simulation.n_trials",
@@ -110,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
         montecarlo=args.montecarlo,
         executor=executor,
         measured=measured,
+        logs=logs,
         calibrate=calibrate,
     )
     html = next(p for p in outcome.paths if p.name == "stability_report.html")

@@ -102,6 +102,23 @@ class MeasuredIndices:
         """The (controller, scenario) cells present, in file order."""
         return tuple(dict.fromkeys((r.controller, r.scenario) for r in self.rows))
 
+    def combined(self, *others: MeasuredIndices) -> MeasuredIndices:
+        """These rows and those of `others` (for example the indices of trial logs,
+        `LogIndices.to_measured`) as one data set; a cell given twice is refused, naming both sources."""
+        rows, seen = list(self.rows), {r.key: self.source for r in self.rows}
+        for other in others:
+            for r in other.rows:
+                if r.key in seen:
+                    raise MeasuredDataError(
+                        f"measured cell {r.controller} {r.scenario} {r.index}"
+                        + ("" if r.trial is None else f" trial {r.trial}")
+                        + f" is given twice: in {seen[r.key] or 'the indices'} and in {other.source or 'a log'}"
+                    )
+                seen[r.key] = other.source
+                rows.append(r)
+        source = " + ".join(s for s in (self.source, *(o.source for o in others)) if s)
+        return MeasuredIndices(tuple(rows), source, self.comments)
+
     def get(self, controller: str, scenario: str, index: str, trial: int | None = None) -> MeasuredIndex:
         """The row of (controller, scenario, index, trial); KeyError when absent."""
         for r in self.rows:

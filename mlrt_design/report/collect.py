@@ -107,6 +107,7 @@ def collect(
     montecarlo_out=None,
     executor=None,
     measured=None,
+    logs: tuple = (),
     calibrate: bool = False,
 ) -> ReportData:
     """Design, check and simulate `config`; `progress(done, total, label)` is told each stage.
@@ -127,7 +128,8 @@ def collect(
     `measured`: a `measured.MeasuredIndices` data set for the "model against measurement" section
     (`report.measured`); with `calibrate`, the simulated table is calibrated against it
     (`calibration.calibrate`, its starts on `executor`; about 2–3 min on 2 cores) and the
-    calibrated model predicts M1–M4 on every experiment.
+    calibrated model predicts M1–M4 on every experiment. `logs`: trial logs (`measured.TrialLog`) drawn
+    over the simulated runs of the same controller and experiment (their indices belong in `measured`).
     """
     import concurrent.futures
     import multiprocessing
@@ -211,7 +213,13 @@ def collect(
                     progress(total - 2 - (montecarlo is not None), total, f"calibration {text}")
 
             measurement = collect_measurement(
-                config, paper, measured, calibrate=calibrate, executor=executor, progress=cal_progress
+                config,
+                paper,
+                measured,
+                logs=logs,
+                calibrate=calibrate,
+                executor=executor,
+                progress=cal_progress,
             )
             timing["measurement"] = time.perf_counter() - t
 

@@ -184,6 +184,18 @@ def render_figures(data) -> dict[str, Figure]:
                 "Model against measurement: simulated / measured of every measured cell for the default "
                 "simulated table, the band of a factor 1.5 shaded.",
             )
+        if measurement.logs:
+            from mlrt_design.plotting.measured import plot_overlay
+
+            table = "calibrated" if measurement.calibration is not None else "default"
+            for i, (log, simulated) in enumerate(measurement.overlays()):
+                add(
+                    f"measured_overlay_{i}",
+                    f"measured_overlay_{i}_{log.controller}_{log.scenario}",
+                    plot_overlay(log, simulated),
+                    f"{log.controller} {log.scenario}: the measured log `{log.source}` against the {table} "
+                    "simulated table (sensor signal): error traces and per-trial e_RMS.",
+                )
     mc = getattr(data, "robustness", None)
     if mc is not None:
         add(

@@ -20,13 +20,26 @@ __all__ = ["MeasurementData", "collect_measurement", "sensor_indices"]
 class MeasurementData:
     """measured: the cells; default: Comparison with the default model; calibration: the
     CalibrationResult (None without calibrate); default_indices, predicted: (controller, scenario) →
-    LogIndices (None: diverged) of every run, from the sensor signal, default and calibrated tables."""
+    LogIndices (None: diverged) of every run, from the sensor signal, default and calibrated tables;
+    logs: the measured trial logs; runs: (controller, scenario) → simulated TrialLog (sensor signal)
+    of the table the overlays compare with."""
 
     measured: Any
     default: Any
     calibration: Any = None
     default_indices: dict | None = None
     predicted: dict | None = None
+    logs: tuple = ()
+    runs: dict | None = None
+
+    def overlays(self) -> list[tuple[Any, Any]]:
+        """(measured log, simulated log of the same controller and experiment, from the sensor
+        signal, on the calibrated table when there is one) for every log that has a run."""
+        return [
+            (log, self.runs[(log.controller, log.scenario)])
+            for log in self.logs
+            if self.runs and self.runs.get((log.controller, log.scenario)) is not None
+        ]
 
     def to_dict(self) -> dict:
         def indices(table):
@@ -64,7 +77,17 @@ def sensor_indices(paper, signal: str) -> dict:
     }
 
 
-def collect_measurement(config, paper, measured, *, calibrate: bool = False, executor=None, progress=None):
+def _sensor_logs(paper, signal: str) -> dict:
+    from mlrt_design.measured.logs import log_from_result
+
+    return {
+        (r.controller, r.scenario): None if r.diverged else log_from_result(r, signal) for r in paper.runs
+    }
+
+
+def collect_measurement(
+    config, paper, measured, *, logs: tuple = (), calibrate: bool = False, executor=None, progress=None
+):
     """The section's data (module docstring); `paper`: the report's runs on `config`."""
     from mlrt_design.calibration import calibrate as run_calibration
     from mlrt_design.calibration.problem import dataset_config, simulate_cells
@@ -81,7 +104,8 @@ def collect_measurement(config, paper, measured, *, calibrate: bool = False, exe
         by_cell = simulate_cells(config, cells)
     default = compare(measured, _runs_for_compare(by_cell))
     if not calibrate:
-        return MeasurementData(measured, default, None, default_indices, None)
+        runs = _sensor_logs(paper, signal) if logs else None
+        return MeasurementData(measured, default, None, default_indices, None, tuple(logs), runs)
     result = run_calibration(config, measured, executor=executor, progress=progress)
     controllers = tuple(dict.fromkeys(r.controller for r in paper.runs))
     scenarios = tuple(dict.fromkeys(r.scenario for r in paper.runs))

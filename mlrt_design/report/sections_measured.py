@@ -131,6 +131,7 @@ def measurement_section(data, figures: dict) -> Section | None:
             )
         )
     sec.add(figures.get("measured_calibration"), figures.get("measured_comparison"))
+    sec.add(*(figures[k] for k in sorted(figures) if k.startswith("measured_overlay_")))
     if cal is not None and m.predicted and m.default_indices:
         _prediction_tables(sec, data, m)
     return sec

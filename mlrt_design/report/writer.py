@@ -93,6 +93,7 @@ def write_report(
     montecarlo: int | None = None,
     executor=None,
     measured=None,
+    logs: tuple = (),
     calibrate: bool = False,
 ) -> ReportOutcome:
     """Design, check and simulate `config` and write its report into `out_dir`, all or nothing.
@@ -102,7 +103,7 @@ def write_report(
     whether or not the checks pass (`ReportOutcome.passed` says). `parallel`, `tuned`: see `collect`.
     `montecarlo`: add the robustness section from a Monte-Carlo study of that many built tables,
     kept in ``out_dir/montecarlo/`` (its rows reproduce every sample), run on `executor`.
-    `measured`, `calibrate`: the "model against measurement" section (see `collect`).
+    `measured`, `logs`, `calibrate`: the "model against measurement" section (see `collect`).
     """
     start = time.perf_counter()
     out = Path(out_dir)
@@ -118,6 +119,7 @@ def write_report(
         montecarlo_out=out / MONTECARLO_DIR,
         executor=executor,
         measured=measured,
+        logs=logs,
         calibrate=calibrate,
     )
     files = build_report_files(data, config_source=config_source)
