@@ -203,7 +203,9 @@ def configuration(draw, base: dict | None = None, costly: bool = False) -> bytes
         text = tomli_w.dumps(doc).encode()
         return draw(
             st.one_of(
-                st.binary(max_size=64),
+                # after the base document: random bytes that happen to be valid TOML (b"", b"\n", a
+                # comment) must leave the cheap base in place, not fall back to the costly defaults
+                st.binary(max_size=64).map(lambda b: text + b),
                 st.just(b"\xff\xfe[mass]\n"),  # a UTF-16 byte-order mark
                 st.just(b"\xef\xbb\xbf" + text),  # a UTF-8 byte-order mark, which TOML does not allow
                 st.just(text + b"[mass]\nmass = 2.5\xe9\n"),  # a Latin-1 byte

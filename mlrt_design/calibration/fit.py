@@ -120,10 +120,23 @@ def start_task(plan: CalibrationProblem, sample) -> dict:
     return {**out, **row}
 
 
-def _starts(problem: CalibrationProblem, n: int, seed: int, screen: int) -> np.ndarray:
+def _soft_l1_cost(problem: CalibrationProblem, u: np.ndarray) -> float:
+    """Σ ρ(r²) with least_squares' soft_l1 ρ(z) = 2(√(1 + z) − 1), at the normalised point u."""
+    z = _Normalised(problem)(u) ** 2
+    return float(np.sum(2.0 * (np.sqrt(1.0 + z) - 1.0)))
+
+
+def screen_task(plan: CalibrationProblem, sample) -> dict:
+    """Study task: the robust cost at one screen point (the point holds u as u0, u1, ...)."""
+    u = np.array([sample.point[f"u{i}"] for i in range(len(plan.names))])
+    return {"cost": _soft_l1_cost(plan, u)}
+
+
+def _starts(problem: CalibrationProblem, n: int, seed: int, screen: int, executor=None) -> np.ndarray:
     """The n best of the configured values and `screen` scrambled Sobol points (seeded), by the
     robust cost at each: a coarse global screen, so that the local searches do not all begin on
-    a plateau (a magnitude at its lower bound moves no cell, and its gradient there is 0)."""
+    a plateau (a magnitude at its lower bound moves no cell, and its gradient there is 0). With an
+    executor the screen runs as a study on it."""
     norm = _Normalised(problem)
     configured = norm.to_u(problem.search_vector(parameter_values(problem.config, problem.names)))
     candidates = np.vstack(
@@ -131,10 +144,12 @@ def _starts(problem: CalibrationProblem, n: int, seed: int, screen: int) -> np.n
     )
     if n >= len(candidates):
         return candidates
-    costs = []
-    for u in candidates:
-        z = norm(u) ** 2
-        costs.append(float(np.sum(2.0 * (np.sqrt(1.0 + z) - 1.0))))  # the soft_l1 cost ×2
+    if executor is None:
+        costs = [_soft_l1_cost(problem, u) for u in candidates]
+    else:
+        costs = [
+            row["cost"] for row in _as_study(problem, screen_task, candidates, seed, executor, None, "screen")
+        ]
     return candidates[np.argsort(costs, kind="stable")[:n]]
 
 
@@ -284,7 +299,7 @@ def calibrate(
             fail("parameters", "at least one that a fitted cell depends on", ",".join(unreached))
         problem = CalibrationProblem(config, measured, names, holdout)
 
-    u0s = _starts(problem, starts, config.simulation.seed, max(screen, starts))
+    u0s = _starts(problem, starts, config.simulation.seed, max(screen, starts), executor)
     records = []
     if executor is None:
         for i, u0 in enumerate(u0s):
@@ -327,25 +342,30 @@ def calibrate(
     )
 
 
-def _run_starts_as_study(problem, u0s, seed, executor, progress) -> list[StartRecord]:
+def _as_study(problem, task, points_u, seed, executor, progress, kind: str) -> list[dict]:
+    """Rows of `task` over the normalised points `points_u`, run as a study on `executor`, in order."""
     from mlrt_design.study import Study, run_study
 
-    points = [{f"u{i}": float(v) for i, v in enumerate(u0)} for u0 in u0s]
+    points = [{f"u{i}": float(v) for i, v in enumerate(u)} for u in points_u]
     study = Study(
-        task=start_task,
+        task=task,
         plan=problem,
         points=points,
         seed=seed,
         chunk_size=1,
-        definition={"config": problem.config.digest(), "parameters": list(problem.names)},
+        definition={"config": problem.config.digest(), "parameters": list(problem.names), "kind": kind},
         plan_digest=problem.config.digest() + ",".join(problem.names) + ",".join(problem.holdout),
     )
-    norm = _Normalised(problem)
-    with tempfile.TemporaryDirectory(prefix="mlrt-calibrate-") as folder:
+    with tempfile.TemporaryDirectory(prefix=f"mlrt-calibrate-{kind}-") as folder:
         result = run_study(study, folder, executor=executor, progress=progress)
-        frame = result.table().to_pylist()
+        rows = result.table().to_pylist()
+    return sorted(rows, key=lambda r: r["index"])
+
+
+def _run_starts_as_study(problem, u0s, seed, executor, progress) -> list[StartRecord]:
+    norm = _Normalised(problem)
     records = []
-    for row in sorted(frame, key=lambda r: r["index"]):
+    for row in _as_study(problem, start_task, u0s, seed, executor, progress, "starts"):
         u = np.array([row[f"u{i}"] for i in range(len(problem.names))])
         records.append(
             StartRecord(

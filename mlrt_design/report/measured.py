@@ -113,5 +113,11 @@ def collect_measurement(
         dataset_config(result.calibrated_config), controllers=controllers, scenarios=scenarios
     )
     return MeasurementData(
-        measured, default, result, default_indices, sensor_indices(predicted_paper, signal)
+        measured,
+        default,
+        result,
+        default_indices,
+        sensor_indices(predicted_paper, signal),
+        tuple(logs),
+        _sensor_logs(predicted_paper, signal) if logs else None,
     )
