@@ -144,6 +144,23 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
+def add_executor_options(parser: argparse.ArgumentParser, what: str = "the study") -> None:
+    """`--workers N` and `--scheduler ADDRESS`: where `what` runs (`study.make_executor`)."""
+    parser.add_argument(
+        "--workers",
+        metavar="N",
+        type=int,
+        default=None,
+        help=f"local processes for {what} (default: the CPUs)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help=f"a Dask scheduler for {what} (default: $DASK_SCHEDULER_ADDRESS)",
+    )
+
+
 def add_config_option(parser: argparse.ArgumentParser) -> None:
     """The `--config FILE` option every command shares."""
     parser.add_argument(

@@ -13,7 +13,7 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from mlrt_design.cli import add_config_option
+    from mlrt_design.cli import add_config_option, add_executor_options
 
     add_config_option(parser)
     parser.add_argument(
@@ -51,15 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--screen", type=int, default=16, help="Sobol points screened for the starts (default 16)"
     )
     parser.add_argument("--figure", metavar="FILE", default=None, help="also write the residual figure (PNG)")
-    parser.add_argument(
-        "--workers", type=int, default=None, help="local worker processes for the starts (default: the CPUs)"
-    )
-    parser.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        default=None,
-        help="a Dask scheduler (default DASK_SCHEDULER_ADDRESS)",
-    )
+    add_executor_options(parser, "the screen and the starts")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 

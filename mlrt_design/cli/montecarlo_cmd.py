@@ -19,7 +19,7 @@ def _names(text: str) -> list[str]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from mlrt_design.cli import add_config_option
+    from mlrt_design.cli import add_config_option, add_executor_options
 
     add_config_option(parser)
     parser.add_argument("-n", "--samples", type=int, default=200, help="number of built tables (default 200)")
@@ -52,15 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-lifted", action="store_true", help="skip the lifted ILC norms (faster)")
     parser.add_argument("--csv", action="store_true", help="also write every row to rows.csv")
     parser.add_argument("--no-figures", action="store_true", help="do not draw the figures")
-    parser.add_argument(
-        "--workers", type=int, default=None, help="local worker processes (default: the CPUs)"
-    )
-    parser.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        default=None,
-        help="a Dask scheduler (default DASK_SCHEDULER_ADDRESS)",
-    )
+    add_executor_options(parser, "the built tables")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 

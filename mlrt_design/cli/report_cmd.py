@@ -18,7 +18,7 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from mlrt_design.cli import add_config_option
+    from mlrt_design.cli import add_config_option, add_executor_options
     from mlrt_design.cli.calibrate_cmd import add_log_option
 
     add_config_option(parser)
@@ -50,22 +50,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action=argparse.BooleanOptionalAction,
         default=True,
         help="calibrate the simulated table against the measured data and add the calibrated model's "
-        "parameters, residuals and predictions (default; about 2-3 min on 2 cores); --no-calibrated: "
+        "parameters, residuals and predictions (default; about 80-100 s on 2 cores); --no-calibrated: "
         "the default model against the data only",
     )
-    parser.add_argument(
-        "--workers",
-        metavar="N",
-        type=int,
-        default=None,
-        help="local processes of the Monte-Carlo study and the calibration's starts",
-    )
-    parser.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        default=None,
-        help="a Dask scheduler for the Monte-Carlo study (default: $DASK_SCHEDULER_ADDRESS)",
-    )
+    add_executor_options(parser, "the Monte-Carlo study and the calibration")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -11,7 +11,7 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from mlrt_design.cli import add_config_option
+    from mlrt_design.cli import add_config_option, add_executor_options
 
     add_config_option(parser)
     parser.add_argument(
@@ -37,15 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out", metavar="DIR", default=None, help="the study folder (required unless --resume)"
     )
     parser.add_argument("--resume", metavar="DIR", default=None, help="finish the sweep in DIR")
-    parser.add_argument(
-        "--workers", metavar="N", type=int, default=None, help="local processes (default: CPUs)"
-    )
-    parser.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        default=None,
-        help="a Dask scheduler (default: $DASK_SCHEDULER_ADDRESS)",
-    )
+    add_executor_options(parser, "the sweep's points")
     parser.add_argument("--chunk-size", metavar="N", type=int, default=None, help="points per chunk")
     parser.add_argument(
         "--min-feasible",

@@ -47,6 +47,7 @@ def plot_calibration(result, fig: Figure | None = None) -> Figure:
     sv = np.asarray(result.singular_values)
     ax_sv.bar(np.arange(1, sv.size + 1), np.maximum(sv, 1e-6), color="tab:gray")
     ax_sv.axhline(WEAK_DIRECTION, color="tab:red", lw=0.8, ls="--")
+    ax_sv.set_xticks(np.arange(1, sv.size + 1))
     ax_sv.set_yscale("log")
     ax_sv.set_xlabel("direction")
     ax_sv.set_ylabel("singular value")

@@ -127,7 +127,7 @@ def collect(
 
     `measured`: a `measured.MeasuredIndices` data set for the "model against measurement" section
     (`report.measured`); with `calibrate`, the simulated table is calibrated against it
-    (`calibration.calibrate`, its starts on `executor`; about 2–3 min on 2 cores) and the
+    (`calibration.calibrate`, its screen and starts on `executor`; 80–100 s on 2 cores) and the
     calibrated model predicts M1–M4 on every experiment. `logs`: trial logs (`measured.TrialLog`) drawn
     over the simulated runs of the same controller and experiment (their indices belong in `measured`).
     """
