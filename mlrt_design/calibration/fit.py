@@ -318,6 +318,13 @@ def calibrate(
                 progress(i + 1, len(u0s), f"start {i + 1}/{len(u0s)}: cost {row['cost']:.3g}")
     else:
         records = _run_starts_as_study(problem, u0s, config.simulation.seed, executor, progress)
+    # simulations run elsewhere: the starts' on the executor, and the screen's (one per point) there
+    elsewhere = (
+        0
+        if executor is None
+        else sum(r.simulations for r in records)
+        + (1 + max(screen, starts) if starts < 1 + max(screen, starts) else 0)
+    )
 
     best = min(records, key=lambda r: r.cost)
     x = np.array(best.x)
@@ -339,6 +346,7 @@ def calibrate(
         dof=dof,
         starts=tuple(records),
         unreached=tuple(unreached),
+        simulations_elsewhere=elsewhere,
     )
 
 

@@ -179,6 +179,8 @@ class CalibrationResult:
     unreached: tuple[str, ...]
     before: Comparison
     after: Comparison
+    #: simulations of the data set's runs (each re-running the runs whose parameters changed), in
+    #: this process and on the executor
     simulations: int
 
     @classmethod
@@ -197,6 +199,7 @@ class CalibrationResult:
         dof,
         starts,
         unreached,
+        simulations_elsewhere: int = 0,
     ) -> CalibrationResult:
         from mlrt_design.calibration.problem import simulate_cells
 
@@ -225,7 +228,7 @@ class CalibrationResult:
             unreached,
             before,
             after,
-            problem.evaluations,
+            problem.evaluations + simulations_elsewhere,
         )
 
     # -- queries ------------------------------------------------------------------
