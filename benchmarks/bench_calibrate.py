@@ -66,7 +66,9 @@ def main() -> int:
     )
     m1 = [c for c in doc["cells"] if c["controller"] == "M1" and c["used"] == "fitted"]
     within = [c for c in m1 if c["reconciled"]]
-    print(f"fitted M1 cells within a factor {FACTOR}: {len(within)} of {len(m1)}")
+    print(
+        f"fitted M1 cells (the tables and the step peaks) within a factor {FACTOR}: {len(within)} of {len(m1)}"
+    )
     for c in m1:
         if not c["reconciled"]:
             print(f"  not: {c['scenario']} {c['index']} at {c['ratio_calibrated']:.3g}")
