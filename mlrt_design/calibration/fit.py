@@ -38,6 +38,7 @@ from mlrt_design.config import Config
 from mlrt_design.measured.indices import MeasuredIndices
 from mlrt_design.sim.controllers import CONTROLLER_NAMES
 from mlrt_design.sim.scenarios import SCENARIO_NAMES
+from mlrt_design.study.seeding import Sample
 
 __all__ = ["calibrate", "DEFAULT_STARTS", "DEFAULT_SCREEN", "WEAK_DIRECTION", "MAX_STARTS"]
 
@@ -173,21 +174,17 @@ def _estimates(problem: CalibrationProblem, x: np.ndarray, jac: np.ndarray, r: n
     m, n = jac.shape
     dof = m - n
     ssr = float(r @ r)
-    # intervals on the whitening's own spread (s² = 1): how far a parameter can move before the
-    # cells it reaches move by more than their spread; the misfit of cells no parameter reaches is
-    # reported apart (reduced χ² = SSR / dof, `CalibrationResult.residual_variance`), not folded in
-    s2 = 1.0
+    # intervals on the whitening's own spread (covariance (JᵀJ)⁻¹, s² = 1): how far a parameter can
+    # move before the cells it reaches move by more than their spread; the misfit of cells no
+    # parameter reaches is reported apart (reduced χ² = SSR / dof), not folded in
     quantile = float(stats.t.ppf(0.975, dof)) if dof > 0 else 1.96
     reached = np.linalg.norm(jac, axis=0) > 1e-12
     cov = np.full((n, n), np.inf)
     if reached.any():
         sub = jac[:, reached]
-        inv = np.linalg.pinv(sub.T @ sub, rcond=1e-12)
         idx = np.flatnonzero(reached)
-        cov[np.ix_(idx, idx)] = s2 * inv
-    scaled = jac * (high - low)[None, :]
-    singular = np.linalg.svd(scaled, compute_uv=False) if m and n else np.zeros(0)
-    _, _, vt = np.linalg.svd(scaled, full_matrices=False)
+        cov[np.ix_(idx, idx)] = np.linalg.pinv(sub.T @ sub, rcond=1e-12)
+    _, singular, vt = np.linalg.svd(jac * (high - low)[None, :], full_matrices=False)
     out = []
     for j, p in enumerate(problem.parameters):
         sd = math.sqrt(cov[j, j]) if np.isfinite(cov[j, j]) and cov[j, j] >= 0 else math.inf
@@ -257,7 +254,7 @@ def calibrate(
     screen : int
         Sobol points of the coarse screen, 0 to `MAX_STARTS` (at least `starts` are drawn).
     executor : study.Executor, optional
-        Runs the starts as a study (one start per sample); default this process.
+        Runs the screen and the starts as studies (one point per sample); default this process.
     progress : callable, optional
         ``progress(done, total, label)`` after each start.
 
@@ -300,24 +297,18 @@ def calibrate(
         problem = CalibrationProblem(config, measured, names, holdout)
 
     u0s = _starts(problem, starts, config.simulation.seed, max(screen, starts), executor)
-    records = []
     if executor is None:
+        records = []
         for i, u0 in enumerate(u0s):
-            row = _solve(problem, u0)
-            records.append(
-                StartRecord(
-                    i,
-                    tuple(_Normalised(problem).to_x(np.array(row["u"]))),
-                    row["cost"],
-                    row["nfev"],
-                    row["simulations"],
-                    row["message"],
-                )
+            row = start_task(
+                problem, Sample(i, config.simulation.seed, {f"u{k}": float(v) for k, v in enumerate(u0)})
             )
+            records.append(_record(problem, i, row))
             if progress is not None:
                 progress(i + 1, len(u0s), f"start {i + 1}/{len(u0s)}: cost {row['cost']:.3g}")
     else:
-        records = _run_starts_as_study(problem, u0s, config.simulation.seed, executor, progress)
+        rows = _as_study(problem, start_task, u0s, config.simulation.seed, executor, progress, "starts")
+        records = [_record(problem, int(row["index"]), row) for row in rows]
     # simulations run elsewhere: the starts' on the executor, and the screen's (one per point) there
     elsewhere = (
         0
@@ -370,19 +361,14 @@ def _as_study(problem, task, points_u, seed, executor, progress, kind: str) -> l
     return sorted(rows, key=lambda r: r["index"])
 
 
-def _run_starts_as_study(problem, u0s, seed, executor, progress) -> list[StartRecord]:
-    norm = _Normalised(problem)
-    records = []
-    for row in _as_study(problem, start_task, u0s, seed, executor, progress, "starts"):
-        u = np.array([row[f"u{i}"] for i in range(len(problem.names))])
-        records.append(
-            StartRecord(
-                int(row["index"]),
-                tuple(norm.to_x(u)),
-                float(row["cost"]),
-                int(row["nfev"]),
-                int(row["simulations"]),
-                str(row["message"]),
-            )
-        )
-    return records
+def _record(problem: CalibrationProblem, index: int, row: dict) -> StartRecord:
+    """The StartRecord of one `start_task` row (its end point back in the search coordinates)."""
+    u = np.array([row[f"u{k}"] for k in range(len(problem.names))])
+    return StartRecord(
+        index,
+        tuple(_Normalised(problem).to_x(u)),
+        float(row["cost"]),
+        int(row["nfev"]),
+        int(row["simulations"]),
+        str(row["message"]),
+    )
