@@ -231,3 +231,14 @@ def test_toml_round_trip_changes_only_simulation_and_dataset(cheap, tmp_path):
     data = json.loads(result.to_json())
     assert data["parameters"][0]["name"] == "noise_position"
     assert data["parameters"][0]["value"] == pytest.approx(result.estimate("noise_position").value)
+
+
+def test_compare_takes_the_mapping_simulate_cells_returns_none_is_a_diverged_run():
+    from mlrt_design.measured import compare, publication_measurements
+
+    data = publication_measurements()
+    table = compare(data, {("M1", "track1-none"): None})
+    status = {(r.controller, r.scenario): r.status for r in table.residuals}
+    assert status[("M1", "track1-none")] == "diverged"
+    assert status[("M1", "circle")] == "not simulated"
+    assert all(r.simulated is None for r in table.residuals)

@@ -96,19 +96,6 @@ class StartRecord:
     message: str
 
 
-class _Diverged:
-    """Stands for a run that diverged in `compare` (status "diverged")."""
-
-    diverged = True
-
-    def __init__(self, controller: str, scenario: str):
-        self.controller, self.scenario = controller, scenario
-
-
-def _runs_for_compare(indices: dict) -> list:
-    return [v if v is not None else _Diverged(*k) for k, v in indices.items()]
-
-
 #: crest factor e_M / e_RMS below which a measured error is read as mostly periodic: a sinusoid has
 #: √2 ≈ 1.41, Gaussian noise over one trial of ~2000 samples ≈ 3–4 (√(2 ln n) for independent samples)
 PERIODIC_CREST = 2.0
@@ -208,8 +195,8 @@ class CalibrationResult:
             f"{get_parameter(n).key} = {values[n]:.4g}" for n in problem.names
         )
         calibrated = calibrated.replace(dataset={"source": source[:2000]})
-        before = compare(measured, _runs_for_compare(simulate_cells(config, problem.runs)))
-        after = compare(measured, _runs_for_compare(problem.indices(values)))
+        before = compare(measured, simulate_cells(config, problem.runs))
+        after = compare(measured, problem.indices(values))
         keys = frozenset((c.controller, c.scenario, c.index, c.trial) for c in problem.fitted)
         return cls(
             config,

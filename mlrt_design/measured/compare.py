@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import html
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from mlrt_design.measured.indices import MeasuredIndices
@@ -162,25 +163,30 @@ def compare(measured: MeasuredIndices, simulated) -> Comparison:
     ----------
     measured : MeasuredIndices
         From `read_indices` (or `LogIndices.to_measured`).
-    simulated : PaperResult, or iterable of SimulationResult or LogIndices
+    simulated : PaperResult, iterable of SimulationResult or LogIndices, or mapping
         The simulated runs (`mlrt_design.sim.run_paper`), or the indices of simulated logs
-        (`log_indices(log_from_result(run))`, the measured logs' code path); cells without a run
-        are kept, status "not simulated".
+        (`log_indices(log_from_result(run))`, the measured logs' code path), or a mapping
+        (controller, scenario) → either of those or None for a run that diverged (as
+        `calibration.problem.simulate_cells` returns); cells without a run are kept, status
+        "not simulated".
 
     Returns
     -------
     Comparison
         Per cell: measured, simulated [SI], ratio simulated / measured and its natural log.
     """
-    runs = getattr(simulated, "runs", simulated)
-    by_cell = {(r.controller, r.scenario): r for r in runs}
+    if isinstance(simulated, Mapping):
+        by_cell = dict(simulated)
+    else:
+        by_cell = {(r.controller, r.scenario): r for r in getattr(simulated, "runs", simulated)}
     residuals = []
     for m in measured:
-        run = by_cell.get((m.controller, m.scenario))
+        key = (m.controller, m.scenario)
+        run = by_cell.get(key)
         value, status = None, "ok"
-        if run is None:
+        if key not in by_cell:
             status = "not simulated"
-        elif getattr(run, "diverged", False):
+        elif run is None or getattr(run, "diverged", False):
             status = "diverged"
         else:
             value = _simulated(run, m.index, m.trial)

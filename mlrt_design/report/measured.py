@@ -91,7 +91,6 @@ def collect_measurement(
     """The section's data (module docstring); `paper`: the report's runs on `config`."""
     from mlrt_design.calibration import calibrate as run_calibration
     from mlrt_design.calibration.problem import dataset_config, simulate_cells
-    from mlrt_design.calibration.result import _runs_for_compare
     from mlrt_design.measured.compare import compare
     from mlrt_design.sim import run_paper
 
@@ -102,7 +101,7 @@ def collect_measurement(
         by_cell = {cell: default_indices[cell] for cell in cells}
     else:
         by_cell = simulate_cells(config, cells)
-    default = compare(measured, _runs_for_compare(by_cell))
+    default = compare(measured, by_cell)
     if not calibrate:
         runs = _sensor_logs(paper, signal) if logs else None
         return MeasurementData(measured, default, None, default_indices, None, tuple(logs), runs)
