@@ -325,6 +325,7 @@ class DaskExecutor(Executor):
         if self._client is not None:
             return
         distributed = _import_distributed()
+        _check_address(self.address)
         try:
             self._client = distributed.Client(self.address, timeout=self.timeout, set_as_default=False)
         except (OSError, TimeoutError) as exc:
@@ -333,10 +334,7 @@ class DaskExecutor(Executor):
                 f"(no answer within {self.timeout:g} s: {type(exc).__name__})"
             ) from None
         except (ValueError, TypeError) as exc:
-            raise MlrtInputError(
-                f"`--scheduler` must be a Dask scheduler address such as 'tcp://127.0.0.1:8786'; "
-                f"got {self.address!r} ({exc})"
-            ) from None
+            raise _malformed_address(self.address, exc) from None
         self._own_client = True
 
     def close(self) -> None:
@@ -394,6 +392,30 @@ class DaskExecutor(Executor):
 
     def describe(self) -> str:
         return f"Dask at {self.address or 'client'}, {self.workers} threads"
+
+
+def _check_address(address: str) -> None:
+    """Refuse a malformed scheduler address before a `Client` is made from it.
+
+    A `distributed.Client` whose constructor fails on a malformed address is left half-built,
+    and its ``__del__`` then waits 20 s for a loop that never started and prints a traceback;
+    parsing the address first gives the one-line error without either.
+    """
+    from distributed.comm import get_address_host_port, parse_address
+
+    try:
+        scheme, _ = parse_address(address, strict=False)
+        if scheme in ("tcp", "tls", "ws", "wss"):
+            get_address_host_port(address)
+    except (ValueError, TypeError) as exc:
+        raise _malformed_address(address, exc) from None
+
+
+def _malformed_address(address: str, exc: Exception) -> MlrtInputError:
+    return MlrtInputError(
+        f"`--scheduler` must be a Dask scheduler address such as 'tcp://127.0.0.1:8786'; "
+        f"got {address!r} ({exc})"
+    )
 
 
 def make_executor(
