@@ -368,7 +368,7 @@ def summarize_montecarlo(out: str | Path, config: Config, *, executor_name: str 
     """
     from mlrt_design.study import StudyStore, sensitivity, summarize, write_summary
 
-    store = StudyStore(out)
+    store = StudyStore(out).summary_rows()
     manifest = store.read_manifest() or {}
     columns = store.column_names()
     checks = [c for c in columns if c.startswith("pass.")]

@@ -259,44 +259,9 @@ class SweepResult:
         return f"<table><caption>Sweep in {html.escape(str(self.out))}</caption>{body}</table>"
 
 
-#: cells (rows × columns) up to which a sweep's summary reads its table once into memory
-#: (40 MB of floats) instead of column by column from every chunk file
-_IN_MEMORY_CELLS = 5_000_000
-
-
-class _TableStore(StudyStore):
-    """A `StudyStore` whose rows are read once and then served from memory.
-
-    `study.summary` reads one column at a time from every chunk (so a 10 000-sample study is
-    never held whole); a sweep's summary asks for some 200 columns, and with one small file per
-    chunk those reads, not the arithmetic, took most of its time.
-    """
-
-    def __init__(self, store: StudyStore):
-        super().__init__(store.root)
-        self._table = store.read_table()
-
-    def iter_tables(self, columns=None):
-        yield self._table if columns is None else self._table.select(list(columns))
-
-    def read_table(self, columns=None):
-        if columns is None:
-            return self._table
-        return self._table.select(["index", *(c for c in columns if c != "index")])
-
-    def column(self, name):
-        return self._table.column(name).to_numpy(zero_copy_only=False)
-
-    def column_names(self):
-        return self._table.column_names
-
-
 def _summary(out: Path, axes: Mapping[str, list], limits: Mapping[str, dict]) -> dict[str, Any]:
-    store = StudyStore(out)
+    store = StudyStore(out).summary_rows()
     columns = store.column_names()
-    rows = sum(store.chunk_rows(c) for c in store.done_chunks())
-    if rows * len(columns) <= _IN_MEMORY_CELLS:
-        store = _TableStore(store)
     checks = [c for c in columns if c.startswith("pass.")]
     metrics = [c for c in columns if c.startswith("m.")]
     numeric = [f"set.{k}" for k, v in axes.items() if all(isinstance(x, (int, float)) for x in v)]

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
+from threadpoolctl import threadpool_limits
 
 from mlrt_design.study.seeding import Sample
 
@@ -75,9 +76,16 @@ def rows_to_table(indices: Sequence[int], rows: Sequence[Mapping[str, Any]]) -> 
 
 
 def run_chunk(task, plan, seed: int, indices: range, points: Sequence[Mapping] | None) -> pa.Table:
-    """Rows of `task` for the samples `indices` (with their `points`, or None), as a table."""
+    """Rows of `task` for the samples `indices` (with their `points`, or None), as a table.
+
+    BLAS and OpenMP run one thread while a chunk runs: a study's parallelism is its workers, one
+    per core, and each worker's default BLAS pool (one thread per core) oversubscribed the cores
+    (measured on 200 design-only samples, 2 cores: 2 workers sampled slower than 1). One thread
+    also makes every sample's arithmetic the same whichever executor, and how many workers, ran it.
+    """
     rows = []
-    for j, index in enumerate(indices):
-        point = None if points is None else dict(points[j])
-        rows.append(task(plan, Sample(index=index, seed=seed, point=point)))
+    with threadpool_limits(limits=1):
+        for j, index in enumerate(indices):
+            point = None if points is None else dict(points[j])
+            rows.append(task(plan, Sample(index=index, seed=seed, point=point)))
     return rows_to_table(list(indices), rows)

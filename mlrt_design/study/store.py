@@ -29,7 +29,11 @@ from mlrt_design._atomic import TMP_PREFIX, write_atomically, write_bytes_atomic
 from mlrt_design.errors import MlrtInputError
 from mlrt_design.study._chunk import INDEX
 
-__all__ = ["StudyStore", "write_bytes_atomically", "write_json_atomically"]
+__all__ = ["LoadedRows", "StudyStore", "write_bytes_atomically", "write_json_atomically"]
+
+#: cells (rows × columns) up to which `StudyStore.summary_rows` reads a study once into memory
+#: (40 MB of floats) instead of column by column from every chunk file
+IN_MEMORY_CELLS = 5_000_000
 
 MANIFEST = "study.json"
 SUMMARY = "summary.json"
@@ -160,3 +164,36 @@ class StudyStore:
         if not chunks:
             return [INDEX]
         return pq.ParquetFile(next(iter(chunks.values()))).schema_arrow.names
+
+    def summary_rows(self) -> StudyStore:
+        """This store, read once into memory when it fits in `IN_MEMORY_CELLS` (`LoadedRows`).
+
+        A summary reads every column it needs from every chunk: with one small file per chunk,
+        those reads (one `pq.read_table` per column per chunk), not the arithmetic, were most of
+        a summary's time. A study too large for memory is still read column by column.
+        """
+        columns = self.column_names()
+        rows = sum(self.chunk_rows(c) for c in self.done_chunks())
+        return LoadedRows(self) if rows * len(columns) <= IN_MEMORY_CELLS else self
+
+
+class LoadedRows(StudyStore):
+    """A `StudyStore` whose rows are read once (one file read per chunk) and served from memory."""
+
+    def __init__(self, store: StudyStore):
+        super().__init__(store.root)
+        self._table = store.read_table()
+
+    def iter_tables(self, columns: Sequence[str] | None = None) -> Iterator[pa.Table]:
+        yield self._table if columns is None else self._table.select(list(columns))
+
+    def read_table(self, columns: Sequence[str] | None = None) -> pa.Table:
+        if columns is None:
+            return self._table
+        return self._table.select([INDEX, *(c for c in columns if c != INDEX)])
+
+    def column(self, name: str) -> np.ndarray:
+        return self._table.column(name).to_numpy(zero_copy_only=False)
+
+    def column_names(self) -> list[str]:
+        return self._table.column_names

@@ -6,8 +6,9 @@
 - a sensitivity ranking: Spearman's rank correlation of every sampled quantity with each failing
   check's margin (or its pass/fail), `scipy.stats.spearmanr`.
 
-Only the columns a summary needs are read, one at a time, so a 10 000-sample study is never
-held in memory whole.
+A function given a `StudyStore` reads only the columns it needs, one at a time; a caller that asks
+for many summaries passes `StudyStore.summary_rows()`, which reads the study's files once when they
+fit in memory.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 from scipy import stats
 
 from mlrt_design._validate import fail, in_range, one_of, positive_int
-from mlrt_design.study.store import StudyStore, write_json_atomically
+from mlrt_design.study.store import LoadedRows, StudyStore, write_json_atomically
 
 __all__ = [
     "QUANTILES",
@@ -245,6 +246,8 @@ def summarize(
         "worst": {metric: [{"index", "value"}]}, "sensitivity": {check: [...]}}``.
     """
     store = _store(store)
+    if not isinstance(store, LoadedRows):
+        store = store.summary_rows()
     margins = dict(margins or {})
     lower_is_worse = dict(lower_is_worse or {})
     ok = all_pass(store, checks)
