@@ -24,6 +24,7 @@ import numpy as np
 
 from mlrt_design.calibration.parameters import apply_parameters, get_parameter
 from mlrt_design.config import Config
+from mlrt_design.config.dataset import dataset_config
 from mlrt_design.measured.indices import MeasuredIndex, MeasuredIndices
 from mlrt_design.measured.logs import LogIndices, log_from_result, log_indices
 
@@ -42,15 +43,6 @@ __all__ = [
 MODEL_SPREAD = 0.1
 #: log-residual given to a cell whose run diverged (a factor e³ ≈ 20 off)
 DIVERGED_RESIDUAL = 3.0
-
-
-def dataset_config(config: Config) -> Config:
-    """The configuration that reproduces the data set: the configured controller with the data
-    set's controller assumptions (`config.dataset`) in place; the configured design unchanged."""
-    lowpass = config.dataset.observer_lowpass_hz
-    if lowpass > 0.0 and lowpass != config.observer.lowpass_hz:
-        return config.replace(observer={"lowpass_hz": lowpass})
-    return config
 
 
 def cell_value(indices: LogIndices | None, cell: MeasuredIndex) -> float | None:

@@ -168,5 +168,16 @@ def add_config_option(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_as_measured_option(parser: argparse.ArgumentParser) -> None:
+    """The `--as-measured` switch of the commands that report tracking indices."""
+    parser.add_argument(
+        "--as-measured",
+        action="store_true",
+        help="run as the [dataset] section says the measured data were taken (its controller assumptions, "
+        "indices of its index_signal: the sensor signal by default), so the indices compare with "
+        "measured ones and with `calibrate`'s; without it, the configured controller's true-position indices",
+    )
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

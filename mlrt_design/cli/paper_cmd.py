@@ -7,9 +7,10 @@ import sys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from mlrt_design.cli import add_config_option
+    from mlrt_design.cli import add_as_measured_option, add_config_option
 
     add_config_option(parser)
+    add_as_measured_option(parser)
     parser.add_argument(
         "--out", metavar="DIR", default="paper-results", help="output folder (default: paper-results)"
     )
@@ -28,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
 
     out = check_output_dir(args.out)  # before the 32 runs, not after them
     config = load_config(args.config)
-    paper = run_paper_suite(config, progress=Progress())
+    paper = run_paper_suite(config, progress=Progress(), as_measured=args.as_measured)
     files = paper.files()
     write_files_atomically(out, files)  # all or nothing; MlrtInputError if not writable
     print(paper.to_json() if args.json else paper.to_markdown(), end="" if not args.json else "\n")

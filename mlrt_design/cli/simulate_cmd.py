@@ -6,7 +6,7 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from mlrt_design.cli import add_config_option
+    from mlrt_design.cli import add_as_measured_option, add_config_option
 
     parser.add_argument(
         "--controller", required=True, metavar="NAME", help="M1 (PID), M2 (PIDDC), M3 (LPID) or M4 (LPIDDC)"
@@ -19,6 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "track2-complex or circle",
     )
     add_config_option(parser)
+    add_as_measured_option(parser)
     parser.add_argument("--json", action="store_true", help="print the result as JSON (SI units)")
     parser.add_argument(
         "--plot", metavar="FILE.png", default=None, help="save error-against-time and per-trial e_RMS"
@@ -39,7 +40,9 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None:
         require_output_file(args.plot, "--plot", ".png")  # before the run, not after it
     config = load_config(args.config)
-    result = simulate(config, args.controller, args.scenario, raise_on_divergence=False)
+    result = simulate(
+        config, args.controller, args.scenario, raise_on_divergence=False, as_measured=args.as_measured
+    )
     if args.json:
         print(json.dumps(result.to_dict(), indent=2, allow_nan=False))
     else:
@@ -49,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
 
             name, factor = DISPLAY_UNITS[result.unit]
             print(f"per-trial e_RMS [{name}]: " + ", ".join(f"{x * factor:.4g}" for x in result.trial_e_rms))
+        print(f"indices: {result.basis}")
     if args.plot is not None:
         path = Path(args.plot)
         try:

@@ -12,9 +12,12 @@ design.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from mlrt_design import _validate as v
+
+if TYPE_CHECKING:
+    from mlrt_design.config import Config
 
 IndexSignal = Literal["sensor", "position"]
 
@@ -47,3 +50,23 @@ class DatasetSettings:
             )
         if not isinstance(self.source, str) or len(self.source) > 2000:
             v.fail("dataset.source", "a text of at most 2000 characters", self.source)
+
+
+def dataset_config(config: Config) -> Config:
+    """The configuration that reproduces the data set: the configured controller with the data
+    set's controller assumptions (`config.dataset`) in place; the configured design unchanged.
+
+    Used by the calibration and by the runs asked for "as measured" (`sim.simulate(...,
+    as_measured=True)`, ``--as-measured``); never by the design checks.
+    """
+    lowpass = config.dataset.observer_lowpass_hz
+    if lowpass > 0.0 and lowpass != config.observer.lowpass_hz:
+        return config.replace(observer={"lowpass_hz": lowpass})
+    return config
+
+
+def dataset_assumptions_text(config: Config) -> str:
+    """The [dataset] assumptions of `config` in words, for labels ("index signal sensor, D̂ low-pass 41 Hz")."""
+    d = config.dataset
+    lowpass = f"D̂ low-pass {d.observer_lowpass_hz:g} Hz" if d.observer_lowpass_hz > 0.0 else "D̂ as configured"
+    return f"index signal {d.index_signal}, {lowpass}"

@@ -19,6 +19,18 @@ __all__ = ["SimulationResult", "PaperResult", "DISPLAY_UNITS"]
 DISPLAY_UNITS: dict[str, tuple[str, float]] = {"m": ("µm", 1e6), "rad": ("mrad", 1e3)}
 
 
+#: the signals indices can be taken from (`run_plan(index_signal=...)`)
+INDEX_SIGNALS = ("position", "sensor")
+
+
+def index_basis(index_signal: str, dataset: str) -> str:
+    """A label saying what indices are: the signal, and whether the [dataset] assumptions were applied."""
+    signal = "true position" if index_signal == "position" else "median-filtered sensor signal"
+    if dataset:
+        return f"{signal}, as measured ([dataset] applied: {dataset})"
+    return f"{signal} of the configured controller; the [dataset] assumptions were not applied (as_measured / --as-measured applies them)"
+
+
 def _opt(x: float | None) -> float | None:
     return None if x is None else float(x)
 
@@ -44,7 +56,10 @@ def _html_table(header: list[str], rows: list[list[str]], caption: str = "") -> 
 class SimulationResult:
     """One controller on one experiment.
 
-    Indices (SI, `unit` m or rad): e_rms, e_max over the last trial (Track1/2: 22–24 s; circle:
+    Indices (SI, `unit` m or rad), of `index_signal` ("position": the true position, the default;
+    "sensor": the median-filtered measurement, as a table logs it), with the [dataset] assumptions
+    `dataset` applied when it is not empty (`simulate(..., as_measured=True)`; `basis` in words):
+    e_rms, e_max over the last trial (Track1/2: 22–24 s; circle:
     4.4–4.8 s, contour error); trial_e_rms one value per completed trial; e_max_all the largest
     |error| after the first 0.5 s. `diverged_at` [s] is set (and the indices are None) when the
     run left the divergence bounds. Series (time [s], reference, position, measured [unit],
@@ -71,6 +86,13 @@ class SimulationResult:
     u_applied: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
     error: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
     info: dict[str, Any] = field(default_factory=dict, repr=False)
+    index_signal: str = "position"
+    dataset: str = ""
+
+    @property
+    def basis(self) -> str:
+        """What the indices are: of which signal, and whether the [dataset] assumptions were applied."""
+        return index_basis(self.index_signal, self.dataset)
 
     @property
     def diverged(self) -> bool:
@@ -90,6 +112,9 @@ class SimulationResult:
             "diverged_at": _opt(self.diverged_at),
             "model": self.model,
             "limit_fraction": float(self.limit_fraction),
+            "index_signal": self.index_signal,
+            "dataset_applied": bool(self.dataset),
+            "basis": self.basis,
         }
         out.update(self.info)
         return out
@@ -173,6 +198,13 @@ class PaperResult:
     wall_time: float = 0.0
     config_digest: str = ""
     step_interval: tuple[float, float] | None = None
+    index_signal: str = "position"
+    dataset: str = ""
+
+    @property
+    def basis(self) -> str:
+        """What the runs' indices are (see `SimulationResult.basis`)."""
+        return index_basis(self.index_signal, self.dataset)
 
     @property
     def diverged(self) -> tuple[SimulationResult, ...]:
@@ -189,6 +221,7 @@ class PaperResult:
             "runs": [r.to_dict() for r in self.runs],
             "wall_time": float(self.wall_time),
             "config_digest": self.config_digest,
+            "basis": self.basis,
         }
 
     def to_json(self) -> str:
@@ -323,6 +356,8 @@ class PaperResult:
             "",
             "Indices over the last trial (Track1/Track2: 22–24 s; circle: 4.4–4.8 s). "
             "M1 PID, M2 PIDDC, M3 LPID, M4 LPIDDC.",
+            "",
+            f"Indices: {self.basis}.",
             "",
         ]
         for key in self.table_keys():

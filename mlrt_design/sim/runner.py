@@ -10,17 +10,20 @@ coupled 6-DOF); `simulate` is `run_plan(build_plan(...))`.
 
 from __future__ import annotations
 
+import dataclasses
 import time as _time
 from collections.abc import Callable
 
 import numpy as np
 
+from mlrt_design._validate import one_of
 from mlrt_design.config import Config
+from mlrt_design.config.dataset import dataset_assumptions_text, dataset_config
 from mlrt_design.errors import MlrtInputError, SimulationDiverged
 from mlrt_design.sim.controllers import CONTROLLER_NAMES, get_controller
 from mlrt_design.sim.metrics import max_abs, rms, window
 from mlrt_design.sim.plan import RunPlan, build_plan
-from mlrt_design.sim.results import PaperResult, SimulationResult
+from mlrt_design.sim.results import INDEX_SIGNALS, PaperResult, SimulationResult
 from mlrt_design.sim.scenarios import SCENARIO_NAMES, get_scenario
 
 __all__ = ["simulate", "run_plan", "run_paper", "run_paper_suite", "divergence_message"]
@@ -59,7 +62,9 @@ def _check_saturation(limit_factor: np.ndarray, t: np.ndarray, history: np.ndarr
     return None, flags[-window:]
 
 
-def run_plan(plan: RunPlan, *, raise_on_divergence: bool = True) -> SimulationResult:
+def run_plan(
+    plan: RunPlan, *, raise_on_divergence: bool = True, index_signal: str = "position"
+) -> SimulationResult:
     """Run `plan` trial by trial (see the module docstring).
 
     Parameters
@@ -70,12 +75,19 @@ def run_plan(plan: RunPlan, *, raise_on_divergence: bool = True) -> SimulationRe
         Raise `SimulationDiverged` when the tracking error leaves the plan's bounds
         (config.simulation.divergence) or the loop is held at the current limit; False returns a
         result with `diverged_at` [s] and the same message in ``info["divergence"]``.
+    index_signal : {"position", "sensor"}, default "position"
+        The signal the indices (e_rms, e_max, trial_e_rms, e_max_all, error) are taken from: the
+        true position, or the median-filtered sensor measurement the controller saw, which is what
+        a real table's logger records (config.dataset.index_signal). Divergence is always judged
+        on the true position.
 
     Returns
     -------
     SimulationResult
         Indices over the last trial, the per-trial e_RMS and the time series.
     """
+    one_of("index_signal", index_signal, INDEX_SIGNALS)
+    indexed = "position" if index_signal == "position" else "measured"
     n, trials = plan.samples_per_trial, plan.n_trials
     t, ref = plan.time, plan.reference
     signals, outputs = plan.step.signals, plan.step.outputs
@@ -96,8 +108,8 @@ def run_plan(plan: RunPlan, *, raise_on_divergence: bool = True) -> SimulationRe
             t_div = t_sat
             reason = "current limit active on over a quarter of config.simulation.divergence.saturation_time"
         if t_div is not None:
-            return _diverged(plan, t_div, reason, trial_rms, raise_on_divergence)
-        trial_rms.append(rms(plan.tracking_error(ref[:, sl], out["position"])))
+            return _diverged(plan, t_div, reason, trial_rms, raise_on_divergence, index_signal)
+        trial_rms.append(rms(plan.tracking_error(ref[:, sl], out[indexed])))
         outs.append(out)
         x = x_end.full().ravel()
         if plan.learning is not None:
@@ -113,7 +125,7 @@ def run_plan(plan: RunPlan, *, raise_on_divergence: bool = True) -> SimulationRe
                     f"got shape {u_ilc.shape}"
                 )
     series = {name: np.hstack([o[name] for o in outs]) for name in outputs.names}
-    error = plan.tracking_error(ref, series["position"])
+    error = plan.tracking_error(ref, series[indexed])
     h = plan.sample_time
     last = slice((trials - 1) * n, trials * n)
     after = window(t, 0.5, np.inf, h)  # empty for a run of one 0.4 s circle trial
@@ -141,10 +153,13 @@ def run_plan(plan: RunPlan, *, raise_on_divergence: bool = True) -> SimulationRe
         u_applied=plan.shown(series["u_applied"]),
         error=error,
         info=info,
+        index_signal=index_signal,
     )
 
 
-def _diverged(plan: RunPlan, t_div: float, reason: str, trial_rms: list, raise_on_divergence: bool):
+def _diverged(
+    plan: RunPlan, t_div: float, reason: str, trial_rms: list, raise_on_divergence: bool, index_signal: str
+):
     message = divergence_message(plan.controller.name, plan.scenario.name, t_div, f"{plan.model}: {reason}")
     if raise_on_divergence:
         raise SimulationDiverged(message, time=t_div)
@@ -161,6 +176,7 @@ def _diverged(plan: RunPlan, t_div: float, reason: str, trial_rms: list, raise_o
         model=plan.model,
         diverged_at=t_div,
         info={"divergence": message},
+        index_signal=index_signal,
     )
 
 
@@ -171,6 +187,7 @@ def simulate(
     *,
     force_map: bool = True,
     raise_on_divergence: bool = True,
+    as_measured: bool = False,
 ) -> SimulationResult:
     """Run `controller` (M1–M4) on `scenario` (one of `SCENARIO_NAMES`) on the simulated table.
 
@@ -188,6 +205,12 @@ def simulate(
     raise_on_divergence : bool, default True
         Raise `SimulationDiverged` (message "… diverged at t = … s (…)") when the tracking error
         leaves config.simulation.divergence; False returns the result with `diverged_at`.
+    as_measured : bool, default False
+        Run as the data set of `config.dataset` was taken, so that the indices are comparable with
+        measured ones and with `mlrt-design calibrate`'s: the data set's controller assumptions in
+        place (`config.dataset.observer_lowpass_hz`) and the indices taken from
+        `config.dataset.index_signal` (the sensor signal by default). False: the configured
+        controller, indices of the true position (`SimulationResult.basis` says which).
 
     Returns
     -------
@@ -198,8 +221,14 @@ def simulate(
     .. [1] F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Sect. 3 (Eq. 17–18) and Sect. 4.
     """
     coupled = get_scenario(scenario).coupled
+    signal = "position"
+    if as_measured:
+        config, signal = dataset_config(config), config.dataset.index_signal
     plan = build_plan(config, controller, scenario, force_map="table" if coupled else force_map)
-    return run_plan(plan, raise_on_divergence=raise_on_divergence)
+    result = run_plan(plan, raise_on_divergence=raise_on_divergence, index_signal=signal)
+    if as_measured:
+        result = dataclasses.replace(result, dataset=dataset_assumptions_text(config))
+    return result
 
 
 def run_paper(
@@ -208,10 +237,13 @@ def run_paper(
     progress: Callable[[int, int, str], None] | None = None,
     controllers: tuple[str, ...] = CONTROLLER_NAMES,
     scenarios: tuple[str, ...] = SCENARIO_NAMES,
+    as_measured: bool = False,
 ) -> PaperResult:
     """All controller × scenario runs (default 4 × 8 = 32); diverged runs are recorded, not raised.
 
-    progress(done, total, label) is called before each run and once at the end.
+    progress(done, total, label) is called before each run and once at the end. `as_measured`:
+    every run as `simulate(..., as_measured=True)` (the [dataset] assumptions applied, indices of
+    config.dataset.index_signal).
     """
     for c in controllers:
         get_controller(c)
@@ -223,7 +255,7 @@ def run_paper(
     for i, (c, s) in enumerate(jobs):
         if progress is not None:
             progress(i, len(jobs), f"{c} {s}")
-        runs.append(simulate(config, c, s, raise_on_divergence=False))
+        runs.append(simulate(config, c, s, raise_on_divergence=False, as_measured=as_measured))
     if progress is not None:
         progress(len(jobs), len(jobs), "done")
     return PaperResult(
@@ -231,6 +263,8 @@ def run_paper(
         _time.perf_counter() - start,
         config.digest(),
         step_interval=(config.simulation.step.start, config.simulation.step.end),
+        index_signal=config.dataset.index_signal if as_measured else "position",
+        dataset=dataset_assumptions_text(config) if as_measured else "",
     )
 
 
