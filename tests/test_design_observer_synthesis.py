@@ -169,7 +169,7 @@ def test_noise_bound_holds_in_simulation_and_the_rejected_observer_breaks_it(syn
     the noise-driven command with the observer over the PID alone's. The design bounds the peak of
     that ratio over frequency; with sensor noise spread over the band the RMS ratio stays below the
     peak ratio, so the tuned observer must keep it ≤ max_noise_gain_ratio, and the publication's
-    σ = 1000 rad/s (noise gain 25.8 on this member, rejected by the synthesis) must exceed it
+    σ = 1000 rad/s (noise gain 27.1 on this member, rejected by the synthesis) must exceed it
     several times."""
     from mlrt_design.sim import simulate
 

@@ -91,7 +91,9 @@ class ObserverSettings:
     """bound `mlrt-design tune` keeps on the observer's noise gain: the peak of sensor noise →
     commanded force with the observer over the same peak with the PID alone, worst over the plant
     family [-] (2: the observer may at most double, +6 dB, the noise reaching the coils; the
-    publication's σ = 1000 rad/s with the 200 Hz filter has 15)"""
+    publication's σ = 1000 rad/s with the 200 Hz filter has 27.1 over the family, at its member
+    θ × 0.7 with one more sample of delay, and 9.3 on the nominal loop; measured as ∞-norms,
+    `design.observer_synthesis.observer_metrics`)"""
 
     def __post_init__(self):
         v.in_range("observer.sigma", self.sigma, 0.0, 1e7, low_open=True, unit="rad/s")

@@ -530,6 +530,7 @@ def rescaled_design(design: AxisDesign, axis: str, theta: float, gains: PidGains
             rejection_pid=dob.rejection_pid / k,
             rejection_dob=dob.rejection_dob / k,
             noise_pid=dob.noise_pid * k,
+            noise_to_input_pid_peak=dob.noise_to_input_pid_peak * k,
             noise_dob=dob.noise_dob * k,
         ),
         ilc=dataclasses.replace(design.ilc, axis=axis),

@@ -24,6 +24,7 @@ from mlrt_design.design import _tables
 from mlrt_design.design._freq import ss_response
 from mlrt_design.design._json import json_safe
 from mlrt_design.design.estimate_bandwidth import effective_bandwidth_hz, estimate_bandwidth_hz
+from mlrt_design.design.hinf import hinf_norm, magnitude, peak_gain, sensitivity
 from mlrt_design.design.loops import (
     closed_loop,
     loop_gain,
@@ -80,10 +81,24 @@ def _sigma_margins(config: Config, axis: str, delay_samples: int, lowpass_hz: fl
 
 
 def _pm_ms(loop, w: np.ndarray) -> tuple[float, float, bool]:
-    """(phase margin [deg], Ms on the grid, closed-loop stable) of a sampled loop gain."""
+    """(phase margin [deg], Ms, closed-loop stable) of a sampled loop gain; Ms the ∞-norm of S,
+    certified to `hinf.RTOL` when the loop is stable, else the grid's peaks refined (`hinf`)."""
     resp = ss_response(loop, w)
     pm, stable = phase_margin_fast(loop, w, response=resp)
-    return pm, float(np.max(1.0 / np.abs(1.0 + resp))), stable
+    return pm, _peak(sensitivity(loop), w, 1.0 / np.abs(1.0 + resp), stable), stable
+
+
+def _stable(sys) -> bool:
+    """Every pole of the sampled `sys` inside the unit circle."""
+    return bool(np.all(np.abs(np.linalg.eigvals(sys.A)) < 1.0))
+
+
+def _peak(sys, w: np.ndarray, values: np.ndarray, stable: bool, output: int = 0, input: int = 0) -> float:
+    """Peak gain of one channel on the band `w` [rad/s]: `hinf.hinf_norm` (certified) when `sys`
+    is stable, `hinf.peak_gain` (every grid maximum refined) when not."""
+    if stable:
+        return hinf_norm(sys, output, input, w=w, values=values).value
+    return peak_gain(magnitude(sys, output, input), w, values=values).value
 
 
 #: σ values [rad/s] of the largest-σ scan: 10^(k/2), 1 to 10⁶
@@ -318,6 +333,8 @@ class DobAnalysis:
     """the observer rejects disturbances better than the PID alone below this [Hz]"""
     sweep: SigmaSweep
     """the sampled margins against σ"""
+    noise_to_input_pid_peak: float = float("nan")
+    """max |T_nu| with the PID alone, sampled, the ∞-norm (`hinf.hinf_norm`) [N/m or N·m/rad]"""
 
     @property
     def bandwidth_hz(self) -> float:
@@ -349,7 +366,7 @@ class DobAnalysis:
                 "improvement_below_hz": self.improvement_below_hz,
                 "noise_to_input_peak": self.configured.noise_to_input_peak,
                 "noise_to_input_peak_hz": self.configured.noise_to_input_peak_hz,
-                "noise_to_input_pid_peak": float(np.max(self.noise_pid)),
+                "noise_to_input_pid_peak": self.noise_to_input_pid_peak,
                 "min_phase_margin_deg": self.min_phase_margin_deg,
                 "max_sigma": self.configured.max_sigma,
                 "max_sigma_delay_1": self.configured.max_sigma_one_delay,
@@ -400,7 +417,11 @@ def _variant(config: Config, axis: str, lowpass_hz: float, w_table: np.ndarray) 
     t_dy_pid = np.abs(ss_response(cl_pid, w_table, output=0, input=1))
     w = frequency_grid(parts.dt)
     t_nu = np.abs(ss_response(cl, w, output=1, input=2))
-    i = int(np.argmax(t_nu))
+    nu = (
+        hinf_norm(cl, 1, 2, w=w, values=t_nu)
+        if _stable(cl)
+        else peak_gain(magnitude(cl, 1, 2), w, values=t_nu)
+    )
     return DobVariant(
         lowpass_hz=float(lowpass_hz),
         bandwidth_hz=float(estimate_bandwidth_hz(obs.sigma, lowpass_hz)),
@@ -411,8 +432,8 @@ def _variant(config: Config, axis: str, lowpass_hz: float, w_table: np.ndarray) 
         sampled=loop_margins(loop_gain(parts)),
         sampled_one_delay=loop_margins(loop_gain(parts_1)),
         rejection_ratio=tuple(float(x) for x in t_dy / t_dy_pid),
-        noise_to_input_peak=float(t_nu[i]),
-        noise_to_input_peak_hz=float(w[i] / (2 * np.pi)),
+        noise_to_input_peak=nu.value,
+        noise_to_input_peak_hz=nu.hz,
         max_sigma=max_sigma(
             config, axis, delay_samples=delay, min_phase_margin_deg=pm_min, lowpass_hz=lowpass_hz
         ),
@@ -483,4 +504,5 @@ def analyse_dob(config: Config, axis: str) -> DobAnalysis:
         noise_dob=np.abs(ss_response(cl, w, output=1, input=2)),
         improvement_below_hz=improvement,
         sweep=sigma_sweep(config, axis),
+        noise_to_input_pid_peak=_peak(cl_pid, w, np.abs(ss_response(cl_pid, w, 1, 2)), _stable(cl_pid), 1, 2),
     )

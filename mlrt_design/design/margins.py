@@ -32,6 +32,7 @@ import numpy as np
 import scipy.optimize as so
 
 from mlrt_design.design._freq import impulse, ss_response
+from mlrt_design.design.hinf import Peak, complementary_sensitivity, hinf_norm, peak_gain, sensitivity
 
 __all__ = [
     "LoopMargins",
@@ -122,21 +123,8 @@ class LoopMargins:
         }
 
 
-def _refine_peak(fun, w: np.ndarray, values: np.ndarray) -> tuple[float, float]:
-    """Maximum of fun(ω) near the grid maximum (bounded scalar search between the neighbours)."""
-    i = int(np.argmax(values))
-    lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
-    if hi <= lo:
-        return float(values[i]), float(w[i])
-    res = so.minimize_scalar(
-        lambda lw: -fun(np.exp(lw)),
-        bounds=(np.log(lo), np.log(hi)),
-        method="bounded",
-        options={"xatol": 1e-10},
-    )
-    if -res.fun > values[i]:
-        return float(-res.fun), float(np.exp(res.x))
-    return float(values[i]), float(w[i])
+def _pair(p: Peak) -> tuple[float, float]:
+    return p.value, p.w
 
 
 def loop_margins(loop: ct.StateSpace, *, n_grid: int = 400) -> LoopMargins:
@@ -188,16 +176,21 @@ def loop_margins(loop: ct.StateSpace, *, n_grid: int = 400) -> LoopMargins:
     lower = float(np.max(gm[gm < 1])) if np.any(gm < 1) else 0.0
     stable, pole_bound = closed_loop_pole_bound(loop)
 
-    def s_mag(x):
-        return 1.0 / np.abs(1.0 + ss_response(loop, np.atleast_1d(x)))[0]
-
-    def t_mag(x):
-        lx = ss_response(loop, np.atleast_1d(x))[0]
+    def t_mag_v(x):
+        lx = ss_response(loop, np.atleast_1d(x))
         return np.abs(lx / (1.0 + lx))
 
-    ms, ms_w = _refine_peak(s_mag, w, 1.0 / np.abs(1.0 + resp))
+    def t_mag(x):
+        return float(t_mag_v(x)[0])
+
     tmag = np.abs(resp / (1.0 + resp))
-    mt, mt_w = _refine_peak(t_mag, w, tmag)
+    if stable:
+        # the ∞-norms of S and T, certified to hinf.RTOL (a sharp peak between grid points included)
+        ms, ms_w = _pair(hinf_norm(sensitivity(loop), w=w, values=1.0 / np.abs(1.0 + resp)))
+        mt, mt_w = _pair(hinf_norm(complementary_sensitivity(loop), w=w, values=tmag))
+    else:
+        ms, ms_w = _pair(peak_gain(lambda x: 1.0 / np.abs(1.0 + ss_response(loop, x)), w))
+        mt, mt_w = _pair(peak_gain(lambda x: t_mag_v(x), w, values=tmag))
     below = np.nonzero(tmag < 1.0 / np.sqrt(2.0))[0]
     if below.size and below[0] > 0:
         j = below[0]

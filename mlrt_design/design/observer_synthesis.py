@@ -42,9 +42,10 @@ import scipy.optimize as so
 from mlrt_design.config import Config
 from mlrt_design.design._freq import ss_response
 from mlrt_design.design._json import json_safe
-from mlrt_design.design.dob import _pm_ms
+from mlrt_design.design.dob import _peak, _pm_ms
 from mlrt_design.design.estimate_bandwidth import effective_bandwidth_hz
 from mlrt_design.design.family import plant_family
+from mlrt_design.design.hinf import hinf_norm
 from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts
 from mlrt_design.design.margins import frequency_grid
 from mlrt_design.design.observer import observer_from_parameters
@@ -106,7 +107,7 @@ class _Evaluator:
         self.dt = self.pid[0].dt
         self.w = frequency_grid(self.dt, n=400)
         self.w_rej = np.array([2.0 * np.pi * REJECTION_HZ])
-        self.noise_pid = [float(np.max(np.abs(ss_response(closed_loop(p), self.w, 1, 2)))) for p in self.pid]
+        self.noise_pid = [hinf_norm(closed_loop(p), 1, 2, w=self.w).value for p in self.pid]
         self.t_dy_pid = [abs(ss_response(closed_loop(p), self.w_rej, 0, 1)[0]) for p in self.pid]
         self.memo: dict[tuple[float, float], _Point] = {}
         self.evaluations = 0
@@ -131,7 +132,7 @@ class _Evaluator:
             ms = ms if stable else float("inf")
             ms_all.append(ms)
             cl = closed_loop(parts)
-            noise.append(float(np.max(np.abs(ss_response(cl, self.w, 1, 2)))) / n_pid)
+            noise.append(_peak(cl, self.w, np.abs(ss_response(cl, self.w, 1, 2)), stable, 1, 2) / n_pid)
             if m.theta_scale == 1.0 and m.extra_delay == 0:
                 rej = abs(ss_response(cl, self.w_rej, 0, 1)[0]) / t_pid
                 ms_nom = ms
