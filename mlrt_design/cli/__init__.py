@@ -40,6 +40,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "sweep": ("mlrt_design.cli.sweep_cmd", "the design conditions over a grid of configuration keys"),
     "montecarlo": ("mlrt_design.cli.montecarlo_cmd", "the yield of built tables under the nominal design"),
+    "frf": (
+        "mlrt_design.cli.frf_cmd",
+        "identify the plant's frequency response on the simulated table, or read one",
+    ),
 }
 
 

@@ -13,6 +13,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     add_config_option(parser)
     parser.add_argument("--json", action="store_true", help="print the full report as JSON on stdout")
+    parser.add_argument(
+        "--frf",
+        metavar="FILE",
+        default=None,
+        help="also evaluate the design on a measured plant FRF (CSV, `frf`)",
+    )
 
 
 def _fmt(x) -> str:
@@ -118,14 +124,31 @@ def run(args: argparse.Namespace) -> int:
     from mlrt_design.design import measurement_lag, run_checks
 
     config = load_config(args.config)
+    frf = _frf_report(config, args.frf)  # a bad file: exit 2 before the design work
     report = run_checks(config)
     if args.json:
-        print(json.dumps(report.to_dict(), indent=2, allow_nan=False))
+        d = report.to_dict() if frf is None else {**report.to_dict(), "frf": frf.to_dict()}
+        print(json.dumps(d, indent=2, allow_nan=False))
     else:
         print(format_table(report, measurement_lag(config)))
-    for c in report.failed:
+        if frf is not None:
+            from mlrt_design.design.frf_checks import format_frf_checks
+
+            print("\n" + format_frf_checks(frf))
+    failed = report.failed + (() if frf is None else frf.failed)
+    for c in failed:
         print(
             f"mlrt-design check: FAILED {c.name}: value {_fmt(c.value)}, limit {_fmt(c.limit)} ({c.description})",
             file=sys.stderr,
         )
-    return 0 if report.ok else 1
+    return 0 if not failed else 1
+
+
+def _frf_report(config, path):
+    """The design conditions on the measured FRF in `path` (`design.frf_checks`), or None."""
+    if path is None:
+        return None
+    from mlrt_design.design.frf import read_frf
+    from mlrt_design.design.frf_checks import frf_checks
+
+    return frf_checks(config, read_frf(path))
