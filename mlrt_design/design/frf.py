@@ -14,14 +14,16 @@ Whole periods of a periodic signal have no leakage (rectangular window, exact DF
 noise in U as well as in Y (closed loop: the controller feeds the sensor noise back into U)
 averages out of Ȳ/Ū, so Ĝ is consistent where the classical H1 = S_yu/S_uu of closed-loop
 data is biased. The error of Ĝ is approximately circular complex Gaussian: the true response
-lies, with probability c, within the radius σ_Ĝ·√(−ln(1 − c)) of Ĝ (`MeasuredFrf.radius`,
-c = 95 %: 1.73·σ_Ĝ), i.e. within a relative magnitude error of radius/|Ĝ| and a phase error of
-arcsin(radius/|Ĝ|).
+lies, with probability c, within the radius σ̂_Ĝ·√F⁻¹(c; 2, 2(P − 1)) of Ĝ (`MeasuredFrf.radius`;
+σ̂ estimated from the P periods; c = 95 %, P = 30: 1.79·σ̂), i.e. within a relative magnitude error
+of radius/|Ĝ| and a phase error of arcsin(radius/|Ĝ|). First order in the noise: valid where the
+coherence is high (at low coherence σ̂ overstates the error).
 
 CSV (`MeasuredFrf.to_csv`, `read_frf`): ``#`` comment lines, then a header row and one row per
 frequency, comma-separated. Columns: ``frequency_hz`` and either ``re, im`` or ``magnitude,
 phase_deg`` (linear magnitude in the response's unit, phase in degrees), optionally ``coherence``
-[-] and ``std`` (σ_Ĝ, same unit as the response).
+[-] and ``std`` (σ_Ĝ, same unit as the response); a ``# periods_averaged: P`` comment gives the
+bounds their degrees of freedom, ``# axis:`` and ``# sample_time:`` (s) the axis and the sampling.
 """
 
 from __future__ import annotations
@@ -97,9 +99,20 @@ class MeasuredFrf:
 
     # -- bounds -------------------------------------------------------------------------------------
     def radius(self, confidence: float = CONFIDENCE) -> np.ndarray:
-        """Radius of the `confidence` disk around each response point (NaN where std is unknown)."""
+        """Radius of the `confidence` disk around each response point (NaN where std is unknown).
+
+        σ_Ĝ·√F⁻¹(c; 2, 2(P − 1)) with P the periods averaged (``info["periods_averaged"]``): σ_Ĝ is
+        itself estimated from the P periods, so |Ĝ − G|²/σ̂²_Ĝ follows Fisher's F with 2 and
+        2(P − 1) degrees of freedom (circular complex errors); without P, the known-σ limit
+        σ_Ĝ·√(−ln(1 − c)) (Rayleigh).
+        """
         if self.std is None:
             return np.full(self.frequencies_hz.shape, np.nan)
+        p = int(self.info.get("periods_averaged", 0) or 0)
+        if p >= 2:
+            from scipy.stats import f as fisher
+
+            return self.std * math.sqrt(float(fisher.ppf(confidence, 2, 2 * (p - 1))))
         return self.std * math.sqrt(-math.log(1.0 - confidence))
 
     def magnitude_bound(self, confidence: float = CONFIDENCE) -> np.ndarray:
@@ -303,8 +316,9 @@ def read_frf(path: str | Path, *, axis: str | None = None) -> MeasuredFrf:
         fail("--frf", "columns among " + ", ".join(sorted(known)), header, str(p))
     try:
         ts = float(meta.get("sample_time", "0") or 0.0)
+        periods = int(meta.get("periods_averaged", "0") or 0)
     except ValueError:
-        ts = 0.0
+        ts, periods = 0.0, 0
     return MeasuredFrf(
         axis or meta.get("axis", "z"),
         col["frequency_hz"],
@@ -314,5 +328,5 @@ def read_frf(path: str | Path, *, axis: str | None = None) -> MeasuredFrf:
         meta.get("quantity", PLANT_QUANTITY),
         meta.get("source", str(p)),
         ts,
-        {},
+        {"periods_averaged": periods} if periods else {},
     )

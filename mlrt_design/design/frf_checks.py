@@ -191,6 +191,7 @@ def frf_checks(config: Config, frf: MeasuredFrf, *, coherence_min: float = COHER
         frf.quantity,
         frf.source,
         frf.sample_time,
+        frf.info,
     )
     f = sub.frequencies_hz
     resp = loop_responses(config, sub)
