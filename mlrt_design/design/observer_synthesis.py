@@ -42,10 +42,9 @@ import scipy.optimize as so
 from mlrt_design.config import Config
 from mlrt_design.design._freq import ss_response
 from mlrt_design.design._json import json_safe
-from mlrt_design.design.dob import _peak, _pm_ms
+from mlrt_design.design.dob import _peak, _pm_ms, _stable
 from mlrt_design.design.estimate_bandwidth import effective_bandwidth_hz
 from mlrt_design.design.family import plant_family
-from mlrt_design.design.hinf import hinf_norm
 from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts
 from mlrt_design.design.margins import frequency_grid
 from mlrt_design.design.observer import observer_from_parameters
@@ -107,13 +106,17 @@ class _Evaluator:
         self.dt = self.pid[0].dt
         self.w = frequency_grid(self.dt, n=400)
         self.w_rej = np.array([2.0 * np.pi * REJECTION_HZ])
-        self.noise_pid = [hinf_norm(closed_loop(p), 1, 2, w=self.w).value for p in self.pid]
+        self.noise_pid = [self._noise_peak(closed_loop(p)) for p in self.pid]
         self.t_dy_pid = [abs(ss_response(closed_loop(p), self.w_rej, 0, 1)[0]) for p in self.pid]
         self.memo: dict[tuple[float, float], _Point] = {}
         self.evaluations = 0
         # points asked for, memo hits included: what one synthesis visits does not depend on what
         # an earlier one (sharing this cached evaluator) already computed
         self.calls = 0
+
+    def _noise_peak(self, cl) -> float:
+        """Peak of sensor noise → command of the closed loop `cl` (`dob._peak`: certified ∞-norm)."""
+        return _peak(cl, self.w, np.abs(ss_response(cl, self.w, 1, 2)), _stable(cl), 1, 2)
 
     def __call__(self, sigma: float, fv: float) -> _Point:
         self.calls += 1
