@@ -24,7 +24,7 @@ from mlrt_design.design import _tables
 from mlrt_design.design._freq import ss_response
 from mlrt_design.design._json import json_safe
 from mlrt_design.design.estimate_bandwidth import effective_bandwidth_hz, estimate_bandwidth_hz
-from mlrt_design.design.hinf import hinf_norm, magnitude, peak_gain, sensitivity
+from mlrt_design.design.hinf import hinf_norm, magnitude, peak_gain, sensitivity, sensitivity_norm
 from mlrt_design.design.loops import (
     closed_loop,
     loop_gain,
@@ -85,7 +85,10 @@ def _pm_ms(loop, w: np.ndarray) -> tuple[float, float, bool]:
     certified to `hinf.RTOL` when the loop is stable, else the grid's peaks refined (`hinf`)."""
     resp = ss_response(loop, w)
     pm, stable = phase_margin_fast(loop, w, response=resp)
-    return pm, _peak(sensitivity(loop), w, 1.0 / np.abs(1.0 + resp), stable), stable
+    s_mag = 1.0 / np.abs(1.0 + resp)
+    if stable:
+        return pm, sensitivity_norm(loop, w, s_mag).value, stable
+    return pm, peak_gain(magnitude(sensitivity(loop)), w, values=s_mag).value, stable
 
 
 def _stable(sys) -> bool:

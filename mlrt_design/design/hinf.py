@@ -36,14 +36,13 @@ import numpy as np
 import scipy.linalg as sl
 import scipy.optimize as so
 
-from mlrt_design.design._freq import ss_response
-
 __all__ = [
     "Peak",
     "peak_gain",
     "hinf_norm",
     "magnitude",
     "sensitivity",
+    "sensitivity_norm",
     "complementary_sensitivity",
     "RTOL",
     "REFINE_XATOL",
@@ -91,22 +90,26 @@ def _channel(sys: ct.StateSpace, output: int, input: int):
     return a, b, c, d, float(sys.dt or 0.0)
 
 
-def magnitude(sys: ct.StateSpace, output: int = 0, input: int = 0) -> Callable[[np.ndarray], np.ndarray]:
-    """ω [rad/s] (1-D array) ↦ |G| of one channel of `sys` (s = jω, or z = e^{jωT} when sampled).
+def _response(a, b, c, d, dt: float, w: np.ndarray) -> np.ndarray:
+    """Complex response c (sI − a)⁻¹ b + d of a SISO (a, b, c, d) at w [rad/s], s = jω or e^{jωT}."""
+    w = np.asarray(w, dtype=float).ravel()
+    n = a.shape[0]
+    s = np.exp(1j * w * dt) if dt else 1j * w
+    if n == 0:
+        return np.full(w.shape, complex(d[0, 0]))
+    if w.size == 1:
+        return (c @ np.linalg.solve(s[0] * np.eye(n) - a, b)).ravel() + d[0, 0]
+    x = np.linalg.solve(s[:, None, None] * np.eye(n) - a, np.broadcast_to(b, (w.size, n, 1)))
+    return (c @ x)[:, 0, 0] + d[0, 0]
 
-    A single frequency takes one linear solve (the refinement's inner loop), more take the
-    vectorised `_freq.ss_response`.
-    """
+
+def magnitude(sys: ct.StateSpace, output: int = 0, input: int = 0) -> Callable[[np.ndarray], np.ndarray]:
+    """ω [rad/s] (1-D array) ↦ |G| of one channel of `sys` (s = jω, or z = e^{jωT} when sampled)."""
     a, b, c, d, dt = _channel(sys, output, input)
-    chan = ct.ss(a, b, c, d, dt) if dt else ct.ss(a, b, c, d)
-    eye = np.eye(a.shape[0])
 
     def mag(x) -> np.ndarray:
         x = np.asarray(x, dtype=float)
-        if x.size != 1 or not a.size:
-            return np.abs(ss_response(chan, x.ravel())).reshape(x.shape)
-        s = np.exp(1j * float(x.ravel()[0]) * dt) if dt else 1j * float(x.ravel()[0])
-        return np.abs((c @ np.linalg.solve(s * eye - a, b)).ravel() + d[0, 0]).reshape(x.shape)
+        return np.abs(_response(a, b, c, d, dt, x)).reshape(x.shape)
 
     return mag
 
@@ -119,6 +122,13 @@ def _s_parts(loop: ct.StateSpace):
 
 def _ss(a, b, c, d, dt) -> ct.StateSpace:
     return ct.ss(a, b, c, np.atleast_2d(d), dt) if dt else ct.ss(a, b, c, np.atleast_2d(d))
+
+
+def sensitivity_norm(loop: ct.StateSpace, w: np.ndarray, values: np.ndarray | None = None) -> Peak:
+    """Ms = ‖1/(1 + L)‖∞ of a stable closed loop (`hinf_norm` of `sensitivity(loop)`, without
+    building the python-control object: used inside searches)."""
+    a, b, c, k, dt = _s_parts(loop)
+    return _hinf(a, b, -c, np.array([[k]]), float(dt or 0.0), w=w, values=values)
 
 
 def sensitivity(loop: ct.StateSpace) -> ct.StateSpace:
@@ -183,21 +193,18 @@ def peak_gain(
 
 def _pencil(a, b, c, d, gamma: float, discrete: bool):
     n, m = a.shape[0], b.shape[1]
-    dtd = d.T @ d
-    z_nn, z_nm = np.zeros((n, n)), np.zeros((n, m))
-    eye = np.eye(n)
+    k = 2 * n + m
+    top, bot = np.zeros((k, k)), np.zeros((k, k))
+    x, p, u = slice(0, n), slice(n, 2 * n), slice(2 * n, k)
+    top[x, x], top[x, u] = a, b
+    top[u, x], top[u, p], top[u, u] = d.T @ c, b.T, d.T @ d - gamma**2 * np.eye(m)
+    bot[x, x] = np.eye(n)
     if discrete:
-        top = np.block([[a, z_nn, b], [z_nn, eye, z_nm], [d.T @ c, b.T, dtd - gamma**2 * np.eye(m)]])
-        bot = np.block(
-            [
-                [eye, z_nn, z_nm],
-                [c.T @ c, a.T, c.T @ d],
-                [np.zeros((m, n)), np.zeros((m, n)), np.zeros((m, m))],
-            ]
-        )
+        top[p, p] = np.eye(n)
+        bot[p, x], bot[p, p], bot[p, u] = c.T @ c, a.T, c.T @ d
     else:
-        top = np.block([[a, z_nn, b], [-c.T @ c, -a.T, -c.T @ d], [d.T @ c, b.T, dtd - gamma**2 * np.eye(m)]])
-        bot = sl.block_diag(eye, eye, np.zeros((m, m)))
+        top[p, x], top[p, p], top[p, u] = -c.T @ c, -a.T, -c.T @ d
+        bot[p, p] = np.eye(n)
     return top, bot
 
 
@@ -260,16 +267,37 @@ def hinf_norm(
     Peak
         value: the norm [unit of the channel]; w: where |G| attains it [rad/s].
     """
-    a, b, c, d, dt = _channel(sys, output, input)
+    return _hinf(*_channel(sys, output, input), w=w, values=values, rtol=rtol, max_iter=max_iter)
+
+
+def _hinf(a, b, c, d, dt: float, *, w=None, values=None, rtol: float = RTOL, max_iter: int = 30) -> Peak:
+    """`hinf_norm` of the SISO (a, b, c, d, dt) given as arrays (no python-control object)."""
     if w is None:
         top = np.pi / dt * (1.0 - 1e-6) if dt else 2.0 * np.pi * 1e4
         w = np.geomspace(2.0 * np.pi * 0.01, top, 400)
     w = np.asarray(w, dtype=float)
     w_top = np.pi / dt if dt else np.inf
-    mag = magnitude(sys, output, input)
+
+    def mag(x):
+        return np.abs(_response(a, b, c, d, dt, x))
+
     y = mag(w) if values is None else np.abs(np.asarray(values, dtype=float))
     i = int(np.argmax(y))
     best = Peak(float(y[i]), float(w[i]))
+    if 0 < i < w.size - 1 and np.all(y[i - 1 : i + 2] > 0):
+        # a parabola through log|G| at the grid maximum and its neighbours (in ln ω): one more
+        # point, usually close enough to the peak that the first certificate holds
+        lx, ly = np.log(w[i - 1 : i + 2]), np.log(y[i - 1 : i + 2])
+        den = (lx[0] - lx[1]) * (lx[0] - lx[2]) * (lx[1] - lx[2])
+        a2 = (lx[2] * (ly[1] - ly[0]) + lx[1] * (ly[0] - ly[2]) + lx[0] * (ly[2] - ly[1])) / den
+        a1 = (
+            lx[2] ** 2 * (ly[0] - ly[1]) + lx[1] ** 2 * (ly[2] - ly[0]) + lx[0] ** 2 * (ly[1] - ly[2])
+        ) / den
+        if a2 < 0:
+            wp = float(np.exp(np.clip(-a1 / (2 * a2), lx[0], lx[2])))
+            vp = float(mag(np.array([wp]))[0])
+            if vp > best.value:
+                best = Peak(vp, wp)
     dc = float(mag(np.array([0.0]))[0])
     if dc > best.value:
         best = Peak(dc, 0.0)
