@@ -11,7 +11,8 @@ exceeds two grid steps; a peak narrower than that can be missed (a grid of 2000 
 points per 5 decades, 0.6 % steps, brackets every resonance with damping above ~0.6 %).
 
 `hinf_norm(sys)` — the ∞-norm of one channel of a stable state-space system, continuous or
-discrete, *certified*: the grid peak is a lower bound γ_lb, and γ = (1 + 2·rtol)·γ_lb is an upper
+discrete, *certified*: the grid peak (with one parabolic step in ln|G| against ln ω through it
+and its neighbours) is a lower bound γ_lb, and γ = (1 + 2·rtol)·γ_lb is an upper
 bound iff no singular value of G equals γ on the imaginary axis (continuous) or the unit circle
 (discrete). The frequencies where |G| = γ are the generalised eigenvalues of a pencil built from
 (A, B, C, D) (Boyd, Balakrishnan & Kabamba 1989; Bruinsma & Steinbuch 1990, whose two-step
