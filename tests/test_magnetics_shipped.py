@@ -18,6 +18,12 @@ from mlrt_design.magnetics import field, shipped, surrogate, tables, wrench_matr
 from mlrt_design.magnetics.conditioning import force_constant_poses, turn_sweep_poses, working_range_poses
 from mlrt_design.magnetics.imperfections import simulated_table_imperfections
 
+#: the largest |B| of a fit on another CPU: the data were fitted on one machine, and a fit here
+#: takes other vector paths through the same arithmetic (Magpylib's closed forms, the Chebyshev
+#: transforms), which round differently in the last bits (2 ulp seen on an AMD EPYC against the
+#: shipped fit): 1e-12 is rounding, 8 orders below the model's own fit error (~1e-4)
+B_MAX_RTOL = 1e-12
+
 
 def test_shipped_field_model_is_a_fresh_fit(default_config):
     model = field.shipped_field_model(default_config)
@@ -25,7 +31,7 @@ def test_shipped_field_model_is_a_fresh_fit(default_config):
     fresh = field.fit_field_model(default_config)
     assert sorted(model.terms) == sorted(fresh.terms)
     assert model.domain == fresh.domain
-    assert model.b_max == fresh.b_max
+    np.testing.assert_allclose(model.b_max, fresh.b_max, rtol=B_MAX_RTOL)
     for key, coef in fresh.terms.items():
         np.testing.assert_allclose(model.terms[key], coef, rtol=0, atol=1e-12 * fresh.b_max)
     # the cached model the rest of the package uses is the shipped one
@@ -38,7 +44,8 @@ def test_shipped_true_table_field_model_is_a_fresh_fit(default_config):
     model = field.shipped_field_model(default_config, imp)
     assert model is not None, "shipped true-table field model missing or stale: regenerate it"
     fresh = field.fit_field_model(default_config, imp)
-    assert sorted(model.terms) == sorted(fresh.terms) and model.b_max == fresh.b_max
+    assert sorted(model.terms) == sorted(fresh.terms)
+    np.testing.assert_allclose(model.b_max, fresh.b_max, rtol=B_MAX_RTOL)
     for key, coef in fresh.terms.items():
         np.testing.assert_allclose(model.terms[key], coef, rtol=0, atol=1e-12 * fresh.b_max)
     # other errors are not in the file: they are fitted

@@ -397,6 +397,23 @@ def _frequency_response(a: np.ndarray, b: np.ndarray, omegas: np.ndarray) -> np.
     ]
 
 
+#: relative distance from the maximum within which `_first_near_max` takes values as tied [-]
+TIE_RTOL = 1e-9
+
+
+def _first_near_max(values: np.ndarray, axis: int | None = None) -> np.ndarray | int:
+    """Index of the first value within `TIE_RTOL` of the maximum (along `axis`; flat when None).
+
+    Poses related by the table's symmetry (x ↔ −x, ...) give the same interaction up to rounding,
+    so which of them `np.argmax` calls the worst depends on the last bits of the arithmetic, which
+    differ between CPUs' vector paths; taking the first of the tied ones makes the reported worst
+    pose the same on every machine.
+    """
+    v = np.asarray(values, dtype=float)
+    top = np.max(v, axis=axis, keepdims=axis is not None)
+    return np.argmax(v >= top - TIE_RTOL * np.abs(top), axis=axis)
+
+
 def coupling_analysis(
     config: Config,
     wrench_matrix: ca.Function | np.ndarray | None = None,
@@ -489,8 +506,8 @@ def coupling_analysis(
             acc["partner"].append(partner)
             acc["hold"].append(np.max(np.abs(np.einsum("pij,pj->pi", alloc, command0)), axis=1))
         stacked = {k: np.concatenate(val) for k, val in acc.items()}
-        worst = int(np.argmax(stacked["pc"])) % n
-        worst_axis = np.argmax(stacked["axis"], axis=0)
+        worst = int(_first_near_max(stacked["pc"])) % n
+        worst_axis = _first_near_max(stacked["axis"], axis=0)
         schemes[name] = SchemeCoupling(
             name=name,
             allocation_interaction=float(np.max(stacked["alloc"])),

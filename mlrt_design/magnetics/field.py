@@ -78,6 +78,10 @@ _KERNEL_VERSION = 1
 _FIT_VERSION = 1
 #: name of the shipped ideal field model of the default geometry (`magnetics.shipped`)
 SHIPPED_FIELD = "field_model_default"
+#: decimals [T] of the polarisations in a ring's digest (`_polarization_name`): 1e-10 T is 8 orders
+#: below the smallest polarisation error that matters (~1e-3 T) and 6 above the rounding of its
+#: arithmetic (~1e-16 T)
+POLARIZATION_DIGEST_DECIMALS = 10
 
 
 def field_domain(params: Config | None = None) -> tuple[float, float, float, float]:
@@ -246,11 +250,17 @@ def _model_key(config: Config, domain) -> str:
 
 def _polarization_name(config: Config, imperfections: Imperfections | None) -> str:
     """Name of a ring's entry in the shipped file: a digest of its segments' local polarisations
-    (all the field depends on besides the geometry of the key; turn errors do not enter)."""
+    (all the field depends on besides the geometry of the key; turn errors do not enter).
+
+    The polarisations are rounded to `POLARIZATION_DIGEST_DECIMALS` before hashing: they come out
+    of sines and cosines of the drawn errors, whose last bits differ between CPUs' vector math
+    paths, and a digest of the raw bytes then named the same ring differently on another machine.
+    """
     local = ideal_polarization_local(config)
     if imperfections is not None:
         local = imperfections.apply_to_polarization(local)
-    return "p" + hashlib.sha256(np.ascontiguousarray(local, dtype=np.float64).tobytes()).hexdigest()[:20]
+    rounded = np.round(np.ascontiguousarray(local, dtype=np.float64), POLARIZATION_DIGEST_DECIMALS) + 0.0
+    return "p" + hashlib.sha256(rounded.tobytes()).hexdigest()[:20]
 
 
 def _to_arrays(model: FieldModel, name: str) -> dict[str, np.ndarray]:
