@@ -13,7 +13,18 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-__all__ = ["format_value", "html_table", "key_numbers_html", "require_pandas", "records_frame"]
+__all__ = [
+    "DISPLAY_UNITS",
+    "format_value",
+    "html_table",
+    "key_numbers_html",
+    "require_pandas",
+    "records_frame",
+]
+
+#: SI unit → (display unit, factor) of the publication's tables: tracking errors in µm and mrad
+#: (shared by the result objects, the report and the figures)
+DISPLAY_UNITS: dict[str, tuple[str, float]] = {"m": ("µm", 1e6), "rad": ("mrad", 1e3)}
 
 
 def format_value(value: Any, digits: int = 4) -> str:

@@ -219,9 +219,10 @@ def test_force_constants_of_the_magnetic_model(default_config, magnetics):
 def test_geometry_figure_shows_every_segment_and_coil(default_config, magnetics):
     from matplotlib.patches import PathPatch, Wedge
 
+    from mlrt_design.magnetics import coils, magnet_segments
     from mlrt_design.plotting.geometry import plot_geometry
 
-    fig = plot_geometry(default_config)
+    fig = plot_geometry(default_config, magnet_segments(default_config), coils(default_config))
     ring, stator, section = fig.axes[:3]
     wedges = [p for p in ring.patches if isinstance(p, Wedge)]
     assert len(wedges) == default_config.magnets.n_segments

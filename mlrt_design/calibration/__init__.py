@@ -11,7 +11,7 @@ writes the calibrated configuration (`CalibrationResult.to_toml`).
 >>> result = calibrate(Config(), publication_measurements())   # doctest: +SKIP
 """
 
-from mlrt_design.calibration.fit import DEFAULT_SCREEN, DEFAULT_STARTS, MAX_STARTS, WEAK_DIRECTION, calibrate
+from mlrt_design.calibration.fit import DEFAULT_SCREEN, DEFAULT_STARTS, MAX_STARTS, calibrate
 from mlrt_design.calibration.parameters import (
     DEFAULT_PARAMETERS,
     PARAMETER_NAMES,
@@ -23,6 +23,7 @@ from mlrt_design.calibration.parameters import (
 from mlrt_design.calibration.problem import MODEL_SPREAD, CalibrationProblem, dataset_config
 from mlrt_design.calibration.result import (
     RECONCILED_FACTOR,
+    WEAK_DIRECTION,
     CalibrationResult,
     ParameterEstimate,
     StartRecord,

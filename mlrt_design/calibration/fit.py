@@ -40,16 +40,13 @@ from mlrt_design.sim.controllers import CONTROLLER_NAMES
 from mlrt_design.sim.scenarios import SCENARIO_NAMES
 from mlrt_design.study.seeding import Sample
 
-__all__ = ["calibrate", "DEFAULT_STARTS", "DEFAULT_SCREEN", "WEAK_DIRECTION", "MAX_STARTS"]
+__all__ = ["calibrate", "DEFAULT_STARTS", "DEFAULT_SCREEN", "MAX_STARTS"]
 
 #: local searches of the multi-start search, from the best points of the screen
 DEFAULT_STARTS = 2
 #: scrambled Sobol points of the screen (a power of 2 keeps Sobol's balance), plus the configured values
 DEFAULT_SCREEN = 16
 MAX_STARTS = 64
-#: a singular value of the range-scaled whitened Jacobian below this is a direction the data
-#: cannot see (the residuals move by less than one model spread across the whole bounds)
-WEAK_DIRECTION = 1.0
 #: evaluations of the residuals per start (each a re-simulation of the runs that changed)
 MAX_EVALUATIONS = 30
 #: forward-difference step in the normalised coordinate (a fraction of the bounds' range)

@@ -11,15 +11,14 @@ import json
 import math
 import textwrap
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
-from mlrt_design._display import format_value, html_table, records_frame
+from mlrt_design._display import DISPLAY_UNITS, format_value, html_table, records_frame
 from mlrt_design.calibration.parameters import apply_parameters, get_parameter
 from mlrt_design.config import Config
 from mlrt_design.measured.compare import Comparison, compare
 from mlrt_design.measured.indices import MeasuredIndices
 from mlrt_design.sim.controllers import get_controller
-from mlrt_design.sim.results import DISPLAY_UNITS
 from mlrt_design.sim.scenarios import get_scenario
 
 __all__ = [
@@ -27,12 +26,16 @@ __all__ = [
     "ParameterEstimate",
     "StartRecord",
     "RECONCILED_FACTOR",
+    "WEAK_DIRECTION",
     "PERIODIC_CREST",
     "diagnosis",
 ]
 
 #: a cell is reconciled when simulated and measured agree within this factor (either way)
 RECONCILED_FACTOR = 1.5
+#: a singular value of the range-scaled whitened Jacobian below this is a direction the data
+#: cannot see (the residuals move by less than one model spread across the whole bounds)
+WEAK_DIRECTION = 1.0
 SIDE_TITLES = {
     "input": "table, input side (the observer sees it)",
     "measurement": "table, measurement side (the observer does not see it)",
@@ -169,6 +172,8 @@ class CalibrationResult:
     #: simulations of the data set's runs (each re-running the runs whose parameters changed), in
     #: this process and on the executor
     simulations: int
+    #: the identifiability threshold of `weak_directions` and the figure (`WEAK_DIRECTION`)
+    weak_direction: ClassVar[float] = WEAK_DIRECTION
 
     @classmethod
     def build(
@@ -276,9 +281,7 @@ class CalibrationResult:
 
     def weak_directions(self, threshold: float | None = None) -> list[dict]:
         """Parameter combinations the data cannot see: right singular vectors whose singular value
-        is below `fit.WEAK_DIRECTION`, as {parameter: weight} with the largest weights first."""
-        from mlrt_design.calibration.fit import WEAK_DIRECTION
-
+        is below `WEAK_DIRECTION`, as {parameter: weight} with the largest weights first."""
         limit = WEAK_DIRECTION if threshold is None else threshold
         out = []
         for s, d in zip(self.singular_values, self.directions, strict=False):

@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(result.summary())
         if result.trial_e_rms:
-            from mlrt_design.sim.results import DISPLAY_UNITS
+            from mlrt_design._display import DISPLAY_UNITS
 
             name, factor = DISPLAY_UNITS[result.unit]
             print(f"per-trial e_RMS [{name}]: " + ", ".join(f"{x * factor:.4g}" for x in result.trial_e_rms))

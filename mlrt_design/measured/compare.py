@@ -7,8 +7,9 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from mlrt_design._display import DISPLAY_UNITS
 from mlrt_design.measured.indices import MeasuredIndices
-from mlrt_design.sim.results import DISPLAY_UNITS, SimulationResult
+from mlrt_design.sim.results import SimulationResult
 
 __all__ = ["Residual", "Comparison", "compare"]
 

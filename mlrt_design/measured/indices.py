@@ -26,9 +26,9 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from mlrt_design._display import DISPLAY_UNITS
 from mlrt_design.measured._files import MeasuredDataError, cell_error, read_table
 from mlrt_design.sim.controllers import CONTROLLER_NAMES
-from mlrt_design.sim.results import DISPLAY_UNITS
 from mlrt_design.sim.scenarios import (
     CIRCLE_RADIUS,
     SCENARIO_NAMES,

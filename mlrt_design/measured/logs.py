@@ -37,13 +37,14 @@ from pathlib import Path
 
 import numpy as np
 
+from mlrt_design._display import DISPLAY_UNITS
 from mlrt_design._validate import one_of
 from mlrt_design.dynamics.axes import AXES
 from mlrt_design.measured._files import MeasuredDataError, cell_error, read_table
 from mlrt_design.measured.indices import MeasuredIndex, MeasuredIndices, error_limit
 from mlrt_design.sim.controllers import CONTROLLER_NAMES
 from mlrt_design.sim.metrics import contour_error, max_abs, rms, trial_rms, window
-from mlrt_design.sim.results import DISPLAY_UNITS, SimulationResult
+from mlrt_design.sim.results import SimulationResult
 from mlrt_design.sim.scenarios import CIRCLE_RADIUS, SCENARIO_NAMES, TRACK1_CENTRE, get_scenario
 
 __all__ = [
@@ -180,10 +181,18 @@ class TrialLog:
         """The publication's indices of this log (see `log_indices`)."""
         return log_indices(self)
 
+    @property
+    def trial_e_rms(self) -> tuple[float, ...]:
+        """e_RMS of every complete trial [m or rad] (`log_indices`), as `SimulationResult` has it."""
+        return log_indices(self).trial_e_rms
+
     def plot(self, simulated=None, fig=None):
-        """This log's error and per-trial e_RMS, over a simulated run's when given (matplotlib Figure)."""
+        """This log's error and per-trial e_RMS, over a simulated run's when given (a
+        `SimulationResult`, read as its log by `log_from_result`, or a `TrialLog`; matplotlib Figure)."""
         from mlrt_design.plotting.measured import plot_overlay
 
+        if isinstance(simulated, SimulationResult):
+            simulated = log_from_result(simulated)
         return plot_overlay(self, simulated, fig=fig)
 
     def to_pandas(self):

@@ -1,4 +1,8 @@
-"""Figures of a calibration: simulated / measured per cell before and after, and the Jacobian's singular values."""
+"""Figures of a calibration: simulated / measured per cell before and after, and the Jacobian's singular values.
+
+The result is taken by duck type (a `calibration.CalibrationResult`: ``cells()``,
+``singular_values`` and ``weak_direction``, the identifiability threshold).
+"""
 
 from __future__ import annotations
 
@@ -13,9 +17,8 @@ __all__ = ["plot_calibration"]
 def plot_calibration(result, fig: Figure | None = None) -> Figure:
     """Left: simulated / measured of every cell (log axis) for the default model (open grey) and
     the calibrated one (filled red: fitted, blue: held out), the band 1/1.5 … 1.5 shaded. Right:
-    singular values of the range-scaled whitened Jacobian (below 1: a direction the data cannot see)."""
-    from mlrt_design.calibration.fit import WEAK_DIRECTION
-
+    singular values of the range-scaled whitened Jacobian (below `result.weak_direction`, dashed: a
+    direction the data cannot see)."""
     cells = result.cells()
     fig = fig if fig is not None else Figure(figsize=(9.0, 0.25 * max(len(cells), 6) + 1.4))
     ax, ax_sv = fig.subplots(1, 2, gridspec_kw={"width_ratios": [3, 1]})
@@ -46,7 +49,7 @@ def plot_calibration(result, fig: Figure | None = None) -> Figure:
     ax.legend(fontsize=7, loc="lower right")
     sv = np.asarray(result.singular_values)
     ax_sv.bar(np.arange(1, sv.size + 1), np.maximum(sv, 1e-6), color="tab:gray")
-    ax_sv.axhline(WEAK_DIRECTION, color="tab:red", lw=0.8, ls="--")
+    ax_sv.axhline(result.weak_direction, color="tab:red", lw=0.8, ls="--")
     ax_sv.set_xticks(np.arange(1, sv.size + 1))
     ax_sv.set_yscale("log")
     ax_sv.set_xlabel("direction")

@@ -5,6 +5,11 @@ by the axial part of their polarisation (up/down) with arrows for the tangential
 coils' conductor bundles coloured by phase, labelled with the phase number i = 1..8
 (phase i at azimuth (i − 1)·45°, docs/assumptions.rst) and the winding sign. The section is the r–z plane through the centre of the first coil, at
 the nominal air gap. Lengths in mm.
+
+The machine is taken by duck type: a configuration's ``magnets``, ``coils`` and
+``working_range`` sections (a `config.Config`), the ring's segments (`magnetics.magnet_segments`:
+``phi_center``, ``phi_start``, ``phi_end``, ``r_inner``, ``r_outer``, ``polarization``) and the
+coils (`magnetics.coils`: ``phase``, ``azimuth``, ``sign``, ``centerline``).
 """
 
 from __future__ import annotations
@@ -17,22 +22,24 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, PathPatch, Rectangle, Wedge
 from matplotlib.path import Path
 
-from mlrt_design.config import N_PHASES, Config
-
 __all__ = ["plot_geometry", "plot_turn_sweep"]
 
 MM = 1e3  # m → mm
 _UP, _DOWN, _SIDE = "#d62728", "#1f77b4", "#d9d9d9"
 
 
-def _phase_colours():
+def _phase_colours(n_phases: int):
     from matplotlib import colormaps
 
     cmap = colormaps["Dark2"]  # 8 colours, none red or blue (those mark the magnets' up/down)
-    return [cmap(k) for k in range(N_PHASES)]
+    return [cmap(k) for k in range(n_phases)]
 
 
-def _coil_loop(config: Config, u: float, psi: float, n: int = 24) -> np.ndarray:
+def _n_phases(coil_list) -> int:
+    return 1 + max(coil.phase for coil in coil_list)
+
+
+def _coil_loop(config, u: float, psi: float, n: int = 24) -> np.ndarray:
     """(K, 2) loop of the bundle filament at in-plane offset u (> 0 inwards) of a coil at azimuth ψ [m].
 
     Arcs of radius r_outer − u and r_inner + u end on the legs' offset lines (mitred corners), so
@@ -50,7 +57,7 @@ def _coil_loop(config: Config, u: float, psi: float, n: int = 24) -> np.ndarray:
     return np.vstack(pts)
 
 
-def _bundle_patch(config: Config, psi: float, **kw) -> PathPatch:
+def _bundle_patch(config, psi: float, **kw) -> PathPatch:
     half = 0.5 * config.coils.bundle_width
     outer = _coil_loop(config, -half, psi) * MM
     inner = _coil_loop(config, half, psi)[::-1] * MM  # opposite orientation: a hole
@@ -62,7 +69,7 @@ def _bundle_patch(config: Config, psi: float, **kw) -> PathPatch:
     return PathPatch(Path(verts, codes), **kw)
 
 
-def _ring_view(ax, config: Config, segments) -> None:
+def _ring_view(ax, config, segments) -> None:
     br = config.magnets.remanence
     for seg in segments:
         theta = seg.phi_center
@@ -124,8 +131,9 @@ def _ring_view(ax, config: Config, segments) -> None:
     )
 
 
-def _coil_view(ax, config: Config, coil_list) -> None:
-    colours = _phase_colours()
+def _coil_view(ax, config, coil_list) -> None:
+    n_phases = _n_phases(coil_list)
+    colours = _phase_colours(n_phases)
     r_label = 0.5 * (config.coils.r_inner + config.coils.r_outer) * MM
     for coil in coil_list:
         colour = colours[coil.phase]
@@ -148,7 +156,7 @@ def _coil_view(ax, config: Config, coil_list) -> None:
     ax.annotate("", (0, r_axis), (0, 0), arrowprops={"arrowstyle": "-|>", "lw": 0.6, "color": "0.4"})
     ax.text(3, r_axis, "y", fontsize=8, color="0.4")
     ax.set_title(
-        f"stator: 24 coils in {N_PHASES} phases (label: phase i, winding sign)\n"
+        f"stator: {len(coil_list)} coils in {n_phases} phases (label: phase i, winding sign)\n"
         f"phase i: coils at (i − 1)·45° + q·15°, q = 0, 1, 2; {config.coils.turns} turns",
         fontsize=9,
     )
@@ -171,12 +179,11 @@ def _dimension(ax, x, z0, z1, text, *, side="right"):
             ha="left" if side == "right" else "right")  # fmt: skip
 
 
-def _section_view(ax, config: Config) -> None:
+def _section_view(ax, config, colour) -> None:
     mr, cs = config.magnets, config.coils
     gap = config.working_range.nominal_gap * MM
     top = cs.top_z * MM
     w, h = cs.bundle_width * MM, cs.bundle_height * MM
-    colour = _phase_colours()[0]
     ax.add_patch(
         Rectangle((mr.r_inner * MM, gap), (mr.r_outer - mr.r_inner) * MM, mr.height * MM,
                   facecolor="#f2c9c9", edgecolor="k", lw=0.6, label="magnet ring (mover)")
@@ -214,23 +221,36 @@ def _section_view(ax, config: Config) -> None:
     ax.set_aspect("equal")
 
 
-def plot_geometry(config: Config | None = None, fig: Figure | None = None) -> Figure:
-    """Ring, coils and phases (top views) and an r–z section with air gap and coil height [mm]."""
-    from mlrt_design.magnetics import coils, magnet_segments
+def plot_geometry(config, segments, coils, fig: Figure | None = None) -> Figure:
+    """Ring, coils and phases (top views) and an r–z section with air gap and coil height [mm].
 
-    config = Config() if config is None else config
+    Parameters
+    ----------
+    config : Config
+        The machine (``magnets``, ``coils``, ``working_range``).
+    segments : sequence of MagnetSegment
+        The ring's segments, ``magnetics.magnet_segments(config)``.
+    coils : sequence of Coil
+        The coils, ``magnetics.coils(config)``.
+    fig : Figure, optional
+        Drawn into; a new one by default.
+
+    Returns
+    -------
+    Figure
+    """
     fig = fig if fig is not None else Figure(figsize=(15.0, 6.2), layout="constrained")
     axes = fig.subplots(1, 3, gridspec_kw={"width_ratios": [1, 1, 1.15]})
     extent = max(config.magnets.r_outer, config.coils.r_outer) * MM + 18
-    _ring_view(axes[0], config, magnet_segments(config))
-    _coil_view(axes[1], config, coils(config))
+    _ring_view(axes[0], config, segments)
+    _coil_view(axes[1], config, coils)
     for ax in axes[:2]:
         ax.set_xlim(-extent, extent)
         ax.set_ylim(-extent, extent)
         ax.set_aspect("equal")
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("y [mm]")
-    _section_view(axes[2], config)
+    _section_view(axes[2], config, _phase_colours(_n_phases(coils))[0])
     return fig
 
 

@@ -1,13 +1,17 @@
-"""Figures of measured data: measured against simulated error traces and per-trial e_RMS."""
+"""Figures of measured data: measured against simulated error traces and per-trial e_RMS.
+
+The runs are taken by duck type: anything with ``scenario``, ``controller``, ``unit`` ("m" or
+"rad"), ``time`` [s], ``error`` [m or rad] and ``trial_e_rms`` [m or rad] (a `measured.TrialLog`, a
+`sim.SimulationResult`). A comparison is anything with ``residuals`` (a `measured.Comparison`).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from mlrt_design.measured.logs import TrialLog, log_from_result, log_indices
+from mlrt_design._display import DISPLAY_UNITS
 from mlrt_design.plotting.simulation import _envelope, _new
-from mlrt_design.sim.results import DISPLAY_UNITS, SimulationResult
 
 __all__ = ["plot_overlay", "plot_traces", "plot_trial_rms", "plot_comparison", "AGREEMENT_FACTOR"]
 
@@ -16,23 +20,19 @@ _MEASURED, _SIMULATED = "black", "tab:red"
 AGREEMENT_FACTOR = 1.5
 
 
-def _as_log(run: TrialLog | SimulationResult) -> TrialLog:
-    return log_from_result(run) if isinstance(run, SimulationResult) else run
-
-
-def _label(log: TrialLog, kind: str) -> str:
+def _label(log, kind: str) -> str:
     return f"{kind} {log.controller}" if log.controller else kind
 
 
 def plot_traces(measured, simulated=None, *, ax=None, fig: Figure | None = None):
-    """The error of `measured` (a `TrialLog`) and of `simulated` (a `SimulationResult` or a
-    `TrialLog`, optional) against time [s], in µm or mrad (contour error for the circle)."""
+    """The error of `measured` and of `simulated` (optional) against time [s], in µm or mrad
+    (contour error for the circle); each a run as the module docstring says."""
     if ax is None:
         fig, axes = _new(fig, 1, 1, (7.0, 3.5))
         ax = axes[0, 0]
-    logs = [(_as_log(measured), "measured", _MEASURED)]
+    logs = [(measured, "measured", _MEASURED)]
     if simulated is not None:
-        logs.append((_as_log(simulated), "simulated", _SIMULATED))
+        logs.append((simulated, "simulated", _SIMULATED))
     name, factor = DISPLAY_UNITS[logs[0][0].unit]
     for log, kind, colour in logs:
         ax.plot(*_envelope(log.time, log.error * factor), lw=0.6, color=colour, label=_label(log, kind))
@@ -49,12 +49,12 @@ def plot_trial_rms(measured, simulated=None, *, ax=None, fig: Figure | None = No
     if ax is None:
         fig, axes = _new(fig, 1, 1, (5.0, 3.5))
         ax = axes[0, 0]
-    logs = [(_as_log(measured), "measured", _MEASURED, "o")]
+    logs = [(measured, "measured", _MEASURED, "o")]
     if simulated is not None:
-        logs.append((_as_log(simulated), "simulated", _SIMULATED, "s"))
+        logs.append((simulated, "simulated", _SIMULATED, "s"))
     name, factor = DISPLAY_UNITS[logs[0][0].unit]
     for log, kind, colour, marker in logs:
-        values = np.asarray(log_indices(log).trial_e_rms) * factor
+        values = np.asarray(log.trial_e_rms) * factor
         ax.plot(
             np.arange(1, values.size + 1), values, marker=marker, ms=3, color=colour, label=_label(log, kind)
         )

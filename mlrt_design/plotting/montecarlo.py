@@ -34,15 +34,14 @@ def plot_distributions(result, metrics=None, fig: Figure | None = None) -> Figur
     Parameters
     ----------
     result : MonteCarloResult
-        The study (rows read from its folder; `result.limits` by metric suffix).
+        The study, by duck type: ``column_names()``, ``table(columns)`` (a pyarrow Table) and
+        ``limits`` (by metric suffix).
     metrics : sequence of str, optional
         Metric suffixes (keys of `DEFAULT_METRICS`); default all that the study has.
     fig : Figure, optional
         Drawn into; a new one otherwise.
     """
-    from mlrt_design.study import StudyStore
-
-    names = StudyStore(result.out).column_names()
+    names = result.column_names()
     metrics = list(metrics) if metrics is not None else list(DEFAULT_METRICS)
     panels = []
     for suffix in metrics:

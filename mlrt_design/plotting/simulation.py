@@ -1,4 +1,9 @@
-"""Figures of the time-domain validation: error against time, per-trial convergence curves."""
+"""Figures of the time-domain validation: error against time, per-trial convergence curves.
+
+A run is taken by duck type (a `sim.SimulationResult`: ``controller``, ``scenario``, ``unit``,
+``time``, ``error``, ``trial_e_rms``, ``diverged``, ``diverged_at``), a suite likewise (a
+`sim.PaperResult`: ``runs`` and ``table_scenarios(key)``).
+"""
 
 from __future__ import annotations
 
@@ -6,9 +11,10 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
+from mlrt_design._display import DISPLAY_UNITS
+
 __all__ = ["plot_run", "plot_convergence", "plot_errors"]
 
-_UNITS = {"m": ("µm", 1e6), "rad": ("mrad", 1e3)}
 _COLOURS = {"M1": "tab:blue", "M2": "tab:orange", "M3": "tab:green", "M4": "tab:red"}
 
 
@@ -35,7 +41,7 @@ def _new(fig: Figure | None, rows: int, cols: int, size: tuple[float, float]):
 
 
 def _error_label(result) -> str:
-    name, _ = _UNITS[result.unit]
+    name, _ = DISPLAY_UNITS[result.unit]
     kind = "contour error" if result.scenario == "circle" else "tracking error x_d − x"
     return f"{kind} [{name}]"
 
@@ -43,7 +49,7 @@ def _error_label(result) -> str:
 def plot_run(result, fig: Figure | None = None) -> Figure:
     """One run: its error against time and the e_RMS of every trial."""
     fig, axes = _new(fig, 1, 2, (10.0, 3.5))
-    name, factor = _UNITS[result.unit]
+    name, factor = DISPLAY_UNITS[result.unit]
     ax = axes[0, 0]
     if result.diverged:
         ax.text(
@@ -71,10 +77,8 @@ def plot_run(result, fig: Figure | None = None) -> Figure:
 
 
 def plot_convergence(paper, key: str, fig: Figure | None = None) -> Figure:
-    """Per-trial e_RMS of M1–M4 for every experiment of table `key` (one panel each)."""
-    from mlrt_design.sim.scenarios import TABLES
-
-    scenarios = [s for k, _, ss in TABLES if k == key for s in ss if any(r.scenario == s for r in paper.runs)]
+    """Per-trial e_RMS of M1–M4 for every experiment of table `key` that ran (one panel each)."""
+    scenarios = paper.table_scenarios(key)
     n = max(1, len(scenarios))
     fig, axes = _new(fig, 1, n, (3.6 * n + 0.6, 3.4))
     # room for the y label of the first panel (the default margin is a fraction of the width)
@@ -82,7 +86,7 @@ def plot_convergence(paper, key: str, fig: Figure | None = None) -> Figure:
     plain = FuncFormatter(lambda value, _: f"{value:g}")
     for ax, scenario in zip(axes[0], scenarios, strict=False):
         for r in (r for r in paper.runs if r.scenario == scenario):
-            name, factor = _UNITS[r.unit]
+            name, factor = DISPLAY_UNITS[r.unit]
             if r.trial_e_rms:
                 trials = np.arange(1, len(r.trial_e_rms) + 1)
                 ax.plot(
@@ -111,7 +115,7 @@ def plot_errors(paper, scenario: str, fig: Figure | None = None) -> Figure:
     runs = [r for r in paper.runs if r.scenario == scenario]
     fig, axes = _new(fig, len(runs), 1, (9.0, 1.6 * max(1, len(runs)) + 0.6))
     for ax, r in zip(axes[:, 0], runs, strict=True):
-        name, factor = _UNITS[r.unit]
+        name, factor = DISPLAY_UNITS[r.unit]
         if r.diverged:
             ax.text(
                 0.5,

@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from mlrt_design._atomic import write_bytes_atomically
+from mlrt_design._display import DISPLAY_UNITS
 from mlrt_design._validate import fail
 
 __all__ = ["family_values", "plot_sweep_contour", "plot_sweep_metrics", "write_sweep_figures"]
@@ -62,14 +64,11 @@ def family_values(frame, limits) -> dict[str, dict]:
     return out
 
 
-def _experiment_unit(family: str) -> tuple[str, float]:
+def _experiment_unit(result, family: str) -> tuple[str, float]:
     """Display unit and factor of an experiment's error (µm or mrad, as the publication's tables)."""
     if not family.endswith((".e_rms", ".e_max")):
         return "", 1.0
-    from mlrt_design.sim import get_scenario
-
-    unit = get_scenario(family.split(".")[-2]).unit
-    return ("µm", 1e6) if unit == "m" else ("mrad", 1e3)
+    return DISPLAY_UNITS[result.experiment_unit(family.split(".")[-2])]
 
 
 def _numeric_keys(result) -> list[str]:
@@ -100,7 +99,8 @@ def plot_sweep_metrics(result, metrics: Sequence[str] | None = None, fig: Figure
     Parameters
     ----------
     result : SweepResult
-        A finished sweep.
+        A finished sweep, by duck type: ``to_pandas()``, ``axes``, ``limits`` and
+        ``experiment_unit(name)``.
     metrics : sequence of str, optional
         Families to draw (``"ilc.lifted_norm"``, ``"min_margin"``, ``"M4.track1-complex.e_rms"``);
         default every family whose value changes over the grid, and ``min_margin``.
@@ -134,7 +134,7 @@ def plot_sweep_metrics(result, metrics: Sequence[str] | None = None, fig: Figure
     x_all = frame[f"set.{x_key}"].to_numpy()
     for ax, name in zip(axes.flat, names, strict=False):
         d = fams[name]
-        unit, factor = _experiment_unit(name)
+        unit, factor = _experiment_unit(result, name)
         for combo in combos[:8]:
             sel = np.ones(len(frame), bool)
             for k, v in zip(others, combo, strict=True):
@@ -169,7 +169,8 @@ def plot_sweep_contour(
     Parameters
     ----------
     result : SweepResult
-        A finished sweep with at least two numeric keys of two or more values.
+        A finished sweep with at least two numeric keys of two or more values (``to_pandas()``,
+        ``axes``, ``limits``).
     metric : str
         A column (``"m.min_margin"``, ``"m.z.ilc.lifted_norm"``) or a family (``"ilc.lifted_norm"``,
         its worst axis).
@@ -247,8 +248,6 @@ def _png(fig: Figure) -> bytes:
 
 def write_sweep_figures(result, folder: str | Path) -> list[Path]:
     """metrics.png, and contour.png when two numeric keys have two or more values; each written atomically."""
-    from mlrt_design.study.store import write_bytes_atomically
-
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     written = [write_bytes_atomically(folder / "metrics.png", _png(plot_sweep_metrics(result)))]

@@ -227,7 +227,7 @@ def plot_comparisons(comparisons: list[ConvergenceComparison]):
     """
     from matplotlib.figure import Figure
 
-    from mlrt_design.sim.results import DISPLAY_UNITS
+    from mlrt_design._display import DISPLAY_UNITS
 
     scenarios = list(dict.fromkeys(c.scenario for c in comparisons))
     with_clean = any(c.clean is not None for c in comparisons)

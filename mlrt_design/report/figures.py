@@ -43,13 +43,14 @@ def render_figures(data) -> dict[str, Figure]:
     def add(key: str, name: str, fig, caption: str) -> None:
         figs[key] = Figure(name, png(fig), caption)
 
+    from mlrt_design.magnetics import coils, magnet_segments
     from mlrt_design.plotting.geometry import plot_geometry, plot_turn_sweep
     from mlrt_design.report.sections_machine import coil_count
 
     add(
         "geometry",
         "geometry",
-        plot_geometry(data.config),
+        plot_geometry(data.config, magnet_segments(data.config), coils(data.config)),
         f"Geometry: the magnet ring's {data.config.magnets.n_segments} segments with their polarisation, "
         f"the {coil_count()} coils coloured by phase.",
     )

@@ -8,8 +8,8 @@ predictions of M1–M4 on every experiment beside the default model's own. Nothi
 
 from __future__ import annotations
 
+from mlrt_design._display import DISPLAY_UNITS
 from mlrt_design.report.document import Prose, Quantity, Section, Table, Text
-from mlrt_design.sim.results import DISPLAY_UNITS
 from mlrt_design.sim.scenarios import TABLES
 
 __all__ = ["measurement_section"]

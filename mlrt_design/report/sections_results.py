@@ -3,11 +3,11 @@ experiments (Sect. 4) with the step-rejection table, and the provenance."""
 
 from __future__ import annotations
 
+from mlrt_design._display import DISPLAY_UNITS
 from mlrt_design.report.document import Prose, Quantity, Section, Table, Text
 from mlrt_design.report.labels import AXIS_LABELS
 from mlrt_design.report.publication import CITATION
 from mlrt_design.sim import CONTROLLERS
-from mlrt_design.sim.results import DISPLAY_UNITS
 from mlrt_design.sim.scenarios import RECOVERY_FACTOR, STEP_TABLE_TITLE, TABLES
 
 __all__ = ["convergence_subsection", "experiment_section", "provenance_section"]

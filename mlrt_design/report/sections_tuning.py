@@ -6,8 +6,8 @@ convergence, and the experiments' tables for both. Present only when `collect` r
 
 from __future__ import annotations
 
+from mlrt_design._display import DISPLAY_UNITS
 from mlrt_design.report.document import Prose, Quantity, Section, Table, Text
-from mlrt_design.sim.results import DISPLAY_UNITS
 from mlrt_design.sim.scenarios import TABLES
 
 __all__ = ["tuning_section"]

@@ -229,6 +229,13 @@ class SweepResult:
         """Points passing every check."""
         return int(self.summary["yield"]["passed"])
 
+    @staticmethod
+    def experiment_unit(name: str) -> str:
+        """SI unit of experiment `name`'s error indices: "m" or "rad"."""
+        from mlrt_design.sim import get_scenario
+
+        return get_scenario(name).unit
+
     def plot_metrics(self, metrics=None, fig=None):
         """Each metric over the grid, the limit drawn, failing points marked (`plotting.sweep`)."""
         from mlrt_design.plotting.sweep import plot_sweep_metrics

@@ -11,12 +11,11 @@ from typing import Any
 
 import numpy as np
 
+from mlrt_design._display import DISPLAY_UNITS
+from mlrt_design._validate import one_of
 from mlrt_design.sim.scenarios import RECOVERY_FACTOR, STEP_SCENARIOS, STEP_TABLE_TITLE, TABLES
 
-__all__ = ["SimulationResult", "PaperResult", "DISPLAY_UNITS"]
-
-#: SI unit → (display unit, factor) of the publication's tables
-DISPLAY_UNITS: dict[str, tuple[str, float]] = {"m": ("µm", 1e6), "rad": ("mrad", 1e3)}
+__all__ = ["SimulationResult", "PaperResult"]
 
 
 def _opt(x: float | None) -> float | None:
@@ -232,10 +231,15 @@ class PaperResult:
     def _controllers(self) -> list[str]:
         return list(dict.fromkeys(r.controller for r in self.runs))
 
+    def table_scenarios(self, key: str) -> list[str]:
+        """The experiments of table `key` ("track1", "track2", "circle") that ran, in the table's order."""
+        one_of("key", key, tuple(k for k, _, _ in TABLES))
+        scenarios = next(s for k, _, s in TABLES if k == key)
+        return [s for s in scenarios if any(r.scenario == s for r in self.runs)]
+
     def table(self, key: str) -> tuple[list[str], list[list[str]]]:
         """(header, rows) of table `key` ("track1", "track2", "circle"); cells in µm or mrad."""
-        title, scenarios = next((t, s) for k, t, s in TABLES if k == key)
-        present = [s for s in scenarios if any(r.scenario == s for r in self.runs)]
+        present = self.table_scenarios(key)
         unit = next(r.unit for r in self.runs if r.scenario in present) if present else "m"
         name, factor = DISPLAY_UNITS[unit]
         header = ["controller"]
