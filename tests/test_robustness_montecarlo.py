@@ -266,12 +266,15 @@ def test_result_shows_itself(serial):
 
 
 def test_markov_parameters_by_doubling_are_the_impulse_response(default_config):
-    from mlrt_design.design._freq import impulse
-    from mlrt_design.design.loops import closed_loop
-    from mlrt_design.robustness.conditions import markov_parameters
+    """`design.markov_parameters` (doubling) against the definition h[k] = C·A^(k−1)·B, one
+    matrix-vector product per step: the two orders of the products agree to rounding."""
+    from mlrt_design.design import closed_loop, markov_parameters
 
     closed = closed_loop(loop_parts(default_config, "z", sampled=True, observer=True, theta_scale=1.2))
-    h = impulse(closed, 2000)
+    h = np.empty(2000)
+    h[0], x = closed.D[0, 0], closed.B[:, 0]
+    for k in range(1, 2000):
+        h[k], x = closed.C[0] @ x, closed.A @ x
     assert np.allclose(markov_parameters(closed, 2000), h, rtol=0, atol=1e-12 * np.max(np.abs(h)))
 
 

@@ -322,7 +322,7 @@ class CalibrationResult:
         }
 
     def to_json(self) -> str:
-        from mlrt_design.design._json import json_safe
+        from mlrt_design._json import json_safe
 
         return json.dumps(json_safe(self.to_dict()), indent=2, allow_nan=False)
 

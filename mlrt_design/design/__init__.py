@@ -17,6 +17,7 @@ The results show themselves in a notebook: `CheckReport`, `AxisDesign`, `PidAnal
     report.axes["z"].dob.sweep.to_pandas()  # margins against σ, one row per σ
 """
 
+from mlrt_design.design._freq import markov_parameters, ss_response
 from mlrt_design.design.analysis import (
     AxisDesign,
     IlcAnalysis,
@@ -31,6 +32,7 @@ from mlrt_design.design.checks import Check, CheckReport, design_all_axes, run_c
 from mlrt_design.design.convergence import (
     ilc_error_ratio,
     learning_factor,
+    learning_factor_parts,
     lifted_ilc_matrix,
     lifted_loop_matrix,
     lifted_norm,
@@ -128,18 +130,21 @@ __all__ = [
     "ilc_update",
     "ilc_update_adjoint",
     "learning_factor",
+    "learning_factor_parts",
     "lifted_ilc_matrix",
     "lifted_loop_matrix",
     "lifted_norm",
     "lifted_operator",
     "loop_gain",
     "loop_parts",
+    "markov_parameters",
     "pid_statespace",
     "q_filter",
     "q_filter_discrete",
     "q_response",
     "reference_response",
     "sampled_plant",
+    "ss_response",
     "lagged_output",
     "measurement_lag",
     "trial_samples",

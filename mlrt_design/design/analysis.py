@@ -9,11 +9,11 @@ from typing import Any
 import numpy as np
 import scipy.optimize as so
 
+from mlrt_design._json import json_safe
 from mlrt_design.config import Config
 from mlrt_design.config.experiments import TRIAL_PERIODS
 from mlrt_design.design import _tables
 from mlrt_design.design._freq import ss_response
-from mlrt_design.design._json import json_safe
 from mlrt_design.design.convergence import _factor, ilc_error_ratio, lifted_norm, reference_response
 from mlrt_design.design.dob import DobAnalysis, analyse_dob
 from mlrt_design.design.family import plant_family

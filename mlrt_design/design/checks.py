@@ -17,10 +17,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from mlrt_design._json import json_safe
 from mlrt_design.config import Config
 from mlrt_design.config.control import ObserverSettings
 from mlrt_design.design import _tables
-from mlrt_design.design._json import json_safe
 from mlrt_design.design.analysis import AxisDesign, design_axis, rescaled_design
 from mlrt_design.design.pid import axis_pid
 from mlrt_design.dynamics import AXES, axis_inertia

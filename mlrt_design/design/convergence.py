@@ -17,7 +17,8 @@ import scipy.sparse.linalg as spla
 
 from mlrt_design import _validate as v
 from mlrt_design.config import Config
-from mlrt_design.design._freq import impulse, ss_response
+from mlrt_design.design._freq import markov_parameters as impulse
+from mlrt_design.design._freq import ss_response
 from mlrt_design.design.ilc import _g_resp, _q_resp, ilc_update, ilc_update_adjoint
 from mlrt_design.design.loops import closed_loop, loop_parts
 from mlrt_design.dynamics import AXES, axis_inertia
@@ -25,6 +26,7 @@ from mlrt_design.dynamics import AXES, axis_inertia
 __all__ = [
     "reference_response",
     "learning_factor",
+    "learning_factor_parts",
     "ilc_error_ratio",
     "lifted_loop_matrix",
     "lifted_ilc_matrix",
@@ -84,6 +86,36 @@ def _factor(config, f, nr, sampled):
     q = _q_resp(config.ilc, config.actuation.sample_time, f, sampled)
     g = _g_resp(config.ilc, config.actuation.sample_time, f, sampled)
     return q, g, q * (1.0 - nr * g)
+
+
+def learning_factor_parts(
+    config: Config, frequencies_hz: np.ndarray, n_r: np.ndarray, *, sampled: bool = True
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Q, G_ILC and the learning factor λ = Q(1 − N_r·G_ILC) of the configured ILC for a given N_r.
+
+    `learning_factor` for a closed loop the caller built (a perturbed table, an extra lag).
+
+    Parameters
+    ----------
+    config : Config
+        The configuration (ILC settings and sample time).
+    frequencies_hz : ndarray
+        Frequencies [Hz].
+    n_r : ndarray of complex
+        The closed loop's reference-to-position response at `frequencies_hz` [-].
+    sampled : bool, optional
+        The sampled ILC filters (difference form, ZOH) when true, the continuous ones when false.
+
+    Returns
+    -------
+    q, g_ilc, lam : ndarray of complex
+        Each the shape of `frequencies_hz` [-].
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Sect. 3, Theorem 1 (Eq. 19–25).
+    """
+    return _factor(config, frequencies_hz, n_r, sampled)
 
 
 def learning_factor(

@@ -19,10 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mlrt_design._json import json_safe
 from mlrt_design.config import Config
 from mlrt_design.design import _tables
 from mlrt_design.design._freq import ss_response
-from mlrt_design.design._json import json_safe
 from mlrt_design.design.estimate_bandwidth import effective_bandwidth_hz, estimate_bandwidth_hz
 from mlrt_design.design.loops import (
     closed_loop,

@@ -41,8 +41,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.optimize as so
 
+from mlrt_design._json import json_safe
 from mlrt_design.config import Config
-from mlrt_design.design._json import json_safe
 from mlrt_design.design.pd_law import (
     METRIC_KEYS,
     FamilyResponses,

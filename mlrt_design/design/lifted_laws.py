@@ -60,7 +60,7 @@ import scipy.sparse.linalg as spla
 
 from mlrt_design import _validate as v
 from mlrt_design.config import Config
-from mlrt_design.design._freq import impulse
+from mlrt_design.design._freq import markov_parameters as impulse
 from mlrt_design.design.convergence import _closed
 from mlrt_design.errors import MlrtInputError
 

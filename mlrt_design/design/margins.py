@@ -31,7 +31,7 @@ import control as ct
 import numpy as np
 import scipy.optimize as so
 
-from mlrt_design.design._freq import impulse, ss_response
+from mlrt_design.design._freq import markov_parameters, ss_response
 
 __all__ = [
     "LoopMargins",
@@ -263,7 +263,7 @@ def step_overshoot(closed: ct.StateSpace, output: int = 0, input: int = 0) -> fl
     if rho >= 1.0:
         return float("nan")
     n = int(min(max(np.ceil(np.log(1e-9) / np.log(rho)), 10), 200_000))
-    y = np.cumsum(impulse(closed, n, output=output, input=input))
+    y = np.cumsum(markov_parameters(closed, n, output=output, input=input))
     final = float(np.real(ss_response(closed, np.array([0.0]), output=output, input=input)[0]))
     return float(max(0.0, 100.0 * (np.max(y) - final) / final))
 

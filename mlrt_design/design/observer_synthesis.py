@@ -39,9 +39,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.optimize as so
 
+from mlrt_design._json import json_safe
 from mlrt_design.config import Config
 from mlrt_design.design._freq import ss_response
-from mlrt_design.design._json import json_safe
 from mlrt_design.design.dob import _pm_ms
 from mlrt_design.design.estimate_bandwidth import effective_bandwidth_hz
 from mlrt_design.design.family import plant_family

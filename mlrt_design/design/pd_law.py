@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mlrt_design import _validate as v
+from mlrt_design._json import json_safe
 from mlrt_design.config import Config
 from mlrt_design.config.experiments import HARMONIC_FRACTION, LEARNING_BAND_HZ
-from mlrt_design.design._json import json_safe
 from mlrt_design.design.analysis import _norm  # the check's own refined ∞-norm
 from mlrt_design.design.convergence import lifted_norm
 from mlrt_design.design.family import plant_family

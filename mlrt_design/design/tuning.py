@@ -19,8 +19,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from mlrt_design._json import json_safe
 from mlrt_design.config import Config
-from mlrt_design.design._json import json_safe
 from mlrt_design.design.observer_synthesis import ObserverSynthesis, synthesize_observer
 from mlrt_design.dynamics import AXES
 

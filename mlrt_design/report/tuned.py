@@ -43,7 +43,7 @@ class TuningData:
     timing: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        from mlrt_design.design._json import json_safe
+        from mlrt_design._json import json_safe
 
         return json_safe(
             {

@@ -23,8 +23,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from mlrt_design.config import Config
-from mlrt_design.design._freq import ss_response
-from mlrt_design.design.convergence import _factor
+from mlrt_design.design import learning_factor_parts, markov_parameters, ss_response
 from mlrt_design.design.ilc import ilc_update, ilc_update_adjoint, trial_lengths
 from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts, measurement_lag
 from mlrt_design.design.margins import frequency_grid, phase_margin_fast
@@ -38,7 +37,6 @@ __all__ = [
     "design_conditions",
     "gamma_conditions",
     "lifted_norm_from",
-    "markov_parameters",
 ]
 
 #: Γ-row (F_x, F_y, F_z, T_x, T_y, T_z) of each axis, in pose order
@@ -89,20 +87,6 @@ class NominalModel:
 def _pole_bound(loop) -> float:
     """Largest closed-loop |z| of the unity negative feedback of a strictly proper sampled L."""
     return float(np.max(np.abs(np.linalg.eigvals(loop.A - loop.B @ loop.C))))
-
-
-def markov_parameters(closed, n: int) -> np.ndarray:
-    """h[0..n−1] of the (r → y) channel of a discrete system: h[0] = D, h[k] = C·A^(k−1)·B,
-    by doubling ([B, AB, …] and A^m squared: log2(n) products instead of n)."""
-    a, b, c = closed.A, closed.B[:, :1], closed.C[:1]
-    cols, power = b, a
-    while cols.shape[1] < n - 1:
-        cols = np.hstack([cols, power @ cols])
-        power = power @ power
-    h = np.empty(n)
-    h[0] = closed.D[0, 0]
-    h[1:] = (c @ cols[:, : n - 1])[0]
-    return h
 
 
 def _lifted_operator(config: Config, h: np.ndarray):
@@ -225,7 +209,7 @@ def axis_conditions(
     closed = [closed_loop(parts) for parts in (pid, dob)]
     for cl in closed:
         nr = ss_response(cl, wf)
-        norms.append(float(np.max(np.abs(_factor(config, f, nr, True)[2]))))
+        norms.append(float(np.max(np.abs(learning_factor_parts(config, f, nr, sampled=True)[2]))))
     out = {
         "pid_pm": float(pm),
         "pid_pole": float(pid_pole),

@@ -95,9 +95,9 @@ def nominal_model(config: Config, *, fast: bool = True) -> NominalModel:
     basis = gamma_basis(config, poses) if fast else None
     start = None
     if fast:
+        from mlrt_design.design import closed_loop, loop_parts, markov_parameters
         from mlrt_design.design.ilc import trial_lengths
-        from mlrt_design.design.loops import closed_loop, loop_parts
-        from mlrt_design.robustness.conditions import lifted_norm_from, markov_parameters
+        from mlrt_design.robustness.conditions import lifted_norm_from
 
         # every axis's nominal loop is the same dimensionless loop (gains ∝ θ): one vector per length
         lengths = sorted(set(trial_lengths(config).values()))
@@ -267,6 +267,12 @@ class MonteCarloResult:
         from mlrt_design.study import StudyStore
 
         return StudyStore(self.out).read_table(columns)
+
+    def column_names(self) -> list[str]:
+        """Names of the study's columns (from the stored rows' schema)."""
+        from mlrt_design.study import StudyStore
+
+        return StudyStore(self.out).column_names()
 
     def to_pandas(self, columns=None):
         """Every row as a pandas DataFrame indexed by sample index."""

@@ -1,4 +1,7 @@
-"""JSON-safe conversion of result dicts (shared by every result's to_dict)."""
+"""JSON-safe conversion of result dicts (shared by every result's to_dict, in every layer).
+
+Nothing here imports the rest of the package, so any layer can use it without an import cycle.
+"""
 
 from __future__ import annotations
 
