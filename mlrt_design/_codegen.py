@@ -25,6 +25,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from mlrt_design._atomic import write_path_atomically
+
 __all__ = ["compiled", "compiled_by_key", "cache_dir", "compiler", "source_digest"]
 
 _FLAGS = ("-O1", "-fPIC", "-shared")
@@ -61,15 +63,16 @@ def source_digest() -> str:
 def _compile_source(cc: str, source: Path, target: Path, extra_flags: tuple[str, ...] = ()) -> None:
     """Compile `source` into the shared object `target`, atomically (temp file + rename)."""
     target.parent.mkdir(parents=True, exist_ok=True)
-    # compile next to the target, then rename: other processes never see half a file
-    partial = target.parent / f".{target.name}.{os.getpid()}.tmp"
-    subprocess.run(
-        [cc, *_FLAGS, *extra_flags, str(source), "-o", str(partial), "-lm"],
-        check=True,
-        capture_output=True,
-        timeout=300,
+    # compiled next to the target, then renamed: other processes never see half a file
+    write_path_atomically(
+        target,
+        lambda partial: subprocess.run(
+            [cc, *_FLAGS, *extra_flags, str(source), "-o", str(partial), "-lm"],
+            check=True,
+            capture_output=True,
+            timeout=300,
+        ),
     )
-    os.replace(partial, target)
 
 
 def compiled_by_key(name: str, key: str, build, extra_flags: tuple[str, ...] = ()) -> tuple[ca.Function, str]:

@@ -4,8 +4,8 @@ import base64
 
 import pytest
 
+from mlrt_design._atomic import write_files_atomically
 from mlrt_design.errors import MlrtInputError
-from mlrt_design.report.atomic import write_files_atomically
 from mlrt_design.report.document import (
     Document,
     Figure,

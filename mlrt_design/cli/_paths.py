@@ -1,6 +1,6 @@
 """Output files checked before a command does its work, so a typo costs a second, not a run.
 
-(Output folders: `mlrt_design.report.atomic.check_output_dir`, which the writers use too.)"""
+(Output folders: `mlrt_design._atomic.check_output_dir`, which the writers use too.)"""
 
 from __future__ import annotations
 

@@ -57,7 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _write_figures(result) -> list:
-    import os
+    from mlrt_design._atomic import write_atomically
 
     folder = result.out / "figures"
     folder.mkdir(exist_ok=True)
@@ -66,21 +66,18 @@ def _write_figures(result) -> list:
         ("distributions", result.plot_distributions()),
         ("sensitivity", result.plot_sensitivity()),
     ):
-        path = folder / f"{name}.png"
-        partial = folder / f".{name}.{os.getpid()}.tmp.png"
-        fig.savefig(partial, dpi=110)
-        os.replace(partial, path)
-        written.append(path)
+        written.append(
+            write_atomically(
+                folder / f"{name}.png", lambda handle, fig=fig: fig.savefig(handle, format="png", dpi=110)
+            )
+        )
     return written
 
 
 def _write_csv(result) -> None:
-    import os
+    from mlrt_design._atomic import write_bytes_atomically
 
-    path = result.out / "rows.csv"
-    partial = result.out / f".rows.{os.getpid()}.tmp.csv"
-    result.to_pandas().to_csv(partial)
-    os.replace(partial, path)
+    write_bytes_atomically(result.out / "rows.csv", result.to_pandas().to_csv().encode("utf-8"))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -20,10 +20,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
 
+    from mlrt_design._atomic import check_output_dir, write_files_atomically
     from mlrt_design.cli._progress import Progress
     from mlrt_design.config import load_config
     from mlrt_design.errors import SimulationDiverged
-    from mlrt_design.report.atomic import check_output_dir, write_files_atomically
     from mlrt_design.sim import run_paper_suite
 
     out = check_output_dir(args.out)  # before the 32 runs, not after them

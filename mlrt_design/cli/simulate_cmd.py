@@ -50,9 +50,12 @@ def run(args: argparse.Namespace) -> int:
             name, factor = DISPLAY_UNITS[result.unit]
             print(f"per-trial e_RMS [{name}]: " + ", ".join(f"{x * factor:.4g}" for x in result.trial_e_rms))
     if args.plot is not None:
+        from mlrt_design._atomic import write_atomically
+
         path = Path(args.plot)
+        fig = result.plot()
         try:
-            result.plot().savefig(path, dpi=120)
+            write_atomically(path, lambda handle: fig.savefig(handle, format="png", dpi=120))
         except OSError as exc:
             raise MlrtInputError(
                 f"`--plot` must be a writable file; got {str(path)!r} ({exc.strerror})"

@@ -41,13 +41,13 @@ import functools
 import hashlib
 import json
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
+from mlrt_design._atomic import write_atomically
 from mlrt_design._codegen import cache_dir
 from mlrt_design.config import Config
 from mlrt_design.errors import MlrtInputError
@@ -179,9 +179,7 @@ def _kernel(config: Config, domain) -> np.ndarray:
     spectra = _compute_kernel(config, domain)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        partial = path.with_name(f".{path.name}.{os.getpid()}.tmp.npy")
-        np.save(partial, spectra)
-        os.replace(partial, path)
+        write_atomically(path, lambda handle: np.save(handle, spectra))
     except OSError:
         pass
     return spectra

@@ -29,11 +29,11 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
+from mlrt_design._atomic import write_atomically
 from mlrt_design._codegen import cache_dir
 from mlrt_design.config import COILS_PER_PHASE, N_PHASES, Config
 from mlrt_design.magnetics import field as _field
@@ -240,9 +240,7 @@ def gamma_basis(config: Config, poses: np.ndarray) -> GammaBasis:
         basis = np.stack(levels)
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            partial = path.with_name(f".{path.name}.{os.getpid()}.tmp.npy")
-            np.save(partial, basis)
-            os.replace(partial, path)
+            write_atomically(path, lambda handle: np.save(handle, basis))
         except OSError:
             pass
     return GammaBasis(poses, basis, phase, float(config.coils.turns), theta, basis.shape[4])

@@ -26,11 +26,11 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
+from mlrt_design._atomic import write_atomically
 from mlrt_design.config import Config
 
 __all__ = [
@@ -79,7 +79,4 @@ def save(name: str, key: str, **arrays: np.ndarray) -> Path:
     """Write `DATA_DIR/<name>.npz` (compressed) holding `key` and `arrays`, atomically."""
     DATA_DIR.mkdir(parents=True, exist_ok=True)
     path = DATA_DIR / f"{name}.npz"
-    partial = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
-    np.savez_compressed(partial, key=np.array(key), **arrays)
-    os.replace(partial, path)
-    return path
+    return write_atomically(path, lambda handle: np.savez_compressed(handle, key=np.array(key), **arrays))

@@ -36,7 +36,6 @@ import functools
 import hashlib
 import itertools
 import json
-import os
 import time
 from dataclasses import dataclass
 
@@ -45,6 +44,7 @@ import numpy as np
 
 from mlrt_design import _codegen
 from mlrt_design import _validate as v
+from mlrt_design._atomic import write_atomically
 from mlrt_design.config import N_PHASES, Config
 from mlrt_design.errors import MlrtInputError
 from mlrt_design.magnetics import shipped
@@ -277,10 +277,7 @@ def wrench_surrogate(
     seconds = time.perf_counter() - t0
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        partial = path.parent / f".{path.name}.{os.getpid()}.tmp"
-        with open(partial, "wb") as fh:
-            np.save(fh, coef)
-        os.replace(partial, path)  # other processes never see half a file
+        write_atomically(path, lambda handle: np.save(handle, coef))  # others never see half a file
     except OSError:
         pass  # no writable cache: refit next time
     return WrenchSurrogate(coef, lo, hi, settings, seconds, False)

@@ -19,11 +19,11 @@ on the geometry, the quadrature model and the poses, so `quadrature_gamma` looks
 from __future__ import annotations
 
 import hashlib
-import os
 
 import numpy as np
 
 from mlrt_design import _codegen
+from mlrt_design._atomic import write_atomically
 from mlrt_design.config import N_PHASES, Config
 from mlrt_design.magnetics import shipped
 from mlrt_design.magnetics.compiled import compiled_wrench_matrix_function
@@ -87,9 +87,7 @@ def quadrature_gamma(config: Config, poses: np.ndarray) -> np.ndarray:
     values = compute_quadrature_gamma(config, poses)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        partial = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npy")
-        np.save(partial, values)
-        os.replace(partial, path)  # other processes never see half a file
+        write_atomically(path, lambda handle: np.save(handle, values))  # others never see half a file
     except OSError:
         pass  # no writable cache: recompute next time
     return values

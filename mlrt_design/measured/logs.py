@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mlrt_design._atomic import write_atomically, write_bytes_atomically
 from mlrt_design._display import DISPLAY_UNITS
 from mlrt_design._validate import one_of
 from mlrt_design.dynamics.axes import AXES
@@ -213,14 +214,14 @@ class TrialLog:
         return frame
 
     def write(self, path) -> Path:
-        """Write the log as CSV, or Parquet when `path` ends in ".parquet" or ".pq" (floats round-trip exactly)."""
+        """Write the log as CSV, or Parquet when `path` ends in ".parquet" or ".pq" (floats round-trip
+        exactly), all or nothing (`mlrt_design._atomic`)."""
         path = Path(path)
         frame = self.to_pandas()
         if path.suffix.lower() in (".parquet", ".pq"):
-            frame.to_parquet(path, index=False)
-        else:
-            frame.to_csv(path, index=False, float_format="%.17g", lineterminator="\n")
-        return path
+            return write_atomically(path, lambda handle: frame.to_parquet(handle, index=False))
+        text = frame.to_csv(index=False, float_format="%.17g", lineterminator="\n")
+        return write_bytes_atomically(path, text.encode("utf-8"))
 
 
 def _label(frame, column: str, allowed: tuple[str, ...], source: str) -> str | None:

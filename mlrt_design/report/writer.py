@@ -8,8 +8,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
+from mlrt_design._atomic import check_output_dir, write_files_atomically
 from mlrt_design.config import Config
-from mlrt_design.report.atomic import check_output_dir, write_files_atomically
 from mlrt_design.report.collect import Progress, ReportData, collect
 from mlrt_design.sim import CONTROLLER_NAMES, SCENARIO_NAMES
 

@@ -27,7 +27,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,6 +34,7 @@ import casadi as ca
 import numpy as np
 
 from mlrt_design import _codegen
+from mlrt_design._atomic import write_atomically
 from mlrt_design.config import Config
 from mlrt_design.dynamics import AXES
 from mlrt_design.sim.truth import SimulatedTable, magnetic_config
@@ -126,9 +126,7 @@ def cached_arrays(kind: str, config: Config, build, *, use_disk: bool = True) ->
     arrays = build()
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        partial = folder / f".{path.stem}.{os.getpid()}.tmp.npz"
-        np.savez(partial, **arrays)
-        os.replace(partial, path)
+        write_atomically(path, lambda handle: np.savez(handle, **arrays))
     except OSError:
         pass  # no writable cache: the table is still returned
     return arrays

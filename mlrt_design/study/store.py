@@ -29,7 +29,7 @@ from mlrt_design._atomic import TMP_PREFIX, write_atomically, write_bytes_atomic
 from mlrt_design.errors import MlrtInputError
 from mlrt_design.study._chunk import INDEX
 
-__all__ = ["StudyStore", "write_bytes_atomically", "write_json_atomically"]
+__all__ = ["StudyStore", "write_json_atomically"]
 
 MANIFEST = "study.json"
 SUMMARY = "summary.json"
