@@ -1,8 +1,9 @@
-"""How result objects show themselves in a notebook: a small HTML table, and pandas frames.
+"""How result objects show themselves in a notebook: a small HTML table, pandas frames, the units.
 
 One helper for every result class (design results here, simulation results after them),
 so each table looks the same: a caption, a header row, numbers to four significant digits,
-units in their own column, booleans as yes/no and a missing value as "—". Nothing here
+units in their own column, booleans as yes/no and a missing value as "—"; tracking errors in
+µm and mrad (`DISPLAY_UNITS`) in tables and figures alike. Nothing here
 imports the rest of the package, so any layer can use it without an import cycle.
 """
 
