@@ -13,8 +13,10 @@ from pathlib import Path
 
 import pytest
 
+import mlrt_design
+
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGE = ROOT / "mlrt_design"
+PACKAGE = Path(mlrt_design.__file__).resolve().parent  # the package the suite tests
 CONTRACTS = (
     "layers: cli > report > calibration | robustness > measured > sim > design > dynamics > magnetics > "
     "config | study",
@@ -24,6 +26,7 @@ CONTRACTS = (
 
 
 def _lint(config: Path, capsys) -> tuple[int, str]:
+    """Run import-linter on `config` (without its cache): (exit code, output)."""
     from importlinter.cli import lint_imports
 
     code = lint_imports(config_filename=str(config), no_cache=True, no_logo=True)
@@ -31,9 +34,9 @@ def _lint(config: Path, capsys) -> tuple[int, str]:
     return code, " ".join(out.split())  # rich wraps long contract names: compare word by word
 
 
-def test_the_import_contracts_are_kept(capsys, monkeypatch):
+def test_the_import_contracts_are_kept(capsys):
+    """On the package the suite imports (import-linter finds it as `import mlrt_design` does)."""
     pytest.importorskip("importlinter")
-    monkeypatch.syspath_prepend(str(ROOT))  # the checked-out package, not an installed copy
     code, out = _lint(ROOT / "pyproject.toml", capsys)
     assert code == 0, out
     for name in CONTRACTS:
@@ -100,10 +103,20 @@ def _base(node: ast.ImportFrom, here: str, is_package: bool) -> str:
     return ".".join([*anchor, node.module] if node.module else anchor)
 
 
+def _statements(tree: ast.AST):
+    """Every statement of `tree` at any depth (an import is a statement: expressions are skipped)."""
+    todo = [tree]
+    while todo:
+        node = todo.pop()
+        yield node
+        for field in ("body", "orelse", "finalbody", "handlers", "cases"):
+            todo.extend(getattr(node, field, ()))
+
+
 def _imported(tree: ast.AST, here: str) -> list[tuple[str, str | None]]:
     """(module, name or None) of every import in module `here`, at any depth."""
     out = []
-    for node in ast.walk(tree):
+    for node in _statements(tree):
         if isinstance(node, ast.Import):
             out += [(a.name, None) for a in node.names]
         elif isinstance(node, ast.ImportFrom):
