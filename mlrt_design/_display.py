@@ -1,8 +1,9 @@
-"""How result objects show themselves in a notebook: a small HTML table, and pandas frames.
+"""How result objects show themselves in a notebook: a small HTML table, pandas frames, the units.
 
 One helper for every result class (design results here, simulation results after them),
 so each table looks the same: a caption, a header row, numbers to four significant digits,
-units in their own column, booleans as yes/no and a missing value as "—". Nothing here
+units in their own column, booleans as yes/no and a missing value as "—"; tracking errors in
+µm and mrad (`DISPLAY_UNITS`) in tables and figures alike. Nothing here
 imports the rest of the package, so any layer can use it without an import cycle.
 """
 
@@ -13,7 +14,18 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-__all__ = ["format_value", "html_table", "key_numbers_html", "require_pandas", "records_frame"]
+__all__ = [
+    "DISPLAY_UNITS",
+    "format_value",
+    "html_table",
+    "key_numbers_html",
+    "require_pandas",
+    "records_frame",
+]
+
+#: SI unit → (display unit, factor) of the publication's tables: tracking errors in µm and mrad
+#: (shared by the result objects, the report and the figures)
+DISPLAY_UNITS: dict[str, tuple[str, float]] = {"m": ("µm", 1e6), "rad": ("mrad", 1e3)}
 
 
 def format_value(value: Any, digits: int = 4) -> str:

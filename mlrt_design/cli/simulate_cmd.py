@@ -48,15 +48,18 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(result.summary())
         if result.trial_e_rms:
-            from mlrt_design.sim.results import DISPLAY_UNITS
+            from mlrt_design._display import DISPLAY_UNITS
 
             name, factor = DISPLAY_UNITS[result.unit]
             print(f"per-trial e_RMS [{name}]: " + ", ".join(f"{x * factor:.4g}" for x in result.trial_e_rms))
         print(f"indices: {result.basis}")
     if args.plot is not None:
+        from mlrt_design._atomic import write_atomically
+
         path = Path(args.plot)
+        fig = result.plot()
         try:
-            result.plot().savefig(path, dpi=120)
+            write_atomically(path, lambda handle: fig.savefig(handle, format="png", dpi=120))
         except OSError as exc:
             raise MlrtInputError(
                 f"`--plot` must be a writable file; got {str(path)!r} ({exc.strerror})"

@@ -37,8 +37,8 @@ from pathlib import Path
 import numpy as np
 
 from mlrt_design._atomic import write_bytes_atomically
+from mlrt_design._json import json_safe
 from mlrt_design._validate import fail
-from mlrt_design.design._json import json_safe
 
 __all__ = ["MeasuredFrf", "estimate_frf", "read_frf", "CONFIDENCE", "ESTIMATOR", "PLANT_QUANTITY"]
 

@@ -35,9 +35,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mlrt_design import _validate as v
+from mlrt_design._json import json_safe
 from mlrt_design.config import Config
 from mlrt_design.design._freq import ss_response
-from mlrt_design.design._json import json_safe
 from mlrt_design.design.checks import Check
 from mlrt_design.design.convergence import _factor
 from mlrt_design.design.frf import CONFIDENCE, MeasuredFrf

@@ -31,7 +31,7 @@ import control as ct
 import numpy as np
 import scipy.optimize as so
 
-from mlrt_design.design._freq import impulse, ss_response
+from mlrt_design.design._freq import markov_parameters, ss_response
 from mlrt_design.design.hinf import Peak, complementary_sensitivity, hinf_norm, peak_gain, sensitivity
 
 __all__ = [
@@ -256,7 +256,7 @@ def step_overshoot(closed: ct.StateSpace, output: int = 0, input: int = 0) -> fl
     if rho >= 1.0:
         return float("nan")
     n = int(min(max(np.ceil(np.log(1e-9) / np.log(rho)), 10), 200_000))
-    y = np.cumsum(impulse(closed, n, output=output, input=input))
+    y = np.cumsum(markov_parameters(closed, n, output=output, input=input))
     final = float(np.real(ss_response(closed, np.array([0.0]), output=output, input=input)[0]))
     return float(max(0.0, 100.0 * (np.max(y) - final) / final))
 
