@@ -149,12 +149,18 @@ class CoupledPlant:
         )
         return ca.Function("coupled_external", [st, ti, w], [ext], ["plant", "t", "w"], ["wrench"])
 
-    def actuate(self, y, u_cmd, w, signals: dict[str, slice]):
-        """(s, applied command s·u, right-hand side f(state, t) of the 12 pose states, [currents])."""
+    drive_size: ClassVar[int] = 8
+
+    def allocate(self, y, u_cmd):
+        """(s, applied command s·u, the 8 phase currents [A]) at the measured pose (Eq. 6)."""
         s, currents, u_app = self._allocation()(u_cmd, self.model_gamma(y))
+        return s, u_app, currents
+
+    def mover(self, drive, w, signals: dict[str, slice]):
+        """(right-hand side f(state, t) of the 12 pose states, [currents]) under the currents `drive`."""
         external = self._external(w.shape[0], signals)
 
         def rhs(state, t_stage):
-            return self.body(state, currents, external(state, t_stage, w))
+            return self.body(state, drive, external(state, t_stage, w))
 
-        return s, u_app, rhs, [currents]
+        return rhs, [drive]

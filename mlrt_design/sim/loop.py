@@ -15,6 +15,12 @@ controlled axis at once:
 5. `rk4_substeps` RK4 steps of the mover, the observer fed the applied s·u, and the sensors' raw
    samples after the sample (Hermite-interpolated true position plus noise).
 
+Steps 1–4 up to the allocation, and the observer's update, are one named Function of their own,
+`StepFunction.controller` ("loop_controller": `CONTROLLER_INPUTS` → `CONTROLLER_OUTPUTS`), which
+the step calls: `mlrt_design.export` generates C from that same Function, so the simulated
+controller is the exported one. The plant part provides the allocation (`PlantPart.allocate`) and
+the mover (`PlantPart.mover`) separately.
+
 Inputs and outputs are named: the per-sample input column is packed from a dict of named signals
 by a `Layout` (`signals`), and the outputs are named rows (`outputs`), so the trial runner never
 indexes by position. The measurement and controller, observer and sensor pieces are SX Functions;
@@ -43,8 +49,28 @@ __all__ = [
     "state_layout",
     "initial_state",
     "SCALAR_SIGNALS",
+    "CONTROLLER_INPUTS",
+    "CONTROLLER_OUTPUTS",
 ]
 
+#: inputs of the controller part (`StepFunction.controller`): the median filter's raw-sample windows
+#: (axis after axis, oldest first, the newest taken at t_k) [m, rad], the PID, observer and delay-line
+#: states, the reference and the ILC input (one row per axis) [m, rad], the DC switch (0/1)
+CONTROLLER_INPUTS: tuple[str, ...] = ("window", "pid", "observer", "delay", "reference", "ilc", "dc_on")
+#: outputs of the controller part: the filtered measurement y [m, rad], u_net, u_d and the applied
+#: command s·u [N, N·m], the scale s of the current limit, the drive (`PlantPart.drive_size` rows: the
+#: phase currents [A]) and the next PID, observer and delay-line states
+CONTROLLER_OUTPUTS: tuple[str, ...] = (
+    "y",
+    "u_net",
+    "u_d",
+    "u_applied",
+    "scale",
+    "drive",
+    "pid_next",
+    "observer_next",
+    "delay_next",
+)
 #: the per-sample scalar signals every loop reads (after "reference" and "ilc", one row per axis):
 #: time [s], held (step) disturbance [N or N·m], the foam's random force at both sample ends [N],
 #: the 0/1 switches of the DC term and of the state-dependent disturbances, and the sensors'
@@ -134,32 +160,43 @@ class PlantPart(Protocol):
     """What `step_function` needs of a plant part (`siso.AxisPlant`, `coupled.CoupledPlant`).
 
     n_axes: controlled axes; symbol: ca.SX (everything inlined) or ca.MX (the part calls other
-    Functions); name: of the step Function; extra_signals, extra_outputs: the part's own named
-    per-sample inputs and outputs ((name, rows), ...).
+    Functions); name: of the step Function; drive_size: rows of what the allocation hands the
+    mover (the 8 phase currents [A], or the applied command itself for the design model);
+    extra_signals, extra_outputs: the part's own named per-sample inputs and outputs
+    ((name, rows), ...).
     """
 
     n_axes: int
     symbol: type
     name: str
+    drive_size: int
     extra_signals: tuple[tuple[str, int], ...]
     extra_outputs: tuple[tuple[str, int], ...]
 
-    def actuate(
-        self, y: Any, u_cmd: Any, w: Any, signals: dict[str, slice]
-    ) -> tuple[Any, Any, Callable, list]:
-        """(s, applied command s·u, rhs(state, t) of the mover's (q, q̇), extra outputs) for the
-        measurement y and the delayed command u_cmd (columns of n_axes) and the sample's inputs w."""
+    def allocate(self, y: Any, u_cmd: Any) -> tuple[Any, Any, Any]:
+        """(s, applied command s·u, drive) for the measurement y and the delayed command u_cmd
+        (columns of n_axes): the controller's allocation at the measured pose (Eq. 6)."""
+        ...
+
+    def mover(self, drive: Any, w: Any, signals: dict[str, slice]) -> tuple[Callable, list]:
+        """(rhs(state, t) of the mover's (q, q̇), extra outputs) under `drive` held over the sample
+        and the sample's inputs w."""
         ...
 
 
 @dataclass(frozen=True)
 class StepFunction:
-    """x[k+1], out[k] = function(x[k], w[k]) and the layouts of x (`state`), w (`signals`), out (`outputs`)."""
+    """x[k+1], out[k] = function(x[k], w[k]) and the layouts of x (`state`), w (`signals`), out (`outputs`).
+
+    controller: the controller part of the step as its own Function (`CONTROLLER_INPUTS` →
+    `CONTROLLER_OUTPUTS`), the one `function` calls: what `mlrt_design.export` generates C from.
+    """
 
     function: ca.Function
     state: Layout
     signals: Layout
     outputs: Layout
+    controller: ca.Function
 
 
 def state_layout(settings: LoopSettings, controllers: tuple[AxisController, ...]) -> Layout:
@@ -230,13 +267,15 @@ def step_function(
     n_obs = [c.observer.n_states for c in controllers]
 
     # --- SX piece: measurement and the axis controllers (Eq. 17), delay line
-    x = ca.SX.sym("state", state.size)
-    w = ca.SX.sym("w", signals.size)
-    r, v_ilc, dc_on = w[ws["reference"]], w[ws["ilc"]], w[ws["dc_on"]]
-    windows = [[x[xs["median"].start + i * n_w + j] for j in range(n_w)] for i in range(n)]
+    window_s = ca.SX.sym("window", n * n_w)
+    pid_s = ca.SX.sym("pid", state.blocks[2][1])
+    obs_s = ca.SX.sym("observer", state.blocks[3][1])
+    delay_s = ca.SX.sym("delay", state.blocks[4][1])
+    r, v_ilc, dc_on = ca.SX.sym("reference", n), ca.SX.sym("ilc", n), ca.SX.sym("dc_on")
+    windows = [[window_s[i * n_w + j] for j in range(n_w)] for i in range(n)]
     y = ca.vertcat(*[median(b) if n_w > 1 else b[0] for b in windows])
-    pid_states = _blocks(x, n_pid, xs["pid"].start)
-    obs_states = _blocks(x, n_obs, xs["observer"].start)
+    pid_states = _blocks(pid_s, n_pid, 0)
+    obs_states = _blocks(obs_s, n_obs, 0)
     u_net, u_d, pid_next = [], [], []
     for i, c in enumerate(controllers):
         e = r[i] + v_ilc[i] - y[i]
@@ -246,16 +285,16 @@ def step_function(
         u_net.append(u_pid - u_d[i])
     u_net, u_d = ca.vertcat(*u_net), ca.vertcat(*u_d)
     if settings.delay_samples:
-        delay = ca.reshape(x[xs["delay"]], n, settings.delay_samples)
+        delay = ca.reshape(delay_s, n, settings.delay_samples)
         u_cmd = delay[:, 0]
         delay_next = ca.reshape(ca.horzcat(delay[:, 1:], u_net), n * settings.delay_samples, 1)
     else:
         u_cmd, delay_next = u_net, ca.SX(0, 1)
     control = ca.Function(
         "loop_control",
-        [x, w],
+        [window_s, pid_s, obs_s, delay_s, r, v_ilc, dc_on],
         [y, u_cmd, u_net, u_d, ca.vertcat(*pid_next), delay_next],
-        ["state", "w"],
+        list(CONTROLLER_INPUTS),
         ["y", "u_cmd", "u_net", "u_d", "pid_next", "delay_next"],
     )
 
@@ -268,20 +307,37 @@ def step_function(
     ]
     observer = ca.Function(
         "loop_observer",
-        [x, y_s, u_s],
+        [obs_s, y_s, u_s],
         [ca.vertcat(*obs_next)],
-        ["state", "y", "u_applied"],
+        ["observer", "y", "u_applied"],
         ["observer_next"],
     )
 
+    # --- the controller part: measurement, control, delay, allocation, observer update
+    sizes = (n * n_w, pid_s.numel(), obs_s.numel(), delay_s.numel(), n, n, 1)
+    cin = [plant.symbol.sym(name, rows) for name, rows in zip(CONTROLLER_INPUTS, sizes, strict=True)]
+    y_c, u_cmd_c, u_net_c, u_d_c, pid_c, delay_c = control(*cin)
+    s_c, u_app_c, drive_c = plant.allocate(y_c, u_cmd_c)
+    obs_c = observer(cin[2], y_c, u_app_c)
+    controller = ca.Function(
+        "loop_controller",
+        cin,
+        [y_c, u_net_c, u_d_c, u_app_c, s_c, drive_c, pid_c, obs_c, delay_c],
+        list(CONTROLLER_INPUTS),
+        list(CONTROLLER_OUTPUTS),
+    )
+
     # --- SX piece: the sensors' raw-sample windows after the sample
+    x = ca.SX.sym("state", state.size)
+    w = ca.SX.sym("w", signals.size)
     p_next = ca.SX.sym("plant_next", 2 * n)
     noise, latency = w[ws["noise"]], w[ws["sensor_latency"]]
+    x_windows = [[x[xs["median"].start + i * n_w + j] for j in range(n_w)] for i in range(n)]
     median_next = []
     for i in range(n):
         fresh = [noise[i * n_noise + j] for j in range(n_noise)]
         median_next += sensor_buffer_next(
-            windows[i], x[i], x[n + i], p_next[i], p_next[n + i], h, settings.oversampling, fresh, latency
+            x_windows[i], x[i], x[n + i], p_next[i], p_next[n + i], h, settings.oversampling, fresh, latency
         )
     sensors = ca.Function(
         "loop_sensors",
@@ -294,14 +350,17 @@ def step_function(
     # --- one sample in the plant part's symbol type (SX: all inlined; MX: calls of the pieces)
     xm = plant.symbol.sym("state", state.size)
     wm = plant.symbol.sym("w", signals.size)
-    y_m, u_cmd_m, u_net_m, u_d_m, pid_m, delay_m = control(xm, wm)
-    s_m, u_app_m, rhs, extra = plant.actuate(y_m, u_cmd_m, wm, ws)
+    y_m, u_net_m, u_d_m, u_app_m, s_m, drive_m, pid_m, obs_m, delay_m = controller(
+        *(xm[xs[part]] for part in ("median", "pid", "observer", "delay")),
+        *(wm[ws[name]] for name in ("reference", "ilc", "dc_on")),
+    )
+    rhs, extra = plant.mover(drive_m, wm, ws)
     plant_m = xm[xs["plant"]]
     plant_next = rk4(rhs, plant_m, wm[ws["time"]], h, settings.rk4_substeps)
-    x_next = ca.vertcat(plant_next, sensors(xm, plant_next, wm), pid_m, observer(xm, y_m, u_app_m), delay_m)
+    x_next = ca.vertcat(plant_next, sensors(xm, plant_next, wm), pid_m, obs_m, delay_m)
     out = ca.vertcat(plant_m[0:n], y_m, u_net_m, u_app_m, u_d_m, s_m, *extra)
     fn = ca.Function(plant.name, [xm, wm], [x_next, out], ["state", "w"], ["state_next", "out"])
-    return StepFunction(fn, state, signals, outputs)
+    return StepFunction(fn, state, signals, outputs, controller)
 
 
 def initial_state(

@@ -2,7 +2,7 @@
 
 Per sample, after the loop's measurement and controller (`loop`):
 
-- actuate: minimum-norm currents I = P_z·m·g + s·P_a·u (the allocation of Eq. 6 along the axis,
+- allocate (the controller's part): minimum-norm currents I = P_z·m·g + s·P_a·u (the allocation of Eq. 6 along the axis,
   `plant.AxisForceMap`; on z the weight is held by feed-forward when
   config.simulation.gravity_feedforward, on γ the holding currents are always there) with
   s ∈ [0, 1] the largest factor keeping every phase within ±current_limit (direction-preserving
@@ -23,7 +23,7 @@ from typing import ClassVar
 import casadi as ca
 import numpy as np
 
-from mlrt_design.config import Config
+from mlrt_design.config import N_PHASES, Config
 from mlrt_design.config.simulation import Polyfoam
 from mlrt_design.dynamics import axis_inertia
 from mlrt_design.sim._kernels import limit_currents
@@ -110,20 +110,29 @@ class AxisPlant:
             config.simulation.polyfoam,
         )
 
-    def actuate(self, y, u_cmd, w, signals: dict[str, slice]):
-        """(s, applied command s·u, right-hand side f(state, t) of (q, q̇), extra outputs)."""
+    @property
+    def drive_size(self) -> int:
+        """Rows the allocation hands the mover: 8 phase currents, or the command (design model)."""
+        return 1 if self.force_map is None else N_PHASES
+
+    def allocate(self, y, u_cmd):
+        """(s, applied command s·u, drive): the minimum-norm currents at the measured coordinate
+        with the current limit (drive: the 8 currents [A]), or u itself for the design model."""
+        if self.force_map is None:
+            return ca.SX(1.0), u_cmd, u_cmd
+        p_a, p_z = self.force_map.allocation_columns(y)
+        s, currents = limit_currents(p_z * self.hold, p_a * u_cmd, self.current_limit)
+        return s, s * u_cmd, currents
+
+    def mover(self, drive, w, signals: dict[str, slice]):
+        """(right-hand side f(state, t) of (q, q̇), extra outputs) under `drive` held over the sample."""
         h, axis, hold = self.sample_time, self.axis, self.hold
         if self.force_map is None:
-            s = ca.SX(1.0)
-            u_app = u_cmd
 
             def magnetic(_q):
-                return u_app + (hold if axis == "z" else 0.0)
+                return drive + (hold if axis == "z" else 0.0)
         else:
-            p_a, p_z = self.force_map.allocation_columns(y)
-            s, currents = limit_currents(p_z * hold, p_a * u_cmd, self.current_limit)
-            u_app = s * u_cmd
-            magnetic = self.force_map.realised_force(currents)
+            magnetic = self.force_map.realised_force(drive)
         t0, held = w[signals["time"]], w[signals["held"]]
         foam0, foam1 = w[signals["foam_start"]], w[signals["foam_end"]]
         complex_on, foam_on = w[signals["complex_on"]], w[signals["foam_on"]]
@@ -134,7 +143,7 @@ class AxisPlant:
             force = magnetic(state[0]) - self.weight + f_d
             return ca.vertcat(state[1], force / self.theta)
 
-        return s, u_app, rhs, []
+        return rhs, []
 
 
 def siso_step_function(
