@@ -46,6 +46,7 @@ __all__ = [
     "PlantPart",
     "StepFunction",
     "step_function",
+    "controller_function",
     "state_layout",
     "initial_state",
     "SCALAR_SIGNALS",
@@ -222,28 +223,17 @@ def _blocks(vector, sizes: list[int], start: int) -> list:
     return out
 
 
-def step_function(
+def controller_function(
     settings: LoopSettings, controllers: tuple[AxisController, ...], plant: PlantPart
-) -> StepFunction:
-    """The closed-loop step x[k+1], out[k] = F(x[k], w[k]) of `plant` under `controllers` (Eq. 17).
+) -> ca.Function:
+    """The controller part of one sample, "loop_controller" (`CONTROLLER_INPUTS` → `CONTROLLER_OUTPUTS`).
 
-    Parameters
-    ----------
-    settings : LoopSettings
-        Sample time, median filter, sensor oversampling, RK4 steps, computation delay.
-    controllers : tuple of AxisController
-        One per axis of the plant, in the plant's order.
-    plant : PlantPart
-        The allocation and the mover (see the module docstring).
-
-    Returns
-    -------
-    StepFunction
-        The Function and its layouts. Signals (per sample): "reference", "ilc" (one row per axis)
-        [m, rad], `SCALAR_SIGNALS`, the plant part's `extra_signals`, "noise" (axis after axis,
-        `settings.n_noise` values each) [m, rad]. Outputs (values at t_k, before the step):
-        "position", "measured", "u_net", "u_applied", "u_d" (one row per axis) [m, rad, N, N·m],
-        "limit_factor" (the s of the current limit), then the plant part's `extra_outputs`.
+    y = median of each axis's raw-sample window; e = (r + u_ILC) − y; u_PID from the discretised
+    PID; u_d = dc_on·(C·x_obs + D_y·y); u_net = u_PID − u_d (Eq. 17); u_net delayed by
+    `settings.delay_samples`; the plant part's allocation at y (`PlantPart.allocate`: scale s, s·u,
+    the phase currents); the observer's next state from y and the applied s·u. Only `allocate`,
+    `n_axes` and `symbol` of `plant` are used. The step function calls this Function, and
+    `mlrt_design.export` generates C from it.
 
     References
     ----------
@@ -252,17 +242,8 @@ def step_function(
     n = len(controllers)
     if n != plant.n_axes:
         raise ValueError(f"{plant.n_axes} axes in the plant, {n} controllers")
-    h, n_w, n_noise = settings.sample_time, settings.median_window, settings.n_noise
+    n_w = settings.median_window
     state = state_layout(settings, controllers)
-    signals = Layout(
-        (("reference", n), ("ilc", n), *((s, 1) for s in SCALAR_SIGNALS), *plant.extra_signals)
-        + (("noise", n * n_noise),)
-    )
-    outputs = Layout(
-        tuple((name, n) for name in ("position", "measured", "u_net", "u_applied", "u_d"))
-        + (("limit_factor", 1), *plant.extra_outputs)
-    )
-    xs, ws = state.slices(), signals.slices()
     n_pid = [c.pid.n_states for c in controllers]
     n_obs = [c.observer.n_states for c in controllers]
 
@@ -326,6 +307,53 @@ def step_function(
         list(CONTROLLER_INPUTS),
         list(CONTROLLER_OUTPUTS),
     )
+
+    return controller
+
+
+def step_function(
+    settings: LoopSettings, controllers: tuple[AxisController, ...], plant: PlantPart
+) -> StepFunction:
+    """The closed-loop step x[k+1], out[k] = F(x[k], w[k]) of `plant` under `controllers` (Eq. 17).
+
+    Parameters
+    ----------
+    settings : LoopSettings
+        Sample time, median filter, sensor oversampling, RK4 steps, computation delay.
+    controllers : tuple of AxisController
+        One per axis of the plant, in the plant's order.
+    plant : PlantPart
+        The allocation and the mover (see the module docstring).
+
+    Returns
+    -------
+    StepFunction
+        The Function and its layouts. Signals (per sample): "reference", "ilc" (one row per axis)
+        [m, rad], `SCALAR_SIGNALS`, the plant part's `extra_signals`, "noise" (axis after axis,
+        `settings.n_noise` values each) [m, rad]. Outputs (values at t_k, before the step):
+        "position", "measured", "u_net", "u_applied", "u_d" (one row per axis) [m, rad, N, N·m],
+        "limit_factor" (the s of the current limit), then the plant part's `extra_outputs`.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Sect. 3, Eq. 17.
+    """
+    n = len(controllers)
+    if n != plant.n_axes:
+        raise ValueError(f"{plant.n_axes} axes in the plant, {n} controllers")
+    h, n_w, n_noise = settings.sample_time, settings.median_window, settings.n_noise
+    state = state_layout(settings, controllers)
+    signals = Layout(
+        (("reference", n), ("ilc", n), *((s, 1) for s in SCALAR_SIGNALS), *plant.extra_signals)
+        + (("noise", n * n_noise),)
+    )
+    outputs = Layout(
+        tuple((name, n) for name in ("position", "measured", "u_net", "u_applied", "u_d"))
+        + (("limit_factor", 1), *plant.extra_outputs)
+    )
+    xs, ws = state.slices(), signals.slices()
+
+    controller = controller_function(settings, controllers, plant)
 
     # --- SX piece: the sensors' raw-sample windows after the sample
     x = ca.SX.sym("state", state.size)
