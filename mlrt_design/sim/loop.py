@@ -190,7 +190,10 @@ class StepFunction:
     """x[k+1], out[k] = function(x[k], w[k]) and the layouts of x (`state`), w (`signals`), out (`outputs`).
 
     controller: the controller part of the step as its own Function (`CONTROLLER_INPUTS` →
-    `CONTROLLER_OUTPUTS`), the one `function` calls: what `mlrt_design.export` generates C from.
+    `CONTROLLER_OUTPUTS`), the one `function` calls: what `mlrt_design.export` generates C from;
+    plant: the rest of the step driven from outside, "loop_plant" (state, w, drive) →
+    (plant_next, median_next): the mover and the sensors, the same expressions (to run the loop
+    with a controller that runs elsewhere, e.g. the exported C).
     """
 
     function: ca.Function
@@ -198,6 +201,7 @@ class StepFunction:
     signals: Layout
     outputs: Layout
     controller: ca.Function
+    plant: ca.Function
 
 
 def state_layout(settings: LoopSettings, controllers: tuple[AxisController, ...]) -> Layout:
@@ -375,6 +379,11 @@ def step_function(
         ["median_next"],
     )
 
+    def plant_half(xm, wm, drive):
+        rhs, extra = plant.mover(drive, wm, ws)
+        plant_next = rk4(rhs, xm[xs["plant"]], wm[ws["time"]], h, settings.rk4_substeps)
+        return plant_next, sensors(xm, plant_next, wm), extra
+
     # --- one sample in the plant part's symbol type (SX: all inlined; MX: calls of the pieces)
     xm = plant.symbol.sym("state", state.size)
     wm = plant.symbol.sym("w", signals.size)
@@ -382,13 +391,21 @@ def step_function(
         *(xm[xs[part]] for part in ("median", "pid", "observer", "delay")),
         *(wm[ws[name]] for name in ("reference", "ilc", "dc_on")),
     )
-    rhs, extra = plant.mover(drive_m, wm, ws)
-    plant_m = xm[xs["plant"]]
-    plant_next = rk4(rhs, plant_m, wm[ws["time"]], h, settings.rk4_substeps)
-    x_next = ca.vertcat(plant_next, sensors(xm, plant_next, wm), pid_m, obs_m, delay_m)
-    out = ca.vertcat(plant_m[0:n], y_m, u_net_m, u_app_m, u_d_m, s_m, *extra)
+    plant_next, median_next, extra = plant_half(xm, wm, drive_m)
+    x_next = ca.vertcat(plant_next, median_next, pid_m, obs_m, delay_m)
+    out = ca.vertcat(xm[xs["plant"]][0:n], y_m, u_net_m, u_app_m, u_d_m, s_m, *extra)
     fn = ca.Function(plant.name, [xm, wm], [x_next, out], ["state", "w"], ["state_next", "out"])
-    return StepFunction(fn, state, signals, outputs, controller)
+
+    # --- the same plant half alone, driven from outside (a controller run elsewhere: the export)
+    drive_in = plant.symbol.sym("drive", plant.drive_size)
+    plant_alone = ca.Function(
+        "loop_plant",
+        [xm, wm, drive_in],
+        list(plant_half(xm, wm, drive_in)[:2]),
+        ["state", "w", "drive"],
+        ["plant_next", "median_next"],
+    )
+    return StepFunction(fn, state, signals, outputs, controller, plant_alone)
 
 
 def initial_state(
