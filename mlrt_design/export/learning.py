@@ -1,0 +1,154 @@
+"""The trial-boundary update of the learning law as a CasADi Function, for the generated C.
+
+"pd" (Eq. 18): u_k = Q·(u_{k−1} + G_ILC·e_{k−1}) over the stored N-sample trial, the trial one
+period of a periodic signal (the edge handling of `design.ilc`, whose DFT-domain operator
+`sim.learning.Eq18Learning` applies). Here the same circulant operator is written in the time
+domain, as a target runs it (O(N) operations, no FFT, no N×N matrix):
+
+- G_ILC·e = k_p·e[n + ℓ] + k_d·D e[n + ℓ], D the central difference (e[n+1] − e[n−1])/(2T) for
+  "zero-phase" filtering, the backward one (e[n] − e[n−1])/T for "causal", indices mod N;
+- Q_d the Tustin-prewarped biquad of `design.ilc.q_filter_discrete`, run in its periodic steady
+  state: one pass from rest gives the state s_N⁰ after the trial; the periodic initial state is
+  s₀ = (I − A^N)⁻¹·s_N⁰ (A the biquad's state matrix, the matrix precomputed); a second pass
+  from s₀ gives the circular convolution exactly. "zero-phase" runs it forward, then backward
+  over the reversed result (|Q_d|²); "causal" forward only.
+
+The passes are `mapaccum` loops of a two-state biquad step, so the C is a loop over the trial.
+
+"norm-optimal" (`design.lifted_laws.NormOptimalLaw`): its closed form u_{k+1} = Q·(Q_u·u_k + L·e_k)
+has two dense N×N operators per axis (`norm_optimal_storage`: 32 MB each in double for N = 2000);
+the toolkit applies it matrix-free instead (N_r by FFT convolution with its N Markov parameters,
+H⁻¹ by preconditioned conjugate gradients), an iteration count that depends on the data. Neither
+form is generated here. "constrained" solves a QP per trial (cvxpy), which has no generated form.
+For both `learning_update_function` raises `ExportUnsupported`, naming the law.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from mlrt_design import _validate as v
+from mlrt_design.config import Config
+from mlrt_design.design.ilc import _q_discrete_coeffs
+from mlrt_design.export.errors import ExportUnsupported
+
+__all__ = ["learning_update_function", "norm_optimal_storage", "SUPPORTED_LAWS"]
+
+#: learning laws whose trial-boundary update the exporter generates
+SUPPORTED_LAWS: tuple[str, ...] = ("pd",)
+
+
+def _biquad(num: np.ndarray, den: np.ndarray) -> tuple[ca.Function, np.ndarray]:
+    """(step (s[2], x) → (s_next[2], y), state matrix A) of the transposed direct form II biquad
+    y = b0·x + s1, s1' = b1·x − a1·y + s2, s2' = b2·x − a2·y (den[0] = 1)."""
+    b0, b1, b2 = (float(c) for c in num)
+    a1, a2 = float(den[1]), float(den[2])
+    s = ca.SX.sym("s", 2)
+    x = ca.SX.sym("x")
+    y = b0 * x + s[0]
+    s_next = ca.vertcat(b1 * x - a1 * y + s[1], b2 * x - a2 * y)
+    step = ca.Function("mlrt_q_step", [s, x], [s_next, y], ["s", "x"], ["s_next", "y"])
+    return step, np.array([[-a1, 1.0], [-a2, 0.0]])
+
+
+def _periodic_pass(step_n: ca.Function, periodic: np.ndarray, x: ca.MX, n: int) -> ca.MX:
+    """The biquad's periodic steady-state response to the row x (1×n): two passes (module docstring)."""
+    states, _ = step_n(ca.DM.zeros(2, 1), x)
+    s0 = ca.mtimes(ca.DM(periodic), states[:, n - 1])
+    _, y = step_n(s0, x)
+    return y
+
+
+def _circular(row: ca.MX, shift: int, n: int) -> ca.MX:
+    """(row shifted)[k] = row[(k + shift) mod n] for the 1×n row."""
+    shift %= n
+    if shift == 0:
+        return row
+    return ca.horzcat(row[:, shift:], row[:, :shift])
+
+
+def learning_update_function(config: Config, n: int) -> ca.Function:
+    """ "mlrt_ilc_update": (u (N), e (N)) → u_next (N), one axis's update of config.ilc.law.
+
+    Parameters
+    ----------
+    config : Config
+        config.ilc (law, k_p, k_d, lead, Q cut-off and damping, filtering) and the sample time.
+    n : int
+        Samples of one trial (2000 for Track1/Track2 at 1 kHz).
+
+    Returns
+    -------
+    casadi.Function
+        Inputs "u" (the trial's ILC input) and "e" (its stored error r − y) [m, rad], output
+        "u_next" [m, rad]; the same for every axis.
+
+    Raises
+    ------
+    ExportUnsupported
+        For config.ilc.law other than "pd" (naming the law and why).
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Sect. 3, Eq. 18.
+    """
+    v.positive_int("n", n, minimum=3)
+    ilc, ts = config.ilc, config.actuation.sample_time
+    if ilc.law != "pd":
+        raise ExportUnsupported(_unsupported_message(config, n))
+    u = ca.MX.sym("u", 1, n)
+    e = ca.MX.sym("e", 1, n)
+    lead = _circular(e, ilc.lead, n)
+    if ilc.filtering == "zero-phase":
+        deriv = (_circular(lead, 1, n) - _circular(lead, -1, n)) / (2.0 * ts)
+    else:
+        deriv = (lead - _circular(lead, -1, n)) / ts
+    v_in = u + ilc.k_p * lead + ilc.k_d * deriv
+    num, den = _q_discrete_coeffs(ilc.q_cutoff_hz, ilc.q_damping, ts)
+    step, a = _biquad(num, den)
+    periodic = np.linalg.inv(np.eye(2) - np.linalg.matrix_power(a, n))
+    step_n = step.mapaccum("mlrt_q_pass", n)
+    out = _periodic_pass(step_n, periodic, v_in, n)
+    if ilc.filtering == "zero-phase":
+        reverse = list(range(n - 1, -1, -1))
+        out = _periodic_pass(step_n, periodic, out[:, reverse], n)[:, reverse]
+    return ca.Function("mlrt_ilc_update", [u.T, e.T], [out.T], ["u", "e"], ["u_next"])
+
+
+def norm_optimal_storage(n: int, n_axes: int, real_bytes: int = 8) -> dict:
+    """Bytes the norm-optimal law needs on a target for n-sample trials, in its two forms.
+
+    Dense closed form: u_{k+1} = Q·(Q_u·u_k + L·e_k) (`design.lifted_laws.NormOptimalLaw`) with two
+    dense N×N operators per axis (Q_u and L with Q folded in; H⁻¹ = (w_e·N_rᵀN_r + (w_Δ+w_u)·I)⁻¹
+    leaves no Toeplitz structure), 4·N² multiply-adds per axis and update. Matrix-free form (the
+    toolkit's): N Markov parameters of N_r and N/2 + 1 preconditioner gains per axis, plus FFTs
+    and a conjugate-gradient loop.
+    """
+    per_matrix = n * n * real_bytes
+    return {
+        "dense_matrices_per_axis": 2,
+        "dense_bytes_per_matrix": per_matrix,
+        "dense_bytes_total": 2 * per_matrix * n_axes,
+        "dense_multiply_adds_per_update": 4 * n * n * n_axes,
+        "matrix_free_bytes_total": (n + n // 2 + 1) * real_bytes * n_axes,
+    }
+
+
+def _unsupported_message(config: Config, n: int) -> str:
+    law = config.ilc.law
+    if law == "norm-optimal":
+        size = norm_optimal_storage(n, 6)
+        return (
+            "ilc.law = 'norm-optimal' is not exported: its closed form needs two dense "
+            f"{n}×{n} operators per axis ({size['dense_bytes_per_matrix'] / 2**20:.1f} MiB each in "
+            f"double, {size['dense_bytes_total'] / 2**20:.0f} MiB for six axes) and its matrix-free "
+            "form a conjugate-gradient solve of data-dependent length; supported: "
+            + ", ".join(SUPPORTED_LAWS)
+        )
+    if law == "constrained":
+        return (
+            "ilc.law = 'constrained' is not exported: it solves a QP with cvxpy at every trial "
+            f"boundary, which has no generated-C form here; supported: {', '.join(SUPPORTED_LAWS)}"
+        )
+    return f"ilc.law = {law!r} is not exported; supported: {', '.join(SUPPORTED_LAWS)}"
