@@ -40,6 +40,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "sweep": ("mlrt_design.cli.sweep_cmd", "the design conditions over a grid of configuration keys"),
     "montecarlo": ("mlrt_design.cli.montecarlo_cmd", "the yield of built tables under the nominal design"),
+    "export": ("mlrt_design.cli.export_cmd", "the designed controller as C99 sources (and an FMI 2.0 FMU)"),
 }
 
 

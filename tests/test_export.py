@@ -1,0 +1,170 @@
+"""The exported controller: generated C of the loop's own controller Function, in the loop and alone.
+
+References: the toolkit's own simulation of the same plan (`sim.runner.run_plan`) and its own
+learning law (`sim.learning.Eq18Learning`, the DFT-domain operator). Double precision must agree
+to 1e-9 relative (the same operations in a different order: rounding only, ~1e-15, a margin of
+10⁶); the indices to 6 significant digits. Single precision is bounded by the sensor noise 1σ
+(config.simulation.noise): float rounding must stay far below what the sensors resolve.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from mlrt_design.cli import main
+from mlrt_design.config import Config
+from mlrt_design.export import ExportUnsupported, export_controller
+from mlrt_design.export.controller import controller_from_step
+from mlrt_design.export.csource import build_shared, state_bytes, write_sources
+from mlrt_design.export.inloop import run_plan_exported
+from mlrt_design.export.learning import learning_update_function
+from mlrt_design.export.library import ControllerLibrary
+from mlrt_design.sim.learning import Eq18Learning
+from mlrt_design.sim.plan import build_plan
+from mlrt_design.sim.runner import run_plan
+
+pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="needs the system C compiler")
+
+#: one run per controller: both single-axis tracks, the coupled circle, every disturbance kind
+RUNS = [("M1", "track2-step"), ("M2", "track1-polyfoam"), ("M3", "track1-complex"), ("M4", "circle")]
+
+
+@pytest.fixture(scope="module")
+def short_config() -> Config:
+    """Two trials (the learning law runs once between them)."""
+    c = Config()
+    return dataclasses.replace(c, simulation=dataclasses.replace(c.simulation, n_trials=2, circle_trials=2))
+
+
+def _rel(got, ref) -> float:
+    got, ref = np.asarray(got, dtype=float), np.asarray(ref, dtype=float)
+    return float(np.max(np.abs(got - ref)) / max(float(np.max(np.abs(ref))), 1e-300))
+
+
+@pytest.mark.parametrize(
+    ("filtering", "lead"), [("zero-phase", 0), ("zero-phase", 3), ("causal", 0), ("causal", 2)]
+)
+def test_learning_update_matches_the_simulation_law(default_config, filtering, lead):
+    c = default_config
+    c = dataclasses.replace(c, ilc=dataclasses.replace(c.ilc, filtering=filtering, lead=lead))
+    rng = np.random.default_rng(15)
+    u, e = 1e-5 * rng.standard_normal(2000), 1e-6 * rng.standard_normal(2000)
+    ref = Eq18Learning.from_config(c, 2000).update(u[None], e[None])[0]
+    got = learning_update_function(c, 2000)(u, e).full().ravel()
+    assert _rel(got, ref) < 1e-12
+
+
+@pytest.mark.parametrize("law", ["norm-optimal", "constrained"])
+def test_unsupported_laws_are_refused_naming_the_law(default_config, law, tmp_path):
+    c = dataclasses.replace(default_config, ilc=dataclasses.replace(default_config.ilc, law=law))
+    with pytest.raises(ExportUnsupported, match=law):
+        export_controller(c, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(f'[ilc]\nlaw = "{law}"\n')
+    assert main(["export", "--config", str(cfg), "--out", str(tmp_path / "out")]) == 2
+
+
+@pytest.mark.parametrize(("controller", "scenario"), RUNS)
+def test_exported_controller_in_the_loop_matches_the_simulation(short_config, controller, scenario, tmp_path):
+    plan = build_plan(short_config, controller, scenario)
+    ref = run_plan(plan)
+    double = run_plan_exported(plan, short_config, "double", tmp_path / "double")
+    s = double.series
+    for name in ("position", "measured", "u_applied"):
+        assert _rel(plan.shown(s[name]), getattr(ref, name)) < 1e-9, name
+    assert float(np.mean(s["limit_factor"][0] < 1.0 - 1e-12)) == ref.limit_fraction
+    if "max_current" in ref.info:
+        assert abs(np.max(np.abs(s["currents"])) - ref.info["max_current"]) < 1e-9 * ref.info["max_current"]
+    for got, want in ((double.e_rms, ref.e_rms), (double.e_max, ref.e_max)):
+        assert f"{got:.6g}" == f"{want:.6g}"
+
+    single = run_plan_exported(plan, short_config, "single", tmp_path / "single")
+    noise = short_config.simulation.noise
+    sigma = noise.angle if scenario.startswith("track2") else noise.position
+    error_dev = float(np.max(np.abs(plan.shown(single.series["position"]) - ref.position)))
+    current_dev = float(np.max(np.abs(single.series["currents"] - s["currents"])))
+    scale = 1e6
+    print(
+        f"\n{controller} {scenario} single vs double: currents {current_dev:.3g} A, "
+        f"position {error_dev * scale:.3g} {'µrad' if sigma == noise.angle else 'µm'}, "
+        f"e_rms {single.e_rms:.6g} vs {ref.e_rms:.6g}"
+    )
+    assert error_dev < sigma
+    assert current_dev < 0.01 * short_config.actuation.current_limit
+
+
+def test_two_instances_are_independent_and_the_c_learning_law_is_eq18(short_config, tmp_path):
+    plan = build_plan(short_config, "M3", "track1-none")
+    ctrl = controller_from_step(short_config, plan.step.controller, plan.axes, plan.samples_per_trial)
+    write_sources(ctrl, tmp_path, "double", {})
+    lib = ControllerLibrary(build_shared(tmp_path), ctrl, "double")
+    assert lib.state_size == state_bytes(ctrl, "double")
+    assert f"MLRT_STATE_BYTES {lib.state_size}" in (tmp_path / "mlrt_controller.h").read_text()
+    rng = np.random.default_rng(3)
+    y0 = plan.reference[:, 0]
+    n = ctrl.n_trial
+    raws = y0[0] + 1e-6 * rng.standard_normal((2, n, ctrl.n_raw))
+    alone = lib.instance("M3", y0, [0.0])
+    first = [alone.step(k, raws[0, k], y0).currents[:] for k in range(50)]
+    a, b = lib.instance("M3", y0, [0.0]), lib.instance("M3", y0, [0.0])
+    errors = np.zeros(n)
+    for k in range(n):  # interleaved, different readings
+        out_a = a.step(k, raws[0, k], y0)
+        if k < 50:
+            assert out_a.currents[:] == first[k]
+        errors[k] = y0[0] - out_a.measured[0]
+        b.step(k, raws[1, k], y0)
+    a.trial_boundary()
+    want = Eq18Learning.from_config(short_config, n).update(np.zeros((1, n)), errors[None])[0]
+    assert _rel(a.ilc(0), want) < 1e-12
+    assert np.all(b.ilc(0) == 0.0)  # b's trial not closed yet
+    assert not np.allclose(a.get_state(), b.get_state())
+
+
+def test_cli_export_builds_with_make_and_the_example_runs_a_csv(default_config, tmp_path):
+    out = tmp_path / "ctrl"
+    assert main(["export", "--out", str(out), "--json"]) == 0
+    info = json.loads((out / "export.json").read_text())
+    assert info["axes"] == ["x", "y", "z", "alpha", "beta", "gamma"] and info["precision"] == "double"
+    assert main(["export", "--out", str(out)]) == 0  # a previous export is replaced
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "keep.txt").write_text("x")
+    assert main(["export", "--out", str(tmp_path / "other")]) == 2
+    assert main(["export", "--out", str(out), "--precision", "half"]) == 2
+    proc = subprocess.run(["make", "-C", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    # readings: the nominal pose with noise, 30 samples
+    rng = np.random.default_rng(7)
+    pose = np.zeros(6)
+    pose[2] = default_config.working_range.nominal_gap
+    n_raw = 10
+    rows = []
+    for k in range(30):
+        raw = (pose[:, None] + 1e-6 * rng.standard_normal((6, n_raw))).reshape(-1)
+        rows.append([k, *raw, *pose])
+    header = ",".join(["k"] + [f"raw{i}" for i in range(6 * n_raw)] + [f"ref{i}" for i in range(6)])
+    csv_in = tmp_path / "in.csv"
+    csv_in.write_text(header + "\n" + "\n".join(",".join(f"{v:.17g}" for v in r) for r in rows) + "\n")
+    csv_out = tmp_path / "out.csv"
+    proc = subprocess.run(
+        [str(out / "mlrt_example"), "4", str(csv_in), str(csv_out)], capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stderr
+    got = np.loadtxt(csv_out, delimiter=",", skiprows=1)
+    assert got.shape == (30, 10)
+    # the same build through ctypes
+    from mlrt_design.export.controller import exported_controller
+
+    lib = ControllerLibrary(out / "libmlrt_controller.so", exported_controller(default_config), "double")
+    inst = lib.instance("M4", np.array(rows[0][1 : 1 + 6 * n_raw]).reshape(6, n_raw)[:, -1], np.zeros(6))
+    for k, r in enumerate(rows):
+        o = inst.step(k, r[1 : 1 + 6 * n_raw], r[1 + 6 * n_raw :])
+        np.testing.assert_array_equal(got[k, 1:9], o.currents[:])
+    assert np.all(np.abs(got[:, 1:9]) <= default_config.actuation.current_limit)
