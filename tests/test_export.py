@@ -168,3 +168,47 @@ def test_cli_export_builds_with_make_and_the_example_runs_a_csv(default_config, 
         o = inst.step(k, r[1 : 1 + 6 * n_raw], r[1 + 6 * n_raw :])
         np.testing.assert_array_equal(got[k, 1:9], o.currents[:])
     assert np.all(np.abs(got[:, 1:9]) <= default_config.actuation.current_limit)
+
+
+def test_fmu_validates_and_reproduces_the_library_on_recorded_sensor_data(default_config, tmp_path):
+    fmpy = pytest.importorskip("fmpy")
+    from fmpy.validation import validate_fmu
+
+    from mlrt_design.export.controller import exported_controller
+
+    out = tmp_path / "ctrl"
+    assert main(["export", "--out", str(out), "--fmu"]) == 0
+    fmu = out / "mlrt_controller.fmu"
+    assert validate_fmu(str(fmu)) == []
+    # sensor data recorded from a simulated run: the circle, two trials, the C controller in the loop
+    c = dataclasses.replace(
+        default_config, simulation=dataclasses.replace(default_config.simulation, circle_trials=2)
+    )
+    plan = build_plan(c, "M4", "circle")
+    recorded = run_plan_exported(plan, c, "double", tmp_path / "run").series
+    raw, ref = recorded["raw"].T, plan.reference.T
+    n = raw.shape[0]
+    ctrl = exported_controller(default_config)
+    axes, n_raw = ctrl.axes, ctrl.n_raw
+    names = [f"raw.{a}[{j + 1}]" for a in axes for j in range(n_raw)] + [f"ref.{a}" for a in axes]
+    signals = np.zeros(n, dtype=[("time", float)] + [(name, float) for name in names])
+    signals["time"] = np.arange(n) * ctrl.sample_time
+    for i, name in enumerate(names):
+        signals[name] = raw[:, i] if i < raw.shape[1] else ref[:, i - raw.shape[1]]
+    outputs = [f"currents[{i + 1}]" for i in range(ctrl.n_phases)]
+    result = fmpy.simulate_fmu(
+        str(fmu),
+        start_time=0.0,
+        stop_time=(n - 1) * ctrl.sample_time,
+        step_size=ctrl.sample_time,
+        input=signals,
+        output=outputs,
+        start_values={"controller": 4},
+    )
+    got = np.stack([result[name] for name in outputs], axis=1)
+    lib = ControllerLibrary(build_shared(out, tmp_path / "lib.so"), ctrl, "double")
+    inst = lib.instance("M4", raw[0].reshape(len(axes), n_raw)[:, -1], np.zeros(len(axes)))
+    want = np.array([inst.step(k, raw[k], ref[k]).currents[:] for k in range(n)])
+    # a doStep from t_k outputs the sample-k currents at t_k + h (fmu module docstring)
+    np.testing.assert_array_equal(got[1:], want[:-1])
+    assert np.max(np.abs(want)) > 0.01  # the recording drives the controller

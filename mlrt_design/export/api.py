@@ -1,5 +1,7 @@
 """`export_controller(config, out, precision)`: the controller's C99 sources in a folder, all or nothing.
 
+With ``fmu=True`` the folder also gets mlrt_controller.fmu (`fmu.write_fmu`, FMI 2.0 co-simulation).
+
 The folder is built in a temporary sibling (sources written, compiled once with the strict flags
 of `csource.CFLAGS` as a check, the check's library removed), then renamed onto `out`; a previous
 export there is replaced, any other non-empty folder refused. `export.json` beside the sources
@@ -95,9 +97,9 @@ def export_controller(
     out = Path(out).absolute()
     _check_out(out)
     if fmu:
-        from mlrt_design.export.errors import ExportUnsupported
+        from mlrt_design.export.fmu import fmi_headers
 
-        raise ExportUnsupported("`--fmu` is not implemented yet: the C sources export without it")
+        fmi_headers()  # FMPy present, before the slow part
     ctrl = exported_controller(config)
     tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{out.name}-", dir=out.parent))
     try:
@@ -110,6 +112,11 @@ def export_controller(
         files = write_sources(ctrl, tmp, precision, meta)
         with tempfile.TemporaryDirectory() as build:
             build_shared(tmp, Path(build) / "libmlrt_controller.so")
+        if fmu:
+            from mlrt_design.export.fmu import MODEL_IDENTIFIER, write_fmu
+
+            write_fmu(ctrl, tmp, tmp / f"{MODEL_IDENTIFIER}.fmu", meta)
+            files.append(f"{MODEL_IDENTIFIER}.fmu")
         info = describe(ctrl, precision, config, [*files, MARKER])
         (tmp / MARKER).write_text(json.dumps(info, indent=2) + "\n")
         old = None

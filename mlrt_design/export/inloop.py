@@ -6,8 +6,9 @@
 sensors' raw samples and the reference and returns the phase currents; the plan's plant half
 (`plan.step.plant`: the mover under those currents and the sensors) advances the table. After
 each trial the C library runs the learning law's update itself. The result holds the same series
-as `sim.runner.run_plan` (position, measured, u_net, u_applied, limit_factor, the currents) and
-the indices over the last trial.
+as `sim.runner.run_plan` (position, measured, u_net, u_applied, limit_factor, the currents), the
+raw sensor samples the controller got ("raw": a recording to replay, e.g. through the FMU) and the
+indices over the last trial.
 """
 
 from __future__ import annotations
@@ -84,12 +85,14 @@ def run_plan_exported(plan: RunPlan, config, precision: str, folder: Path) -> Ex
     series = {name: np.zeros((n_axes, n * trials)) for name in names}
     series["limit_factor"] = np.zeros((1, n * trials))
     series["currents"] = np.zeros((ctrl.n_phases, n * trials))
+    series["raw"] = np.zeros((n_axes * n_raw, n * trials))
     for trial in range(trials):
         w = plan.step.signals.pack(plan.trial_signals(trial, np.zeros((n_axes, n))), n)
         ref = plan.reference[:, trial * n : (trial + 1) * n]
         for k in range(n):
             i = trial * n + k
             out = inst.step(k, raw, ref[:, k])
+            series["raw"][:, i] = raw
             drive = np.array(out.currents[:], dtype=float)
             series["position"][:, i] = x[xs["plant"]][:n_axes]
             series["measured"][:, i] = out.measured[:]
