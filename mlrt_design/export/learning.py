@@ -13,7 +13,7 @@ domain, as a target runs it (O(N) operations, no FFT, no N×N matrix):
   from s₀ gives the circular convolution exactly. "zero-phase" runs it forward, then backward
   over the reversed result (|Q_d|²); "causal" forward only.
 
-The passes are `mapaccum` loops of a two-state biquad step, so the C is a loop over the trial.
+Each pass is one Function of the trial (`_biquad_pass`: blocks of straight-line C), called four times.
 
 "norm-optimal" (`design.lifted_laws.NormOptimalLaw`): its closed form u_{k+1} = Q·(Q_u·u_k + L·e_k)
 has two dense N×N operators per axis (`norm_optimal_storage`: 32 MB each in double for N = 2000);
@@ -39,24 +39,49 @@ __all__ = ["learning_update_function", "norm_optimal_storage", "SUPPORTED_LAWS"]
 SUPPORTED_LAWS: tuple[str, ...] = ("pd",)
 
 
-def _biquad(num: np.ndarray, den: np.ndarray) -> tuple[ca.Function, np.ndarray]:
-    """(step (s[2], x) → (s_next[2], y), state matrix A) of the transposed direct form II biquad
-    y = b0·x + s1, s1' = b1·x − a1·y + s2, s2' = b2·x − a2·y (den[0] = 1)."""
+#: samples a biquad block unrolls: straight-line C for the block, one call per block
+BLOCK = 100
+
+
+def _block_size(n: int) -> int:
+    return max(b for b in range(1, min(BLOCK, n) + 1) if n % b == 0)
+
+
+def _biquad_pass(num: np.ndarray, den: np.ndarray, n: int) -> tuple[ca.Function, np.ndarray]:
+    """("mlrt_q_pass": (s0 (2), x (1×n)) → (s_n (2), y (1×n)), state matrix A) of the transposed
+    direct form II biquad y = b0·x + s1, s1' = b1·x − a1·y + s2, s2' = b2·x − a2·y (den[0] = 1).
+
+    The samples are unrolled in blocks of `_block_size(n)` (≤ `BLOCK`) and the blocks mapped with
+    `mapaccum`: about 7 flops a sample in straight-line C, one call per block (a call per sample
+    made the update ~4× slower; the whole trial unrolled compiles for minutes)."""
     b0, b1, b2 = (float(c) for c in num)
     a1, a2 = float(den[1]), float(den[2])
-    s = ca.SX.sym("s", 2)
-    x = ca.SX.sym("x")
-    y = b0 * x + s[0]
-    s_next = ca.vertcat(b1 * x - a1 * y + s[1], b2 * x - a2 * y)
-    step = ca.Function("mlrt_q_step", [s, x], [s_next, y], ["s", "x"], ["s_next", "y"])
-    return step, np.array([[-a1, 1.0], [-a2, 0.0]])
+    size = _block_size(n)
+    s_in = ca.SX.sym("s", 2)
+    x = ca.SX.sym("x", size)
+    s1, s2 = s_in[0], s_in[1]
+    ys = []
+    for k in range(size):
+        y = b0 * x[k] + s1
+        s1, s2 = b1 * x[k] - a1 * y + s2, b2 * x[k] - a2 * y
+        ys.append(y)
+    block = ca.Function(
+        "mlrt_q_block", [s_in, x], [ca.vertcat(s1, s2), ca.vertcat(*ys)], ["s", "x"], ["s_next", "y"]
+    )
+    blocks = block.mapaccum("mlrt_q_blocks", n // size)
+    s0 = ca.MX.sym("s0", 2)
+    xr = ca.MX.sym("x", 1, n)
+    states, yb = blocks(s0, ca.reshape(xr, size, n // size))
+    fn = ca.Function(
+        "mlrt_q_pass", [s0, xr], [states[:, -1], ca.reshape(yb, 1, n)], ["s0", "x"], ["s_n", "y"]
+    )
+    return fn, np.array([[-a1, 1.0], [-a2, 0.0]])
 
 
-def _periodic_pass(step_n: ca.Function, periodic: np.ndarray, x: ca.MX, n: int) -> ca.MX:
+def _periodic_pass(q_pass: ca.Function, periodic: np.ndarray, x: ca.MX) -> ca.MX:
     """The biquad's periodic steady-state response to the row x (1×n): two passes (module docstring)."""
-    states, _ = step_n(ca.DM.zeros(2, 1), x)
-    s0 = ca.mtimes(ca.DM(periodic), states[:, n - 1])
-    _, y = step_n(s0, x)
+    s_end, _ = q_pass(ca.DM.zeros(2, 1), x)
+    _, y = q_pass(ca.mtimes(ca.DM(periodic), s_end), x)
     return y
 
 
@@ -106,13 +131,12 @@ def learning_update_function(config: Config, n: int) -> ca.Function:
         deriv = (lead - _circular(lead, -1, n)) / ts
     v_in = u + ilc.k_p * lead + ilc.k_d * deriv
     num, den = _q_discrete_coeffs(ilc.q_cutoff_hz, ilc.q_damping, ts)
-    step, a = _biquad(num, den)
+    q_pass, a = _biquad_pass(num, den, n)
     periodic = np.linalg.inv(np.eye(2) - np.linalg.matrix_power(a, n))
-    step_n = step.mapaccum("mlrt_q_pass", n)
-    out = _periodic_pass(step_n, periodic, v_in, n)
+    out = _periodic_pass(q_pass, periodic, v_in)
     if ilc.filtering == "zero-phase":
         reverse = list(range(n - 1, -1, -1))
-        out = _periodic_pass(step_n, periodic, out[:, reverse], n)[:, reverse]
+        out = _periodic_pass(q_pass, periodic, out[:, reverse])[:, reverse]
     return ca.Function("mlrt_ilc_update", [u.T, e.T], [out.T], ["u", "e"], ["u_next"])
 
 
