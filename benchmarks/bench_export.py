@@ -12,9 +12,11 @@ nothing about the code, only the percentiles do.
 
 --compare also runs the simulated table with the exported controller (double) against the
 toolkit's own simulation for every controller × experiment (32 runs, --trials trials each) and
-prints the largest relative deviation of position, measured, applied command and the indices.
+prints the largest relative deviation of position, measured, applied command and the indices;
+with --single also the single-precision build's largest deviation (currents [A] against the double
+build, position [µm, µrad] against the simulation).
 
-Run: python benchmarks/bench_export.py [--samples 100000] [--precision double] [--compare --trials 2]
+Run: python benchmarks/bench_export.py [--samples 100000] [--precision double] [--compare --trials 2 --single]
 """
 
 from __future__ import annotations
@@ -146,7 +148,7 @@ def timing(config, precision: str, samples: int, warmup: int) -> dict:
     }
 
 
-def compare(config, trials: int) -> list[dict]:
+def compare(config, trials: int, single: bool) -> list[dict]:
     import numpy as np
 
     from mlrt_design.export.inloop import run_plan_exported
@@ -170,6 +172,15 @@ def compare(config, trials: int) -> list[dict]:
                 row[name] = float(np.max(np.abs(plan.shown(got.series[name]) - want)) / np.max(np.abs(want)))
             row["e_rms_6"] = f"{got.e_rms:.6g}" == f"{ref.e_rms:.6g}"
             row["e_max_6"] = f"{got.e_max:.6g}" == f"{ref.e_max:.6g}"
+            if single:
+                with tempfile.TemporaryDirectory() as folder:
+                    f32 = run_plan_exported(plan, config, "single", Path(folder))
+                row["single_position_um_or_urad"] = 1e6 * float(
+                    np.max(np.abs(plan.shown(f32.series["position"]) - ref.position))
+                )
+                row["single_currents_A"] = float(
+                    np.max(np.abs(f32.series["currents"] - got.series["currents"]))
+                )
             rows.append(row)
             print(rows[-1], flush=True)
     return rows
@@ -185,6 +196,7 @@ def main() -> int:
     parser.add_argument("--precision", default="double", choices=("double", "single"))
     parser.add_argument("--compare", action="store_true")
     parser.add_argument("--trials", type=int, default=2)
+    parser.add_argument("--single", action="store_true", help="--compare also in single precision")
     args = parser.parse_args()
     config = load_config(args.config)
     result = timing(config, args.precision, args.samples, args.warmup)
@@ -196,10 +208,17 @@ def main() -> int:
         f"{'met' if s['p99.9'] <= 20 else 'NOT met'}; trial boundary median {result['boundary_us']['median']:.1f} µs"
     )
     if args.compare:
-        rows = compare(config, args.trials)
+        rows = compare(config, args.trials, args.single)
         worst = max(max(r["position"], r["measured"], r["u_applied"]) for r in rows)
         ok = all(r["e_rms_6"] and r["e_max_6"] for r in rows)
         print(f"{len(rows)} runs: largest relative deviation {worst:.3g}; indices to 6 digits: {ok}")
+        if args.single:
+            print(
+                "single precision: largest current deviation from double "
+                f"{max(r['single_currents_A'] for r in rows):.3g} A; position "
+                f"{max(r['single_position_um_or_urad'] for r in rows if 'track2' not in r['run']):.3g} µm (z, x/y), "
+                f"{max(r['single_position_um_or_urad'] for r in rows if 'track2' in r['run']):.3g} µrad (γ)"
+            )
     return 0
 
 
