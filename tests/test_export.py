@@ -140,6 +140,11 @@ def test_cli_export_builds_with_make_and_the_example_runs_a_csv(default_config, 
     assert main(["export", "--out", str(out), "--precision", "half"]) == 2
     proc = subprocess.run(["make", "-C", str(out)], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+    # no mutable globals: every file-scope static of the library is const data or a function
+    for name in ("mlrt_generated.c", "mlrt_controller.c"):
+        for line in (out / name).read_text().splitlines():
+            if line.startswith("static "):
+                assert line.startswith("static const") or "(" in line.split("=")[0], (name, line)
     # readings: the nominal pose with noise, 30 samples
     rng = np.random.default_rng(7)
     pose = np.zeros(6)

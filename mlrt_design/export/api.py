@@ -108,6 +108,8 @@ def export_controller(
             "version": __version__,
             "digest": config.digest(),
             "current_limit": config.actuation.current_limit,
+            "gamma": "Gamma: the wrench-map surrogate, valid in its box, the working range widened x1.5; "
+            "it extrapolates outside",
         }
         files = write_sources(ctrl, tmp, precision, meta)
         with tempfile.TemporaryDirectory() as build:

@@ -113,6 +113,7 @@ def write_sources(ctrl: ExportedController, folder: Path, precision: str, meta: 
         "LAW": ctrl.law,
         "LAW_TEXT": _LAW_TEXT.get(ctrl.law, ""),
         "AXES": ", ".join(ctrl.axes),
+        "GAMMA": meta.get("gamma", "Gamma as the simulation's allocation evaluates it"),
         **wk,
     }
     files = {

@@ -26,8 +26,8 @@ HEADER = r"""/* mlrt_controller.h: the LPIDDC controller of the magnetically lev
  *        the scale s of the current limit [-], and diagnostics.
  *   Runs: median filter, e = (r + u_ILC[k]) - y, the discretised PID and the disturbance
  *   observer (switched by the controller M1..M4), $DELAY sample(s) of computation delay, the
- *   allocation I = Gamma(y)^+ (u + hold) with the limit +-$LIMIT A by direction-preserving scaling,
- *   and stores e_ILC[k] = r - y for the learning law.
+ *   allocation I = Gamma(y)^+ (u + hold) with the limit +-$LIMIT A by direction-preserving scaling
+ *   ($GAMMA), and stores e_ILC[k] = r - y for the learning law.
  * After the last sample of a trial, mlrt_trial_boundary(): the learning law's update
  *   (ilc.law = "$LAW": $LAW_TEXT) for every axis; nothing for M1, M2.
  *
