@@ -42,6 +42,25 @@ def short_config() -> Config:
     return dataclasses.replace(c, simulation=dataclasses.replace(c.simulation, n_trials=2, circle_trials=2))
 
 
+@pytest.fixture(scope="module")
+def circle_runs(short_config, tmp_path_factory):
+    """M4 on the circle: (plan, the simulation's result, the exported C in its loop), shared by the
+    in-the-loop test and the FMU's replay of the recorded sensor data."""
+    plan = build_plan(short_config, "M4", "circle")
+    folder = tmp_path_factory.mktemp("circle")
+    return plan, run_plan(plan), run_plan_exported(plan, short_config, "double", folder)
+
+
+@pytest.fixture(scope="module")
+def cli_export(tmp_path_factory):
+    """`mlrt-design export --fmu` of the default configuration, built once with its Makefile."""
+    out = tmp_path_factory.mktemp("cli") / "ctrl"
+    assert main(["export", "--out", str(out), "--fmu", "--json"]) == 0
+    proc = subprocess.run(["make", "-C", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
 def _rel(got, ref) -> float:
     got, ref = np.asarray(got, dtype=float), np.asarray(ref, dtype=float)
     return float(np.max(np.abs(got - ref)) / max(float(np.max(np.abs(ref))), 1e-300))
@@ -60,6 +79,19 @@ def test_learning_update_matches_the_simulation_law(default_config, filtering, l
     assert _rel(got, ref) < 1e-12
 
 
+def test_a_previous_export_is_replaced_atomically(cli_export, tmp_path):
+    import shutil as sh
+
+    out = tmp_path / "ctrl"
+    sh.copytree(cli_export, out)
+    (out / "stale.txt").write_text("from the previous export")
+    assert main(["export", "--out", str(out), "--precision", "single"]) == 0
+    assert not (out / "stale.txt").exists()
+    assert json.loads((out / "export.json").read_text())["precision"] == "single"
+    assert "#define casadi_real float" in (out / "mlrt_generated.h").read_text()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no staging left
+
+
 @pytest.mark.parametrize("law", ["norm-optimal", "constrained"])
 def test_unsupported_laws_are_refused_naming_the_law(default_config, law, tmp_path):
     c = dataclasses.replace(default_config, ilc=dataclasses.replace(default_config.ilc, law=law))
@@ -72,10 +104,15 @@ def test_unsupported_laws_are_refused_naming_the_law(default_config, law, tmp_pa
 
 
 @pytest.mark.parametrize(("controller", "scenario"), RUNS)
-def test_exported_controller_in_the_loop_matches_the_simulation(short_config, controller, scenario, tmp_path):
-    plan = build_plan(short_config, controller, scenario)
-    ref = run_plan(plan)
-    double = run_plan_exported(plan, short_config, "double", tmp_path / "double")
+def test_exported_controller_in_the_loop_matches_the_simulation(
+    short_config, controller, scenario, tmp_path, request
+):
+    if scenario == "circle":
+        plan, ref, double = request.getfixturevalue("circle_runs")
+    else:
+        plan = build_plan(short_config, controller, scenario)
+        ref = run_plan(plan)
+        double = run_plan_exported(plan, short_config, "double", tmp_path / "double")
     s = double.series
     for name in ("position", "measured", "u_applied"):
         assert _rel(plan.shown(s[name]), getattr(ref, name)) < 1e-9, name
@@ -128,18 +165,22 @@ def test_two_instances_are_independent_and_the_c_learning_law_is_eq18(short_conf
     assert not np.allclose(a.get_state(), b.get_state())
 
 
-def test_cli_export_builds_with_make_and_the_example_runs_a_csv(default_config, tmp_path):
-    out = tmp_path / "ctrl"
-    assert main(["export", "--out", str(out), "--json"]) == 0
-    info = json.loads((out / "export.json").read_text())
-    assert info["axes"] == ["x", "y", "z", "alpha", "beta", "gamma"] and info["precision"] == "double"
-    assert main(["export", "--out", str(out)]) == 0  # a previous export is replaced
+def test_cli_refuses_bad_output_folders_and_precisions(tmp_path):
     (tmp_path / "other").mkdir()
     (tmp_path / "other" / "keep.txt").write_text("x")
     assert main(["export", "--out", str(tmp_path / "other")]) == 2
-    assert main(["export", "--out", str(out), "--precision", "half"]) == 2
-    proc = subprocess.run(["make", "-C", str(out)], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "other" / "keep.txt").read_text() == "x"
+    (tmp_path / "file").write_text("x")
+    assert main(["export", "--out", str(tmp_path / "file")]) == 2
+    assert main(["export", "--out", str(tmp_path / "new"), "--precision", "half"]) == 2
+    assert not (tmp_path / "new").exists()
+
+
+def test_cli_export_builds_with_make_and_the_example_runs_a_csv(default_config, cli_export, tmp_path):
+    out = cli_export
+    info = json.loads((out / "export.json").read_text())
+    assert info["axes"] == ["x", "y", "z", "alpha", "beta", "gamma"] and info["precision"] == "double"
+    assert "mlrt_controller.fmu" in info["files"]
     # no mutable globals: every file-scope static of the library is const data or a function
     for name in ("mlrt_generated.c", "mlrt_controller.c"):
         for line in (out / name).read_text().splitlines():
@@ -175,22 +216,20 @@ def test_cli_export_builds_with_make_and_the_example_runs_a_csv(default_config, 
     assert np.all(np.abs(got[:, 1:9]) <= default_config.actuation.current_limit)
 
 
-def test_fmu_validates_and_reproduces_the_library_on_recorded_sensor_data(default_config, tmp_path):
+def test_fmu_validates_and_reproduces_the_library_on_recorded_sensor_data(
+    default_config, cli_export, circle_runs, tmp_path
+):
     fmpy = pytest.importorskip("fmpy")
     from fmpy.validation import validate_fmu
 
     from mlrt_design.export.controller import exported_controller
 
-    out = tmp_path / "ctrl"
-    assert main(["export", "--out", str(out), "--fmu"]) == 0
+    out = cli_export
     fmu = out / "mlrt_controller.fmu"
     assert validate_fmu(str(fmu)) == []
-    # sensor data recorded from a simulated run: the circle, two trials, the C controller in the loop
-    c = dataclasses.replace(
-        default_config, simulation=dataclasses.replace(default_config.simulation, circle_trials=2)
-    )
-    plan = build_plan(c, "M4", "circle")
-    recorded = run_plan_exported(plan, c, "double", tmp_path / "run").series
+    # sensor data recorded from a simulated run: M4 on the circle, two trials, the C in the loop
+    plan, _, run = circle_runs
+    recorded = run.series
     raw, ref = recorded["raw"].T, plan.reference.T
     n = raw.shape[0]
     ctrl = exported_controller(default_config)
@@ -211,7 +250,7 @@ def test_fmu_validates_and_reproduces_the_library_on_recorded_sensor_data(defaul
         start_values={"controller": 4},
     )
     got = np.stack([result[name] for name in outputs], axis=1)
-    lib = ControllerLibrary(build_shared(out, tmp_path / "lib.so"), ctrl, "double")
+    lib = ControllerLibrary(out / "libmlrt_controller.so", ctrl, "double")  # built by make
     inst = lib.instance("M4", raw[0].reshape(len(axes), n_raw)[:, -1], np.zeros(len(axes)))
     want = np.array([inst.step(k, raw[k], ref[k]).currents[:] for k in range(n)])
     # a doStep from t_k outputs the sample-k currents at t_k + h (fmu module docstring)
