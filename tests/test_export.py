@@ -173,6 +173,7 @@ def test_cli_refuses_bad_output_folders_and_precisions(tmp_path):
     (tmp_path / "file").write_text("x")
     assert main(["export", "--out", str(tmp_path / "file")]) == 2
     assert main(["export", "--out", str(tmp_path / "new"), "--precision", "half"]) == 2
+    assert main(["export", "--out", str(tmp_path / "new"), "--trial-samples", "2"]) == 2
     assert not (tmp_path / "new").exists()
 
 

@@ -18,6 +18,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="P",
         help="casadi_real of the generated code: double (default) or single (float)",
     )
+    parser.add_argument(
+        "--trial-samples",
+        type=int,
+        default=None,
+        metavar="N",
+        help="samples of one learning trial (the ILC memory per axis); default: the Track1/Track2 "
+        "trial, 2000 at 1 kHz (400 for the circle)",
+    )
     parser.add_argument("--fmu", action="store_true", help="also write an FMI 2.0 co-simulation FMU into DIR")
     parser.add_argument("--json", action="store_true", help="print what was exported as JSON")
 
@@ -32,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     if args.precision not in ("double", "single"):
         raise MlrtInputError(f"`--precision` must be double or single; got {args.precision!r}")
     config = load_config(args.config)
-    info = export_controller(config, args.out, args.precision, fmu=args.fmu)
+    info = export_controller(config, args.out, args.precision, fmu=args.fmu, trial_samples=args.trial_samples)
     if args.json:
         print(json.dumps(info, indent=2, allow_nan=False))
     else:

@@ -17,6 +17,7 @@ import tempfile
 from pathlib import Path
 
 from mlrt_design import __version__
+from mlrt_design import _validate as v
 from mlrt_design.config import Config
 from mlrt_design.errors import MlrtInputError
 from mlrt_design.export.controller import ExportedController, exported_controller
@@ -82,14 +83,22 @@ def _check_out(out: Path) -> None:
 
 
 def export_controller(
-    config: Config, out: str | Path, precision: str = "double", *, fmu: bool = False
+    config: Config,
+    out: str | Path,
+    precision: str = "double",
+    *,
+    fmu: bool = False,
+    trial_samples: int | None = None,
 ) -> dict:
     """Write the exported controller's sources into `out` (module docstring); returns `describe`.
+
+    trial_samples (the ILC's trial memory per axis) defaults to the Track1/Track2 trial (2000 at 1 kHz);
+    400 for the circle.
 
     Raises
     ------
     MlrtInputError
-        Bad `precision` or `out`; `ExportUnsupported` (a subclass) for a configuration the
+        Bad `precision`, `out` or `trial_samples`; `ExportUnsupported` (a subclass) for a configuration the
         exporter cannot express (the learning law), naming it; the sources not building.
     """
     if precision not in PRECISIONS:
@@ -100,7 +109,9 @@ def export_controller(
         from mlrt_design.export.fmu import fmi_headers
 
         fmi_headers()  # FMPy present, before the slow part
-    ctrl = exported_controller(config)
+    if trial_samples is not None:
+        v.positive_int("--trial-samples", trial_samples, minimum=3)
+    ctrl = exported_controller(config, trial_samples)
     tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{out.name}-", dir=out.parent))
     try:
         os.chmod(tmp, 0o755)  # mkdtemp's 0700 is for the staging only
