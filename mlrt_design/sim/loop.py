@@ -252,10 +252,9 @@ def controller_function(
     n_obs = [c.observer.n_states for c in controllers]
 
     # --- SX piece: measurement and the axis controllers (Eq. 17), delay line
+    rows = dict(state.blocks)
     window_s = ca.SX.sym("window", n * n_w)
-    pid_s = ca.SX.sym("pid", state.blocks[2][1])
-    obs_s = ca.SX.sym("observer", state.blocks[3][1])
-    delay_s = ca.SX.sym("delay", state.blocks[4][1])
+    pid_s, obs_s, delay_s = (ca.SX.sym(part, rows[part]) for part in ("pid", "observer", "delay"))
     r, v_ilc, dc_on = ca.SX.sym("reference", n), ca.SX.sym("ilc", n), ca.SX.sym("dc_on")
     windows = [[window_s[i * n_w + j] for j in range(n_w)] for i in range(n)]
     y = ca.vertcat(*[median(b) if n_w > 1 else b[0] for b in windows])
