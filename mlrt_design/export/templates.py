@@ -135,8 +135,7 @@ int mlrt_init(mlrt_state *s, int controller, const casadi_real y0[MLRT_N_AXES],
     long i;
     unsigned char *bytes = (unsigned char *)s;
     if (!s || !y0 || !u_rest || controller < 1 || controller > 4) return -1;
-    for (i = 0; i < (long)sizeof(mlrt_state); ++i) bytes[i] = 0;
-    for (i = 0; i < MLRT_N_AXES * MLRT_N_TRIAL; ++i) s->u_ilc[i] = s->e_ilc[i] = 0;
+    for (i = 0; i < (long)sizeof(mlrt_state); ++i) bytes[i] = 0; /* the ILC memory included */
     s->controller = controller;
     s->dc_on = (controller == 2 || controller == 4) ? 1 : 0;
     s->learning = (controller == 3 || controller == 4);
