@@ -18,7 +18,7 @@ import mlrt_design
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = Path(mlrt_design.__file__).resolve().parent  # the package the suite tests
 CONTRACTS = (
-    "layers: cli > report > calibration | robustness > measured > sim > design > dynamics > magnetics > "
+    "layers: cli > report > calibration | robustness | export > measured > sim > design > dynamics > magnetics > "
     "config | study",
     "plotting is a leaf: it imports no domain package",
     "the base helpers import no layer and no figure",

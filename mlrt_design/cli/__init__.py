@@ -44,6 +44,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "mlrt_design.cli.frf_cmd",
         "identify the plant's frequency response on the simulated table, or read one",
     ),
+    "export": ("mlrt_design.cli.export_cmd", "the designed controller as C99 sources (and an FMI 2.0 FMU)"),
 }
 
 

@@ -15,6 +15,12 @@ controlled axis at once:
 5. `rk4_substeps` RK4 steps of the mover, the observer fed the applied s·u, and the sensors' raw
    samples after the sample (Hermite-interpolated true position plus noise).
 
+Steps 1–4 up to the allocation, and the observer's update, are one named Function of their own,
+`StepFunction.controller` ("loop_controller": `CONTROLLER_INPUTS` → `CONTROLLER_OUTPUTS`), which
+the step calls: `mlrt_design.export` generates C from that same Function, so the simulated
+controller is the exported one. The plant part provides the allocation (`PlantPart.allocate`) and
+the mover (`PlantPart.mover`) separately.
+
 Inputs and outputs are named: the per-sample input column is packed from a dict of named signals
 by a `Layout` (`signals`), and the outputs are named rows (`outputs`), so the trial runner never
 indexes by position. The measurement and controller, observer and sensor pieces are SX Functions;
@@ -40,11 +46,32 @@ __all__ = [
     "PlantPart",
     "StepFunction",
     "step_function",
+    "controller_function",
     "state_layout",
     "initial_state",
     "SCALAR_SIGNALS",
+    "CONTROLLER_INPUTS",
+    "CONTROLLER_OUTPUTS",
 ]
 
+#: inputs of the controller part (`StepFunction.controller`): the median filter's raw-sample windows
+#: (axis after axis, oldest first, the newest taken at t_k) [m, rad], the PID, observer and delay-line
+#: states, the reference and the ILC input (one row per axis) [m, rad], the DC switch (0/1)
+CONTROLLER_INPUTS: tuple[str, ...] = ("window", "pid", "observer", "delay", "reference", "ilc", "dc_on")
+#: outputs of the controller part: the filtered measurement y [m, rad], u_net, u_d and the applied
+#: command s·u [N, N·m], the scale s of the current limit, the drive (`PlantPart.drive_size` rows: the
+#: phase currents [A]) and the next PID, observer and delay-line states
+CONTROLLER_OUTPUTS: tuple[str, ...] = (
+    "y",
+    "u_net",
+    "u_d",
+    "u_applied",
+    "scale",
+    "drive",
+    "pid_next",
+    "observer_next",
+    "delay_next",
+)
 #: the per-sample scalar signals every loop reads (after "reference" and "ilc", one row per axis):
 #: time [s], held (step) disturbance [N or N·m], the foam's random force at both sample ends [N],
 #: the 0/1 switches of the DC term and of the state-dependent disturbances, and the sensors'
@@ -134,32 +161,47 @@ class PlantPart(Protocol):
     """What `step_function` needs of a plant part (`siso.AxisPlant`, `coupled.CoupledPlant`).
 
     n_axes: controlled axes; symbol: ca.SX (everything inlined) or ca.MX (the part calls other
-    Functions); name: of the step Function; extra_signals, extra_outputs: the part's own named
-    per-sample inputs and outputs ((name, rows), ...).
+    Functions); name: of the step Function; drive_size: rows of what the allocation hands the
+    mover (the 8 phase currents [A], or the applied command itself for the design model);
+    extra_signals, extra_outputs: the part's own named per-sample inputs and outputs
+    ((name, rows), ...).
     """
 
     n_axes: int
     symbol: type
     name: str
+    drive_size: int
     extra_signals: tuple[tuple[str, int], ...]
     extra_outputs: tuple[tuple[str, int], ...]
 
-    def actuate(
-        self, y: Any, u_cmd: Any, w: Any, signals: dict[str, slice]
-    ) -> tuple[Any, Any, Callable, list]:
-        """(s, applied command s·u, rhs(state, t) of the mover's (q, q̇), extra outputs) for the
-        measurement y and the delayed command u_cmd (columns of n_axes) and the sample's inputs w."""
+    def allocate(self, y: Any, u_cmd: Any) -> tuple[Any, Any, Any]:
+        """(s, applied command s·u, drive) for the measurement y and the delayed command u_cmd
+        (columns of n_axes): the controller's allocation at the measured pose (Eq. 6)."""
+        ...
+
+    def mover(self, drive: Any, w: Any, signals: dict[str, slice]) -> tuple[Callable, list]:
+        """(rhs(state, t) of the mover's (q, q̇), extra outputs) under `drive` held over the sample
+        and the sample's inputs w."""
         ...
 
 
 @dataclass(frozen=True)
 class StepFunction:
-    """x[k+1], out[k] = function(x[k], w[k]) and the layouts of x (`state`), w (`signals`), out (`outputs`)."""
+    """x[k+1], out[k] = function(x[k], w[k]) and the layouts of x (`state`), w (`signals`), out (`outputs`).
+
+    controller: the controller part of the step as its own Function (`CONTROLLER_INPUTS` →
+    `CONTROLLER_OUTPUTS`), the one `function` calls: what `mlrt_design.export` generates C from;
+    plant: the rest of the step driven from outside, "loop_plant" (state, w, drive) →
+    (plant_next, median_next): the mover and the sensors, the same expressions (to run the loop
+    with a controller that runs elsewhere, e.g. the exported C).
+    """
 
     function: ca.Function
     state: Layout
     signals: Layout
     outputs: Layout
+    controller: ca.Function
+    plant: ca.Function
 
 
 def state_layout(settings: LoopSettings, controllers: tuple[AxisController, ...]) -> Layout:
@@ -183,6 +225,93 @@ def _blocks(vector, sizes: list[int], start: int) -> list:
         out.append(vector[start : start + n])
         start += n
     return out
+
+
+def controller_function(
+    settings: LoopSettings, controllers: tuple[AxisController, ...], plant: PlantPart
+) -> ca.Function:
+    """The controller part of one sample, "loop_controller" (`CONTROLLER_INPUTS` → `CONTROLLER_OUTPUTS`).
+
+    y = median of each axis's raw-sample window; e = (r + u_ILC) − y; u_PID from the discretised
+    PID; u_d = dc_on·(C·x_obs + D_y·y); u_net = u_PID − u_d (Eq. 17); u_net delayed by
+    `settings.delay_samples`; the plant part's allocation at y (`PlantPart.allocate`: scale s, s·u,
+    the phase currents); the observer's next state from y and the applied s·u. Only `allocate`,
+    `n_axes` and `symbol` of `plant` are used. The step function calls this Function, and
+    `mlrt_design.export` generates C from it.
+
+    References
+    ----------
+    .. [1] F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Sect. 3, Eq. 17.
+    """
+    n = len(controllers)
+    if n != plant.n_axes:
+        raise ValueError(f"{plant.n_axes} axes in the plant, {n} controllers")
+    n_w = settings.median_window
+    state = state_layout(settings, controllers)
+    n_pid = [c.pid.n_states for c in controllers]
+    n_obs = [c.observer.n_states for c in controllers]
+
+    # --- SX piece: measurement and the axis controllers (Eq. 17), delay line
+    rows = dict(state.blocks)
+    window_s = ca.SX.sym("window", n * n_w)
+    pid_s, obs_s, delay_s = (ca.SX.sym(part, rows[part]) for part in ("pid", "observer", "delay"))
+    r, v_ilc, dc_on = ca.SX.sym("reference", n), ca.SX.sym("ilc", n), ca.SX.sym("dc_on")
+    windows = [[window_s[i * n_w + j] for j in range(n_w)] for i in range(n)]
+    y = ca.vertcat(*[median(b) if n_w > 1 else b[0] for b in windows])
+    pid_states = _blocks(pid_s, n_pid, 0)
+    obs_states = _blocks(obs_s, n_obs, 0)
+    u_net, u_d, pid_next = [], [], []
+    for i, c in enumerate(controllers):
+        e = r[i] + v_ilc[i] - y[i]
+        u_pid, xp_next = c.pid.step(pid_states[i], e)
+        pid_next.append(xp_next)
+        u_d.append(dc_on * (ca.mtimes(ca.DM(c.observer.c), obs_states[i]) + c.observer.d[0, 0] * y[i]))
+        u_net.append(u_pid - u_d[i])
+    u_net, u_d = ca.vertcat(*u_net), ca.vertcat(*u_d)
+    if settings.delay_samples:
+        delay = ca.reshape(delay_s, n, settings.delay_samples)
+        u_cmd = delay[:, 0]
+        delay_next = ca.reshape(ca.horzcat(delay[:, 1:], u_net), n * settings.delay_samples, 1)
+    else:
+        u_cmd, delay_next = u_net, ca.SX(0, 1)
+    control = ca.Function(
+        "loop_control",
+        [window_s, pid_s, obs_s, delay_s, r, v_ilc, dc_on],
+        [y, u_cmd, u_net, u_d, ca.vertcat(*pid_next), delay_next],
+        list(CONTROLLER_INPUTS),
+        ["y", "u_cmd", "u_net", "u_d", "pid_next", "delay_next"],
+    )
+
+    # --- SX piece: the observers, fed the measurement and the applied command
+    y_s, u_s = ca.SX.sym("y", n), ca.SX.sym("u_applied", n)
+    obs_next = [
+        ca.mtimes(ca.DM(c.observer.a), obs_states[i])
+        + ca.mtimes(ca.DM(c.observer.b), ca.vertcat(y_s[i], u_s[i]))
+        for i, c in enumerate(controllers)
+    ]
+    observer = ca.Function(
+        "loop_observer",
+        [obs_s, y_s, u_s],
+        [ca.vertcat(*obs_next)],
+        ["observer", "y", "u_applied"],
+        ["observer_next"],
+    )
+
+    # --- the controller part: measurement, control, delay, allocation, observer update
+    sizes = (n * n_w, pid_s.numel(), obs_s.numel(), delay_s.numel(), n, n, 1)
+    cin = [plant.symbol.sym(name, rows) for name, rows in zip(CONTROLLER_INPUTS, sizes, strict=True)]
+    y_c, u_cmd_c, u_net_c, u_d_c, pid_c, delay_c = control(*cin)
+    s_c, u_app_c, drive_c = plant.allocate(y_c, u_cmd_c)
+    obs_c = observer(cin[2], y_c, u_app_c)
+    controller = ca.Function(
+        "loop_controller",
+        cin,
+        [y_c, u_net_c, u_d_c, u_app_c, s_c, drive_c, pid_c, obs_c, delay_c],
+        list(CONTROLLER_INPUTS),
+        list(CONTROLLER_OUTPUTS),
+    )
+
+    return controller
 
 
 def step_function(
@@ -226,62 +355,20 @@ def step_function(
         + (("limit_factor", 1), *plant.extra_outputs)
     )
     xs, ws = state.slices(), signals.slices()
-    n_pid = [c.pid.n_states for c in controllers]
-    n_obs = [c.observer.n_states for c in controllers]
 
-    # --- SX piece: measurement and the axis controllers (Eq. 17), delay line
-    x = ca.SX.sym("state", state.size)
-    w = ca.SX.sym("w", signals.size)
-    r, v_ilc, dc_on = w[ws["reference"]], w[ws["ilc"]], w[ws["dc_on"]]
-    windows = [[x[xs["median"].start + i * n_w + j] for j in range(n_w)] for i in range(n)]
-    y = ca.vertcat(*[median(b) if n_w > 1 else b[0] for b in windows])
-    pid_states = _blocks(x, n_pid, xs["pid"].start)
-    obs_states = _blocks(x, n_obs, xs["observer"].start)
-    u_net, u_d, pid_next = [], [], []
-    for i, c in enumerate(controllers):
-        e = r[i] + v_ilc[i] - y[i]
-        u_pid, xp_next = c.pid.step(pid_states[i], e)
-        pid_next.append(xp_next)
-        u_d.append(dc_on * (ca.mtimes(ca.DM(c.observer.c), obs_states[i]) + c.observer.d[0, 0] * y[i]))
-        u_net.append(u_pid - u_d[i])
-    u_net, u_d = ca.vertcat(*u_net), ca.vertcat(*u_d)
-    if settings.delay_samples:
-        delay = ca.reshape(x[xs["delay"]], n, settings.delay_samples)
-        u_cmd = delay[:, 0]
-        delay_next = ca.reshape(ca.horzcat(delay[:, 1:], u_net), n * settings.delay_samples, 1)
-    else:
-        u_cmd, delay_next = u_net, ca.SX(0, 1)
-    control = ca.Function(
-        "loop_control",
-        [x, w],
-        [y, u_cmd, u_net, u_d, ca.vertcat(*pid_next), delay_next],
-        ["state", "w"],
-        ["y", "u_cmd", "u_net", "u_d", "pid_next", "delay_next"],
-    )
-
-    # --- SX piece: the observers, fed the measurement and the applied command
-    y_s, u_s = ca.SX.sym("y", n), ca.SX.sym("u_applied", n)
-    obs_next = [
-        ca.mtimes(ca.DM(c.observer.a), obs_states[i])
-        + ca.mtimes(ca.DM(c.observer.b), ca.vertcat(y_s[i], u_s[i]))
-        for i, c in enumerate(controllers)
-    ]
-    observer = ca.Function(
-        "loop_observer",
-        [x, y_s, u_s],
-        [ca.vertcat(*obs_next)],
-        ["state", "y", "u_applied"],
-        ["observer_next"],
-    )
+    controller = controller_function(settings, controllers, plant)
 
     # --- SX piece: the sensors' raw-sample windows after the sample
+    x = ca.SX.sym("state", state.size)
+    w = ca.SX.sym("w", signals.size)
     p_next = ca.SX.sym("plant_next", 2 * n)
     noise, latency = w[ws["noise"]], w[ws["sensor_latency"]]
+    x_windows = [[x[xs["median"].start + i * n_w + j] for j in range(n_w)] for i in range(n)]
     median_next = []
     for i in range(n):
         fresh = [noise[i * n_noise + j] for j in range(n_noise)]
         median_next += sensor_buffer_next(
-            windows[i], x[i], x[n + i], p_next[i], p_next[n + i], h, settings.oversampling, fresh, latency
+            x_windows[i], x[i], x[n + i], p_next[i], p_next[n + i], h, settings.oversampling, fresh, latency
         )
     sensors = ca.Function(
         "loop_sensors",
@@ -291,17 +378,33 @@ def step_function(
         ["median_next"],
     )
 
+    def plant_half(xm, wm, drive):
+        rhs, extra = plant.mover(drive, wm, ws)
+        plant_next = rk4(rhs, xm[xs["plant"]], wm[ws["time"]], h, settings.rk4_substeps)
+        return plant_next, sensors(xm, plant_next, wm), extra
+
     # --- one sample in the plant part's symbol type (SX: all inlined; MX: calls of the pieces)
     xm = plant.symbol.sym("state", state.size)
     wm = plant.symbol.sym("w", signals.size)
-    y_m, u_cmd_m, u_net_m, u_d_m, pid_m, delay_m = control(xm, wm)
-    s_m, u_app_m, rhs, extra = plant.actuate(y_m, u_cmd_m, wm, ws)
-    plant_m = xm[xs["plant"]]
-    plant_next = rk4(rhs, plant_m, wm[ws["time"]], h, settings.rk4_substeps)
-    x_next = ca.vertcat(plant_next, sensors(xm, plant_next, wm), pid_m, observer(xm, y_m, u_app_m), delay_m)
-    out = ca.vertcat(plant_m[0:n], y_m, u_net_m, u_app_m, u_d_m, s_m, *extra)
+    y_m, u_net_m, u_d_m, u_app_m, s_m, drive_m, pid_m, obs_m, delay_m = controller(
+        *(xm[xs[part]] for part in ("median", "pid", "observer", "delay")),
+        *(wm[ws[name]] for name in ("reference", "ilc", "dc_on")),
+    )
+    plant_next, median_next, extra = plant_half(xm, wm, drive_m)
+    x_next = ca.vertcat(plant_next, median_next, pid_m, obs_m, delay_m)
+    out = ca.vertcat(xm[xs["plant"]][0:n], y_m, u_net_m, u_app_m, u_d_m, s_m, *extra)
     fn = ca.Function(plant.name, [xm, wm], [x_next, out], ["state", "w"], ["state_next", "out"])
-    return StepFunction(fn, state, signals, outputs)
+
+    # --- the same plant half alone, driven from outside (a controller run elsewhere: the export)
+    drive_in = plant.symbol.sym("drive", plant.drive_size)
+    plant_alone = ca.Function(
+        "loop_plant",
+        [xm, wm, drive_in],
+        list(plant_half(xm, wm, drive_in)[:2]),
+        ["state", "w", "drive"],
+        ["plant_next", "median_next"],
+    )
+    return StepFunction(fn, state, signals, outputs, controller, plant_alone)
 
 
 def initial_state(
