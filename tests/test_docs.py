@@ -28,6 +28,7 @@ SUBPACKAGES = (
     "measured",
     "calibration",
     "report",
+    "export",
 )
 
 docutils_core = pytest.importorskip("docutils.core")
