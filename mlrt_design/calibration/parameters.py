@@ -12,13 +12,22 @@ Three kinds, reported apart:
   the sensors' latency (`config.simulation.measurement.latency`);
 - **the data set's controller** (``side="dataset-controller"``): details the data set leaves
   unstated, identified only as labelled assumptions about the controller that produced it
-  (`config.dataset`), never applied to the configured design: the low-pass filter on D̂.
+  (`config.dataset`), never applied to the configured design: the low-pass filter on D̂, shared
+  or per axis (z and γ apart: one filter need not serve both axes' step rejection), and the
+  effective learning gains (a scale on k_ip and k_id of Eq. 18), which only M3/M4 cells reach.
+
+The input side also holds the trial-synchronous force (`config.simulation.periodic`): the
+repeatable part of the force-map error along the stroke, the first two Chebyshev harmonics of the
+position (`sim.scenarios.periodic_force`), which the noise cannot stand in for since learning
+removes it and not the noise.
 
 Every parameter is searched in a transformed coordinate — log10 for the magnitudes, which span
-decades; linear for the latency, whose lower bound is 0 — between physical bounds stated with
-their reason. The parameters that change the compiled loop (none of the plant ones: they are
-per-sample signals; the D̂ filter of the data set's controller is compiled, ~0.3 s per value)
-are listed in `COMPILED`.
+decades; linear for the latency, whose lower bound is 0; asinh(v / v₀) for the signed amplitudes
+of the periodic force, logarithmic above v₀ and linear through 0 — between physical bounds stated
+with their reason. The parameters that change the compiled loop (none of the plant ones: they are
+per-sample signals; the D̂ filters of the data set's controller are compiled, ~0.3 s per value)
+are listed in `COMPILED`. A per-axis D̂ filter overrides the shared one on its axis
+(`overrides`): fitted together, the shared one reaches only the circle.
 """
 
 from __future__ import annotations
@@ -40,6 +49,8 @@ __all__ = [
     "get_parameter",
     "apply_parameters",
     "parameter_values",
+    "reaches",
+    "needed_cells",
 ]
 
 
@@ -51,8 +62,10 @@ class CalibrationParameter:
     the key; low, high: physical bounds [unit]; scale: "log" (searched as log10) or "linear";
     side: "input", "measurement" or "dataset-controller"; axes: the experiment axes whose runs it
     changes ("z", "gamma", "xy"); dc_only: it changes only runs with the disturbance
-    compensation (M2, M4); reason: why the bounds are what they are; display: (factor, unit) for
-    tables.
+    compensation (M2, M4); ilc_only: only runs with learning (M3, M4); reason: why the bounds
+    are what they are; display: (factor, unit) for tables; scale "asinh": searched as
+    asinh(value / unit_scale) (signed); overrides: the parameter this one replaces on its axes
+    when set.
     """
 
     name: str
@@ -67,14 +80,25 @@ class CalibrationParameter:
     display: tuple[float, str]
     dc_only: bool = False
     disturbances: tuple[str, ...] | None = None
+    ilc_only: bool = False
+    unit_scale: float = 1.0
+    overrides: str | None = None
 
     def to_search(self, value: float) -> float:
-        """The search coordinate of a value [unit]: log10(value) or value."""
-        return math.log10(value) if self.scale == "log" else float(value)
+        """The search coordinate of a value [unit]: log10(value), asinh(value / unit_scale) or value."""
+        if self.scale == "log":
+            return math.log10(value)
+        if self.scale == "asinh":
+            return math.asinh(value / self.unit_scale)
+        return float(value)
 
     def from_search(self, x: float) -> float:
         """The value [unit] of a search coordinate."""
-        return 10.0**x if self.scale == "log" else float(x)
+        if self.scale == "log":
+            return 10.0**x
+        if self.scale == "asinh":
+            return self.unit_scale * math.sinh(x)
+        return float(x)
 
     @property
     def search_bounds(self) -> tuple[float, float]:
@@ -82,7 +106,8 @@ class CalibrationParameter:
 
     def affects(self, controller: str, scenario: str) -> bool:
         """Whether the parameter changes the run of `controller` on `scenario`."""
-        if self.dc_only and not get_controller(controller).dc:
+        spec = get_controller(controller)
+        if (self.dc_only and not spec.dc) or (self.ilc_only and not spec.ilc):
             return False
         scen = get_scenario(scenario)
         if self.disturbances is not None and scen.disturbance not in self.disturbances:
@@ -186,13 +211,114 @@ PARAMETERS: tuple[CalibrationParameter, ...] = (
         (1.0, "Hz"),
         dc_only=True,
     ),
+    CalibrationParameter(
+        "periodic_force_1",
+        "simulation.periodic.force_1",
+        "N",
+        -2.0,
+        2.0,
+        "asinh",
+        "input",
+        ("z",),
+        "trial-synchronous force on z proportional to z − z_c along the stroke (T_1: the slope of the "
+        "force-map error), signed, within ±2 N (an eighth of the mover's weight, as the vibration); "
+        "searched as asinh(f / 1 mN): below 1 mN it moves the tracking error by less than 0.01 µm",
+        (1.0, "N"),
+        unit_scale=1e-3,
+    ),
+    CalibrationParameter(
+        "periodic_force_2",
+        "simulation.periodic.force_2",
+        "N",
+        -2.0,
+        2.0,
+        "asinh",
+        "input",
+        ("z",),
+        "trial-synchronous force on z quadratic in z − z_c (T_2, at twice the trial frequency: the "
+        "curvature of the force-map error), signed, within ±2 N as T_1",
+        (1.0, "N"),
+        unit_scale=1e-3,
+    ),
+    CalibrationParameter(
+        "periodic_torque_1",
+        "simulation.periodic.torque_1",
+        "N·m",
+        -0.3,
+        0.3,
+        "asinh",
+        "input",
+        ("gamma",),
+        "trial-synchronous torque on γ proportional to γ along the stroke (T_1), signed, within "
+        "±0.3 N·m (a fifth of the 1.45 N·m step of scenario 2, as the vibration); searched as "
+        "asinh(T / 0.1 mN·m)",
+        (1e3, "N·mm"),
+        unit_scale=1e-4,
+    ),
+    CalibrationParameter(
+        "periodic_torque_2",
+        "simulation.periodic.torque_2",
+        "N·m",
+        -0.3,
+        0.3,
+        "asinh",
+        "input",
+        ("gamma",),
+        "trial-synchronous torque on γ quadratic in γ (T_2), signed, within ±0.3 N·m as T_1",
+        (1e3, "N·mm"),
+        unit_scale=1e-4,
+    ),
+    CalibrationParameter(
+        "observer_lowpass_z",
+        "dataset.observer_lowpass_hz_z",
+        "Hz",
+        5.0,
+        450.0,
+        "log",
+        "dataset-controller",
+        ("z",),
+        "the D̂ low-pass filter of the z observer alone (the data set's step peaks on z and on γ "
+        "need not share one): the bounds of the shared filter",
+        (1.0, "Hz"),
+        dc_only=True,
+        overrides="observer_lowpass",
+    ),
+    CalibrationParameter(
+        "observer_lowpass_gamma",
+        "dataset.observer_lowpass_hz_gamma",
+        "Hz",
+        5.0,
+        450.0,
+        "log",
+        "dataset-controller",
+        ("gamma",),
+        "the D̂ low-pass filter of the γ observer alone: the bounds of the shared filter",
+        (1.0, "Hz"),
+        dc_only=True,
+        overrides="observer_lowpass",
+    ),
+    CalibrationParameter(
+        "learning_gain_scale",
+        "dataset.learning_gain_scale",
+        "-",
+        0.1,
+        30.0,
+        "log",
+        "dataset-controller",
+        ("z", "gamma", "xy"),
+        "the data set's learning gains k_ip, k_id relative to the configured G_ILC (Eq. 18): from 0.1 "
+        "(a law ten times slower, learning 0.5 % per trial at the publication's k_ip = 0.05) to 30 "
+        "(k_ip = 1.5: Theorem 1 needs k_ip < 2 where the loop tracks, so faster laws diverge)",
+        (1.0, "×"),
+        ilc_only=True,
+    ),
 )
 
 PARAMETER_NAMES: tuple[str, ...] = tuple(p.name for p in PARAMETERS)
 #: identified when the caller names none
 DEFAULT_PARAMETERS: tuple[str, ...] = PARAMETER_NAMES
 #: parameters whose every new value recompiles the loop
-COMPILED: frozenset[str] = frozenset({"observer_lowpass"})
+COMPILED: frozenset[str] = frozenset({"observer_lowpass", "observer_lowpass_z", "observer_lowpass_gamma"})
 
 
 def get_parameter(name: str) -> CalibrationParameter:
@@ -205,8 +331,9 @@ def get_parameter(name: str) -> CalibrationParameter:
 
 
 def parameter_values(config: Config, names: tuple[str, ...]) -> dict[str, float]:
-    """The values [SI] the configuration holds for `names` (a D̂ filter of 0 = as configured:
-    `observer.lowpass_hz`, or the upper bound when that is off too)."""
+    """The values [SI] the configuration holds for `names` (a D̂ filter of 0 = as configured: a
+    per-axis one the shared `dataset.observer_lowpass_hz`, that one `observer.lowpass_hz`, or the
+    upper bound when that is off too)."""
     out = {}
     for name in names:
         p = get_parameter(name)
@@ -214,8 +341,8 @@ def parameter_values(config: Config, names: tuple[str, ...]) -> dict[str, float]
         value = getattr(config, section)
         for part in rest:
             value = getattr(value, part)
-        if name == "observer_lowpass" and value == 0.0:
-            value = config.observer.lowpass_hz or p.high
+        if p.key.startswith("dataset.observer_lowpass_hz") and value == 0.0:
+            value = config.dataset.observer_lowpass_hz or config.observer.lowpass_hz or p.high
         out[name] = float(value)
     return out
 
@@ -231,3 +358,37 @@ def apply_parameters(config: Config, values: dict[str, float]) -> Config:
             node = node[part]
         node[last] = float(value)
     return Config.from_dict(data)
+
+
+def _key_value(config: Config, key: str):
+    section, *rest = key.split(".")
+    value = getattr(config, section)
+    for part in rest:
+        value = getattr(value, part)
+    return value
+
+
+def reaches(p: CalibrationParameter, run: tuple[str, str], names: tuple[str, ...], config: Config) -> bool:
+    """Whether `p` changes the run (controller, scenario) when `names` are fitted on `config`: it
+    affects the run and no parameter that overrides it on the run's axis is fitted or set."""
+    if not p.affects(*run):
+        return False
+    for q in PARAMETERS:
+        if q.overrides == p.name and q.affects(*run) and (q.name in names or _key_value(config, q.key)):
+            return False
+    return True
+
+
+def needed_cells(p: CalibrationParameter) -> str:
+    """The cells that would reach `p`, in words ("a cell of M3 or M4")."""
+    from mlrt_design.sim.controllers import CONTROLLER_NAMES
+    from mlrt_design.sim.scenarios import SCENARIO_NAMES
+
+    controllers = [c for c in CONTROLLER_NAMES if any(p.affects(c, s) for s in SCENARIO_NAMES)]
+    scenarios = [s for s in SCENARIO_NAMES if any(p.affects(c, s) for c in CONTROLLER_NAMES)]
+    tracks = sorted({get_scenario(s).track for s in scenarios}, key=["track1", "track2", "circle"].index)
+    names = {"track1": "Track1 (z)", "track2": "Track2 (γ)", "circle": "the circle"}
+    where = " or ".join(names[t] for t in tracks)
+    if p.disturbances is not None:
+        where += " with the " + " or ".join(p.disturbances) + " disturbance"
+    return f"a cell of {' or '.join(controllers)} on {where}"

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mlrt_design.calibration.parameters import apply_parameters, get_parameter
+from mlrt_design.calibration.parameters import apply_parameters, get_parameter, reaches
 from mlrt_design.config import Config
 from mlrt_design.config.dataset import dataset_config
 from mlrt_design.measured.indices import MeasuredIndex, MeasuredIndices
@@ -65,10 +65,10 @@ def simulate_cells(
     from mlrt_design.sim.plan import build_plan
     from mlrt_design.sim.runner import run_plan
 
-    run_config = dataset_config(config)
     signal = config.dataset.index_signal
     out = {}
     for controller, scenario in runs:
+        run_config = dataset_config(config, scenario)
         result = run_plan(build_plan(run_config, controller, scenario), raise_on_divergence=False)
         out[(controller, scenario)] = (
             None if result.diverged else log_indices(log_from_result(result, signal))
@@ -124,11 +124,19 @@ class CalibrationProblem:
         low, high = zip(*(p.search_bounds for p in self.parameters), strict=True)
         return np.array(low), np.array(high)
 
+    def reaches(self, p, run: tuple[str, str]) -> bool:
+        """Whether parameter `p` changes the run (controller, scenario) in this fit
+        (`parameters.reaches`: a fitted or set per-axis D̂ filter overrides the shared one)."""
+        return reaches(p, run, self.names, self.config)
+
     def sparsity(self) -> np.ndarray:
         """(n_cells, n_parameters) 0/1: which fitted cell each parameter can change."""
         return np.array(
-            [[1 if p.affects(c.controller, c.scenario) else 0 for p in self.parameters] for c in self.fitted]
-        )
+            [
+                [1 if self.reaches(p, (c.controller, c.scenario)) else 0 for p in self.parameters]
+                for c in self.fitted
+            ]
+        ).reshape(len(self.fitted), len(self.parameters))
 
     # -- simulation -------------------------------------------------------------------
     def indices(self, values: dict[str, float]) -> dict[tuple[str, str], LogIndices | None]:
@@ -137,7 +145,7 @@ class CalibrationProblem:
         config = apply_parameters(self.config, values)
         out, todo = {}, []
         for run in self.runs:
-            key = (run, tuple(round(values[p.name], 15) for p in self.parameters if p.affects(*run)))
+            key = (run, tuple(round(values[p.name], 15) for p in self.parameters if self.reaches(p, run)))
             if key in self._memo:
                 out[run] = self._memo[key]
             else:

@@ -2,11 +2,12 @@
 
 A data set of measurements (`mlrt_design.measured`) may leave details of the controller that
 produced it unstated; the publication, for example, gives σ = 1000 for its observer but does not say
-whether or how D̂ was filtered (Sect. 3.2). Such details are kept here, apart from the configured
+whether or how D̂ was filtered (Sect. 3.2), nor which learning gains its tables were taken with
+beyond the stated G_ILC (Sect. 3.3). Such details are kept here, apart from the configured
 controller (which they never change) and from the simulated table (`[simulation]`): they are used
-only to reproduce that data set — by `mlrt-design calibrate` and by the report's section on the
-model against measurement — and never by the design checks or the simulations of the configured
-design.
+only to reproduce that data set — by `mlrt-design calibrate`, by the runs asked for "as measured"
+and by the report's section on the model against measurement — and never by the design checks or
+the simulations of the configured design.
 """
 
 from __future__ import annotations
@@ -21,6 +22,9 @@ if TYPE_CHECKING:
 
 IndexSignal = Literal["sensor", "position"]
 
+#: the per-axis D̂ filter keys and the experiment axis each one serves
+AXIS_LOWPASS_KEYS = {"z": "observer_lowpass_hz_z", "gamma": "observer_lowpass_hz_gamma"}
+
 
 @dataclass(frozen=True)
 class DatasetSettings:
@@ -34,39 +38,121 @@ class DatasetSettings:
     """the low-pass filter on D̂ the data set's controller is assumed to have run with [Hz]
     (0 = as configured in observer.lowpass_hz); a labelled assumption about that data set's
     controller, identified by `mlrt-design calibrate`, never applied to the configured design"""
+    observer_lowpass_hz_z: float = 0.0
+    """the D̂ low-pass filter of the data set's controller in the z experiments (Track1) [Hz]
+    (0 = observer_lowpass_hz above); a labelled assumption like it: one filter shared by the z and
+    γ observers need not serve both axes' step rejection"""
+    observer_lowpass_hz_gamma: float = 0.0
+    """the D̂ low-pass filter of the data set's controller in the γ experiments (Track2) [Hz]
+    (0 = observer_lowpass_hz above); a labelled assumption like it"""
+    learning_gain_scale: float = 1.0
+    """the effective learning gains of the data set's controller relative to the configured ones,
+    k_ip and k_id of G_ILC (Eq. 18) both scaled by it [-] (1 = as configured), 0.01 to 100; a
+    labelled assumption about the learning law the data set ran with, identified by
+    `mlrt-design calibrate` from M3/M4 cells, never applied to the configured design (the
+    configured ilc.law must be "pd" when it is not 1)"""
     source: str = ""
     """where the values above came from (written by `mlrt-design calibrate`; free text)"""
 
     def __post_init__(self):
         v.one_of("dataset.index_signal", self.index_signal, ("sensor", "position"))
-        if self.observer_lowpass_hz != 0.0:
-            v.in_range(
-                "dataset.observer_lowpass_hz",
-                self.observer_lowpass_hz,
-                0.1,
-                499.0,
-                unit="Hz",
-                hint="0 means as configured",
-            )
+        for name in ("observer_lowpass_hz", *AXIS_LOWPASS_KEYS.values()):
+            value = getattr(self, name)
+            v.finite(f"dataset.{name}", value)
+            if value != 0.0:
+                v.in_range(f"dataset.{name}", value, 0.1, 499.0, unit="Hz", hint="0 means as configured")
+        v.in_range(
+            "dataset.learning_gain_scale",
+            self.learning_gain_scale,
+            0.01,
+            100.0,
+            hint="1 means as configured; the scale multiplies ilc.k_p and ilc.k_d",
+        )
         if not isinstance(self.source, str) or len(self.source) > 2000:
             v.fail("dataset.source", "a text of at most 2000 characters", self.source)
 
+    def observer_lowpass_for(self, axis: str | None) -> float:
+        """The D̂ filter [Hz] assumed for an experiment on `axis` ("z", "gamma", "xy"; None: the
+        shared one): the axis's own when set, else the shared one (0 = as configured)."""
+        key = AXIS_LOWPASS_KEYS.get(axis or "")
+        own = getattr(self, key) if key else 0.0
+        return own if own > 0.0 else self.observer_lowpass_hz
 
-def dataset_config(config: Config) -> Config:
+
+def dataset_config(config: Config, scenario: str | None = None) -> Config:
     """The configuration that reproduces the data set: the configured controller with the data
     set's controller assumptions (`config.dataset`) in place; the configured design unchanged.
 
+    Parameters
+    ----------
+    config : Config
+        The configuration; its `[dataset]` holds the assumptions.
+    scenario : str, optional
+        The experiment to be run (one of `sim.SCENARIO_NAMES`): its axis selects the per-axis D̂
+        filter (`observer_lowpass_hz_z`, `observer_lowpass_hz_gamma`). Without it only the shared
+        filter applies, and per-axis filters that are set raise (they would be silently lost).
+
     Used by the calibration and by the runs asked for "as measured" (`sim.simulate(...,
-    as_measured=True)`, ``--as-measured``); never by the design checks.
+    as_measured=True)`, ``--as-measured``); never by the design checks. The assumptions are
+    folded into the returned configuration (its `[dataset]` then holds only the shared filter
+    that was applied and a scale of 1), so applying it twice gives the same configuration.
+
+    Raises
+    ------
+    ConfigError
+        A learning-gain scale other than 1 with a configured law other than "pd" (the scale
+        multiplies k_ip and k_id of Eq. 18); per-axis filters without a scenario.
     """
-    lowpass = config.dataset.observer_lowpass_hz
+    d = config.dataset
+    axis = None
+    if scenario is not None:
+        from mlrt_design.sim.scenarios import get_scenario
+
+        axis = get_scenario(scenario).axis
+    elif any(getattr(d, key) > 0.0 for key in AXIS_LOWPASS_KEYS.values()):
+        v.fail(
+            "scenario",
+            "given when dataset.observer_lowpass_hz_z or _gamma is set (the experiment's axis selects one)",
+            scenario,
+        )
+    updates = {}
+    lowpass = d.observer_lowpass_for(axis)
     if lowpass > 0.0 and lowpass != config.observer.lowpass_hz:
-        return config.replace(observer={"lowpass_hz": lowpass})
-    return config
+        updates["observer"] = {"lowpass_hz": lowpass}
+    if d.learning_gain_scale != 1.0:
+        if config.ilc.law != "pd":
+            v.fail(
+                "dataset.learning_gain_scale",
+                f'1 unless ilc.law is "pd" (it scales k_ip and k_id of Eq. 18; ilc.law is "{config.ilc.law}")',
+                d.learning_gain_scale,
+            )
+        s = d.learning_gain_scale
+        updates["ilc"] = {"k_p": config.ilc.k_p * s, "k_d": config.ilc.k_d * s}
+    if not updates:
+        return config
+    # the assumptions are folded in, so that applying them again changes nothing (the scale
+    # would multiply the gains twice)
+    updates["dataset"] = {
+        "observer_lowpass_hz": lowpass,
+        **{key: 0.0 for key in AXIS_LOWPASS_KEYS.values()},
+        "learning_gain_scale": 1.0,
+    }
+    return config.replace(**updates)
+
+
+def dataset_differs(config: Config, scenarios) -> bool:
+    """Whether the [dataset] assumptions change the run of any of `scenarios` (names)."""
+    return any(dataset_config(config, s) != config for s in scenarios)
 
 
 def dataset_assumptions_text(config: Config) -> str:
     """The [dataset] assumptions of `config` in words, for labels ("index signal sensor, D̂ low-pass 41 Hz")."""
     d = config.dataset
     lowpass = f"D̂ low-pass {d.observer_lowpass_hz:g} Hz" if d.observer_lowpass_hz > 0.0 else "D̂ as configured"
-    return f"index signal {d.index_signal}, {lowpass}"
+    parts = [f"index signal {d.index_signal}", lowpass]
+    for axis, key in AXIS_LOWPASS_KEYS.items():
+        if getattr(d, key) > 0.0:
+            parts.append(f"D̂ low-pass on {'γ' if axis == 'gamma' else axis} {getattr(d, key):g} Hz")
+    if d.learning_gain_scale != 1.0:
+        parts.append(f"learning gains ×{d.learning_gain_scale:.4g}")
+    return ", ".join(parts)

@@ -163,6 +163,45 @@ class Vibration:
 
 
 @dataclass(frozen=True)
+class Periodic:
+    """A trial-synchronous force on the mover: the repeatable part of the force-map error and of
+    the force ripple along the repeated trajectory (input side: the observer sees it; a learning
+    law can remove it, since it repeats every trial).
+
+    A force-map error is a function of the position along the stroke, f(q), and the Track1 and
+    Track2 references are q = q_c + A·sin(ωt) (Sect. 4), so along the trajectory
+    f(q(t)) = Σ_k a_k·T_k(s(t)), s = (q_d − q_c)/A = sin(ωt), T_k the Chebyshev polynomials
+    (T_1(s) = s, T_2(s) = 2s² − 1 = −cos 2ωt): the amplitudes of the first two harmonics of the
+    trial's period with the phases of a position-dependent force, fixed by this convention (a
+    velocity-dependent force, 90° from it, is not modelled). Signed [N or N·m], applied per
+    sample with the step disturbance on the tracked axis of Track1 (z) and Track2 (γ); the
+    circle's x and y get none. 0 by default (the design is judged on the table's own force map,
+    `simulation.mismatch`; `mlrt-design calibrate` identifies these from measurements).
+    """
+
+    force_1: float = 0.0
+    """amplitude of T_1 on z, the part of the force error proportional to z − z_c [N], −5 to 5 N
+    (5 N is a third of the mover's weight, far beyond any force-map error of a working table)"""
+    force_2: float = 0.0
+    """amplitude of T_2 on z, the part of the force error quadratic in z − z_c [N], −5 to 5 N"""
+    torque_1: float = 0.0
+    """amplitude of T_1 on γ [N·m], −0.5 to 0.5 N·m (a third of the 1.45 N·m step of scenario 2)"""
+    torque_2: float = 0.0
+    """amplitude of T_2 on γ [N·m], −0.5 to 0.5 N·m"""
+
+    def __post_init__(self):
+        for name in ("force_1", "force_2"):
+            v.in_range(f"simulation.periodic.{name}", getattr(self, name), -5.0, 5.0, unit="N")
+        for name in ("torque_1", "torque_2"):
+            v.in_range(f"simulation.periodic.{name}", getattr(self, name), -0.5, 0.5, unit="N·m")
+
+    @property
+    def active(self) -> bool:
+        """Any amplitude is not 0."""
+        return any((self.force_1, self.force_2, self.torque_1, self.torque_2))
+
+
+@dataclass(frozen=True)
 class Measurement:
     """What the sensors report beyond their noise (measurement side: the observer does not see it)."""
 
@@ -240,6 +279,7 @@ class SimulationSettings:
     step: StepDisturbance = field(default_factory=StepDisturbance)
     polyfoam: Polyfoam = field(default_factory=Polyfoam)
     vibration: Vibration = field(default_factory=Vibration)
+    periodic: Periodic = field(default_factory=Periodic)
     measurement: Measurement = field(default_factory=Measurement)
     divergence: DivergenceBounds = field(default_factory=DivergenceBounds)
 
@@ -270,6 +310,7 @@ class SimulationSettings:
             ("step", StepDisturbance),
             ("polyfoam", Polyfoam),
             ("vibration", Vibration),
+            ("periodic", Periodic),
             ("measurement", Measurement),
             ("divergence", DivergenceBounds),
         ):

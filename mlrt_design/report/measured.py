@@ -90,12 +90,14 @@ def collect_measurement(
 ):
     """The section's data (module docstring); `paper`: the report's runs on `config`."""
     from mlrt_design.calibration import calibrate as run_calibration
-    from mlrt_design.calibration.problem import dataset_config, simulate_cells
+    from mlrt_design.calibration.problem import simulate_cells
+    from mlrt_design.config.dataset import dataset_differs
     from mlrt_design.measured.compare import compare
     from mlrt_design.sim import run_paper
 
     signal = config.dataset.index_signal
-    default_indices = sensor_indices(paper, signal) if dataset_config(config) == config else None
+    scenarios = tuple(dict.fromkeys(r.scenario for r in paper.runs))
+    default_indices = None if dataset_differs(config, scenarios) else sensor_indices(paper, signal)
     cells = tuple(dict.fromkeys((c.controller, c.scenario) for c in measured))
     if default_indices is not None and all(cell in default_indices for cell in cells):
         by_cell = {cell: default_indices[cell] for cell in cells}
@@ -107,9 +109,8 @@ def collect_measurement(
         return MeasurementData(measured, default, None, default_indices, None, tuple(logs), runs)
     result = run_calibration(config, measured, executor=executor, progress=progress)
     controllers = tuple(dict.fromkeys(r.controller for r in paper.runs))
-    scenarios = tuple(dict.fromkeys(r.scenario for r in paper.runs))
     predicted_paper = run_paper(
-        dataset_config(result.calibrated_config), controllers=controllers, scenarios=scenarios
+        result.calibrated_config, controllers=controllers, scenarios=scenarios, as_measured=True
     )
     return MeasurementData(
         measured,

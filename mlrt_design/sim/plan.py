@@ -49,6 +49,7 @@ from mlrt_design.sim.scenarios import (
     foam_random_force,
     get_scenario,
     held_disturbance,
+    periodic_force,
     reference,
     reference_rate,
     vibration_force,
@@ -95,8 +96,9 @@ class RunPlan:
     """One controller on one experiment, resolved (see the module docstring).
 
     axes: the loop's axes (("z",), ("gamma",) or `dynamics.AXES`); time (n_total,) [s]; reference
-    (n_axes, n_total) [m, rad]; held (n_total,) [N or N·m], foam (n_total + 1,) [N]: the
-    disturbance sequences; noise (n_axes·n_noise, n_total) [m, rad]: the raw-sample noise;
+    (n_axes, n_total) [m, rad]; held (n_total,) [N or N·m] (the step, the vibration and the
+    trial-synchronous force on the tracked axis), foam (n_total + 1,) [N]: the disturbance
+    sequences; noise (n_axes·n_noise, n_total) [m, rad]: the raw-sample noise;
     switches: the per-run 0/1 signals (DC term, disturbance kinds, disturbed axis); step: the
     per-sample Function and its named layouts, trial_function: it mapped over one trial (backend
     "c" or "vm"); bounds (n_axes,): divergence bounds [m, rad]; saturation_window [samples];
@@ -301,6 +303,9 @@ def build_plan(
     rng_noise, rng_foam, rng_vibration = scenario_rngs(config, scen)
     noise = sensor_noise(config, total, rng_noise, axes).reshape(-1, total)
     held = held_disturbance(scen, t, config) + vibration_force(scen, total, config, rng_vibration)
+    if config.simulation.periodic.active:
+        # the trial-synchronous force (force-map error along the stroke) joins the held input
+        held = held + periodic_force(scen, t, config)
     foam = (
         foam_random_force(total, config, rng_foam) if scen.disturbance == "polyfoam" else np.zeros(total + 1)
     )

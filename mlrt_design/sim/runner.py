@@ -208,7 +208,7 @@ def simulate(
     as_measured : bool, default False
         Run as the data set of `config.dataset` was taken, so that the indices are comparable with
         measured ones and with `mlrt-design calibrate`'s: the data set's controller assumptions in
-        place (`config.dataset.observer_lowpass_hz`) and the indices taken from
+        place (`config.dataset`: the D̂ filter of the experiment's axis, the learning-gain scale) and the indices taken from
         `config.dataset.index_signal` (the sensor signal by default). False: the configured
         controller, indices of the true position (`SimulationResult.basis` says which).
 
@@ -222,9 +222,10 @@ def simulate(
     """
     coupled = get_scenario(scenario).coupled
     signal = "position"
+    run_config = config
     if as_measured:
-        config, signal = dataset_config(config), config.dataset.index_signal
-    plan = build_plan(config, controller, scenario, force_map="table" if coupled else force_map)
+        run_config, signal = dataset_config(config, scenario), config.dataset.index_signal
+    plan = build_plan(run_config, controller, scenario, force_map="table" if coupled else force_map)
     result = run_plan(plan, raise_on_divergence=raise_on_divergence, index_signal=signal)
     if as_measured:
         result = dataclasses.replace(result, dataset=dataset_assumptions_text(config))

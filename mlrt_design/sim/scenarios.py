@@ -32,6 +32,7 @@ __all__ = [
     "held_disturbance",
     "foam_random_force",
     "vibration_force",
+    "periodic_force",
     "TABLES",
     "STEP_SCENARIOS",
     "STEP_TABLE_TITLE",
@@ -222,6 +223,23 @@ def vibration_force(
     if size == 0.0:
         return np.zeros(n_samples)
     return band_limited_noise(n_samples, size, vib.bandwidth_hz, config.actuation.sample_rate, rng)
+
+
+def periodic_force(scenario: Scenario, t: np.ndarray, config: Config) -> np.ndarray:
+    """The trial-synchronous force on the tracked axis per sample, (len(t),) [N or N·m]
+    (config.simulation.periodic): f = a_1·T_1(s) + a_2·T_2(s), s = sin(ωt) the normalised
+    position along the Track1/Track2 stroke (`reference`), T_1(s) = s, T_2(s) = 2s² − 1; the
+    same every trial (the trial is one period). Zeros for the circle.
+    """
+    t = np.asarray(t, dtype=float)
+    per = config.simulation.periodic
+    a1, a2 = {"z": (per.force_1, per.force_2), "gamma": (per.torque_1, per.torque_2)}.get(
+        scenario.axis, (0.0, 0.0)
+    )
+    if scenario.track not in ("track1", "track2") or (a1 == 0.0 and a2 == 0.0):
+        return np.zeros(t.size)
+    s = np.sin(TRACK_OMEGA * t)
+    return a1 * s + a2 * (2.0 * s * s - 1.0)
 
 
 #: table layout of the publication: (title, scenarios as columns)
