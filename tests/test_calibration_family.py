@@ -108,3 +108,168 @@ def test_dataset_config_refuses_what_it_cannot_apply():
     other_law = Config().replace(ilc={"law": "norm-optimal"}, dataset={"learning_gain_scale": 2.0})
     with pytest.raises(ConfigError, match="`dataset.learning_gain_scale`"):
         dataset_config(other_law, "track1-none")
+
+
+# -- recovery of known terms, and the criterion against a model without them ------------------
+from mlrt_design.calibration import calibrate  # noqa: E402
+from mlrt_design.calibration.parameters import apply_parameters  # noqa: E402
+from mlrt_design.calibration.problem import cell_value, simulate_cells  # noqa: E402
+from mlrt_design.measured.indices import MeasuredIndex, MeasuredIndices  # noqa: E402
+
+#: another realisation than Config()'s seed 20220611 (noise, vibration, drawn force-map errors)
+OTHER_SEED = 12345
+
+
+def synthetic(config: Config, cells) -> MeasuredIndices:
+    """Cells (controller, scenario, index[, trial]) simulated on `config`, 1 % stated uncertainty."""
+    cells = [(*c, None) if len(c) == 3 else c for c in cells]
+    runs = simulate_cells(config, tuple(dict.fromkeys((c, s) for c, s, _, _ in cells)))
+    rows = []
+    for controller, scenario, index, trial in cells:
+        unit = get_scenario(scenario).unit
+        value = cell_value(
+            runs[(controller, scenario)], MeasuredIndex(controller, scenario, index, 1.0, unit, trial)
+        )
+        assert value is not None and value > 0, (controller, scenario, index, trial)
+        rows.append(MeasuredIndex(controller, scenario, index, value, unit, trial, uncertainty=0.01 * value))
+    return MeasuredIndices(tuple(rows), "synthetic truth")
+
+
+def _recovered(result, truth):
+    for name, true_value in truth.items():
+        e = result.estimate(name)
+        # the fit's own 95 % interval (Gauss–Newton, Student's t) covers the truth; no tolerance added
+        assert e.low <= true_value <= e.high, (name, true_value, e.value, e.low, e.high)
+        assert e.reached and e.pinned, e
+
+
+def _rejected(with_term, without_term):
+    # same cells: the criteria compare; a difference above 2 in AIC is a clear preference
+    assert with_term.criteria["cells"] == without_term.criteria["cells"]
+    assert without_term.criteria["aic"] - with_term.criteria["aic"] > 2.0, (
+        with_term.criteria,
+        without_term.criteria,
+    )
+    assert without_term.criteria["bic"] > with_term.criteria["bic"]
+
+
+#: periodic test: 2 µm of sensor noise and a 0.3 N force quadratic in z − z_c (T_2, at 1 Hz). M1
+#: sees both; M2's observer rejects the input-side force but not the noise (the sensor is
+#: measurement side), so the two are told apart; noise alone cannot give M1's error without M2's.
+PERIODIC_TRUTH = {"noise_position": 2e-6, "periodic_force_2": 0.3}
+PERIODIC_CELLS = (
+    ("M1", "track1-none", "e_rms"),
+    ("M1", "track1-none", "e_max"),
+    ("M1", "track1-complex", "e_rms"),
+    ("M2", "track1-none", "e_rms"),
+    ("M2", "track1-none", "e_max"),
+)
+
+
+def test_trial_synchronous_force_is_recovered_and_noise_alone_is_rejected():
+    base = Config().replace(simulation={"n_trials": 2})
+    truth = apply_parameters(base.replace(simulation={"seed": OTHER_SEED}), PERIODIC_TRUTH)
+    measured = synthetic(truth, PERIODIC_CELLS)
+    with_term = calibrate(base, measured, parameters=tuple(PERIODIC_TRUTH), starts=1, screen=4)
+    _recovered(with_term, PERIODIC_TRUTH)
+    without_term = calibrate(base, measured, parameters=("noise_position",), starts=1, screen=2)
+    _rejected(with_term, without_term)
+    # the term's own screen in the fit says the same
+    test = next(t for t in with_term.terms if t["name"] == "periodic_force_2")
+    assert test["earns_its_place"] and test["delta_aic"] > 2.0
+
+
+#: per-axis observer test: the data set's z observer filtered at 20 Hz, its γ observer at 60 Hz
+#: (where the step response depends on the filter: from 160 to 320 Hz the peak moves by only
+#: ~10 %, so a faster truth would not be pinned). M2's step response on each axis sees only that
+#: axis's filter; one shared filter cannot give both axes'. Short runs: one trial, the step moved
+#: to 0.8–1.4 s within it (its peak and the trial's e_RMS are two cells of one run). The VM
+#: backend: every new filter value rebuilds the loop, and compiling C for each costs more than
+#: these short runs themselves.
+OBSERVER_TRUTH = {"observer_lowpass_z": 20.0, "observer_lowpass_gamma": 60.0}
+OBSERVER_CELLS = (
+    ("M2", "track1-step", "e_max_all"),
+    ("M2", "track1-step", "e_rms"),
+    ("M2", "track2-step", "e_max_all"),
+    ("M2", "track2-step", "e_rms"),
+)
+STEP_EARLY = {**Config().to_dict()["simulation"]["step"], "start": 0.8, "end": 1.4}
+
+
+def test_per_axis_observer_is_recovered_and_a_shared_one_is_rejected():
+    base = Config().replace(simulation={"n_trials": 1, "codegen": False, "step": STEP_EARLY})
+    truth = apply_parameters(base.replace(simulation={"seed": OTHER_SEED}), OBSERVER_TRUTH)
+    measured = synthetic(truth, OBSERVER_CELLS)
+    with_term = calibrate(base, measured, parameters=tuple(OBSERVER_TRUTH), starts=1, screen=2)
+    _recovered(with_term, OBSERVER_TRUTH)
+    # each filter is pinned by its own axis's cells only
+    reach = {i["name"]: i["reached_by"] for i in with_term.identifiability}
+    assert reach["observer_lowpass_z"] == ["M2 track1-step"]
+    assert reach["observer_lowpass_gamma"] == ["M2 track2-step"]
+    cal = with_term.calibrated_config
+    assert cal.observer == Config().observer  # the configured design is untouched
+    without_term = calibrate(base, measured, parameters=("observer_lowpass",), starts=1, screen=2)
+    _rejected(with_term, without_term)
+
+
+#: learning-gain test: the data set's M3 learned 6× faster than the configured G_ILC (k_ip = 0.05:
+#: 5 % per trial) from a known repeatable error (a 0.3 N force proportional to z − z_c, set in
+#: both tables, not fitted), with 1 µm of sensor noise. The per-trial e_RMS of M3 falls at the
+#: learning rate; M1 (no learning) pins the noise.
+LEARNING_TRUTH = {"noise_position": 1e-6, "learning_gain_scale": 6.0}
+LEARNING_CELLS = (
+    ("M1", "track1-none", "e_rms"),
+    ("M1", "track1-none", "e_max"),
+    ("M3", "track1-none", "e_rms", 2),
+    ("M3", "track1-none", "e_rms", 3),
+    ("M3", "track1-none", "e_rms"),
+)
+
+
+def test_learning_gain_scale_is_recovered_and_the_configured_law_is_rejected():
+    base = Config().replace(simulation={"n_trials": 4, "periodic": {**ZERO, "force_1": 0.3}})
+    truth = apply_parameters(base.replace(simulation={"seed": OTHER_SEED}), LEARNING_TRUTH)
+    measured = synthetic(truth, LEARNING_CELLS)
+    with_term = calibrate(base, measured, parameters=tuple(LEARNING_TRUTH), starts=1, screen=2)
+    _recovered(with_term, LEARNING_TRUTH)
+    # an assumption about the data set's controller: the configured learning law is unchanged
+    assert with_term.calibrated_config.ilc == Config().ilc
+    assert (
+        with_term.calibrated_config.dataset.learning_gain_scale
+        == with_term.estimate("learning_gain_scale").value
+    )
+    without_term = calibrate(base, measured, parameters=("noise_position",), starts=1, screen=2)
+    _rejected(with_term, without_term)
+
+
+def test_learning_gain_scale_without_a_learning_cell_is_not_identified():
+    # M3's cell held out: only M1 is fitted, and no M1 cell reaches the learning law (M1 does
+    # not learn), so the scale is reported "not identified", left as configured, never fitted
+    base = Config().replace(simulation={"n_trials": 2})
+    measured = synthetic(
+        apply_parameters(base, {"noise_position": 2e-6}),
+        (("M1", "track1-none", "e_rms"), ("M3", "track1-none", "e_rms")),
+    )
+    result = calibrate(
+        base,
+        measured,
+        parameters=("noise_position", "learning_gain_scale"),
+        holdout=("M3",),
+        starts=1,
+        screen=0,
+    )
+    assert result.unreached == ("learning_gain_scale",)
+    status = {i["name"]: i for i in result.identifiability}
+    assert status["learning_gain_scale"]["status"] == "not identified"
+    assert status["learning_gain_scale"]["reached_by"] == []
+    assert "M3 or M4" in status["learning_gain_scale"]["note"]
+    assert status["noise_position"]["status"] == "pinned down"
+    assert result.calibrated_config.dataset.learning_gain_scale == 1.0
+    header = "\n".join(line for line in result.to_toml().splitlines() if line.startswith("# "))
+    assert "not identified" in header.lower() and "dataset.learning_gain_scale" in header
+    from mlrt_design.cli.calibrate_cmd import format_result
+
+    assert "learning_gain_scale: not identified" in format_result(result)
+    # the held-out M3 cell is still predicted
+    held = [r for r in result.cells() if r["used"] == "held out"]
+    assert [r["controller"] for r in held] == ["M3"] and held[0]["calibrated"] > 0

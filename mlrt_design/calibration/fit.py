@@ -18,7 +18,20 @@ spread), giving 95 % intervals with Student's t on m − n degrees of freedom. T
 conditional on the cells scattering by that spread; the reduced χ² = SSR/(m − n) says how far the
 fit is from it, and the cells no parameter in bounds reconciles are listed, not folded in. A parameter is
 *not pinned down* when its interval covers more than half its bounds' range or its column of J is
-zero (no fitted cell reaches it).
+zero (no fitted cell reaches it); a parameter that no fitted cell can reach at all (by the
+structure of `CalibrationParameter.affects`: the learning-gain scale without an M3/M4 cell) is
+*not identified*, left as configured and reported with the cells that would reach it.
+
+Model selection: with the whitened residuals' spread known (not estimated), −2 ln L = SSR + a
+constant the same for every model fitted to the same cells, so the fit reports (`criteria`)
+
+    AIC = SSR + 2k,   AICc = AIC + 2k(k + 1)/(m − k − 1),   BIC = SSR + k·ln m
+
+(k fitted parameters, m fitted cells): of two fits to the same cells, the lower value is the
+better model, a difference above ~2 (AIC) or ~6 (BIC) a clear preference. Beside them, per
+fitted term, ΔAIC of returning that term alone to its configured value with the others held at
+the optimum (`term_tests`): a quick screen that errs in the term's favour (a refit of the others
+would recover part of the loss); a term with ΔAIC < 0 does not earn its place even so.
 """
 
 from __future__ import annotations
@@ -31,7 +44,13 @@ import numpy as np
 from scipy import optimize, stats
 
 from mlrt_design._validate import fail
-from mlrt_design.calibration.parameters import DEFAULT_PARAMETERS, get_parameter, parameter_values
+from mlrt_design.calibration.parameters import (
+    DEFAULT_PARAMETERS,
+    get_parameter,
+    needed_cells,
+    parameter_values,
+    reaches,
+)
 from mlrt_design.calibration.problem import CalibrationProblem
 from mlrt_design.calibration.result import CalibrationResult, ParameterEstimate, StartRecord
 from mlrt_design.config import Config
@@ -40,7 +59,14 @@ from mlrt_design.sim.controllers import CONTROLLER_NAMES
 from mlrt_design.sim.scenarios import SCENARIO_NAMES
 from mlrt_design.study.seeding import Sample
 
-__all__ = ["calibrate", "DEFAULT_STARTS", "DEFAULT_SCREEN", "WEAK_DIRECTION", "MAX_STARTS"]
+__all__ = [
+    "calibrate",
+    "information_criteria",
+    "DEFAULT_STARTS",
+    "DEFAULT_SCREEN",
+    "WEAK_DIRECTION",
+    "MAX_STARTS",
+]
 
 #: local searches of the multi-start search, from the best points of the screen
 DEFAULT_STARTS = 2
@@ -221,6 +247,67 @@ def _estimates(problem: CalibrationProblem, x: np.ndarray, jac: np.ndarray, r: n
     return out, singular, directions, (ssr / dof if dof > 0 else math.nan), dof
 
 
+def information_criteria(ssr: float, m: int, k: int) -> dict[str, float]:
+    """AIC, AICc and BIC of a fit with k parameters to m whitened residuals of sum of squares
+    `ssr` (module docstring; AICc is inf when m ≤ k + 1), with χ² = ssr, m and k."""
+    aic = ssr + 2.0 * k
+    aicc = aic + 2.0 * k * (k + 1) / (m - k - 1) if m - k - 1 > 0 else math.inf
+    return {"chi2": ssr, "cells": m, "parameters": k, "aic": aic, "aicc": aicc, "bic": ssr + k * math.log(m)}
+
+
+def _term_tests(problem: CalibrationProblem, x: np.ndarray, r: np.ndarray) -> list[dict]:
+    """Per fitted parameter: ΔSSR and ΔAIC = ΔSSR − 2 of setting it alone back to its configured
+    value, the others held at x (module docstring)."""
+    configured = problem.search_vector(parameter_values(problem.config, problem.names))
+    ssr = float(r @ r)
+    out = []
+    for j, p in enumerate(problem.parameters):
+        xj = x.copy()
+        xj[j] = configured[j]
+        if abs(xj[j] - x[j]) <= 1e-12:
+            delta = 0.0
+        else:
+            rj = problem.residuals(xj)
+            delta = float(rj @ rj) - ssr
+        out.append(
+            {
+                "name": p.name,
+                "configured": float(p.from_search(configured[j])),
+                "delta_chi2": delta,
+                "delta_aic": delta - 2.0,
+                "earns_its_place": delta - 2.0 > 0.0,
+            }
+        )
+    return out
+
+
+def _identifiability(problem: CalibrationProblem, requested, estimates) -> list[dict]:
+    """Per requested parameter: pinned down / not pinned down / not identified, with the fitted
+    cells that reach it (or, when none does, the cells that would)."""
+    by_name = {e.name: e for e in estimates}
+    out = []
+    for name in requested:
+        p = get_parameter(name)
+        cells = sorted(
+            {
+                f"{c.controller} {c.scenario}"
+                for c in problem.fitted
+                if reaches(p, (c.controller, c.scenario), tuple(requested), problem.config)
+            }
+        )
+        e = by_name.get(name)
+        if e is None or not e.reached:
+            status = "not identified"
+            note = "no fitted cell reaches it; left as configured; it needs " + needed_cells(
+                p, tuple(requested), problem.config
+            )
+        else:
+            status = "pinned down" if e.pinned else "not pinned down"
+            note = ""
+        out.append({"name": name, "key": p.key, "status": status, "reached_by": cells, "note": note})
+    return out
+
+
 def calibrate(
     config: Config,
     measured: MeasuredIndices,
@@ -283,6 +370,7 @@ def calibrate(
     if isinstance(screen, bool) or not isinstance(screen, int) or not 0 <= screen <= MAX_STARTS:
         fail("screen", f"an integer from 0 to {MAX_STARTS}", screen)
     holdout = _check_holdout(holdout)
+    requested = names
     problem = CalibrationProblem(config, measured, names, holdout)
     if not problem.fitted:
         fail("holdout", "leaving at least one measured cell to fit", ",".join(holdout))
@@ -323,6 +411,9 @@ def calibrate(
     r = problem.residuals(x)
     jac = _jacobian(problem, x)
     estimates, singular, directions, s2, dof = _estimates(problem, x, jac, r)
+    criteria = information_criteria(float(r @ r), int(r.size), len(names))
+    terms = _term_tests(problem, x, r)
+    identifiability = _identifiability(problem, requested, estimates)
     configured = parameter_values(config, names)
     return CalibrationResult.build(
         config=config,
@@ -338,6 +429,9 @@ def calibrate(
         starts=tuple(records),
         unreached=tuple(unreached),
         simulations_elsewhere=elsewhere,
+        criteria=criteria,
+        terms=tuple(terms),
+        identifiability=tuple(identifiability),
     )
 
 

@@ -379,13 +379,17 @@ def reaches(p: CalibrationParameter, run: tuple[str, str], names: tuple[str, ...
     return True
 
 
-def needed_cells(p: CalibrationParameter) -> str:
-    """The cells that would reach `p`, in words ("a cell of M3 or M4")."""
+def needed_cells(p: CalibrationParameter, names: tuple[str, ...], config: Config) -> str:
+    """The cells that would reach `p` when `names` are fitted on `config`, in words ("a cell of M3
+    or M4 on Track1 (z) or Track2 (γ) or the circle")."""
     from mlrt_design.sim.controllers import CONTROLLER_NAMES
     from mlrt_design.sim.scenarios import SCENARIO_NAMES
 
-    controllers = [c for c in CONTROLLER_NAMES if any(p.affects(c, s) for s in SCENARIO_NAMES)]
-    scenarios = [s for s in SCENARIO_NAMES if any(p.affects(c, s) for c in CONTROLLER_NAMES)]
+    runs = [(c, s) for c in CONTROLLER_NAMES for s in SCENARIO_NAMES if reaches(p, (c, s), names, config)]
+    if not runs:
+        return "no cell (another fitted or set parameter overrides it on every axis)"
+    controllers = list(dict.fromkeys(c for c, _ in runs))
+    scenarios = list(dict.fromkeys(s for _, s in runs))
     tracks = sorted({get_scenario(s).track for s in scenarios}, key=["track1", "track2", "circle"].index)
     names = {"track1": "Track1 (z)", "track2": "Track2 (γ)", "circle": "the circle"}
     where = " or ".join(names[t] for t in tracks)

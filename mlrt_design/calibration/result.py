@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import math
 import textwrap
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from mlrt_design._display import format_value, html_table, records_frame
@@ -169,6 +169,13 @@ class CalibrationResult:
     #: simulations of the data set's runs (each re-running the runs whose parameters changed), in
     #: this process and on the executor
     simulations: int
+    #: χ², AIC, AICc, BIC of the fit, with the cells m and the parameters k (`fit.information_criteria`)
+    criteria: dict = field(default_factory=dict)
+    #: per fitted parameter, ΔAIC of returning it alone to its configured value (`fit` docstring)
+    terms: tuple = ()
+    #: per requested parameter: "pinned down", "not pinned down" or "not identified", the fitted
+    #: cells that reach it, and what would reach it when none does
+    identifiability: tuple = ()
 
     @classmethod
     def build(
@@ -187,6 +194,9 @@ class CalibrationResult:
         starts,
         unreached,
         simulations_elsewhere: int = 0,
+        criteria: dict | None = None,
+        terms: tuple = (),
+        identifiability: tuple = (),
     ) -> CalibrationResult:
         from mlrt_design.calibration.problem import simulate_cells
 
@@ -216,6 +226,9 @@ class CalibrationResult:
             before,
             after,
             problem.evaluations + simulations_elsewhere,
+            dict(criteria or {}),
+            tuple(terms),
+            tuple(identifiability),
         )
 
     # -- queries ------------------------------------------------------------------
@@ -301,6 +314,9 @@ class CalibrationResult:
             "weak_directions": self.weak_directions(),
             "residual_variance": self.residual_variance,
             "degrees_of_freedom": self.dof,
+            "information_criteria": dict(self.criteria),
+            "term_tests": [dict(t) for t in self.terms],
+            "identifiability": [dict(i) for i in self.identifiability],
             "holdout": list(self.holdout),
             "fitted_ratio_range": [lo, hi],
             "cells": self.cells(),
@@ -361,6 +377,35 @@ class CalibrationResult:
             )
         return rows
 
+    def criteria_text(self) -> str:
+        """χ², AIC, AICc, BIC in one line ("" before any fit)."""
+        c = self.criteria
+        if not c:
+            return ""
+        return (
+            f"chi2 {c['chi2']:.4g} over {c['cells']} cells, {c['parameters']} parameters: "
+            f"AIC {c['aic']:.4g}, AICc {c['aicc']:.4g}, BIC {c['bic']:.4g} (lower is better, same cells only)"
+        )
+
+    def identifiability_lines(self) -> list[str]:
+        """One line per requested parameter: its status and the fitted cells that reach it."""
+        lines = []
+        for i in self.identifiability:
+            where = ", ".join(i["reached_by"]) if i["reached_by"] else "no fitted cell"
+            lines.append(
+                f"{i['name']}: {i['status']} (reached by {where})" + (f"; {i['note']}" if i["note"] else "")
+            )
+        return lines
+
+    def term_lines(self) -> list[str]:
+        """One line per fitted term: ΔAIC of dropping it back to its configured value."""
+        return [
+            f"{t['name']}: dropping it (back to {t['configured']:.4g}) raises chi2 by {t['delta_chi2']:.4g}, "
+            f"AIC by {t['delta_aic']:.4g}: "
+            + ("earns its place" if t["earns_its_place"] else "does not earn its place")
+            for t in self.terms
+        ]
+
     def cell_rows(self) -> list[list[str]]:
         """Display rows of `cells` (µm or mrad)."""
         rows = []
@@ -412,6 +457,12 @@ class CalibrationResult:
             "\n**Measured against simulated**\n",
             table(self.CELL_HEADER, self.cell_rows()),
         ]
+        if self.criteria:
+            parts.append("\n**Model selection**: " + self.criteria_text() + "\n\n")
+            parts += [f"- {line}\n" for line in self.term_lines()]
+        if self.identifiability:
+            parts.append("\n**Identifiability**\n\n")
+            parts += [f"- {line}\n" for line in self.identifiability_lines()]
         bad = self.unreconciled()
         if bad:
             parts.append("\n**Not reconciled by any parameter in bounds**\n")
@@ -445,6 +496,17 @@ class CalibrationResult:
             f"Fit: scipy.optimize.least_squares (trf, soft_l1) on log-residuals, {len(self.starts)} starts; "
             f"fitted cells within a factor {lo:.3g}–{hi:.3g} of the measurements.",
         ]
+        if self.criteria:
+            head.append("Model selection: " + self.criteria_text() + ".")
+        missing = [i for i in self.identifiability if i["status"] == "not identified"]
+        if missing:
+            head.append(
+                "Not identified (no fitted cell reaches them; left as configured): "
+                + "; ".join(
+                    f"{i['key']}, which needs {i['note'].rsplit('it needs ', 1)[-1]}" for i in missing
+                )
+                + "."
+            )
         lines = ["# " + w for t in head for w in textwrap.wrap(t, 94)]
         lines.append("# Calibrated keys (configured -> calibrated, 95 % interval):")
         notes = {}

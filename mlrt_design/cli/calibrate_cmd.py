@@ -42,7 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="NAMES",
         default="",
         help="comma-separated parameters to identify (default all: noise_position, noise_angle, latency, "
-        "vibration_force, vibration_torque, observer_lowpass)",
+        "vibration_force, vibration_torque, foam_random, observer_lowpass, periodic_force_1, periodic_force_2, "
+        "periodic_torque_1, periodic_torque_2, observer_lowpass_z, observer_lowpass_gamma, learning_gain_scale; "
+        "those no measured cell reaches are reported as not identified)",
     )
     # the library's defaults (calibration.DEFAULT_STARTS, DEFAULT_SCREEN), not imported here: every
     # command builds this parser, and the calibration package imports the simulator
@@ -116,6 +118,12 @@ def format_result(result) -> str:
         "",
         f"fitted cells: calibrated / measured from {lo:.3g} to {hi:.3g}; reduced chi2 {result.residual_variance:.3g}",
     ]
+    if result.criteria:
+        parts.append("model selection: " + result.criteria_text())
+        parts += ["  " + line for line in result.term_lines()]
+    if result.identifiability:
+        parts.append("identifiability:")
+        parts += ["  " + line for line in result.identifiability_lines()]
     for r in result.unreconciled():
         parts.append(
             f"not reconciled: {r['controller']} {r['scenario']} {r['index']} points at {r['points_at']}"
