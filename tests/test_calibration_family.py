@@ -273,3 +273,20 @@ def test_learning_gain_scale_without_a_learning_cell_is_not_identified():
     # the held-out M3 cell is still predicted
     held = [r for r in result.cells() if r["used"] == "held out"]
     assert [r["controller"] for r in held] == ["M3"] and held[0]["calibrated"] > 0
+
+
+def test_diagnosis_names_the_missing_term():
+    from mlrt_design.calibration.result import diagnosis
+
+    # a repeatable error on Track1 the fit had no periodic term for: it says which to fit
+    text = diagnosis("M1", "track1-none", 0.4, 1.6, ("noise_position",))
+    assert "fit periodic_force_1, periodic_force_2" in text and "repeats every trial" in text
+    assert "first two harmonics are not enough" in diagnosis(
+        "M1", "track2-none", 0.4, None, ("periodic_torque_1", "periodic_torque_2")
+    )
+    # the γ step peak of M4 with only the shared D̂ filter fitted: the per-axis one
+    assert "fit observer_lowpass_gamma" in diagnosis("M4", "track2-step", 0.55, None, ("observer_lowpass",))
+    # a learning controller's cell: the learning law first
+    assert "fit learning_gain_scale" in diagnosis("M3", "track1-none", 2.0, None, ("noise_position",))
+    # the circle: the term the family lacks
+    assert "not in the family" in diagnosis("M1", "circle", 0.2, 1.62, ("noise_position",))

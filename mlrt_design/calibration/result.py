@@ -110,28 +110,75 @@ def _crest_note(crest: float | None) -> str:
     )
 
 
-def diagnosis(controller: str, scenario: str, ratio: float | None, crest: float | None = None) -> str:
+def _term(names, name: str, missing: str, fitted: str) -> str:
+    """`missing` when `name` is not among the fitted `names` (or they are unknown), else `fitted`."""
+    return fitted if names is not None and name in names else missing
+
+
+def diagnosis(
+    controller: str,
+    scenario: str,
+    ratio: float | None,
+    crest: float | None = None,
+    fitted: tuple[str, ...] | None = None,
+) -> str:
     """Which term a cell that no parameter in bounds reconciles points at (a reading of the
     residual's experiment and sign, and of the measured crest factor e_M / e_RMS of the same run
-    when the data give both, not a fit)."""
+    when the data give both, not a fit). `fitted`: the parameters of the fit, so that a term the
+    family has but the fit left out is named as such ("fit periodic_force_1, …")."""
     if ratio is None:
         return (
             "the run diverged on the calibrated table: the family's terms are too large for this controller"
         )
     scen, ctrl = get_scenario(scenario), get_controller(controller)
+    harmonics = {"z": ("periodic_force_1", "periodic_force_2")}.get(
+        scen.axis, ("periodic_torque_1", "periodic_torque_2")
+    )
+    periodic = (
+        " (the trial-synchronous "
+        + ("force" if scen.axis == "z" else "torque")
+        + (
+            " is fitted: its first two harmonics are not enough)"
+            if fitted is not None and all(h in fitted for h in harmonics)
+            else ": fit " + ", ".join(h for h in harmonics if fitted is None or h not in fitted) + ")"
+        )
+    )
+    if ctrl.ilc and scen.disturbance == "none" and scen.track != "circle":
+        return (
+            "the learning law the data set ran with: the learning controller removes less (or more) of "
+            "the repeatable error than simulated"
+            + _term(
+                fitted,
+                "learning_gain_scale",
+                " (fit learning_gain_scale)",
+                " (learning_gain_scale is fitted: the law itself differs)",
+            )
+            + ", or a repeatable error the family lacks"
+            + periodic
+        )
     if ratio > 1:
         return (
             "simulated too large where other cells needed the same terms: the experiment's own "
             "disturbance model (assumed) is too strong, or the terms differ between experiments"
         )
+    axis_filter = "observer_lowpass_z" if scen.axis == "z" else "observer_lowpass_gamma"
     if scen.disturbance == "step" and ctrl.dc:
-        return "the data set's observer: its D̂ (σ, filtering) rejects the step less than the simulated one"
+        return (
+            "the data set's observer: its D̂ (σ, filtering) rejects the step less than the simulated one"
+            + _term(
+                fitted,
+                axis_filter,
+                f" (fit {axis_filter}: one D̂ filter need not serve both axes)",
+                f" ({axis_filter} is fitted: its bounds do not reach it, so σ itself differs)",
+            )
+        )
     if scen.disturbance == "step":
         return "the loop gain the data set ran with (the step peak of M1/M3 is set by the PID alone)"
     if scen.track == "circle":
         return (
-            "a repeatable x–y error the family does not reach (no vibration on x, y): the lateral "
-            "loops' tracking lag (the data set's gains may not be the stated ones) or an x–y force-map error"
+            "a repeatable x–y error the family does not reach (no vibration or periodic force on x, y): "
+            "the lateral loops' tracking lag (the data set's gains may not be the stated ones) or an "
+            "x–y force-map error (the force-map mismatch as a runtime scale is not in the family)"
             + _crest_note(crest)
         )
     if scen.disturbance in ("complex", "polyfoam"):
@@ -142,7 +189,7 @@ def diagnosis(controller: str, scenario: str, ratio: float | None, crest: float 
     return (
         "a repeatable error at the reference frequency, which no noise in bounds produces: the "
         "loop's tracking lag (the data set's PID gains may not be the stated ones) or a force-map "
-        "error larger than assumed" + _crest_note(crest)
+        "error larger than assumed" + periodic + _crest_note(crest)
     )
 
 
@@ -263,7 +310,9 @@ class CalibrationResult:
                     "reconciled": ok,
                     "points_at": ""
                     if ok
-                    else diagnosis(a.controller, a.scenario, a.ratio, crest.get((a.controller, a.scenario))),
+                    else diagnosis(
+                        a.controller, a.scenario, a.ratio, crest.get((a.controller, a.scenario)), self.names
+                    ),
                 }
             )
         return rows
