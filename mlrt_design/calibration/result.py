@@ -407,8 +407,11 @@ class CalibrationResult:
             configured_text = (
                 "as configured (off)"
                 if (
-                    e.name == "observer_lowpass"
-                    and self.config.dataset.observer_lowpass_hz == 0
+                    e.key.startswith("dataset.observer_lowpass_hz")
+                    and self.config.dataset.observer_lowpass_for(
+                        {"observer_lowpass_z": "z", "observer_lowpass_gamma": "gamma"}.get(e.name)
+                    )
+                    == 0
                     and self.config.observer.lowpass_hz == 0
                 )
                 else (e.shown(configured) if configured is not None else "—")

@@ -196,6 +196,34 @@ def _check_run_size(config: Config, scenario: Scenario, coupled: bool) -> None:
     )
 
 
+#: configuration keys a loop does not compile in: the per-sample signals' sizes (noise σ, the
+#: vibration, the trial-synchronous force, the foam's random force, the sensors' latency: all
+#: inputs of the step function, `trial_signals`), the run's length (n is passed apart) and the
+#: data set's assumptions (applied before `build_plan`). Set to their defaults in the key of the
+#: loops' caches, so that a calibration or a study varying only these rebuilds no loop.
+_RUNTIME_ONLY = {
+    "noise": ("position", "angle"),
+    "vibration": ("force", "torque", "bandwidth_hz"),
+    "periodic": ("force_1", "force_2", "torque_1", "torque_2"),
+    "polyfoam": ("random_rms", "random_bandwidth_hz"),
+    "measurement": ("latency",),
+}
+
+
+@functools.lru_cache(maxsize=64)
+def _loop_config(config: Config) -> Config:
+    """`config` with the `_RUNTIME_ONLY` keys, the trial counts and [dataset] at their defaults."""
+    data, default = config.to_dict(), Config().to_dict()
+    sim, dsim = data["simulation"], default["simulation"]
+    for section, keys in _RUNTIME_ONLY.items():
+        for key in keys:
+            sim[section][key] = dsim[section][key]
+    sim["n_trials"], sim["circle_trials"] = dsim["n_trials"], dsim["circle_trials"]
+    data["dataset"] = default["dataset"]
+    out = Config.from_dict(data)
+    return config if out == config else out
+
+
 @functools.lru_cache(maxsize=16)
 def _siso_loop(
     config: Config, settings: LoopSettings, axis: str, use_force_map: bool, table: SimulatedTable, n: int
@@ -288,7 +316,8 @@ def build_plan(
     if scen.coupled and not coupled:
         fail("coupled", f"True for {scen.name} (it moves x and y)", coupled)
     _check_run_size(config, scen, coupled)
-    table = default_table(config) if table is None else table
+    loop_config = _loop_config(config)
+    table = default_table(loop_config) if table is None else table
 
     settings = LoopSettings.from_config(config)
     h = settings.sample_time
@@ -318,11 +347,15 @@ def build_plan(
     }
     if coupled:
         moving = ("x", "y") if scen.axis == "xy" else (scen.axis,)
-        step, trial_fn, backend, info = _coupled_loop(config, settings, moving, force_map, table, n)
+        step, trial_fn, backend, info = _coupled_loop(
+            _loop_config(config), settings, moving, force_map, table, n
+        )
         switches.update(on_z=float(scen.axis == "z"), on_gamma=float(scen.axis == "gamma"))
         model = "coupled-6dof"
     else:
-        step, trial_fn, backend, info = _siso_loop(config, settings, scen.axis, force_map, table, n)
+        step, trial_fn, backend, info = _siso_loop(
+            _loop_config(config), settings, scen.axis, force_map, table, n
+        )
         model = "siso-force-map" if force_map else "siso-design-model"
     div = config.simulation.divergence
     return RunPlan(
@@ -344,7 +377,7 @@ def build_plan(
         backend=backend,
         initial_state=initial_state(
             settings,
-            tuple(axis_controller(config, a) for a in axes),
+            tuple(axis_controller(loop_config, a) for a in axes),
             pose[rows, 0],
             rate[rows],
             rest_input(config, axes),
