@@ -290,3 +290,28 @@ def test_diagnosis_names_the_missing_term():
     assert "fit learning_gain_scale" in diagnosis("M3", "track1-none", 2.0, None, ("noise_position",))
     # the circle: the term the family lacks
     assert "not in the family" in diagnosis("M1", "circle", 0.2, 1.62, ("noise_position",))
+
+
+def test_a_parameter_that_barely_moves_any_cell_is_not_pinned_down():
+    # pinv's cut-off is relative to the largest singular value: a column 1e-7 of the others
+    # (a tiny periodic torque that moves no cell) once came out with zero variance, "pinned".
+    # A synthetic Jacobian, no simulation: the intervals follow from J alone.
+    from mlrt_design.calibration.fit import _estimates
+    from mlrt_design.calibration.problem import CalibrationProblem
+
+    cells = tuple(
+        MeasuredIndex("M1", s, i, 1e-3, "rad")
+        for s in ("track2-none", "track2-complex")
+        for i in ("e_rms", "e_max")
+    )
+    problem = CalibrationProblem(
+        Config(),
+        MeasuredIndices(cells * 3, "synthetic"),
+        ("noise_angle", "vibration_torque", "periodic_torque_2"),
+    )
+    rng = np.random.default_rng(0)
+    jac = rng.standard_normal((len(problem.fitted), 3)) * 30.0
+    jac[:, 2] *= 1e-7
+    x = np.array([np.mean(b) for b in zip(*problem.bounds, strict=True)])
+    estimates, *_ = _estimates(problem, x, jac, np.zeros(len(problem.fitted)))
+    assert [e.pinned for e in estimates] == [True, True, False]

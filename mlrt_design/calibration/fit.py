@@ -209,7 +209,12 @@ def _estimates(problem: CalibrationProblem, x: np.ndarray, jac: np.ndarray, r: n
     if reached.any():
         sub = jac[:, reached]
         idx = np.flatnonzero(reached)
-        cov[np.ix_(idx, idx)] = np.linalg.pinv(sub.T @ sub, rcond=1e-12)
+        # columns scaled to unit norm first: pinv's cut-off is relative to the largest singular
+        # value, and a parameter that barely moves any cell (a tiny column, not a collinear one)
+        # would otherwise have its direction cut and come out with zero variance, "pinned down"
+        norms = np.linalg.norm(sub, axis=0)
+        scaled = np.linalg.pinv((sub / norms).T @ (sub / norms), rcond=1e-12)
+        cov[np.ix_(idx, idx)] = scaled / np.outer(norms, norms)
     _, singular, vt = np.linalg.svd(jac * (high - low)[None, :], full_matrices=False)
     out = []
     for j, p in enumerate(problem.parameters):
