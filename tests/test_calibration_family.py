@@ -315,3 +315,16 @@ def test_a_parameter_that_barely_moves_any_cell_is_not_pinned_down():
     x = np.array([np.mean(b) for b in zip(*problem.bounds, strict=True)])
     estimates, *_ = _estimates(problem, x, jac, np.zeros(len(problem.fitted)))
     assert [e.pinned for e in estimates] == [True, True, False]
+
+
+def test_as_measured_runs_use_the_axis_filter():
+    from mlrt_design.sim import simulate
+
+    base = Config().replace(simulation={"n_trials": 1, "step": STEP_EARLY})
+    config = base.replace(dataset={"observer_lowpass_hz_gamma": 30.0})
+    measured = simulate(config, "M2", "track2-step", as_measured=True)
+    direct = simulate(base.replace(observer={"lowpass_hz": 30.0}), "M2", "track2-step", as_measured=True)
+    assert measured.e_max_all == direct.e_max_all and "D̂ low-pass on γ 30 Hz" in measured.dataset
+    # the z experiment of the same configuration runs the configured (unfiltered) observer
+    z = simulate(config, "M2", "track1-step", as_measured=True)
+    assert z.e_max_all == simulate(base, "M2", "track1-step", as_measured=True).e_max_all
