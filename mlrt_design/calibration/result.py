@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import math
 import textwrap
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from mlrt_design._display import DISPLAY_UNITS, format_value, html_table, records_frame
@@ -113,28 +113,75 @@ def _crest_note(crest: float | None) -> str:
     )
 
 
-def diagnosis(controller: str, scenario: str, ratio: float | None, crest: float | None = None) -> str:
+def _term(names, name: str, missing: str, fitted: str) -> str:
+    """`missing` when `name` is not among the fitted `names` (or they are unknown), else `fitted`."""
+    return fitted if names is not None and name in names else missing
+
+
+def diagnosis(
+    controller: str,
+    scenario: str,
+    ratio: float | None,
+    crest: float | None = None,
+    fitted: tuple[str, ...] | None = None,
+) -> str:
     """Which term a cell that no parameter in bounds reconciles points at (a reading of the
     residual's experiment and sign, and of the measured crest factor e_M / e_RMS of the same run
-    when the data give both, not a fit)."""
+    when the data give both, not a fit). `fitted`: the parameters of the fit, so that a term the
+    family has but the fit left out is named as such ("fit periodic_force_1, …")."""
     if ratio is None:
         return (
             "the run diverged on the calibrated table: the family's terms are too large for this controller"
         )
     scen, ctrl = get_scenario(scenario), get_controller(controller)
+    harmonics = {"z": ("periodic_force_1", "periodic_force_2")}.get(
+        scen.axis, ("periodic_torque_1", "periodic_torque_2")
+    )
+    periodic = (
+        " (the trial-synchronous "
+        + ("force" if scen.axis == "z" else "torque")
+        + (
+            " is fitted: its first two harmonics are not enough)"
+            if fitted is not None and all(h in fitted for h in harmonics)
+            else ": fit " + ", ".join(h for h in harmonics if fitted is None or h not in fitted) + ")"
+        )
+    )
+    if ctrl.ilc and scen.disturbance == "none" and scen.track != "circle":
+        return (
+            "the learning law the data set ran with: the learning controller removes less (or more) of "
+            "the repeatable error than simulated"
+            + _term(
+                fitted,
+                "learning_gain_scale",
+                " (fit learning_gain_scale)",
+                " (learning_gain_scale is fitted: the law itself differs)",
+            )
+            + ", or a repeatable error the family lacks"
+            + periodic
+        )
     if ratio > 1:
         return (
             "simulated too large where other cells needed the same terms: the experiment's own "
             "disturbance model (assumed) is too strong, or the terms differ between experiments"
         )
+    axis_filter = "observer_lowpass_z" if scen.axis == "z" else "observer_lowpass_gamma"
     if scen.disturbance == "step" and ctrl.dc:
-        return "the data set's observer: its D̂ (σ, filtering) rejects the step less than the simulated one"
+        return (
+            "the data set's observer: its D̂ (σ, filtering) rejects the step less than the simulated one"
+            + _term(
+                fitted,
+                axis_filter,
+                f" (fit {axis_filter}: one D̂ filter need not serve both axes)",
+                f" ({axis_filter} is fitted: its bounds do not reach it, so σ itself differs)",
+            )
+        )
     if scen.disturbance == "step":
         return "the loop gain the data set ran with (the step peak of M1/M3 is set by the PID alone)"
     if scen.track == "circle":
         return (
-            "a repeatable x–y error the family does not reach (no vibration on x, y): the lateral "
-            "loops' tracking lag (the data set's gains may not be the stated ones) or an x–y force-map error"
+            "a repeatable x–y error the family does not reach (no vibration or periodic force on x, y): "
+            "the lateral loops' tracking lag (the data set's gains may not be the stated ones) or an "
+            "x–y force-map error (the force-map mismatch as a runtime scale is not in the family)"
             + _crest_note(crest)
         )
     if scen.disturbance in ("complex", "polyfoam"):
@@ -145,7 +192,7 @@ def diagnosis(controller: str, scenario: str, ratio: float | None, crest: float 
     return (
         "a repeatable error at the reference frequency, which no noise in bounds produces: the "
         "loop's tracking lag (the data set's PID gains may not be the stated ones) or a force-map "
-        "error larger than assumed" + _crest_note(crest)
+        "error larger than assumed" + periodic + _crest_note(crest)
     )
 
 
@@ -174,6 +221,13 @@ class CalibrationResult:
     simulations: int
     #: the identifiability threshold of `weak_directions` and the figure (`WEAK_DIRECTION`)
     weak_direction: ClassVar[float] = WEAK_DIRECTION
+    #: χ², AIC, AICc, BIC of the fit, with the cells m and the parameters k (`fit.information_criteria`)
+    criteria: dict = field(default_factory=dict)
+    #: per fitted parameter, ΔAIC of returning it alone to its configured value (`fit` docstring)
+    terms: tuple = ()
+    #: per requested parameter: "pinned down", "not pinned down" or "not identified", the fitted
+    #: cells that reach it, and what would reach it when none does
+    identifiability: tuple = ()
 
     @classmethod
     def build(
@@ -192,6 +246,9 @@ class CalibrationResult:
         starts,
         unreached,
         simulations_elsewhere: int = 0,
+        criteria: dict | None = None,
+        terms: tuple = (),
+        identifiability: tuple = (),
     ) -> CalibrationResult:
         from mlrt_design.calibration.problem import simulate_cells
 
@@ -221,6 +278,9 @@ class CalibrationResult:
             before,
             after,
             problem.evaluations + simulations_elsewhere,
+            dict(criteria or {}),
+            tuple(terms),
+            tuple(identifiability),
         )
 
     # -- queries ------------------------------------------------------------------
@@ -255,7 +315,9 @@ class CalibrationResult:
                     "reconciled": ok,
                     "points_at": ""
                     if ok
-                    else diagnosis(a.controller, a.scenario, a.ratio, crest.get((a.controller, a.scenario))),
+                    else diagnosis(
+                        a.controller, a.scenario, a.ratio, crest.get((a.controller, a.scenario)), self.names
+                    ),
                 }
             )
         return rows
@@ -304,6 +366,9 @@ class CalibrationResult:
             "weak_directions": self.weak_directions(),
             "residual_variance": self.residual_variance,
             "degrees_of_freedom": self.dof,
+            "information_criteria": dict(self.criteria),
+            "term_tests": [dict(t) for t in self.terms],
+            "identifiability": [dict(i) for i in self.identifiability],
             "holdout": list(self.holdout),
             "fitted_ratio_range": [lo, hi],
             "cells": self.cells(),
@@ -345,8 +410,11 @@ class CalibrationResult:
             configured_text = (
                 "as configured (off)"
                 if (
-                    e.name == "observer_lowpass"
-                    and self.config.dataset.observer_lowpass_hz == 0
+                    e.key.startswith("dataset.observer_lowpass_hz")
+                    and self.config.dataset.observer_lowpass_for(
+                        {"observer_lowpass_z": "z", "observer_lowpass_gamma": "gamma"}.get(e.name)
+                    )
+                    == 0
                     and self.config.observer.lowpass_hz == 0
                 )
                 else (e.shown(configured) if configured is not None else "—")
@@ -363,6 +431,35 @@ class CalibrationResult:
                 ]
             )
         return rows
+
+    def criteria_text(self) -> str:
+        """χ², AIC, AICc, BIC in one line ("" before any fit)."""
+        c = self.criteria
+        if not c:
+            return ""
+        return (
+            f"chi2 {c['chi2']:.4g} over {c['cells']} cells, {c['parameters']} parameters: "
+            f"AIC {c['aic']:.4g}, AICc {c['aicc']:.4g}, BIC {c['bic']:.4g} (lower is better, same cells only)"
+        )
+
+    def identifiability_lines(self) -> list[str]:
+        """One line per requested parameter: its status and the fitted cells that reach it."""
+        lines = []
+        for i in self.identifiability:
+            where = ", ".join(i["reached_by"]) if i["reached_by"] else "no fitted cell"
+            lines.append(
+                f"{i['name']}: {i['status']} (reached by {where})" + (f"; {i['note']}" if i["note"] else "")
+            )
+        return lines
+
+    def term_lines(self) -> list[str]:
+        """One line per fitted term: ΔAIC of dropping it back to its configured value."""
+        return [
+            f"{t['name']}: dropping it (back to {t['configured']:.4g}) raises chi2 by {t['delta_chi2']:.4g}, "
+            f"AIC by {t['delta_aic']:.4g}: "
+            + ("earns its place" if t["earns_its_place"] else "does not earn its place")
+            for t in self.terms
+        ]
 
     def cell_rows(self) -> list[list[str]]:
         """Display rows of `cells` (µm or mrad)."""
@@ -415,6 +512,12 @@ class CalibrationResult:
             "\n**Measured against simulated**\n",
             table(self.CELL_HEADER, self.cell_rows()),
         ]
+        if self.criteria:
+            parts.append("\n**Model selection**: " + self.criteria_text() + "\n\n")
+            parts += [f"- {line}\n" for line in self.term_lines()]
+        if self.identifiability:
+            parts.append("\n**Identifiability**\n\n")
+            parts += [f"- {line}\n" for line in self.identifiability_lines()]
         bad = self.unreconciled()
         if bad:
             parts.append("\n**Not reconciled by any parameter in bounds**\n")
@@ -448,6 +551,17 @@ class CalibrationResult:
             f"Fit: scipy.optimize.least_squares (trf, soft_l1) on log-residuals, {len(self.starts)} starts; "
             f"fitted cells within a factor {lo:.3g}–{hi:.3g} of the measurements.",
         ]
+        if self.criteria:
+            head.append("Model selection: " + self.criteria_text() + ".")
+        missing = [i for i in self.identifiability if i["status"] == "not identified"]
+        if missing:
+            head.append(
+                "Not identified (no fitted cell reaches them; left as configured): "
+                + "; ".join(
+                    f"{i['key']}, which needs {i['note'].rsplit('it needs ', 1)[-1]}" for i in missing
+                )
+                + "."
+            )
         lines = ["# " + w for t in head for w in textwrap.wrap(t, 94)]
         lines.append("# Calibrated keys (configured -> calibrated, 95 % interval):")
         notes = {}
