@@ -4,7 +4,7 @@ Per law, printed as JSON:
 - clean configuration (`report.convergence.clean_config`, design model): M3 on track1-none, the
   e_RMS of trial 5 over trial 0 (target for norm-optimal: ≤ 1 %) and the largest relative
   deviation of the simulated per-trial e_RMS from the lifted prediction
-  (`design.lifted_laws.predicted_error_ratio`);
+  (`design.laws.predicted_error_ratio`);
 - non-repetitive noise amplification, measured in the `none` rows of the default (noisy) table:
   the RMS of the difference of the last two trials' errors of M3 (learning) over that of M1
   (no learning, so its trial-to-trial difference is the non-repetitive part alone), track1-none
@@ -29,7 +29,8 @@ import time
 import numpy as np
 
 from mlrt_design.config import Config
-from mlrt_design.design.lifted_laws import LIFTED_LAWS, lifted_law_norms, predicted_error_ratio
+from mlrt_design.design.laws import LiftedLaw, get_law, predicted_error_ratio
+from mlrt_design.design.lifted_laws import lifted_law_norms
 from mlrt_design.report.convergence import clean_config
 from mlrt_design.sim import simulate
 from mlrt_design.sim.learning import learning_law
@@ -59,7 +60,7 @@ def evidence(law: str) -> dict:
         m1, m3 = simulate(cfg, "M1", scenario), simulate(cfg, "M3", scenario)
         out[f"noise_amplification_{scenario}"] = _nonrepetitive(m3) / _nonrepetitive(m1)
         out[f"e_rms_last_M3_{scenario}"] = m3.e_rms
-    if law in LIFTED_LAWS:
+    if isinstance(get_law(law), LiftedLaw):
         t = time.perf_counter()
         norms = lifted_law_norms(cfg, "z")
         out["family_check_s"] = time.perf_counter() - t

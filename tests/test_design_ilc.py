@@ -27,7 +27,7 @@ from mlrt_design.design import (
 from mlrt_design.design.ilc import ilc_update, trial_lengths
 from mlrt_design.dynamics import axis_plant
 from mlrt_design.errors import MlrtInputError
-from mlrt_design.sim.controllers import ilc_next
+from mlrt_design.sim.learning import Eq18Learning
 from mlrt_design.sim.scenarios import SCENARIOS
 
 
@@ -165,16 +165,17 @@ def test_lifted_map_built_another_way(trial):
 
 
 def test_simulation_uses_the_checked_filtering():
-    """The simulation's ILC step (sim.controllers.ilc_next) applies exactly the analysed operator."""
+    """The simulation's ILC step (sim.learning.Eq18Learning) applies exactly the analysed operator."""
     for filtering in ("zero-phase", "causal"):
         cfg = Config().replace(ilc={"filtering": filtering})
         for period in TRIAL_PERIODS.values():
             n = trial_samples(cfg, period)
             u = np.random.default_rng(3).standard_normal(n)
             m = lifted_ilc_matrix(cfg, "z", n)
-            # the lifted map is Q(u − G N_r u); ilc_next(u, e) = Q(u + G e): compare on e = −N_r u
+            # the lifted map is Q(u − G N_r u); the update is Q(u + G e): compare on e = −N_r u
             e = -lifted_loop_matrix(cfg, "z", n) @ u
-            np.testing.assert_allclose(ilc_next(u, e, cfg), m @ u, rtol=1e-10, atol=1e-12)
+            step = Eq18Learning.from_config(cfg, n).update(u[None, :], e[None, :])[0]
+            np.testing.assert_allclose(step, m @ u, rtol=1e-10, atol=1e-12)
 
 
 def test_causal_filtering_norm_matches_sweep():

@@ -299,13 +299,13 @@ def test_a_law_the_synthesis_rejects_diverges_in_simulation():
 def test_gate_uses_the_lifted_check_for_lifted_laws(monkeypatch):
     """law = "norm-optimal": the ILC checks are the lifted law's σ̄ over the family
     (`lifted_law_norms`, here a stub holding one failing member) and no Eq. 18 check."""
-    from mlrt_design.design import analysis
+    from mlrt_design.design import lifted_laws
     from mlrt_design.design.lifted_laws import LiftedLawNorms
 
     def stub(config, axis):
         return LiftedLawNorms(axis, config.ilc.law, {("nominal", 400): 0.5, ("θ×1.30, PID", 2000): 1.2}, 1.0)
 
-    monkeypatch.setattr(analysis, "lifted_law_norms", stub)
+    monkeypatch.setattr(lifted_laws, "lifted_law_norms", stub)
     report = run_checks(Config().replace(ilc={"law": "norm-optimal"}))
     names = {c.name: c for c in report.checks if c.name.startswith("z.ilc")}
     assert set(names) == {

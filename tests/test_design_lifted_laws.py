@@ -11,12 +11,12 @@ import pytest
 
 from mlrt_design.config import Config
 from mlrt_design.design.convergence import lifted_loop_matrix
+from mlrt_design.design.laws import predicted_trial_errors
 from mlrt_design.design.lifted_laws import (
     lifted_law_norms,
     lifted_loop,
     norm_optimal_design,
     norm_optimal_law,
-    predicted_trial_errors,
 )
 from mlrt_design.errors import MlrtInputError
 

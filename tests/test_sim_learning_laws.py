@@ -2,7 +2,7 @@
 
 Clean configuration (`report.convergence.clean_config`: no sensor noise, median window 1, no
 mismatch) on the design model (`force_map=False`), so the simulated loop is the analysed linear
-loop. The prediction (`design.lifted_laws.predicted_error_ratio`) runs the lifted N_r over the
+loop. The prediction (`design.laws.predicted_error_ratio`) runs the lifted N_r over the
 trials back to back from the periodic error e0 of the loop without learning (the baseline's last
 trial) and the run's first trial (its start transient, which the law sees): what remains is
 rounding. Tolerance 1e-7 relative per trial: the largest deviation measured is 4e-10 (benchmarks/bench_learning_laws.py), from the CG solves (residual 1e-13) and FFT rounding accumulated over 12 trials.
@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from mlrt_design.config import Config
-from mlrt_design.design.lifted_laws import predicted_error_ratio
+from mlrt_design.design import ilc_update
+from mlrt_design.design.laws import predicted_error_ratio
 from mlrt_design.report.convergence import clean_config
 from mlrt_design.sim import build_plan, run_plan, simulate
-from mlrt_design.sim.controllers import ilc_next
 from mlrt_design.sim.learning import (
     ConstrainedLearning,
     Eq18Learning,
@@ -76,12 +76,13 @@ def test_plans_of_every_experiment_use_the_configured_law():
 
 
 @pytest.mark.parametrize("cfg", [Config(), Config().replace(ilc={"filtering": "causal", "lead": 2})])
-def test_eq18_learning_is_bit_identical_to_ilc_next(cfg):
-    """The law resolved once per plan applies exactly the operator of `ilc_next` (the old per-trial path)."""
+def test_eq18_learning_is_bit_identical_to_ilc_update(cfg):
+    """The law resolved once per plan, on (n_axes, N) rows, applies exactly the operator of
+    `design.ilc_update` on (N, m) columns (one implementation, `design.ilc.eq18_step`)."""
     rng = np.random.default_rng(7)
     for rows, n in ((1, 2000), (6, 400)):
         u, e = rng.standard_normal((2, rows, n))
-        old = ilc_next(u[0], e[0], cfg)[None, :] if rows == 1 else ilc_next(u, e, cfg)
+        old = ilc_update(u[0], e[0], cfg)[None, :] if rows == 1 else ilc_update(u.T, e.T, cfg).T
         assert np.array_equal(Eq18Learning.from_config(cfg, n).update(u, e), old)
 
 

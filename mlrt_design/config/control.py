@@ -6,12 +6,12 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from mlrt_design import _validate as v
-from mlrt_design.config.learning import ConstrainedSettings, NormOptimalSettings
+from mlrt_design.config.learning import ConstrainedSettings, NormOptimalSettings, law_names
 
 Discretization = Literal["zoh", "tustin", "forward-euler", "backward-euler"]
 IlcFiltering = Literal["zero-phase", "causal"]
-IlcLaw = Literal["pd", "norm-optimal", "constrained"]
-ILC_LAWS: tuple[str, ...] = ("pd", "norm-optimal", "constrained")
+#: a registered learning-law name (`mlrt_design.config.learning.law_names`)
+IlcLaw = str
 
 
 @dataclass(frozen=True)
@@ -132,9 +132,10 @@ class IlcSettings:
     plant_range: float = 0.3
     """relative ±range of θ over which convergence is checked for robustness [-]"""
     law: IlcLaw = "pd"
-    """learning law M3 and M4 run and `check` gates: "pd" (Eq. 18, G_ILC·z^lead, gated by the
-    sampled ∞-norm over the plant family), "norm-optimal" or "constrained" (lifted laws, gated by
-    the lifted map's largest singular value over the plant family)"""
+    """learning law M3 and M4 run and `check` gates, one of the registered laws
+    (`mlrt_design.design.laws`): "pd" (Eq. 18, G_ILC·z^lead, gated by the sampled ∞-norm over the
+    plant family), "norm-optimal" or "constrained" (lifted laws, gated by the lifted map's largest
+    singular value over the plant family)"""
     lead: int = 0
     """samples of lead ℓ of the PD learning function L = (k_ip + k_id·δ)·z^ℓ, applied to the
     stored trial (a phase lead ωℓT that offsets the loop's lag) [samples] (0: the publication's
@@ -167,7 +168,7 @@ class IlcSettings:
         v.in_range("ilc.k_p", self.k_p, -1000.0, 1000.0)
         v.in_range("ilc.k_d", self.k_d, -1000.0, 1000.0, unit="s")
         v.in_range("ilc.plant_range", self.plant_range, 0.0, 1.0, closed=False)
-        v.one_of("ilc.law", self.law, ILC_LAWS)
+        v.one_of("ilc.law", self.law, law_names())
         v.positive_int("ilc.lead", self.lead, minimum=0)
         v.non_negative("ilc.band_hz", self.band_hz)
         v.in_range("ilc.synthesis_margin", self.synthesis_margin, 0.0, 1.0, closed=False)

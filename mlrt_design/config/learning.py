@@ -15,7 +15,37 @@ from dataclasses import dataclass
 
 from mlrt_design import _validate as v
 
-__all__ = ["NormOptimalSettings", "ConstrainedSettings"]
+__all__ = [
+    "NormOptimalSettings",
+    "ConstrainedSettings",
+    "law_names",
+    "register_law_name",
+    "unregister_law_name",
+]
+
+#: the learning laws ``[ilc] law`` accepts, in registration order: the three built in (Eq. 18 and
+#: the two lifted laws of this module), and every law a program adds with
+#: `mlrt_design.design.laws.register_law` (which calls `register_law_name`)
+_LAW_NAMES: list[str] = ["pd", "norm-optimal", "constrained"]
+
+
+def law_names() -> tuple[str, ...]:
+    """The registered learning-law names, the values ``ilc.law`` accepts."""
+    return tuple(_LAW_NAMES)
+
+
+def register_law_name(name: str) -> None:
+    """Accept `name` as ``ilc.law`` (idempotent); the design layer's registry calls this."""
+    if not isinstance(name, str) or not name.strip():
+        v.fail("law name", "a non-empty string", name)
+    if name not in _LAW_NAMES:
+        _LAW_NAMES.append(name)
+
+
+def unregister_law_name(name: str) -> None:
+    """Stop accepting `name` (a law a program registered; the built-in three stay)."""
+    if name in _LAW_NAMES[3:]:
+        _LAW_NAMES.remove(name)
 
 
 @dataclass(frozen=True)

@@ -7,18 +7,16 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import scipy.optimize as so
 
 from mlrt_design.config import Config
 from mlrt_design.config.experiments import TRIAL_PERIODS
 from mlrt_design.design import _tables
 from mlrt_design.design._freq import ss_response
 from mlrt_design.design._json import json_safe
-from mlrt_design.design.convergence import _factor, ilc_error_ratio, lifted_norm, reference_response
+from mlrt_design.design.convergence import IlcNorm, convergence_norm, ilc_error_ratio, lifted_norm
 from mlrt_design.design.dob import DobAnalysis, analyse_dob
-from mlrt_design.design.family import plant_family
 from mlrt_design.design.ilc import trial_lengths
-from mlrt_design.design.lifted_laws import lifted_law_norms
+from mlrt_design.design.laws import get_law
 from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts
 from mlrt_design.design.margins import LoopMargins, frequency_grid, loop_margins, step_overshoot
 from mlrt_design.design.pid import DISCRETIZATIONS, PidGains, axis_pid, discrete_pid
@@ -215,38 +213,6 @@ def analyse_pid(config: Config, axis: str) -> PidAnalysis:
 
 
 @dataclass(frozen=True)
-class IlcNorm:
-    """‖Q(1 − N_r·G_ILC)‖∞ on the grid and where it peaks [Hz]."""
-
-    norm: float
-    """‖Q(1 − N_r·G_ILC)‖∞ [-]"""
-    peak_hz: float
-    """frequency of the peak [Hz]"""
-
-    def to_dict(self) -> dict:
-        return {"convergence_norm": self.norm, "peak_hz": self.peak_hz}
-
-
-def _norm(config, axis, f, *, sampled, observer=False, theta_scale=1.0) -> tuple[IlcNorm, np.ndarray]:
-    nr = reference_response(config, axis, f, sampled=sampled, observer=observer, theta_scale=theta_scale)
-    lam = np.abs(_factor(config, f, nr, sampled)[2])
-    i = int(np.argmax(lam))
-
-    def neg(lf):
-        fi = np.atleast_1d(np.exp(lf))
-        n1 = reference_response(config, axis, fi, sampled=sampled, observer=observer, theta_scale=theta_scale)
-        return -float(np.abs(_factor(config, fi, n1, sampled)[2])[0])
-
-    peak, peak_f = float(lam[i]), float(f[i])
-    lo, hi = f[max(i - 1, 0)], f[min(i + 1, f.size - 1)]
-    if hi > lo:
-        res = so.minimize_scalar(neg, bounds=(np.log(lo), np.log(hi)), method="bounded")
-        if -res.fun > peak:
-            peak, peak_f = float(-res.fun), float(np.exp(res.x))
-    return IlcNorm(peak, peak_f), lam
-
-
-@dataclass(frozen=True)
 class LiftedNorm:
     """σ̄ of the lifted trial-to-trial map over one trial of an experiment's repeated reference."""
 
@@ -290,6 +256,8 @@ class IlcAnalysis:
     """PD law: sampled ∞-norm of Q(1 − N_r·G_ILC) of every `design.family.plant_family` member"""
     lifted_law: Any = None
     """lifted laws: `design.lifted_laws.LiftedLawNorms` over the family (None for the PD law)"""
+    extra: dict = field(default_factory=dict)
+    """what else a registered law's `analyse` gives (a law's own gate figures, by name)"""
 
     @property
     def family_norm(self) -> float:
@@ -343,9 +311,10 @@ class IlcAnalysis:
 def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
     """ILC convergence of `axis`: ‖·‖∞ continuous, sampled (PID and PID + DOB loops), lifted, family.
 
-    The configured law (config.ilc.law): for "pd" the sampled ∞-norm of every member of
-    `design.family.plant_family` (`family_members`); for the lifted laws their lifted σ̄ over
-    the family (`design.lifted_laws.lifted_law_norms`). The Eq. 18 figures are computed for
+    The configured law (config.ilc.law) gives the gate's figures (`design.laws`, its `analyse`):
+    for "pd" the sampled ∞-norm of every member of `design.family.plant_family`
+    (`family_members`); for the lifted laws their lifted σ̄ over the family (`lifted_law`,
+    `design.lifted_laws.LiftedLawNorms`). The Eq. 18 figures are computed for
     every law (the publication's law is the reference the report compares against).
 
     Dense grid: 3000 log-spaced points from 1 mHz to 10 kHz (continuous) or to Nyquist
@@ -358,13 +327,13 @@ def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
     ts = config.actuation.sample_time
     f_c = np.geomspace(1e-3, 1e4, 3000)
     f_s = np.geomspace(1e-3, 0.5 / ts * (1 - 1e-9), 3000)
-    cont, lam_c = _norm(config, axis, f_c, sampled=False)
-    samp, lam_s = _norm(config, axis, f_s, sampled=True)
-    samp_dob, lam_sd = _norm(config, axis, f_s, sampled=True, observer=True)
+    cont, lam_c = convergence_norm(config, axis, f_c, sampled=False)
+    samp, lam_s = convergence_norm(config, axis, f_s, sampled=True)
+    samp_dob, lam_sd = convergence_norm(config, axis, f_s, sampled=True, observer=True)
     r = config.ilc.plant_range
     scales = (1.0 - r, 1.0 + r)
-    fam_c = tuple(_norm(config, axis, f_c, sampled=False, theta_scale=s)[0].norm for s in scales)
-    fam_s = tuple(_norm(config, axis, f_s, sampled=True, theta_scale=s)[0].norm for s in scales)
+    fam_c = tuple(convergence_norm(config, axis, f_c, sampled=False, theta_scale=s)[0].norm for s in scales)
+    fam_s = tuple(convergence_norm(config, axis, f_s, sampled=True, theta_scale=s)[0].norm for s in scales)
     trials = PREDICTED_TRIALS
     f0 = 1.0 / TRIAL_PERIODS["track"]
     lifted = tuple(
@@ -372,14 +341,7 @@ def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
         for name, n in trial_lengths(config).items()
     )
     ratio = tuple(float(abs(ilc_error_ratio(config, axis, [f0], k)[0])) for k in range(trials))
-    members, lifted_law = {}, None
-    if config.ilc.law == "pd":
-        for m in plant_family(config, axis):
-            members[m.name] = _norm(
-                m.config, axis, f_s, sampled=True, observer=m.observer, theta_scale=m.theta_scale
-            )[0].norm
-    else:
-        lifted_law = lifted_law_norms(config, axis)
+    gate = get_law(config.ilc.law).analyse(config, axis)  # the configured law's gate figures
     f_plot = np.geomspace(1e-2, 0.5 / ts * (1 - 1e-9), 800)
     return IlcAnalysis(
         axis=axis,
@@ -401,8 +363,7 @@ def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
         factor_sampled_dob=np.interp(np.log(f_plot), np.log(f_s), lam_sd),
         law=config.ilc.law,
         lead=config.ilc.lead,
-        family_members=members,
-        lifted_law=lifted_law,
+        **gate,
     )
 
 

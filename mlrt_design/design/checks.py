@@ -15,48 +15,18 @@ the working range (`mlrt_design.magnetics.gamma_conditioning`).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Literal
 
 from mlrt_design.config import Config
 from mlrt_design.config.control import ObserverSettings
 from mlrt_design.design import _tables
 from mlrt_design.design._json import json_safe
 from mlrt_design.design.analysis import AxisDesign, design_axis, rescaled_design
+from mlrt_design.design.gate import Check, below
+from mlrt_design.design.laws import get_law
 from mlrt_design.design.pid import axis_pid
 from mlrt_design.dynamics import AXES, axis_inertia
 
 __all__ = ["Check", "CheckReport", "run_checks", "design_all_axes", "json_safe"]
-
-
-@dataclass(frozen=True)
-class Check:
-    """One design condition: `passed` when `value` meets `limit` in the sense `sense`.
-
-    limit: the bound the description names, or a [low, high] range; sense: how `value` must
-    relate to it ("<" for norms and |z|, ">=" for margins and rank, "in" for a closed range),
-    set where the check is made so that no reader has to guess it from the name.
-    """
-
-    name: str
-    passed: bool
-    value: Any
-    limit: Any
-    description: str
-    sense: Literal["<", "<=", ">", ">=", "in"]
-
-    def to_dict(self) -> dict:
-        return {
-            "name": self.name,
-            "passed": bool(self.passed),
-            "value": self.value,
-            "limit": self.limit,
-            "description": self.description,
-            "sense": self.sense,
-        }
-
-
-def _below(name: str, value: float, limit: float, description: str) -> Check:
-    return Check(name, bool(value < limit), float(value), float(limit), description, "<")
 
 
 @dataclass(frozen=True)
@@ -169,13 +139,13 @@ def _pid_checks(config: Config, d: AxisDesign) -> list[Check]:
             f"{config.actuation.computation_delay_samples} samples delay) at least the limit",
             ">=",
         ),
-        _below(
+        below(
             f"{a}.pid.sampled_stable",
             d.pid.sampled.pole_bound,
             1.0,
             "sampled PID loop stable: largest closed-loop |z|",
         ),
-        _below(
+        below(
             f"{a}.dob.sampled_stable",
             d.dob.configured.sampled.pole_bound,
             1.0,
@@ -185,88 +155,10 @@ def _pid_checks(config: Config, d: AxisDesign) -> list[Check]:
 
 
 def _ilc_checks(config: Config, d: AxisDesign) -> list[Check]:
-    """The configured law's convergence: PD (Eq. 18 with lead) by the sampled ∞-norm, also over
-    the plant family; the lifted laws by the lifted σ̄ over the family."""
-    a = d.axis
-    ilc_max = config.checks.ilc_norm_max
-    if d.ilc.law != "pd":
-        lifted = d.ilc.lifted_law
-        member, n = lifted.worst_case
-        return [
-            _below(
-                f"{a}.ilc.lifted_law.family",
-                lifted.worst,
-                ilc_max,
-                f"largest singular value of the {d.ilc.law} law's lifted trial-to-trial map over the "
-                f"plant family (θ·(1 ± {config.ilc.plant_range}), one more sample of delay, with and "
-                f"without the observer) and the experiments' trial lengths; worst: {member}, N = {n}",
-            ),
-            *(
-                _below(
-                    f"{a}.ilc.lifted_law.family.N{n}",
-                    max(x for (m, k), x in lifted.norms.items() if k == n),
-                    ilc_max,
-                    f"largest singular value of the {d.ilc.law} law's lifted map over the plant "
-                    f"family, trials of N = {n} samples",
-                )
-                for n in sorted({k for _, k in lifted.norms})
-            ),
-        ]
-    family = max(d.ilc.family_continuous + d.ilc.family_sampled)
-    worst = max(d.ilc.family_members, key=d.ilc.family_members.get)
-    return [
-        _below(
-            f"{a}.ilc.convergence_norm",
-            d.ilc.continuous.norm,
-            ilc_max,
-            "ILC ‖Q(1 − N_r·G_ILC)‖∞, continuous PID loop",
-        ),
-        _below(
-            f"{a}.ilc.sampled.convergence_norm",
-            d.ilc.sampled.norm,
-            ilc_max,
-            "ILC ‖Q(1 − N_r·G_ILC)‖∞, sampled PID loop",
-        ),
-        _below(
-            f"{a}.ilc.sampled_with_dob.convergence_norm",
-            d.ilc.sampled_with_dob.norm,
-            ilc_max,
-            "ILC ‖Q(1 − N_r·G_ILC)‖∞, sampled loop with the observer (M4)",
-        ),
-        _below(
-            f"{a}.ilc.lifted_norm",
-            d.ilc.lifted_norm,
-            ilc_max,
-            "largest singular value of the lifted trial-to-trial map (configured filtering), the worst "
-            "over the trial lengths of the experiments ("
-            + ", ".join(f"{x.trial} N = {x.samples}" for x in d.ilc.lifted)
-            + ")",
-        ),
-        *(
-            _below(
-                f"{a}.ilc.lifted_norm.{x.trial}",
-                x.norm,
-                ilc_max,
-                f"largest singular value of the lifted trial-to-trial map over one {x.trial} trial "
-                f"({x.period_s:g} s, N = {x.samples} samples)",
-            )
-            for x in d.ilc.lifted
-        ),
-        _below(
-            f"{a}.ilc.plant_family",
-            family,
-            ilc_max,
-            f"ILC ‖·‖∞ over θ·(1 ± {config.ilc.plant_range}), continuous and sampled: the largest",
-        ),
-        _below(
-            f"{a}.ilc.family.sampled_norm",
-            d.ilc.family_norm,
-            ilc_max,
-            f"ILC ‖Q(1 − N_r·G_ILC)‖∞ (lead {d.ilc.lead}), sampled, the largest over the plant family "
-            f"(θ·(1 ± {config.ilc.plant_range}), one more sample of delay, with and without the "
-            f"observer, the median lag); worst: {worst}",
-        ),
-    ]
+    """The configured law's convergence conditions (`design.laws`, the law's `checks`): PD (Eq. 18
+    with lead) by the sampled ∞-norm, also over the plant family; the lifted laws by the lifted
+    σ̄ over the family."""
+    return get_law(config.ilc.law).checks(config, d)
 
 
 def _wrench_map_checks(config: Config) -> tuple[list[Check], dict | None, list[str]]:
@@ -295,7 +187,7 @@ def _wrench_map_checks(config: Config) -> tuple[list[Check], dict | None, list[s
     cond = float(_condition_number(result))
     checks = [
         Check("wrench_map.rank", bool(rank >= 6), rank, 6, "smallest rank of Γ over the working range", ">="),
-        _below(
+        below(
             "wrench_map.condition_number",
             cond,
             lim.condition_number_max,

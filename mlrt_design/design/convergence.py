@@ -10,9 +10,11 @@ zero-phase) and G_ILC its difference form for the sampled loop (see `ilc`).
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
+import scipy.optimize as so
 import scipy.sparse.linalg as spla
 
 from mlrt_design import _validate as v
@@ -23,6 +25,9 @@ from mlrt_design.design.loops import closed_loop, loop_parts
 from mlrt_design.dynamics import AXES, axis_inertia
 
 __all__ = [
+    "IlcNorm",
+    "convergence_norm",
+    "eq18_trial_operator",
     "reference_response",
     "learning_factor",
     "ilc_error_ratio",
@@ -127,6 +132,42 @@ def learning_factor(
     f = np.asarray(frequencies_hz, dtype=float)
     nr = reference_response(config, axis, f, sampled=sampled, observer=observer, theta_scale=theta_scale)
     return np.abs(_factor(config, f, nr, sampled)[2])
+
+
+@dataclass(frozen=True)
+class IlcNorm:
+    """‖Q(1 − N_r·G_ILC)‖∞ on the grid and where it peaks [Hz]."""
+
+    norm: float
+    """‖Q(1 − N_r·G_ILC)‖∞ [-]"""
+    peak_hz: float
+    """frequency of the peak [Hz]"""
+
+    def to_dict(self) -> dict:
+        return {"convergence_norm": self.norm, "peak_hz": self.peak_hz}
+
+
+def convergence_norm(
+    config: Config, axis: str, f, *, sampled: bool, observer: bool = False, theta_scale: float = 1.0
+) -> tuple[IlcNorm, np.ndarray]:
+    """‖Q(1 − N_r·G_ILC)‖∞ on the grid `f` [Hz], its maximum refined by a bounded scalar search in
+    log f between the grid neighbours, and |Q(1 − N_r·G_ILC)| on the grid (Eq. 25)."""
+    nr = reference_response(config, axis, f, sampled=sampled, observer=observer, theta_scale=theta_scale)
+    lam = np.abs(_factor(config, f, nr, sampled)[2])
+    i = int(np.argmax(lam))
+
+    def neg(lf):
+        fi = np.atleast_1d(np.exp(lf))
+        n1 = reference_response(config, axis, fi, sampled=sampled, observer=observer, theta_scale=theta_scale)
+        return -float(np.abs(_factor(config, fi, n1, sampled)[2])[0])
+
+    peak, peak_f = float(lam[i]), float(f[i])
+    lo, hi = f[max(i - 1, 0)], f[min(i + 1, f.size - 1)]
+    if hi > lo:
+        res = so.minimize_scalar(neg, bounds=(np.log(lo), np.log(hi)), method="bounded")
+        if -res.fun > peak:
+            peak, peak_f = float(-res.fun), float(np.exp(res.x))
+    return IlcNorm(peak, peak_f), lam
 
 
 def ilc_error_ratio(
@@ -268,7 +309,18 @@ def lifted_operator(config: Config, axis: str, n: int, *, observer: bool = False
     m : scipy.sparse.linalg.LinearOperator
         Shape (n, n) [-].
     """
-    h = _lifted_impulse(config, axis, n, observer, theta_scale)
+    return eq18_trial_operator(config, _lifted_impulse(config, axis, n, observer, theta_scale))
+
+
+def eq18_trial_operator(config: Config, h: np.ndarray) -> spla.LinearOperator:
+    """M = Q(I − G_ILC·N_r) of an n-sample trial (n = len(h)), matrix-free, N_r the lifted loop of
+    Markov parameters `h` (each trial from rest): the one lifted Eq. 18 operator, which
+    `lifted_operator` (a configured loop) and the robustness study (a sampled table's loop) use.
+
+    matvec x ↦ ``ilc_update(x, −N_r·x)`` (N_r·x by FFT convolution); rmatvec from
+    `ilc_update_adjoint` and N_rᵀ = J·N_r·J (J the reversal).
+    """
+    n = h.size
     h_spec = np.fft.rfft(h, 2 * n)
 
     def nr(x):

@@ -43,6 +43,8 @@ __all__ = [
     "g_ilc_response",
     "ilc_update",
     "ilc_update_adjoint",
+    "eq18_bins",
+    "eq18_step",
 ]
 
 
@@ -214,6 +216,21 @@ def _bins(ilc_settings, sample_time: float, n: int) -> tuple[np.ndarray, np.ndar
     return _q_resp(ilc_settings, sample_time, f, True), _g_resp(ilc_settings, sample_time, f, True)
 
 
+def eq18_bins(config: Config, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(Q, G_ILC) of config.ilc at the rfft bins of an n-sample trial (read-only, cached): the
+    operator of Eq. 18 in the DFT domain, as `eq18_step` applies it."""
+    return _bins(config.ilc, config.actuation.sample_time, int(n))
+
+
+def eq18_step(q: np.ndarray, g: np.ndarray, u: np.ndarray, e: np.ndarray, axis: int) -> np.ndarray:
+    """u_k = Q·(u_(k−1) + G_ILC·e_(k−1)) (Eq. 18) along `axis` of `u` and `e` (the trial's samples),
+    the bin gains `q`, `g` (`eq18_bins`) broadcast against the spectra: the one implementation of
+    the update, which `ilc_update` and the simulation's `design.laws.Eq18Learning` call."""
+    n = u.shape[axis]
+    spec = q * (np.fft.rfft(u, axis=axis) + g * np.fft.rfft(e, axis=axis))
+    return np.fft.irfft(spec, n=n, axis=axis)
+
+
 def ilc_update(u_prev: np.ndarray, e_prev: np.ndarray, config: Config) -> np.ndarray:
     """One trial update of the learning law, u_k = Q·(u_(k−1) + G_ILC·e_(k−1)), G_ILC with its lead z^ℓ.
 
@@ -254,8 +271,7 @@ def ilc_update(u_prev: np.ndarray, e_prev: np.ndarray, config: Config) -> np.nda
     q, g = _bins(config.ilc, config.actuation.sample_time, n)
     if u.ndim == 2:
         q, g = q[:, None], g[:, None]
-    spec = q * (np.fft.rfft(u, axis=0) + g * np.fft.rfft(e, axis=0))
-    return np.fft.irfft(spec, n=n, axis=0)
+    return eq18_step(q, g, u, e, 0)
 
 
 def ilc_update_adjoint(y: np.ndarray, config: Config) -> tuple[np.ndarray, np.ndarray]:

@@ -27,7 +27,7 @@ the 100-150 Hz peaks where the observer loops of the family differ most from the
 (|N_m| up to 3.9 against 0.55 for θ×0.7 with one more sample of delay): unfiltered, σ̄ of the
 trial-to-trial map on that member is 4.9; with Q it is below 0.75 on every member. λ_i and ρ_i
 above are exact without the filter and hold where |Q| ≈ 1 (below its cut-off) with it; the
-lifted prediction (`predicted_trial_errors`) iterates the exact map either way.
+lifted prediction (`design.laws.predicted_trial_errors`) iterates the exact map either way.
 
 On a family member N_m the map is M_m = Q·(Q_u − L·N_m); `lifted_law_norms` gives σ̄(M_m) over
 `design.family.plant_family` and every trial length (monotonic convergence of the input in the
@@ -62,24 +62,19 @@ from mlrt_design import _validate as v
 from mlrt_design.config import Config
 from mlrt_design.design._freq import impulse
 from mlrt_design.design.convergence import _closed
-from mlrt_design.errors import MlrtInputError
 
 __all__ = [
-    "LIFTED_LAWS",
     "LiftedLoop",
     "lifted_loop",
     "NormOptimalLaw",
     "norm_optimal_law",
     "NormOptimalDesign",
     "norm_optimal_design",
-    "predicted_trial_errors",
-    "predicted_error_ratio",
+    "norm_optimal_trial_map",
     "LiftedLawNorms",
     "lifted_law_norms",
 ]
 
-#: the `[ilc] law` values that are lifted laws (checked by `lifted_law_norms`)
-LIFTED_LAWS: tuple[str, ...] = ("norm-optimal", "constrained")
 #: relative residual at which the conjugate-gradient solve of H·x = b stops
 _CG_RTOL = 1e-13
 _OUTPUTS = {"y": 0, "u": 1}
@@ -359,91 +354,6 @@ def norm_optimal_design(config: Config, axis: str, n: int, *, observer: bool = F
     return NormOptimalDesign(axis, int(n), bool(observer), w.weight_error, w.weight_change, w.weight_input, s)
 
 
-def _law_for(config: Config, axis: str, n: int, observer: bool):
-    """The learning law the prediction iterates: the configured lifted law, or Eq. 18."""
-    law = config.ilc.law
-    if law in LIFTED_LAWS:
-        return norm_optimal_law(config, axis, n, observer=observer).update
-    from mlrt_design.design.ilc import ilc_update
-
-    return lambda u, e: ilc_update(u, e, config)
-
-
-def predicted_trial_errors(
-    config: Config,
-    axis: str,
-    e0: np.ndarray,
-    trials: int,
-    *,
-    observer: bool = False,
-    first_trial: np.ndarray | None = None,
-) -> np.ndarray:
-    """The lifted model's error of trials 0…`trials` under the configured law [m or rad].
-
-    Trials run back to back, as on the table: e_k = e_0 − (h ∗ U)[trial k], U the ILC inputs
-    u_0 = 0, u_1, … of all trials so far laid end to end and h the Markov parameters of N_r over
-    all of them, u_{k+1} = law(u_k, e_k). The law's own model is the trial from rest
-    (`lifted_loop_matrix`); the prediction adds what it leaves out, the previous trials' input
-    still acting at the start of a trial. For the norm-optimal law without the robustness filter,
-    from rest, e_k along U_i is ρ_i + λ_i^k·(1 − ρ_i) times e_0's (`NormOptimalDesign`); the
-    constrained law is predicted by its unconstrained step, which it is wherever no bound binds.
-
-    Parameters
-    ----------
-    config : Config
-        Design model and law (config.ilc).
-    axis : str
-        One of `dynamics.AXES`.
-    e0 : array_like, shape (n,)
-        The error of one trial without learning (periodic steady state of the loop) [m or rad].
-    trials : int
-        Updates to predict.
-    observer : bool, default False
-        The loop with the observer (M4) or without (M3).
-    first_trial : array_like, shape (n,), optional
-        The error of trial 0 when it is not e0: a run that starts with the controllers at rest
-        has a start transient in trial 0 only, which a fast law learns and then meets as an
-        error of opposite sign in trial 1. Default e0.
-
-    Returns
-    -------
-    ndarray, shape (trials + 1, n)
-    """
-    e0 = np.asarray(e0, dtype=float)
-    first = e0 if first_trial is None else np.asarray(first_trial, dtype=float)
-    if first.shape != e0.shape:
-        raise MlrtInputError(f"`first_trial` must have the shape of `e0`, {e0.shape}; got {first.shape}")
-    if e0.ndim != 1 or e0.shape[0] < 2 or not np.all(np.isfinite(e0)):
-        raise MlrtInputError(f"`e0` must be a finite 1-D trial error of >= 2 samples; got shape {e0.shape}")
-    v.positive_int("trials", trials, minimum=0)
-    n = e0.shape[0]
-    total = n * (trials + 1)
-    whole = lifted_loop(config, axis, total, observer=observer)
-    law = _law_for(config, axis, n, observer)
-    inputs = np.zeros(total)
-    u = np.zeros(n)
-    out = [first]
-    for k in range(1, trials + 1):
-        u = law(u, out[-1])
-        inputs[k * n : (k + 1) * n] = u
-        out.append(e0 - whole.apply(inputs)[k * n : (k + 1) * n])
-    return np.array(out)
-
-
-def predicted_error_ratio(
-    config: Config,
-    axis: str,
-    e0: np.ndarray,
-    trials: int,
-    *,
-    observer: bool = False,
-    first_trial: np.ndarray | None = None,
-) -> np.ndarray:
-    """RMS(e_k)/RMS(e0) for k = 0…`trials` of `predicted_trial_errors` [-] (e0: the periodic one)."""
-    errors = predicted_trial_errors(config, axis, e0, trials, observer=observer, first_trial=first_trial)
-    return np.sqrt(np.mean(errors**2, axis=1)) / np.sqrt(np.mean(np.asarray(e0, dtype=float) ** 2))
-
-
 @dataclass(frozen=True)
 class LiftedLawNorms:
     """σ̄ of the lifted trial-to-trial map of the configured lifted law on every family member.
@@ -502,8 +412,16 @@ def _sigma_max(op) -> float:
     return float(spla.svds(op, k=1, which="LM", return_singular_vectors=False, v0=v0, tol=1e-6)[0])
 
 
+def norm_optimal_trial_map(config: Config, axis: str, n: int, member) -> spla.LinearOperator:
+    """M_m = Q·(Q_u − L·N_m): the norm-optimal law designed on the nominal loop with the member's
+    observer setting, on the lifted loop N_m of `member` (a `design.family.FamilyMember`)."""
+    law = norm_optimal_law(config, axis, n, observer=member.observer)
+    plant = lifted_loop(member.config, axis, n, observer=member.observer, theta_scale=member.theta_scale)
+    return law.trial_map(plant)
+
+
 @functools.lru_cache(maxsize=16)
-def lifted_law_norms(config: Config, axis: str) -> LiftedLawNorms:
+def lifted_law_norms(config: Config, axis: str, trial_map=None) -> LiftedLawNorms:
     """Robust monotonic convergence of the lifted law over the plant family (module docstring).
 
     Parameters
@@ -512,6 +430,9 @@ def lifted_law_norms(config: Config, axis: str) -> LiftedLawNorms:
         The configuration; its law's weights (config.ilc.norm_optimal) whatever config.ilc.law is.
     axis : str
         One of `dynamics.AXES`.
+    trial_map : callable, optional
+        ``trial_map(config, axis, n, member) -> LinearOperator``, the lifted trial map of another
+        law (`design.laws.LiftedLaw.trial_map`); default `norm_optimal_trial_map`.
 
     Returns
     -------
@@ -529,9 +450,7 @@ def lifted_law_norms(config: Config, axis: str) -> LiftedLawNorms:
     norms = {}
     for n in sorted(set(trial_lengths(config).values())):
         for member in plant_family(config, axis):
-            law = norm_optimal_law(config, axis, n, observer=member.observer)
-            plant = lifted_loop(
-                member.config, axis, n, observer=member.observer, theta_scale=member.theta_scale
+            norms[(member.name, n)] = _sigma_max(
+                (trial_map or norm_optimal_trial_map)(config, axis, n, member)
             )
-            norms[(member.name, n)] = _sigma_max(law.trial_map(plant))
     return LiftedLawNorms(axis, config.ilc.law, norms, config.checks.ilc_norm_max)

@@ -29,8 +29,10 @@ from mlrt_design import _validate as v
 from mlrt_design.config import Config
 from mlrt_design.config.experiments import HARMONIC_FRACTION, LEARNING_BAND_HZ
 from mlrt_design.design._json import json_safe
-from mlrt_design.design.analysis import _norm  # the check's own refined ∞-norm
-from mlrt_design.design.convergence import lifted_norm
+from mlrt_design.design.convergence import (
+    convergence_norm,  # the check's own refined ∞-norm
+    lifted_norm,
+)
 from mlrt_design.design.family import plant_family
 from mlrt_design.design.ilc import trial_lengths
 
@@ -240,7 +242,7 @@ def pd_metrics(config: Config, band_hz: float | None = None, *, lifted: bool = T
     norms: dict[str, tuple[float, float]] = {}
     lam_band, rho_band, noise, noise_at = [], [], 0.0, ("", math.nan)
     for m in fam:
-        nm = _norm(
+        nm = convergence_norm(
             m.config, REFERENCE_AXIS, f_full, sampled=True, observer=m.observer, theta_scale=m.theta_scale
         )[0]
         norms[m.name] = (nm.norm, nm.peak_hz)

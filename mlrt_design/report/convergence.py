@@ -4,8 +4,9 @@ Prediction (design, periodic steady state of the sampled loop, SISO): for Eq. 18
 "pd") the error of trial k is e_k = |ρ∞ + λᵏ·(1 − ρ∞)|·e_0 at the trial's fundamental frequency
 f_0 = 1/period (`design.ilc_error_ratio`), with e_0 the error without learning: the last trial of
 M1 for M3, of M2 for M4 (the same loop without the ILC term). For the lifted laws
-("norm-optimal", "constrained") the lifted model run over the trials back to back from that
-trial's error series and the baseline's first trial (`design.lifted_laws.predicted_error_ratio`). Simulation: the e_RMS of every trial of M3
+("norm-optimal", "constrained", and any registered `design.laws.LiftedLaw`) the lifted model
+run over the trials back to back from that trial's error series and the baseline's first trial
+(`design.laws.predicted_error_ratio`). Each law gives its own (`design.laws`). Simulation: the e_RMS of every trial of M3
 and M4 on the undisturbed tracks, the error of the true position.
 
 What the prediction leaves out (stated next to it, not fitted away): the controller and the
@@ -141,24 +142,14 @@ def lag_floor(config: Config, scenario) -> float:
 
 
 def _predicted(config: Config, axis: str, f0: float, observer: bool, base, trials: int):
-    """Per-trial e_RMS predicted from the baseline run `base` (the same loop without learning).
+    """Per-trial e_RMS predicted from the baseline run `base` (the same loop without learning), by
+    the configured law (`design.laws`, its `predicted_trial_e_rms`): for Eq. 18 at the
+    fundamental f0 in the frequency domain, for the lifted laws the back-to-back lifted model
+    from the baseline's periodic error (its last trial) and its first trial (module docstring)."""
+    from mlrt_design.design.laws import get_law
 
-    Eq. 18 ("pd"): at the fundamental f0 in the frequency domain (module docstring). The lifted
-    laws: `design.lifted_laws.predicted_error_ratio` from the baseline's periodic error (its last
-    trial) and its first trial (the start transient the law sees).
-    """
-    from mlrt_design.design import ilc_error_ratio
-    from mlrt_design.design.lifted_laws import LIFTED_LAWS, predicted_error_ratio
-
-    e0 = float(base.trial_e_rms[-1])
-    if config.ilc.law in LIFTED_LAWS:
-        n = base.samples_per_trial
-        ratio = predicted_error_ratio(
-            config, axis, base.error[-n:], trials - 1, observer=observer, first_trial=base.error[:n]
-        )
-        return tuple(float(r * e0) for r in ratio)
-    return tuple(
-        float(abs(ilc_error_ratio(config, axis, [f0], k, observer=observer)[0]) * e0) for k in range(trials)
+    return get_law(config.ilc.law).predicted_trial_e_rms(
+        config, axis, trial_frequency_hz=f0, observer=observer, baseline=base, trials=trials
     )
 
 

@@ -24,8 +24,8 @@ import scipy.sparse.linalg as spla
 
 from mlrt_design.config import Config
 from mlrt_design.design._freq import ss_response
-from mlrt_design.design.convergence import _factor
-from mlrt_design.design.ilc import ilc_update, ilc_update_adjoint, trial_lengths
+from mlrt_design.design.convergence import _factor, eq18_trial_operator
+from mlrt_design.design.ilc import trial_lengths
 from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts, measurement_lag
 from mlrt_design.design.margins import frequency_grid, phase_margin_fast
 from mlrt_design.dynamics import AXES
@@ -105,26 +105,6 @@ def markov_parameters(closed, n: int) -> np.ndarray:
     return h
 
 
-def _lifted_operator(config: Config, h: np.ndarray):
-    """M = Q(I − G_ILC·N_r) of an n-sample trial (n = len(h)), matrix-free, N_r from its Markov
-    parameters h (as `design.convergence.lifted_operator`, for a given loop): (matvec, rmatvec)."""
-    n = h.size
-    spec = np.fft.rfft(h, 2 * n)
-
-    def nr(x):
-        return np.fft.irfft(spec * np.fft.rfft(x, 2 * n), 2 * n)[:n]
-
-    def matvec(x):
-        x = np.ravel(x)
-        return ilc_update(x, -nr(x), config)
-
-    def rmatvec(y):
-        qy, gqy = ilc_update_adjoint(np.ravel(y), config)
-        return qy - nr(gqy[::-1])[::-1]  # N_rᵀ = J N_r J (J: reversal)
-
-    return matvec, rmatvec
-
-
 def lifted_norm_from(
     config: Config, h: np.ndarray, start: np.ndarray | None = None
 ) -> tuple[float, np.ndarray]:
@@ -136,10 +116,10 @@ def lifted_norm_from(
     converges to σ̄ from below, fast for a table near the nominal one) changes by less than 1e-10
     relative in a step (at most 80 steps); tested against ARPACK to 1e-8.
     """
-    matvec, rmatvec = _lifted_operator(config, h)
+    op = eq18_trial_operator(config, h)
+    matvec, rmatvec = op.matvec, op.rmatvec
     n = h.size
     if start is None:
-        op = spla.LinearOperator((n, n), matvec=matvec, rmatvec=rmatvec, dtype=float)
         _, s, vt = spla.svds(op, k=1, which="LM", v0=np.ones(n) / np.sqrt(n), tol=1e-10)
         return float(s[0]), vt[0]
     steps = 80

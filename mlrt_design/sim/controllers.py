@@ -31,7 +31,6 @@ __all__ = [
     "AxisController",
     "get_controller",
     "axis_controller",
-    "ilc_next",
 ]
 
 
@@ -158,19 +157,3 @@ def axis_controller(config: Config, axis: str) -> AxisController:
             f"`discrete_observer` of axis {axis} must have no feedthrough from u; got D_u = {obs.d[0, 1]}"
         )
     return AxisController(axis, pid, obs)
-
-
-def ilc_next(u_prev: np.ndarray, e_prev: np.ndarray, config: Config) -> np.ndarray:
-    """One trial of Eq. 18 on stored trial data: u_ILC,k = Q·(u_ILC,k−1 + G_ILC·e_k−1).
-
-    u_prev, e_prev: (N,) or (n_axes, N) arrays [m or rad] of the previous trial (N samples
-    of config.ilc.trial_period); the filter (causal or zero-phase, config.ilc.filtering,
-    periodic edges) is `design.ilc_update`, the one the design checks analyse.
-    """
-    from mlrt_design.design import ilc_update
-
-    u_prev = np.asarray(u_prev, dtype=float)
-    e_prev = np.asarray(e_prev, dtype=float)
-    if u_prev.ndim == 1:
-        return np.asarray(ilc_update(u_prev, e_prev, config), dtype=float)
-    return np.asarray(ilc_update(u_prev.T, e_prev.T, config), dtype=float).T

@@ -1,36 +1,35 @@
 """Learning laws between trials: the part of a run plan that turns a trial's data into the next ILC input.
 
-A learning law is any object with ``update(u_prev, e_prev) -> u_next`` on arrays of shape
-(n_axes, N): the ILC input of the trial just run and its measured tracking error r − y [m, rad],
-N samples of one trial. `run_plan` calls it after every completed trial of a controller with
-learning (M3, M4). A law with ``uses_command = True`` is called
+A learning law's per-trial update is any object with ``update(u_prev, e_prev) -> u_next`` on
+arrays of shape (n_axes, N): the ILC input of the trial just run and its measured tracking error
+r − y [m, rad], N samples of one trial. `run_plan` calls it after every completed trial of a
+controller with learning (M3, M4). One with ``uses_command = True`` is called
 ``update(u_prev, e_prev, command=...)`` with the trial's controller command (n_axes, N) [N, N·m]
 as well (the constrained law predicts the next command from it).
 
-`learning_law(config, axes, n)` builds the configured law (config.ilc.law) once per plan, for
-single-axis and coupled runs alike (in the coupled circle each axis learns on its own N_r: the
-allocation decouples the axes):
-
-- "pd": `Eq18Learning`, u_k = Q·(u_{k−1} + G_ILC·e_{k−1}) (Eq. 18), its DFT-bin gains resolved once;
-- "norm-optimal": `NormOptimalLearning`, one `design.lifted_laws.NormOptimalLaw` per axis;
-- "constrained": `ConstrainedLearning`, one `design.constrained_ilc.ConstrainedLaw` per axis, with the
-  axis's command range from the allocation at the nominal pose (`command_bounds`).
+`learning_law(config, axes, n)` builds the configured law (config.ilc.law) once per plan from
+the registry of `mlrt_design.design.laws` (its `trial_update`), for single-axis and coupled runs
+alike (in the coupled circle each axis learns on its own N_r: the allocation decouples the axes).
+A law that uses the command gets the axes' command range from the allocation at the nominal
+pose (`command_bounds`). The built-in updates (`Eq18Learning`, `NormOptimalLearning`,
+`ConstrainedLearning`) are defined there and re-exported here.
 
 Another law replaces it with ``dataclasses.replace(plan, learning=law)``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol
-
 import numpy as np
 
 from mlrt_design import _validate as v
 from mlrt_design.config import Config
-from mlrt_design.design.constrained_ilc import ConstrainedLaw
-from mlrt_design.design.ilc import g_ilc_response, q_response
-from mlrt_design.design.lifted_laws import NormOptimalLaw, lifted_loop, norm_optimal_law
+from mlrt_design.design.laws import (
+    ConstrainedLearning,
+    Eq18Learning,
+    NormOptimalLearning,
+    get_law,
+)
+from mlrt_design.design.laws import TrialUpdate as LearningLaw
 from mlrt_design.dynamics import AXES
 
 __all__ = [
@@ -41,64 +40,6 @@ __all__ = [
     "learning_law",
     "command_bounds",
 ]
-
-
-class LearningLaw(Protocol):
-    """What `run_plan` needs of a learning law."""
-
-    def update(self, u_prev: np.ndarray, e_prev: np.ndarray) -> np.ndarray:
-        """The next trial's ILC input (n_axes, N) [m, rad] from the last trial's input and error."""
-        ...
-
-
-@dataclass(frozen=True, eq=False)
-class Eq18Learning:
-    """u_ILC,k = Q·(u_ILC,k−1 + G_ILC·e_k−1) (Eq. 18) on N-sample trials, periodic edges.
-
-    q, g: the effective Q and G_ILC (lead included) at the N-point rfft bins, resolved once from
-    config.ilc (`from_config`); the same operator as `design.ilc_update`, bit for bit.
-    """
-
-    q: np.ndarray
-    g: np.ndarray
-    n: int
-
-    @classmethod
-    def from_config(cls, config: Config, n: int) -> Eq18Learning:
-        """The law of config.ilc for trials of `n` samples at config.actuation.sample_rate."""
-        v.positive_int("n", n, minimum=2)
-        f = np.fft.rfftfreq(n, d=config.actuation.sample_time)
-        return cls(q_response(config, f), g_ilc_response(config, f), int(n))
-
-    def update(self, u_prev: np.ndarray, e_prev: np.ndarray) -> np.ndarray:
-        u = np.asarray(u_prev, dtype=float)
-        e = np.asarray(e_prev, dtype=float)
-        spec = self.q * (np.fft.rfft(u, axis=-1) + self.g * np.fft.rfft(e, axis=-1))
-        return np.fft.irfft(spec, n=self.n, axis=-1)
-
-
-@dataclass(frozen=True, eq=False)
-class NormOptimalLearning:
-    """Norm-optimal ILC, one lifted law per axis (`design.lifted_laws`, closed form there)."""
-
-    laws: tuple[NormOptimalLaw, ...]
-
-    def update(self, u_prev: np.ndarray, e_prev: np.ndarray) -> np.ndarray:
-        u, e = np.asarray(u_prev, dtype=float), np.asarray(e_prev, dtype=float)
-        return np.array([law.update(u[i], e[i]) for i, law in enumerate(self.laws)])
-
-
-@dataclass(frozen=True, eq=False)
-class ConstrainedLearning:
-    """Constrained ILC: per axis the norm-optimal step, or the QP keeping the command in bounds."""
-
-    laws: tuple[ConstrainedLaw, ...]
-    uses_command: bool = True
-
-    def update(self, u_prev: np.ndarray, e_prev: np.ndarray, command: np.ndarray) -> np.ndarray:
-        u, e = np.asarray(u_prev, dtype=float), np.asarray(e_prev, dtype=float)
-        c = np.asarray(command, dtype=float)
-        return np.array([law.update(u[i], e[i], c[i]) for i, law in enumerate(self.laws)])
 
 
 def command_bounds(config: Config, axes: tuple[str, ...], table=None) -> np.ndarray:
@@ -142,12 +83,14 @@ def learning_law(
     observer : bool, default False
         The loop has the disturbance observer (M4): the lifted laws use its N_r.
     table : SimulatedTable, optional
-        The constrained law's allocation (`command_bounds`); default `truth.default_table(config)`.
+        The allocation of a law that uses the command (`command_bounds`); default
+        `truth.default_table(config)`.
 
     Returns
     -------
     LearningLaw
-        `Eq18Learning`, `NormOptimalLearning` or `ConstrainedLearning`.
+        The registered law's `trial_update` (`Eq18Learning`, `NormOptimalLearning`,
+        `ConstrainedLearning` for the built-in ones).
 
     References
     ----------
@@ -156,25 +99,6 @@ def learning_law(
     v.positive_int("n", n, minimum=2)
     for a in axes:
         v.one_of("axes", a, AXES)
-    law = config.ilc.law
-    if law == "pd":
-        return Eq18Learning.from_config(config, n)
-    laws = tuple(norm_optimal_law(config, a, n, observer=observer) for a in axes)
-    if law == "norm-optimal":
-        return NormOptimalLearning(laws)
-    c = config.ilc.constrained
-    bounds = command_bounds(config, axes, table)
-    return ConstrainedLearning(
-        tuple(
-            ConstrainedLaw(
-                laws[i],
-                lifted_loop(config, a, n, observer=observer, output="u"),
-                float(bounds[i, 0]),
-                float(bounds[i, 1]),
-                c.knot_spacing,
-                c.violation_weight,
-                c.solver,
-            )
-            for i, a in enumerate(axes)
-        )
-    )
+    law = get_law(config.ilc.law)
+    bounds = command_bounds(config, axes, table) if law.uses_command else None
+    return law.trial_update(config, axes, n, observer=observer, command_bounds=bounds)
