@@ -307,7 +307,7 @@ def test_gate_uses_the_lifted_check_for_lifted_laws(monkeypatch):
 
     monkeypatch.setattr(lifted_laws, "lifted_law_norms", stub)
     report = run_checks(Config().replace(ilc={"law": "norm-optimal"}))
-    names = {c.name: c for c in report.checks if c.name.startswith("z.ilc")}
+    names = {c.name: c for c in report.checks if c.name.startswith("z.ilc") and ".carried" not in c.name}
     assert set(names) == {
         "z.ilc.lifted_law.family",
         "z.ilc.lifted_law.family.N400",

@@ -16,7 +16,7 @@ from mlrt_design.design._json import json_safe
 from mlrt_design.design.convergence import IlcNorm, convergence_norm, ilc_error_ratio, lifted_norm
 from mlrt_design.design.dob import DobAnalysis, analyse_dob
 from mlrt_design.design.ilc import trial_lengths
-from mlrt_design.design.laws import get_law
+from mlrt_design.design.laws import carried_figures, get_law
 from mlrt_design.design.loops import closed_loop, loop_gain, loop_parts
 from mlrt_design.design.margins import LoopMargins, frequency_grid, loop_margins, step_overshoot
 from mlrt_design.design.pid import DISCRETIZATIONS, PidGains, axis_pid, discrete_pid
@@ -258,6 +258,14 @@ class IlcAnalysis:
     """lifted laws: `design.lifted_laws.LiftedLawNorms` over the family (None for the PD law)"""
     extra: dict = field(default_factory=dict)
     """what else a registered law's `analyse` gives (a law's own gate figures, by name)"""
+    carried: tuple = ()
+    """`design.laws.CarriedFigures` of the back-to-back map (the loop's state carried across the
+    trial boundary) on the nominal loops with and without the observer, every trial length"""
+
+    @property
+    def carried_worst(self):
+        """The `CarriedFigures` of the largest spectral radius (None if not computed)."""
+        return max(self.carried, key=lambda c: c.spectral_radius) if self.carried else None
 
     @property
     def family_norm(self) -> float:
@@ -282,6 +290,11 @@ class IlcAnalysis:
                     "worst": self.family_norm,
                 },
                 "lifted_law": None if self.lifted_law is None else self.lifted_law.to_dict(),
+                "carried": {
+                    "maps": [c.to_dict() for c in self.carried],
+                    "spectral_radius": None if not self.carried else self.carried_worst.spectral_radius,
+                    "transient_growth": max((c.transient_growth for c in self.carried), default=None),
+                },
                 "filtering": self.filtering,
                 **self.continuous.to_dict(),
                 "sampled": self.sampled.to_dict(),
@@ -363,6 +376,7 @@ def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
         factor_sampled_dob=np.interp(np.log(f_plot), np.log(f_s), lam_sd),
         law=config.ilc.law,
         lead=config.ilc.lead,
+        carried=carried_figures(config, axis),
         **gate,
     )
 

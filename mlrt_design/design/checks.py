@@ -158,7 +158,45 @@ def _ilc_checks(config: Config, d: AxisDesign) -> list[Check]:
     """The configured law's convergence conditions (`design.laws`, the law's `checks`): PD (Eq. 18
     with lead) by the sampled ∞-norm, also over the plant family; the lifted laws by the lifted
     σ̄ over the family."""
-    return get_law(config.ilc.law).checks(config, d)
+    return [*get_law(config.ilc.law).checks(config, d), *_carried_checks(config, d)]
+
+
+def _carried_checks(config: Config, d: AxisDesign) -> list[Check]:
+    """Back-to-back trials converge: ρ of the map with the loop's state carried across the trial
+    boundary (`design.carried`) below config.checks.ilc_norm_max, the worst over the nominal loops
+    with and without the observer, and per trial length; the transient growth is stated."""
+    if not d.ilc.carried:
+        return []
+    a = d.axis
+    ilc_max = config.checks.ilc_norm_max
+    worst = d.ilc.carried_worst
+
+    def text(c):
+        return (
+            f"{c.loop}, {c.trial} N = {c.samples}; transient growth max_k ‖A_c^k‖ = {c.transient_growth:.4g}"
+            f"{'' if c.exact else ' or more'} after {c.transient_trial} trial(s)"
+        )
+
+    out = [
+        below(
+            f"{a}.ilc.carried.spectral_radius",
+            worst.spectral_radius,
+            ilc_max,
+            "spectral radius of the trial-to-trial map of back-to-back trials (the loop's state carried "
+            f"across the trial boundary), the worst over the loops and trial lengths; worst: {text(worst)}",
+        )
+    ]
+    for trial in dict.fromkeys(c.trial for c in d.ilc.carried):
+        c = max((x for x in d.ilc.carried if x.trial == trial), key=lambda x: x.spectral_radius)
+        out.append(
+            below(
+                f"{a}.ilc.carried.spectral_radius.{trial}",
+                c.spectral_radius,
+                ilc_max,
+                f"spectral radius of the back-to-back trial map over one {trial} trial; worst: {text(c)}",
+            )
+        )
+    return out
 
 
 def _wrench_map_checks(config: Config) -> tuple[list[Check], dict | None, list[str]]:

@@ -17,8 +17,10 @@ because the error is learned (|e_∞/e_0| = 0.49 at the band edge for the defaul
 Q order and damping stay the configured second-order filter: at a given |Q| at the band edge,
 the converged error there is the same for any order. The optimum is then evaluated on the check's own grid (`pd_metrics`: 3000
 points, refined peak) and the lifted σ̄ of every member for every trial length the experiments
-use (`lifted_norm`) verified; if either exceeds 1 − margin the sampled bound is tightened by
-0.02 and the problem solved again (at most 4 times).
+use (`lifted_norm`) verified, and so is the spectral radius of the back-to-back map of every
+member and trial length (the loop's state carried across the trial boundary, `design.carried`);
+if any exceeds 1 − margin the sampled bound is tightened by 0.02 and the problem solved again
+(at most 4 times).
 
 Optimiser: scipy's differential evolution (vectorised over the population, seeded) on
 (k_ip, k_id, log₁₀ cut-off) for each ℓ, then SLSQP on the epigraph form (min t, t ≥ |λ| on the
@@ -239,7 +241,8 @@ class LearningSynthesis:
 _METHOD = (
     "scipy.optimize.differential_evolution (vectorised, seed 0) on (k_ip, k_id, log10 Q cut-off) "
     "for each lead 0..{max_lead}, then SLSQP on the epigraph form from the best two leads' optima; "
-    "lifted σ̄ verified on the optimum (sampled bound tightened by 0.02 and re-solved if it fails). "
+    "lifted σ̄ and the back-to-back spectral radius over the family verified on the optimum (sampled "
+    "bound tightened by 0.02 and re-solved if either fails). "
     "Why: the objective and constraints are maxima over frequency (non-smooth) and non-convex in "
     "the cut-off and the lead, so a global population search over three variables comes first "
     "(cheap on precomputed N_r); SLSQP then lands on the active constraints. Not convex: no cvxpy."
@@ -354,9 +357,11 @@ def synthesize_learning(
         )
         if progress is not None:
             progress(MAX_LEAD + 1, total, "learning law: lifted check over the family")
-        after_m = pd_metrics(tuned, band)
+        after_m = pd_metrics(tuned, band, carried=True)
         verified = (
-            after_m.lifted_norm_family <= 1.0 - margin and after_m.sampled_norm_family <= 1.0 - margin + 1e-3
+            after_m.lifted_norm_family <= 1.0 - margin
+            and after_m.sampled_norm_family <= 1.0 - margin + 1e-3
+            and after_m.carried_radius_family <= 1.0 - margin
         )
         if best_f >= 1.0 or verified:
             break
@@ -373,6 +378,9 @@ def synthesize_learning(
             f"converged error {rho_v:.4f} > {limits[2]:g} in the band": rho_v / limits[2],
             f"lifted σ̄ over the family {after_m.lifted_norm_family:.3f} > {1 - margin:.3f} "
             f"({after_m.lifted_norm_member})": after_m.lifted_norm_family / (1 - margin),
+            f"back-to-back spectral radius over the family {after_m.carried_radius_family:.3f} > "
+            f"{1 - margin:.3f} ({after_m.carried_radius_member})": after_m.carried_radius_family
+            / (1 - margin),
         }
         binding = max(over, key=over.get)
     if progress is not None:
@@ -388,6 +396,7 @@ def synthesize_learning(
         limits={
             "sampled_norm_max": limits[0],
             "lifted_norm_max": 1.0 - margin,
+            "carried_radius_max": 1.0 - margin,
             "noise_gain_max": limits[1],
             "converged_error_max": limits[2],
         },

@@ -8,6 +8,8 @@ A learning law (`LearningLaw`) supplies, from the configuration:
   nominal design loop, without bounds: what the predictions iterate;
 - `trial_map`: the lifted trial-to-trial map of the input on a plant-family member, each trial
   from rest (a `scipy.sparse.linalg.LinearOperator`);
+- `carried_trial_map`: the map of back-to-back trials with the loop's state carried across the
+  trial boundary (`design.carried`), whose spectral radius and transient growth the gate reports;
 - `analyse` and `checks`: the gate's figures of an axis and its conditions (`design.gate.Check`):
   for Eq. 18 the sampled family ∞-norm of Q(1 − N_r·L), for the lifted laws their lifted σ̄ over
   the plant family;
@@ -47,11 +49,12 @@ from mlrt_design import _validate as v
 from mlrt_design.config import Config
 from mlrt_design.config.learning import register_law_name, unregister_law_name
 from mlrt_design.design import lifted_laws
+from mlrt_design.design.carried import CarriedTrialMap, carried_loop, carried_map, eq18_carried_map
 from mlrt_design.design.constrained_ilc import ConstrainedLaw
 from mlrt_design.design.convergence import convergence_norm, ilc_error_ratio, lifted_operator
 from mlrt_design.design.family import FamilyMember, plant_family
 from mlrt_design.design.gate import Check, below
-from mlrt_design.design.ilc import eq18_bins, eq18_step, ilc_update
+from mlrt_design.design.ilc import eq18_bins, eq18_step, ilc_update, trial_lengths
 from mlrt_design.design.lifted_laws import LiftedLawNorms, lifted_loop, norm_optimal_law
 from mlrt_design.errors import MlrtInputError
 
@@ -71,6 +74,8 @@ __all__ = [
     "get_law",
     "registered_laws",
     "lifted_checks",
+    "carried_figures",
+    "CarriedFigures",
     "predicted_trial_errors",
     "predicted_error_ratio",
 ]
@@ -185,6 +190,11 @@ class LearningLaw(Protocol):
         """The lifted map Δu_k ↦ Δu_{k+1} of the law on `member`'s loop, each trial from rest [-]."""
         ...
 
+    def carried_trial_map(self, config: Config, axis: str, n: int, member: FamilyMember) -> CarriedTrialMap:
+        """The map of back-to-back trials on `member`'s loop, its state carried across the trial
+        boundary (`design.carried`): spectral radius and worst-case transient growth."""
+        ...
+
     def analyse(self, config: Config, axis: str) -> dict[str, Any]:
         """The gate's figures of `axis`: `design.IlcAnalysis` fields (family_members or lifted_law)."""
         ...
@@ -214,7 +224,8 @@ def register_law(law: LearningLaw) -> LearningLaw:
     if not isinstance(law, LearningLaw):
         raise MlrtInputError(
             "`law` must implement design.laws.LearningLaw (name, summary, uses_command, trial_update, "
-            f"axis_update, trial_map, analyse, checks, predicted_trial_e_rms); got {type(law).__name__}"
+            "axis_update, trial_map, carried_trial_map, analyse, checks, predicted_trial_e_rms); "
+            f"got {type(law).__name__}"
         )
     register_law_name(law.name)
     _REGISTRY[law.name] = law
@@ -454,6 +465,11 @@ class LiftedLaw:
         plant = lifted_loop(member.config, axis, n, observer=member.observer, theta_scale=member.theta_scale)
         return _dense_operator(lambda x: law(x, -plant.apply(x)), n)
 
+    def carried_trial_map(self, config: Config, axis: str, n: int, member: FamilyMember) -> CarriedTrialMap:
+        loop = carried_loop(member.config, axis, n, observer=member.observer, theta_scale=member.theta_scale)
+        update = self.axis_update(config, axis, n, observer=member.observer)
+        return carried_map(loop, self.trial_map(config, axis, n, member), update)
+
     def analyse(self, config: Config, axis: str) -> dict[str, Any]:
         return {"lifted_law": _family_norms(self, config, axis)}
 
@@ -486,6 +502,10 @@ class Eq18Law:
         return lifted_operator(
             member.config, axis, n, observer=member.observer, theta_scale=member.theta_scale
         )
+
+    def carried_trial_map(self, config: Config, axis: str, n: int, member: FamilyMember) -> CarriedTrialMap:
+        loop = carried_loop(member.config, axis, n, observer=member.observer, theta_scale=member.theta_scale)
+        return eq18_carried_map(member.config, loop)
 
     def analyse(self, config: Config, axis: str) -> dict[str, Any]:
         f_s = np.geomspace(1e-3, 0.5 / config.actuation.sample_time * (1 - 1e-9), 3000)
@@ -556,6 +576,54 @@ class ConstrainedLawEntry(NormOptimalLawEntry):
                 for i, a in enumerate(axes)
             )
         )
+
+
+@dataclass(frozen=True)
+class CarriedFigures:
+    """The back-to-back map of one loop and trial length (`design.carried`), for the gate's report.
+
+    loop: "PID" (M3) or "PID+DOB" (M4), the nominal member; trial: the experiment's trial name;
+    samples: n; spectral_radius: ρ(A_c) [-]; transient_growth: max_{k≥1} ‖A_c^k‖ [-], reached
+    after `transient_trial` trials (exact: the stopping rule met).
+    """
+
+    loop: str
+    trial: str
+    samples: int
+    spectral_radius: float
+    transient_growth: float
+    transient_trial: int
+    exact: bool
+
+    def to_dict(self) -> dict:
+        return {
+            "loop": self.loop,
+            "trial": self.trial,
+            "samples": self.samples,
+            "spectral_radius": self.spectral_radius,
+            "transient_growth": self.transient_growth,
+            "transient_growth_trial": self.transient_trial,
+            "transient_growth_exact": self.exact,
+        }
+
+
+@functools.lru_cache(maxsize=16)
+def carried_figures(config: Config, axis: str) -> tuple[CarriedFigures, ...]:
+    """ρ and the transient growth of the configured law's back-to-back map on the nominal loops
+    without (M3) and with (M4) the observer, for every trial length of the experiments."""
+    law = get_law(config.ilc.law)
+    nominal = [m for m in plant_family(config, axis) if m.theta_scale == 1.0 and m.extra_delay == 0]
+    out = []
+    for trial, n in trial_lengths(config).items():
+        for member in sorted(nominal, key=lambda m: m.observer):
+            cmap = law.carried_trial_map(config, axis, n, member)
+            growth, at, exact = cmap.transient
+            out.append(
+                CarriedFigures(
+                    "PID+DOB" if member.observer else "PID", trial, n, cmap.spectral_radius, growth, at, exact
+                )
+            )
+    return tuple(out)
 
 
 for _law in (Eq18Law(), NormOptimalLawEntry(), ConstrainedLawEntry()):

@@ -29,6 +29,7 @@ from mlrt_design import _validate as v
 from mlrt_design.config import Config
 from mlrt_design.config.experiments import HARMONIC_FRACTION, LEARNING_BAND_HZ
 from mlrt_design.design._json import json_safe
+from mlrt_design.design.carried import carried_loop, eq18_carried_map
 from mlrt_design.design.convergence import (
     convergence_norm,  # the check's own refined ∞-norm
     lifted_norm,
@@ -198,6 +199,11 @@ class PdMetrics:
     converged_error_band: float
     members: dict[str, float] = field(default_factory=dict)
     """sampled ∞-norm of every family member, by name [-]"""
+    carried_radius_family: float = math.nan
+    """spectral radius of the back-to-back trial map (the loop's state carried across the trial
+    boundary, `design.carried`), worst member and trial length [-]; NaN when not computed"""
+    carried_radius_member: str = ""
+    """where `carried_radius_family` is attained (member, trial, N)"""
 
     def to_dict(self) -> dict:
         return json_safe(dataclasses.asdict(self))
@@ -214,7 +220,9 @@ def _trials_to(ratio: np.ndarray, lam: np.ndarray, target: float = 0.1, most: in
     return math.inf
 
 
-def pd_metrics(config: Config, band_hz: float | None = None, *, lifted: bool = True) -> PdMetrics:
+def pd_metrics(
+    config: Config, band_hz: float | None = None, *, lifted: bool = True, carried: bool = False
+) -> PdMetrics:
     """Figures of merit of `config`'s PD law (k_ip, k_id, lead, Q) over the plant family.
 
     Parameters
@@ -225,6 +233,10 @@ def pd_metrics(config: Config, band_hz: float | None = None, *, lifted: bool = T
         Upper edge of the band [Hz]; default `learning_band_hz(config)`.
     lifted : bool
         Compute the lifted σ̄ of every member for every trial length (`lifted_norm`; ~3 s).
+    carried : bool
+        Compute the spectral radius of the back-to-back map of every member for every trial
+        length (`design.carried.eq18_carried_map`; ~0.05 s each for a law that learns fast,
+        ~1 s for the slow default law's clustered low-frequency eigenvalues on 2000 samples).
 
     Returns
     -------
@@ -272,6 +284,17 @@ def pd_metrics(config: Config, band_hz: float | None = None, *, lifted: bool = T
                 s = lifted_norm(m.config, REFERENCE_AXIS, n, observer=m.observer, theta_scale=m.theta_scale)
                 if s > lifted_worst:
                     lifted_worst, lifted_member = s, f"{m.name}, {trial} N = {n}"
+    carried_worst, carried_member = math.nan, ""
+    if carried:
+        carried_worst = -math.inf
+        for m in fam:
+            for trial, n in trial_lengths(config).items():
+                loop = carried_loop(
+                    m.config, REFERENCE_AXIS, n, observer=m.observer, theta_scale=m.theta_scale
+                )
+                s = eq18_carried_map(m.config, loop).spectral_radius
+                if s > carried_worst:
+                    carried_worst, carried_member = s, f"{m.name}, {trial} N = {n}"
     lam_b = np.array(lam_band)
     return PdMetrics(
         band_hz=band,
@@ -288,6 +311,8 @@ def pd_metrics(config: Config, band_hz: float | None = None, *, lifted: bool = T
         noise_gain_peak_hz=noise_at[1],
         converged_error_band=float(np.abs(np.array(rho_band)).max()),
         members={k: val[0] for k, val in norms.items()},
+        carried_radius_family=float(carried_worst),
+        carried_radius_member=carried_member,
     )
 
 

@@ -20,7 +20,9 @@ The clean comparison removes what the prediction leaves out: the same runs in `c
 tests/test_sim_evidence.py) on the design model (`force_map=False`), so the simulated loop is
 the analysed linear loop, and the prediction from the same configuration. The two then differ
 only by the start of a run (the table starts at rest, not in the periodic steady state; trial
-1) and by rounding; `relative_deviation` = simulated/predicted − 1 per trial.
+1) and by rounding; `relative_deviation` = simulated/predicted − 1 per trial. Each comparison also
+carries the spectral radius of the back-to-back trial map (`design.carried`: the loop's state
+carried across the trial boundary), the contraction per trial after the first few.
 """
 
 from __future__ import annotations
@@ -108,6 +110,9 @@ class ConvergenceComparison:
     lag: float = 0.0
     """τ: the median filter's lag of the measurement behind the true position [s]"""
     clean: CleanComparison | None = None
+    carried_spectral_radius: float | None = None
+    """ρ of the back-to-back trial map of this loop and trial (`design.carried`): the predicted
+    per-trial contraction after the first trials [-]"""
 
     def to_dict(self) -> dict:
         out = {
@@ -122,6 +127,7 @@ class ConvergenceComparison:
             "simulated_trial_e_rms": list(self.simulated),
             "measurement_lag_floor": self.lag_floor,
             "measurement_lag": self.lag,
+            "carried_spectral_radius": self.carried_spectral_radius,
         }
         if self.clean is not None:
             out["clean"] = self.clean.to_dict()
@@ -150,6 +156,16 @@ def _predicted(config: Config, axis: str, f0: float, observer: bool, base, trial
 
     return get_law(config.ilc.law).predicted_trial_e_rms(
         config, axis, trial_frequency_hz=f0, observer=observer, baseline=base, trials=trials
+    )
+
+
+def _carried_radius(config: Config, axis: str, observer: bool, n: int) -> float | None:
+    """ρ of the configured law's back-to-back map on the nominal loop (`design.laws.carried_figures`)."""
+    from mlrt_design.design.laws import carried_figures
+
+    loop = "PID+DOB" if observer else "PID"
+    return next(
+        (c.spectral_radius for c in carried_figures(config, axis) if c.loop == loop and c.samples == n), None
     )
 
 
@@ -204,6 +220,7 @@ def convergence_comparisons(config: Config, paper, *, clean: bool = True) -> lis
                     clean=None
                     if ideal is None
                     else _clean(ideal, axis, scenario, f0, learner, baseline, observer),
+                    carried_spectral_radius=_carried_radius(config, axis, observer, base.samples_per_trial),
                 )
             )
     return out

@@ -306,7 +306,10 @@ def ilc_section(data, figures: dict, groups: list[list[str]]) -> Section:
     for axis, d in designs.items():
         i = d.ilc
         family = max(i.family_continuous + i.family_sampled)
+        carried = i.carried_worst
         values = (i.continuous.norm, i.sampled.norm, i.sampled_with_dob.norm, i.lifted_norm, family)
+        if carried is not None:
+            values = (*values, carried.spectral_radius)
         rows.append(
             (
                 Text(AXIS_LABELS[axis]),
@@ -314,6 +317,22 @@ def ilc_section(data, figures: dict, groups: list[list[str]]) -> Section:
                 _norm_at(i.sampled),
                 _norm_at(i.sampled_with_dob),
                 Values(tuple(Quantity(x.norm, digits=4, fixed=True) for x in i.lifted), sep=" / "),
+                Values(
+                    tuple(
+                        Quantity(
+                            max(c.spectral_radius for c in i.carried if c.trial == x.trial),
+                            digits=4,
+                            fixed=True,
+                        )
+                        for x in i.lifted
+                    ),
+                    sep=" / ",
+                )
+                if i.carried
+                else Text("—"),
+                Quantity(
+                    max((c.transient_growth for c in i.carried), default=float("nan")), digits=4, fixed=True
+                ),
                 Quantity(family, digits=4, fixed=True),
                 Quantity(i.predicted_ratio[-1], digits=4, fixed=True),
             )
@@ -327,12 +346,16 @@ def ilc_section(data, figures: dict, groups: list[list[str]]) -> Section:
                 "sampled ‖·‖∞ (peak)",
                 "sampled + DOB ‖·‖∞ (peak)",
                 "lifted σ̄ (" + " / ".join(x.trial for x in first.lifted) + ")",
+                "back-to-back ρ (" + " / ".join(x.trial for x in first.lifted) + ")",
+                "back-to-back max_k ‖A_c^k‖",
                 "plant family max",
                 f"predicted e/e_0 after {first.trials} trials",
             ),
             tuple(rows),
-            caption=f"ILC convergence per axis; green: every norm below {Quantity(limit)}. The predicted ratio is "
-            "at the trial frequency 1/period.",
+            caption=f"ILC convergence per axis; green: every norm and the back-to-back spectral radius below "
+            f"{Quantity(limit)}. Back-to-back: the trial-to-trial map with the loop's state carried across the "
+            "trial boundary, worst of the loops with and without the observer; its transient growth is stated, "
+            "not gated. The predicted ratio is at the trial frequency 1/period.",
             status=tuple(status),
         )
     )
