@@ -73,7 +73,7 @@ __all__ = [
 #: output does not see over a trial)
 _RANK_RTOL = 1e-12
 #: at most this many trials for the transient growth (reported as reached when it is)
-_GROWTH_TRIALS = 400
+_GROWTH_TRIALS = 30
 #: restarts of ARPACK before the power iteration takes over, its steps and the averaging window
 _ARPACK_RESTARTS = 15
 _POWER_STEPS = 2000
@@ -180,7 +180,10 @@ class CarriedTrialMap:
     def transient(self) -> tuple[float, int, bool]:
         """(max_{k≥1} ‖A_c^k‖ [-], the k where it is reached, exact): the worst-case growth of
         ‖[u; ξ]‖ over the trials (module docstring for the stopping rule; exact False when
-        ‖A_c^k‖ stays ≥ 1 up to `_GROWTH_TRIALS`, the figure then a lower bound)."""
+        ‖A_c^k‖ stays ≥ 1 up to `_GROWTH_TRIALS`, the figure then a lower bound; inf when
+        ρ(A_c) ≥ 1)."""
+        if not self.spectral_radius < 1.0:
+            return float("inf"), 0, True  # the powers grow without bound
         op = self.operator
         dim = op.shape[0]
         start = np.ones(dim, dtype=op.dtype) / np.sqrt(dim)

@@ -44,6 +44,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import scipy.sparse.linalg as spla
+from threadpoolctl import threadpool_limits
 
 from mlrt_design import _validate as v
 from mlrt_design.config import Config
@@ -614,6 +615,14 @@ def carried_figures(config: Config, axis: str) -> tuple[CarriedFigures, ...]:
     law = get_law(config.ilc.law)
     nominal = [m for m in plant_family(config, axis) if m.theta_scale == 1.0 and m.extra_delay == 0]
     out = []
+    # thousands of small products: one BLAS thread (a pool's threads cost more than they give)
+    with threadpool_limits(limits=1, user_api="blas"):
+        out = _carried_figures(law, config, axis, nominal)
+    return tuple(out)
+
+
+def _carried_figures(law, config, axis, nominal) -> list[CarriedFigures]:
+    out = []
     for trial, n in trial_lengths(config).items():
         for member in sorted(nominal, key=lambda m: m.observer):
             cmap = law.carried_trial_map(config, axis, n, member)
@@ -623,7 +632,7 @@ def carried_figures(config: Config, axis: str) -> tuple[CarriedFigures, ...]:
                     "PID+DOB" if member.observer else "PID", trial, n, cmap.spectral_radius, growth, at, exact
                 )
             )
-    return tuple(out)
+    return out
 
 
 for _law in (Eq18Law(), NormOptimalLawEntry(), ConstrainedLawEntry()):
