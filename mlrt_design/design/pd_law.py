@@ -24,6 +24,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from mlrt_design import _validate as v
 from mlrt_design.config import Config
@@ -287,14 +288,15 @@ def pd_metrics(
     carried_worst, carried_member = math.nan, ""
     if carried:
         carried_worst = -math.inf
-        for m in fam:
-            for trial, n in trial_lengths(config).items():
-                loop = carried_loop(
-                    m.config, REFERENCE_AXIS, n, observer=m.observer, theta_scale=m.theta_scale
-                )
-                s = eq18_carried_map(m.config, loop).spectral_radius
-                if s > carried_worst:
-                    carried_worst, carried_member = s, f"{m.name}, {trial} N = {n}"
+        with threadpool_limits(limits=1, user_api="blas"):  # many small products
+            for m in fam:
+                for trial, n in trial_lengths(config).items():
+                    loop = carried_loop(
+                        m.config, REFERENCE_AXIS, n, observer=m.observer, theta_scale=m.theta_scale
+                    )
+                    s = eq18_carried_map(m.config, loop).spectral_radius
+                    if s > carried_worst:
+                        carried_worst, carried_member = s, f"{m.name}, {trial} N = {n}"
     lam_b = np.array(lam_band)
     return PdMetrics(
         band_hz=band,
