@@ -39,10 +39,13 @@ __all__ = [
     "trial_lengths",
     "q_filter",
     "q_filter_discrete",
+    "q_filter_coefficients",
     "q_response",
     "g_ilc_response",
     "ilc_update",
     "ilc_update_adjoint",
+    "eq18_bins",
+    "eq18_step",
 ]
 
 
@@ -93,8 +96,9 @@ def q_filter(config: Config) -> ct.TransferFunction:
     return ct.tf([wq**2], [1.0, 2.0 * config.ilc.q_damping * wq, wq**2], name="Q")
 
 
-def _q_discrete_coeffs(q_cutoff_hz: float, q_damping: float, sample_time: float):
-    """(num, den) of the Tustin-prewarped Q_d(z) in powers of z⁻¹."""
+def q_filter_coefficients(q_cutoff_hz: float, q_damping: float, sample_time: float):
+    """(num, den) of the Tustin-prewarped Q_d(z) of Eq. 18 in powers of z⁻¹: cut-off `q_cutoff_hz` [Hz],
+    damping `q_damping` [-], sample time `sample_time` [s]."""
     wq = 2.0 * np.pi * q_cutoff_hz
     k = wq / np.tan(wq * sample_time / 2.0)  # prewarped 2/T
     a0 = k**2 + 2.0 * q_damping * wq * k + wq**2
@@ -122,14 +126,14 @@ def q_filter_discrete(config: Config) -> ct.TransferFunction:
        Repetitive Trajectory Tracking", Sensors 22 (2022) 4270, Sect. 3, Eq. 18.
     """
     ts = config.actuation.sample_time
-    num, den = _q_discrete_coeffs(config.ilc.q_cutoff_hz, config.ilc.q_damping, ts)
+    num, den = q_filter_coefficients(config.ilc.q_cutoff_hz, config.ilc.q_damping, ts)
     return ct.tf(num, den, ts, name="Q_d")
 
 
 def _q_resp(ilc, sample_time: float, f: np.ndarray, sampled: bool) -> np.ndarray:
     w = 2.0 * np.pi * f
     if sampled:
-        num, den = _q_discrete_coeffs(ilc.q_cutoff_hz, ilc.q_damping, sample_time)
+        num, den = q_filter_coefficients(ilc.q_cutoff_hz, ilc.q_damping, sample_time)
         zi = np.exp(-1j * w * sample_time)  # z⁻¹
         q = (num[0] + num[1] * zi + num[2] * zi**2) / (den[0] + den[1] * zi + den[2] * zi**2)
     else:
@@ -214,6 +218,21 @@ def _bins(ilc_settings, sample_time: float, n: int) -> tuple[np.ndarray, np.ndar
     return _q_resp(ilc_settings, sample_time, f, True), _g_resp(ilc_settings, sample_time, f, True)
 
 
+def eq18_bins(config: Config, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(Q, G_ILC) of config.ilc at the rfft bins of an n-sample trial (read-only, cached): the
+    operator of Eq. 18 in the DFT domain, as `eq18_step` applies it."""
+    return _bins(config.ilc, config.actuation.sample_time, int(n))
+
+
+def eq18_step(q: np.ndarray, g: np.ndarray, u: np.ndarray, e: np.ndarray, axis: int) -> np.ndarray:
+    """u_k = Q·(u_(k−1) + G_ILC·e_(k−1)) (Eq. 18) along `axis` of `u` and `e` (the trial's samples),
+    the bin gains `q`, `g` (`eq18_bins`) broadcast against the spectra: the one implementation of
+    the update, which `ilc_update` and the simulation's `design.laws.Eq18Learning` call."""
+    n = u.shape[axis]
+    spec = q * (np.fft.rfft(u, axis=axis) + g * np.fft.rfft(e, axis=axis))
+    return np.fft.irfft(spec, n=n, axis=axis)
+
+
 def ilc_update(u_prev: np.ndarray, e_prev: np.ndarray, config: Config) -> np.ndarray:
     """One trial update of the learning law, u_k = Q·(u_(k−1) + G_ILC·e_(k−1)), G_ILC with its lead z^ℓ.
 
@@ -254,8 +273,7 @@ def ilc_update(u_prev: np.ndarray, e_prev: np.ndarray, config: Config) -> np.nda
     q, g = _bins(config.ilc, config.actuation.sample_time, n)
     if u.ndim == 2:
         q, g = q[:, None], g[:, None]
-    spec = q * (np.fft.rfft(u, axis=0) + g * np.fft.rfft(e, axis=0))
-    return np.fft.irfft(spec, n=n, axis=0)
+    return eq18_step(q, g, u, e, 0)
 
 
 def ilc_update_adjoint(y: np.ndarray, config: Config) -> tuple[np.ndarray, np.ndarray]:

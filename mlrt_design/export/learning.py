@@ -30,7 +30,7 @@ import numpy as np
 
 from mlrt_design import _validate as v
 from mlrt_design.config import Config
-from mlrt_design.design.ilc import _q_discrete_coeffs
+from mlrt_design.design.ilc import q_filter_coefficients
 from mlrt_design.export.errors import ExportUnsupported
 
 __all__ = ["learning_update_function", "norm_optimal_storage", "SUPPORTED_LAWS"]
@@ -130,7 +130,7 @@ def learning_update_function(config: Config, n: int) -> ca.Function:
     else:
         deriv = (lead - _circular(lead, -1, n)) / ts
     v_in = u + ilc.k_p * lead + ilc.k_d * deriv
-    num, den = _q_discrete_coeffs(ilc.q_cutoff_hz, ilc.q_damping, ts)
+    num, den = q_filter_coefficients(ilc.q_cutoff_hz, ilc.q_damping, ts)
     q_pass, a = _biquad_pass(num, den, n)
     periodic = np.linalg.inv(np.eye(2) - np.linalg.matrix_power(a, n))
     out = _periodic_pass(q_pass, periodic, v_in)

@@ -4,8 +4,9 @@ Prediction (design, periodic steady state of the sampled loop, SISO): for Eq. 18
 "pd") the error of trial k is e_k = |ρ∞ + λᵏ·(1 − ρ∞)|·e_0 at the trial's fundamental frequency
 f_0 = 1/period (`design.ilc_error_ratio`), with e_0 the error without learning: the last trial of
 M1 for M3, of M2 for M4 (the same loop without the ILC term). For the lifted laws
-("norm-optimal", "constrained") the lifted model run over the trials back to back from that
-trial's error series and the baseline's first trial (`design.lifted_laws.predicted_error_ratio`). Simulation: the e_RMS of every trial of M3
+("norm-optimal", "constrained", and any registered `design.laws.LiftedLaw`) the lifted model
+run over the trials back to back from that trial's error series and the baseline's first trial
+(`design.laws.predicted_error_ratio`). Each law gives its own (`design.laws`). Simulation: the e_RMS of every trial of M3
 and M4 on the undisturbed tracks, the error of the true position.
 
 What the prediction leaves out (stated next to it, not fitted away): the controller and the
@@ -19,7 +20,9 @@ The clean comparison removes what the prediction leaves out: the same runs in `c
 tests/test_sim_evidence.py) on the design model (`force_map=False`), so the simulated loop is
 the analysed linear loop, and the prediction from the same configuration. The two then differ
 only by the start of a run (the table starts at rest, not in the periodic steady state; trial
-1) and by rounding; `relative_deviation` = simulated/predicted − 1 per trial.
+1) and by rounding; `relative_deviation` = simulated/predicted − 1 per trial. Each comparison also
+carries the spectral radius of the back-to-back trial map (`design.carried`: the loop's state
+carried across the trial boundary), the contraction per trial after the first few.
 """
 
 from __future__ import annotations
@@ -107,6 +110,9 @@ class ConvergenceComparison:
     lag: float = 0.0
     """τ: the median filter's lag of the measurement behind the true position [s]"""
     clean: CleanComparison | None = None
+    carried_spectral_radius: float | None = None
+    """ρ of the back-to-back trial map of this loop and trial (`design.carried`): the predicted
+    per-trial contraction after the first trials [-]"""
 
     def to_dict(self) -> dict:
         out = {
@@ -121,6 +127,7 @@ class ConvergenceComparison:
             "simulated_trial_e_rms": list(self.simulated),
             "measurement_lag_floor": self.lag_floor,
             "measurement_lag": self.lag,
+            "carried_spectral_radius": self.carried_spectral_radius,
         }
         if self.clean is not None:
             out["clean"] = self.clean.to_dict()
@@ -141,24 +148,24 @@ def lag_floor(config: Config, scenario) -> float:
 
 
 def _predicted(config: Config, axis: str, f0: float, observer: bool, base, trials: int):
-    """Per-trial e_RMS predicted from the baseline run `base` (the same loop without learning).
+    """Per-trial e_RMS predicted from the baseline run `base` (the same loop without learning), by
+    the configured law (`design.laws`, its `predicted_trial_e_rms`): for Eq. 18 at the
+    fundamental f0 in the frequency domain, for the lifted laws the back-to-back lifted model
+    from the baseline's periodic error (its last trial) and its first trial (module docstring)."""
+    from mlrt_design.design.laws import get_law
 
-    Eq. 18 ("pd"): at the fundamental f0 in the frequency domain (module docstring). The lifted
-    laws: `design.lifted_laws.predicted_error_ratio` from the baseline's periodic error (its last
-    trial) and its first trial (the start transient the law sees).
-    """
-    from mlrt_design.design import ilc_error_ratio
-    from mlrt_design.design.lifted_laws import LIFTED_LAWS, predicted_error_ratio
+    return get_law(config.ilc.law).predicted_trial_e_rms(
+        config, axis, trial_frequency_hz=f0, observer=observer, baseline=base, trials=trials
+    )
 
-    e0 = float(base.trial_e_rms[-1])
-    if config.ilc.law in LIFTED_LAWS:
-        n = base.samples_per_trial
-        ratio = predicted_error_ratio(
-            config, axis, base.error[-n:], trials - 1, observer=observer, first_trial=base.error[:n]
-        )
-        return tuple(float(r * e0) for r in ratio)
-    return tuple(
-        float(abs(ilc_error_ratio(config, axis, [f0], k, observer=observer)[0]) * e0) for k in range(trials)
+
+def _carried_radius(config: Config, axis: str, observer: bool, n: int) -> float | None:
+    """ρ of the configured law's back-to-back map on the nominal loop (`design.laws.carried_figures`)."""
+    from mlrt_design.design.laws import carried_figures
+
+    loop = "PID+DOB" if observer else "PID"
+    return next(
+        (c.spectral_radius for c in carried_figures(config, axis) if c.loop == loop and c.samples == n), None
     )
 
 
@@ -213,6 +220,7 @@ def convergence_comparisons(config: Config, paper, *, clean: bool = True) -> lis
                     clean=None
                     if ideal is None
                     else _clean(ideal, axis, scenario, f0, learner, baseline, observer),
+                    carried_spectral_radius=_carried_radius(config, axis, observer, base.samples_per_trial),
                 )
             )
     return out
