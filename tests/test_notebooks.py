@@ -1,7 +1,8 @@
 """Every notebook in notebooks/ runs top to bottom on the installed package, and is stored small.
 
 Executed with nbclient in a temporary working folder (a notebook that writes files leaves
-nothing in the repository); a cell error fails the test with the cell's traceback.
+nothing in the repository); a cell error fails the test with the cell's traceback. A notebook
+writes its files only under its working folder's `_outputs/` (notebooks/_outputs/ is ignored by git).
 """
 
 import json
@@ -17,6 +18,8 @@ CELL_TIMEOUT = 300  # [s]
 #: notebooks whose studies have a size read this and run a handful of samples (04_robustness:
 #: a few built tables and a 3 × 2 sweep instead of a few hundred and 8 × 6)
 QUICK_ENV = "MLRT_NOTEBOOK_QUICK"
+#: the one folder (relative to the notebook's working folder) a notebook writes its files to
+OUTPUTS = "_outputs"
 
 
 def _stored_output_bytes(nb: dict) -> int:
@@ -56,3 +59,5 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
         if o.output_type == "error"
     ]
     assert not errors
+    stray = [p.name for p in tmp_path.iterdir() if p.name != OUTPUTS]
+    assert not stray, f"{path.name} wrote {stray} outside {OUTPUTS}/"
