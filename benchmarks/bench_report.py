@@ -1,11 +1,17 @@
-"""Wall time of `mlrt-design report` on the default configuration (target ≤ 90 s).
+"""Wall time of `mlrt-design report` on the default configuration (target ≤ 30 s warm).
 
-    python benchmarks/bench_report.py            # 3 runs with the on-disk caches as they are
+    python benchmarks/bench_report.py            # warm: 3 runs after one that fills the result cache
+    python benchmarks/bench_report.py --no-result-cache   # 3 runs computing every result
     python benchmarks/bench_report.py --cold     # 1 run with an empty cache (fresh machine)
     python benchmarks/bench_report.py --render   # collect once, then time the rendering alone
 
 Each run is the console command in a fresh process (imports included) writing into a
-temporary folder; prints every wall time, the median and the target ratio. --render collects
+temporary folder; prints every wall time, the median and the target ratio. Warm: the compiled
+functions, field models and the report's cached results (calibration, coupling analysis, tuned
+design: `mlrt_design._resultcache`) are on disk, as on a second `mlrt-design report` of the same
+configuration, data and code; a first, untimed run fills the cache. --no-result-cache
+(``MLRT_DESIGN_RESULT_CACHE=off``): the compiled code cached, every result computed (a changed
+configuration). --cold: an empty cache folder, everything built and computed. --render collects
 the default configuration once in this process and times `build_report_files` (figures drawn,
 view-models built, templates rendered; nothing computed) --runs times: the share of the
 report's wall time that presentation costs.
@@ -21,10 +27,11 @@ import sys
 import tempfile
 import time
 
-TARGET_S = 90.0
+TARGET_S = 30.0
 
 
 def one_run(env: dict[str, str]) -> float:
+    """Wall time [s] of one `mlrt-design report` in a fresh process."""
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()
         proc = subprocess.run(
@@ -72,6 +79,9 @@ def render_runs(runs: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cold", action="store_true", help="one run with an empty MLRT_DESIGN_CACHE")
+    parser.add_argument(
+        "--no-result-cache", action="store_true", help="every result computed (MLRT_DESIGN_RESULT_CACHE=off)"
+    )
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--render", action="store_true", help="time the rendering of collected data alone")
     args = parser.parse_args()
@@ -85,9 +95,15 @@ def main() -> None:
             env["MLRT_DESIGN_CACHE"] = cache
             times = [one_run(env)]
         label = "cold cache"
-    else:
+    elif args.no_result_cache:
+        env["MLRT_DESIGN_RESULT_CACHE"] = "off"
         times = [one_run(env) for _ in range(args.runs)]
-        label = "warm cache"
+        label = "compiled code cached, result cache off"
+    else:
+        fill = one_run(env)
+        print(f"first run (fills the result cache where it is empty): {fill:.1f} s")
+        times = [one_run(env) for _ in range(args.runs)]
+        label = "warm cache (results cached)"
     median = statistics.median(times)
     print(f"mlrt-design report, default configuration, {label}, {os.cpu_count()} CPUs")
     print("runs [s]: " + ", ".join(f"{t:.1f}" for t in times))

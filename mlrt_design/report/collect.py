@@ -88,10 +88,12 @@ def run_robustness(config: Config, n: int, out, *, executor=None, progress: Prog
 
 
 def _timed_coupling(config: Config):
+    """(`dynamics.coupling_analysis(config)`, its wall time [s]); kept in the result cache (`_resultcache`)."""
+    from mlrt_design._resultcache import cached
     from mlrt_design.dynamics import coupling_analysis
 
     t = time.perf_counter()
-    result = coupling_analysis(config)
+    result = cached("coupling_analysis", lambda: coupling_analysis(config), config)
     return result, time.perf_counter() - t
 
 

@@ -89,6 +89,7 @@ def collect_measurement(
     config, paper, measured, *, logs: tuple = (), calibrate: bool = False, executor=None, progress=None
 ):
     """The section's data (module docstring); `paper`: the report's runs on `config`."""
+    from mlrt_design._resultcache import cached
     from mlrt_design.calibration import calibrate as run_calibration
     from mlrt_design.calibration.problem import dataset_config, simulate_cells
     from mlrt_design.measured.compare import compare
@@ -105,7 +106,15 @@ def collect_measurement(
     if not calibrate:
         runs = _sensor_logs(paper, signal) if logs else None
         return MeasurementData(measured, default, None, default_indices, None, tuple(logs), runs)
-    result = run_calibration(config, measured, executor=executor, progress=progress)
+    # the same calibration on any executor (seeded from the configuration); only its count of the
+    # simulations run elsewhere tells this process from an executor, so that is in the key
+    result = cached(
+        "calibrate",
+        lambda: run_calibration(config, measured, executor=executor, progress=progress),
+        config,
+        measured,
+        executor is None,
+    )
     controllers = tuple(dict.fromkeys(r.controller for r in paper.runs))
     scenarios = tuple(dict.fromkeys(r.scenario for r in paper.runs))
     predicted_paper = run_paper(

@@ -84,6 +84,7 @@ def collect_tuning(
     scenarios=None,
 ) -> TuningData:
     """Tune `config`, run the suite on the tuned design and compare it with `config`'s (module docstring)."""
+    from mlrt_design._resultcache import cached
     from mlrt_design.design.pd_law import learning_band_hz
     from mlrt_design.design.tuning import tune
     from mlrt_design.report.convergence import convergence_comparisons
@@ -91,7 +92,7 @@ def collect_tuning(
 
     timing = {}
     t = time.perf_counter()
-    result = tune(config)
+    result = cached("tune", lambda: tune(config), config)
     timing["tune"] = time.perf_counter() - t
     t = time.perf_counter()
     paper = run_paper(
