@@ -1,7 +1,13 @@
 """The report's comparison of the configured and the tuned design (report --tuned), on a reduced
 suite (M1 and M3 on track1-none and track1-complex): its numbers come from the result objects, its learning
-curves agree with the synthesis's figures, and the default report has no such section."""
+curves agree with the synthesis's figures, and the default report has no such section.
 
+No assertion here reads the coupling analysis: it is computed once, on a 2-point grid per
+coordinate (the same code path as the report's 3-point grid, test_report_build), for the one
+configuration both `collect`s here use, and handed to them.
+"""
+
+import importlib
 import json
 
 import numpy as np
@@ -14,14 +20,32 @@ from mlrt_design.report.sections_tuning import tuning_section
 from mlrt_design.report.tuned import learning_curves
 from mlrt_design.report.writer import build_report_files
 
+collect_module = importlib.import_module("mlrt_design.report.collect")
 CONTROLLERS = ("M1", "M3")
 SCENARIOS = ("track1-none", "track1-complex")  # comparisons need an undisturbed track
 
 
+CONFIG = Config().replace(simulation={"codegen": False})
+
+
+@pytest.fixture(scope="module", autouse=True)
+def coarse_coupling():
+    from mlrt_design.dynamics import coupling_analysis
+
+    coupling = coupling_analysis(CONFIG, grid_points=2)
+
+    def once(config):
+        assert config == CONFIG, "the coupling analysis handed over is the one of CONFIG"
+        return coupling, 0.0
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(collect_module, "_timed_coupling", once)
+        yield
+
+
 @pytest.fixture(scope="module")
 def data():
-    cfg = Config().replace(simulation={"codegen": False})
-    return collect(cfg, controllers=CONTROLLERS, scenarios=SCENARIOS, tuned=True)
+    return collect(CONFIG, controllers=CONTROLLERS, scenarios=SCENARIOS, tuned=True)
 
 
 def test_section_tables_come_from_the_results(data):
@@ -77,8 +101,7 @@ def test_files_and_json(data):
 
 
 def test_default_report_has_no_tuned_section():
-    cfg = Config().replace(simulation={"codegen": False})
-    plain = collect(cfg, controllers=("M1",), scenarios=("track1-none",))
+    plain = collect(CONFIG, controllers=("M1",), scenarios=("track1-none",))
     assert plain.tuning is None and tuning_section(plain, {}) is None
 
 
