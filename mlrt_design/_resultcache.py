@@ -34,7 +34,7 @@ from typing import TypeVar
 from mlrt_design import _codegen
 from mlrt_design._atomic import write_bytes_atomically
 
-__all__ = ["ENV", "cached", "enabled", "key", "result_dir"]
+__all__ = ["ENV", "cached", "enabled", "is_cached", "key", "result_dir"]
 
 T = TypeVar("T")
 #: environment variable: "off" (or "0", "no", "false") disables the result cache
@@ -90,6 +90,15 @@ def key(name: str, *inputs) -> str:
     return h.hexdigest()[:32]
 
 
+def _path(name: str, *inputs) -> Path:
+    return result_dir() / f"{name}_{key(name, *inputs)}.pickle"
+
+
+def is_cached(name: str, *inputs) -> bool:
+    """Whether `cached(name, ..., *inputs)` would load its result (the cache is on and has it)."""
+    return enabled() and _path(name, *inputs).is_file()
+
+
 def cached(name: str, compute: Callable[[], T], *inputs) -> T:
     """``compute()``, from the cache when the same `name` and `inputs` were computed before.
 
@@ -110,7 +119,7 @@ def cached(name: str, compute: Callable[[], T], *inputs) -> T:
     """
     if not enabled():
         return compute()
-    path = result_dir() / f"{name}_{key(name, *inputs)}.pickle"
+    path = _path(name, *inputs)
     try:
         with path.open("rb") as f:
             return pickle.load(f)

@@ -65,7 +65,9 @@ def test_computed_once_per_key_and_again_for_other_inputs(cache_on):
         calls.append(value)
         return {"value": value, "array": np.arange(3.0) * value}
 
+    assert not _resultcache.is_cached("thing", Config(), 1.0)
     a = _resultcache.cached("thing", lambda: compute(1.0), Config(), 1.0)
+    assert _resultcache.is_cached("thing", Config(), 1.0)
     b = _resultcache.cached("thing", lambda: compute(1.0), Config(), 1.0)
     assert calls == [1.0]
     assert a["value"] == b["value"] and np.array_equal(a["array"], b["array"])
@@ -95,6 +97,7 @@ def test_off_computes_every_time_and_stores_nothing(tmp_path, monkeypatch):
     for _ in range(2):
         _resultcache.cached("thing", lambda: calls.append(1) or 1.0, Config())
     assert len(calls) == 2 and not list(tmp_path.iterdir())
+    assert not _resultcache.is_cached("thing", Config())
 
 
 def test_an_unreadable_entry_is_computed_again(cache_on):
@@ -109,7 +112,10 @@ def test_the_coupling_analysis_from_the_cache_is_the_computed_one(cache_on, monk
     from mlrt_design import dynamics
 
     calls = _counting(monkeypatch, dynamics, "coupling_analysis", grid_points=2)
+    assert not collect_module._coupling_cached(Config())
     computed, _ = collect_module._timed_coupling(Config())
+    # cached: `collect` loads it in its own process instead of starting a second one
+    assert collect_module._coupling_cached(Config())
     loaded, _ = collect_module._timed_coupling(Config())
     assert len(calls) == 1
     assert _json(loaded) == _json(computed)

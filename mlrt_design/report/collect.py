@@ -87,6 +87,12 @@ def run_robustness(config: Config, n: int, out, *, executor=None, progress: Prog
     return summarize_montecarlo(ran.out, config, executor_name=ran.executor)
 
 
+def _coupling_cached(config: Config) -> bool:
+    from mlrt_design._resultcache import is_cached
+
+    return is_cached("coupling_analysis", config)
+
+
 def _timed_coupling(config: Config):
     """(`dynamics.coupling_analysis(config)`, its wall time [s]); kept in the result cache (`_resultcache`)."""
     from mlrt_design._resultcache import cached
@@ -146,6 +152,8 @@ def collect(
 
     if parallel is None:
         parallel = (os.cpu_count() or 1) > 1
+    if parallel and _coupling_cached(config):
+        parallel = False  # loaded in milliseconds: a second process would only cost its start
     timing: dict[str, float] = {}
     n_runs = len(controllers) * len(scenarios)
     total = 4 + n_runs + (1 + n_runs if tuned else 0) + (montecarlo is not None) + (measured is not None)
