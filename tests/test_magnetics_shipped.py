@@ -5,8 +5,9 @@ the field model refitted from the Magpylib kernel (`field.fit_field_model`; the 
 from the disk cache, or Magpylib when the cache is cold), the surrogate refitted from the
 compiled quadrature model (`surrogate._fit`), the Γ tables recomputed by the compiled model.
 Tolerances are rounding-level (the same arithmetic; only BLAS summation order may differ),
-except the surrogate, compared by its values (a least-squares refit's coefficients may differ
-in directions the data barely constrain): 1e-9 of the block's largest entry.
+except the least-squares fits, compared by their values (a refit's coefficients may differ in
+directions the data barely constrain): the surrogate to 1e-9 of the block's largest entry, the
+field models to `FIELD_ATOL` of |B|.
 """
 
 import tomllib
@@ -23,6 +24,28 @@ from mlrt_design.magnetics.imperfections import simulated_table_imperfections
 #: transforms), which round differently in the last bits (2 ulp seen on an AMD EPYC against the
 #: shipped fit): 1e-12 is rounding, 8 orders below the model's own fit error (~1e-4)
 B_MAX_RTOL = 1e-12
+#: the field of a refit against the shipped one's [× b_max], at random points of the fitted
+#: domain. The fit's least squares is ill-conditioned along some coefficient directions, so its
+#: coefficients move with the BLAS summation order (one thread per test worker against the two
+#: the data were fitted with: up to 5e-7 of b_max) while the field they sum to moves far less
+#: (3.3e-8 of b_max measured, same machine); 1e-6 leaves room and is 100× below the model's own
+#: fit error (~1e-4). The surrogate below is compared by its values for the same reason.
+FIELD_ATOL = 1e-6
+
+
+def _field_difference(a, b) -> float:
+    """max |B_a − B_b| / b_max over 2000 seeded points of the models' domain (cylindrical box)."""
+    import casadi as ca
+
+    r_lo, r_hi, z_lo, z_hi = a.domain
+    rng = np.random.default_rng(0)
+    r, t, z = rng.uniform(r_lo, r_hi, 2000), rng.uniform(0.0, 2 * np.pi, 2000), rng.uniform(z_lo, z_hi, 2000)
+    points = np.vstack([r * np.cos(t), r * np.sin(t), z])
+    p = ca.SX.sym("p", 3)
+    values = [
+        np.array(ca.Function("b", [p], [field.field_expression(m, p)]).map(2000)(points)) for m in (a, b)
+    ]
+    return float(np.max(np.abs(values[0] - values[1])) / a.b_max)
 
 
 def test_shipped_field_model_is_a_fresh_fit(default_config):
@@ -32,8 +55,7 @@ def test_shipped_field_model_is_a_fresh_fit(default_config):
     assert sorted(model.terms) == sorted(fresh.terms)
     assert model.domain == fresh.domain
     np.testing.assert_allclose(model.b_max, fresh.b_max, rtol=B_MAX_RTOL)
-    for key, coef in fresh.terms.items():
-        np.testing.assert_allclose(model.terms[key], coef, rtol=0, atol=1e-12 * fresh.b_max)
+    assert _field_difference(model, fresh) < FIELD_ATOL
     # the cached model the rest of the package uses is the shipped one
     assert sorted(field.field_model(default_config).terms) == sorted(model.terms)
 
@@ -46,8 +68,7 @@ def test_shipped_true_table_field_model_is_a_fresh_fit(default_config):
     fresh = field.fit_field_model(default_config, imp)
     assert sorted(model.terms) == sorted(fresh.terms)
     np.testing.assert_allclose(model.b_max, fresh.b_max, rtol=B_MAX_RTOL)
-    for key, coef in fresh.terms.items():
-        np.testing.assert_allclose(model.terms[key], coef, rtol=0, atol=1e-12 * fresh.b_max)
+    assert _field_difference(model, fresh) < FIELD_ATOL
     # other errors are not in the file: they are fitted
     other = imp.__class__.sample(default_config, np.random.default_rng(99), remanence=0.01)
     assert field.shipped_field_model(default_config, other) is None

@@ -100,6 +100,15 @@ class CarriedLoop:
         return int(self.a_bar.shape[0])
 
 
+def loop_is_stable(config: Config, axis: str, *, observer: bool = False, theta_scale: float = 1.0) -> bool:
+    """Whether the sampled closed loop of `carried_loop` is stable (every pole inside the unit circle).
+
+    An unstable loop's state grows within every trial whatever the learning law does: its
+    back-to-back map has no finite spectral radius (and its free responses overflow)."""
+    sys = _closed(config, axis, True, bool(observer), float(theta_scale))
+    return bool(np.max(np.abs(np.linalg.eigvals(np.asarray(sys.A)))) < 1.0)
+
+
 @functools.lru_cache(maxsize=64)
 def carried_loop(
     config: Config, axis: str, n: int, *, observer: bool = False, theta_scale: float = 1.0

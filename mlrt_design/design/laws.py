@@ -38,6 +38,7 @@ References
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
@@ -50,7 +51,13 @@ from mlrt_design import _validate as v
 from mlrt_design.config import Config
 from mlrt_design.config.learning import register_law_name, unregister_law_name
 from mlrt_design.design import lifted_laws
-from mlrt_design.design.carried import CarriedTrialMap, carried_loop, carried_map, eq18_carried_map
+from mlrt_design.design.carried import (
+    CarriedTrialMap,
+    carried_loop,
+    carried_map,
+    eq18_carried_map,
+    loop_is_stable,
+)
 from mlrt_design.design.constrained_ilc import ConstrainedLaw
 from mlrt_design.design.convergence import convergence_norm, ilc_error_ratio, lifted_operator
 from mlrt_design.design.family import FamilyMember, plant_family
@@ -625,6 +632,13 @@ def _carried_figures(law, config, axis, nominal) -> list[CarriedFigures]:
     out = []
     for trial, n in trial_lengths(config).items():
         for member in sorted(nominal, key=lambda m: m.observer):
+            if not loop_is_stable(
+                member.config, axis, observer=member.observer, theta_scale=member.theta_scale
+            ):
+                # the loop itself diverges within a trial: no learning law makes the trials converge
+                loop = "PID+DOB" if member.observer else "PID"
+                out.append(CarriedFigures(loop, trial, n, math.inf, math.inf, 0, True))
+                continue
             cmap = law.carried_trial_map(config, axis, n, member)
             growth, at, exact = cmap.transient
             out.append(
