@@ -3,10 +3,13 @@ against a bare `python -c "import control"`, all measured in one run, interleave
 
 - cold: `$MLRT_DESIGN_CACHE` a new empty folder for every run (a fresh machine: nothing fitted
   or compiled; the package data of `mlrt_design/data` is what a fresh install carries);
-- warm: the same command again with the user's cache (the first, untimed run fills it);
+- warm: the same command again with the user's cache (the first, untimed run fills it; the gate's
+  report itself is then in the content-addressed result cache, `_resultcache`);
+- computed: warm, but with the result cache off (``MLRT_DESIGN_RESULT_CACHE=off``): the gate's
+  design work (margins, refined ∞-norms, lifted and back-to-back maps) done in the process;
 - import control: the floor — python-control and scipy.signal are most of a warm check.
 
-Targets: cold ≤ 3× warm; warm ≈ 1.3× the bare import. Prints medians of `--runs` runs (default
+Targets: cold ≤ 3× warm; warm ≤ 1.25× the bare import. Prints medians of `--runs` runs (default
 5) and the ratios of the medians; each round runs the three commands back to back so machine
 load affects them alike.
 
@@ -24,7 +27,7 @@ import tempfile
 import time
 
 COLD_RATIO_MAX = 3.0
-WARM_RATIO_GOAL = 1.3
+WARM_RATIO_MAX = 1.25
 
 
 def _run(cmd: list[str], env: dict | None = None) -> tuple[float, int]:
@@ -41,7 +44,7 @@ def main() -> None:
     check = [sys.executable, "-m", "mlrt_design.cli", "check"]
     bare = [sys.executable, "-c", "import control"]
     _run(check)  # fill the user's cache and the OS file cache once, not timed
-    cold, warm, floor, codes = [], [], [], set()
+    cold, warm, computed, floor, codes = [], [], [], [], set()
     for _ in range(runs):
         with tempfile.TemporaryDirectory(prefix="mlrt-cold-") as tmp:
             wall, code = _run(check, {**os.environ, "MLRT_DESIGN_CACHE": tmp})
@@ -50,19 +53,26 @@ def main() -> None:
         wall, code = _run(check)
         warm.append(wall)
         codes.add(code)
+        wall, code = _run(check, {**os.environ, "MLRT_DESIGN_RESULT_CACHE": "off"})
+        computed.append(wall)
+        codes.add(code)
         floor.append(_run(bare)[0])
-    m_cold, m_warm, m_floor = (statistics.median(x) for x in (cold, warm, floor))
+    m_cold, m_warm, m_comp, m_floor = (statistics.median(x) for x in (cold, warm, computed, floor))
     print(f"mlrt-design check, fresh processes, {runs} interleaved rounds (wall medians, min–max):")
-    print(f"  cold (empty cache)   {m_cold:6.2f} s  ({min(cold):.2f}–{max(cold):.2f})")
-    print(f"  warm                 {m_warm:6.2f} s  ({min(warm):.2f}–{max(warm):.2f})")
-    print(f"  import control       {m_floor:6.2f} s  ({min(floor):.2f}–{max(floor):.2f})")
+    print(f"  cold (empty cache)         {m_cold:6.2f} s  ({min(cold):.2f}–{max(cold):.2f})")
+    print(f"  warm                       {m_warm:6.2f} s  ({min(warm):.2f}–{max(warm):.2f})")
+    print(f"  computed (no result cache) {m_comp:6.2f} s  ({min(computed):.2f}–{max(computed):.2f})")
+    print(f"  import control             {m_floor:6.2f} s  ({min(floor):.2f}–{max(floor):.2f})")
     print(f"  exit codes: {sorted(codes)} (0: all checks passed)")
     print(f"  load average: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     r_cold, r_warm = m_cold / m_warm, m_warm / m_floor
     print(
         f"  cold / warm = {r_cold:.2f} (target ≤ {COLD_RATIO_MAX:g}: {'met' if r_cold <= COLD_RATIO_MAX else 'MISSED'})"
     )
-    print(f"  warm / import control = {r_warm:.2f} (goal ≈ {WARM_RATIO_GOAL:g})")
+    print(
+        f"  warm / import control = {r_warm:.2f} (target ≤ {WARM_RATIO_MAX:g}: "
+        f"{'met' if r_warm <= WARM_RATIO_MAX else 'MISSED'}); computed / import control = {m_comp / m_floor:.2f}"
+    )
 
 
 if __name__ == "__main__":

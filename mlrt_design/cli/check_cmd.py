@@ -121,11 +121,11 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from mlrt_design.config import load_config
-    from mlrt_design.design import measurement_lag, run_checks
+    from mlrt_design.design import measurement_lag
 
     config = load_config(args.config)
     frf = _frf_report(config, args.frf)  # a bad file: exit 2 before the design work
-    report = run_checks(config)
+    report = _gate(config)
     if args.json:
         d = report.to_dict() if frf is None else {**report.to_dict(), "frf": frf.to_dict()}
         print(json.dumps(d, indent=2, allow_nan=False))
@@ -142,6 +142,17 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return 0 if not failed else 1
+
+
+def _gate(config):
+    """`design.run_checks(config)`, kept in the content-addressed result cache (`_resultcache`:
+    keyed on the configuration's digest, this package's code and data and the libraries'
+    versions, so a changed input is computed again; the loaded report is the pickled one,
+    bit-identical). ``MLRT_DESIGN_RESULT_CACHE=off`` computes it every time."""
+    from mlrt_design._resultcache import cached
+    from mlrt_design.design import run_checks
+
+    return cached("run_checks", lambda: run_checks(config), config)
 
 
 def _frf_report(config, path):

@@ -2,6 +2,8 @@
 
 Prints a before/after table per axis (or --json), writes the tuned configuration as a
 complete commented TOML file (atomically: a temporary file in the same folder, then a rename).
+With `--frf FILE` a measured plant FRF (`frf`, CSV) joins the family both syntheses constrain
+(on its measured points) and the tuned design must pass `check --frf` on it.
 Exit 0 tuned, 1 no design meets the constraints (the binding one named on stderr, no file
 written), 2 bad input.
 """
@@ -28,6 +30,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="HZ",
         help="upper edge of the learning band [Hz] (default: ilc.band_hz, else the experiments' harmonics)",
+    )
+    parser.add_argument(
+        "--frf",
+        metavar="FILE",
+        default=None,
+        help="a measured plant FRF (CSV, `frf`) the tuned design must also satisfy (`check --frf`)",
     )
 
 
@@ -77,11 +85,22 @@ def run(args: argparse.Namespace) -> int:
     if args.band_hz is not None:
         v.positive("--band-hz", args.band_hz)
     out = require_output_file(args.out, "--out", ".toml")
-    result = tune(config, progress=Progress(), band_hz=args.band_hz)
+    frf = None
+    if args.frf is not None:  # a bad file: exit 2 before the synthesis
+        from mlrt_design.design.frf import read_frf
+        from mlrt_design.design.frf_checks import usable_points
+
+        frf = read_frf(args.frf)
+        usable_points(config, frf)
+    result = tune(config, progress=Progress(), band_hz=args.band_hz, frf=frf)
     if args.json:
         print(json.dumps(result.to_dict(), indent=2, allow_nan=False))
     else:
         print(format_table(result))
+        if result.frf is not None:
+            from mlrt_design.design.frf_checks import format_frf_checks
+
+            print("\n" + format_frf_checks(result.frf))
     if not result.feasible:
         print(f"mlrt-design tune: no design meets the constraints; {result.binding}", file=sys.stderr)
         return 1

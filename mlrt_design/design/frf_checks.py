@@ -51,6 +51,9 @@ __all__ = [
     "loop_responses",
     "family_envelope",
     "COHERENCE_MIN",
+    "usable_points",
+    "measured_learning_responses",
+    "MEASURED_MEMBERS",
 ]
 
 #: points with a coherence below this are not used [-]
@@ -150,6 +153,61 @@ class FrfCheckReport:
         )
 
 
+def usable_points(config: Config, frf: MeasuredFrf, coherence_min: float = COHERENCE_MIN) -> MeasuredFrf:
+    """The points of `frf` the checks and the syntheses use: coherence ≥ `coherence_min` (all, for a
+    file without coherence) and below the Nyquist frequency 1/(2T).
+
+    Raises
+    ------
+    MlrtInputError
+        An axis not in `dynamics.AXES`, a sample time other than the configured one, or no point left.
+    """
+    from mlrt_design.dynamics import AXES
+
+    v.one_of("axis", frf.axis, AXES)
+    v.in_range("coherence_min", coherence_min, 0.0, 1.0, closed=False)
+    ts = config.actuation.sample_time
+    if frf.sample_time and abs(frf.sample_time - ts) > 1e-9 * ts:
+        v.fail("--frf", f"a response sampled at the configured {ts:g} s", frf.sample_time)
+    keep = frf.reliable(coherence_min) & (frf.frequencies_hz < 0.5 / ts)
+    if not np.any(keep):
+        v.fail("--frf", f"at least one point with coherence ≥ {coherence_min:g} below Nyquist", frf.source)
+    return MeasuredFrf(
+        frf.axis,
+        frf.frequencies_hz[keep],
+        frf.response[keep],
+        None if frf.coherence is None else frf.coherence[keep],
+        None if frf.std is None else frf.std[keep],
+        frf.quantity,
+        frf.source,
+        frf.sample_time,
+        frf.info,
+    )
+
+
+#: names of the measured FRF's members in the syntheses' family (`tune --frf`)
+MEASURED_MEMBERS = ("measured FRF, PID", "measured FRF, DOB")
+
+
+def measured_learning_responses(config: Config, frf: MeasuredFrf, band_hz: float):
+    """The measured plant as two extra members of the learning-law synthesis' family: N_r of the PID
+    loop (M3) and of the loop with the observer (M4) on the usable points (`usable_points`), as a
+    `pd_law.FamilyResponses` (band: the points ≤ `band_hz` [Hz], which come first)."""
+    from mlrt_design.design.pd_law import FamilyResponses
+
+    sub = usable_points(config, frf)
+    r = loop_responses(config, sub)
+    return FamilyResponses(
+        MEASURED_MEMBERS,
+        sub.frequencies_hz,
+        np.array([r["Nr_pid"], r["Nr_dob"]]),
+        int(np.sum(sub.frequencies_hz <= band_hz)),
+        config.actuation.sample_time,
+        config.ilc.q_damping,
+        config.ilc.filtering == "zero-phase",
+    )
+
+
 def frf_checks(config: Config, frf: MeasuredFrf, *, coherence_min: float = COHERENCE_MIN) -> FrfCheckReport:
     """Evaluate the design conditions on the measured response `frf` (module docstring).
 
@@ -171,28 +229,8 @@ def frf_checks(config: Config, frf: MeasuredFrf, *, coherence_min: float = COHER
     .. [1] F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Sect. 3, Eq. 17 (the loop) and
        Theorem 1, Eq. 25 (the learning factor).
     """
-    from mlrt_design.dynamics import AXES
-
-    v.one_of("axis", frf.axis, AXES)
-    v.in_range("coherence_min", coherence_min, 0.0, 1.0, closed=False)
-    ts = config.actuation.sample_time
-    if frf.sample_time and abs(frf.sample_time - ts) > 1e-9 * ts:
-        v.fail("--frf", f"a response sampled at the configured {ts:g} s", frf.sample_time)
-    keep = frf.reliable(coherence_min) & (frf.frequencies_hz < 0.5 / ts)
-    a = frf.axis
-    if not np.any(keep):
-        v.fail("--frf", f"at least one point with coherence ≥ {coherence_min:g} below Nyquist", frf.source)
-    sub = MeasuredFrf(
-        a,
-        frf.frequencies_hz[keep],
-        frf.response[keep],
-        None if frf.coherence is None else frf.coherence[keep],
-        None if frf.std is None else frf.std[keep],
-        frf.quantity,
-        frf.source,
-        frf.sample_time,
-        frf.info,
-    )
+    sub = usable_points(config, frf, coherence_min)
+    a = sub.axis
     f = sub.frequencies_hz
     resp = loop_responses(config, sub)
     lim = config.checks
@@ -272,11 +310,13 @@ def frf_checks(config: Config, frf: MeasuredFrf, *, coherence_min: float = COHER
     rel = np.minimum(rad / mag, 1.0)
     ph = np.degrees(np.angle(sub.response / env["nominal"]))
     dph = np.degrees(np.arcsin(rel))
+    # beyond the envelope by more than rounding (a member of the family itself lies on its edge)
+    tol, tol_deg = 1e-9, 1e-7
     outside = (
-        (mag - rad > env["mag_high"])
-        | (mag + rad < env["mag_low"])
-        | (ph - dph > env["phase_high_deg"])
-        | (ph + dph < env["phase_low_deg"])
+        (mag - rad > env["mag_high"] * (1 + tol))
+        | (mag + rad < env["mag_low"] * (1 - tol))
+        | (ph - dph > env["phase_high_deg"] + tol_deg)
+        | (ph + dph < env["phase_low_deg"] - tol_deg)
     )
     figures["outside_family_points"] = int(np.sum(outside))
     checks.append(

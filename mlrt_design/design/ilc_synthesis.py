@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.optimize as so
@@ -80,17 +80,28 @@ _ACTIVE = 2e-3  # a constraint is reported as binding when its slack is below th
 _FEASIBLE = 1e-6  # violations below this are the optimiser's rounding, not a failed bound
 
 
-def _evaluate(grid: FamilyResponses, x: np.ndarray, lead: int):
-    """Per candidate (S,): slowest learning in the band, sampled ∞-norm, noise gain; worst over
-    the family, and the flat indices (member·points + point) where each is attained."""
-    lam, qlnr, q = pd_factors(grid, x, lead)
-    s = lam.shape[0]
-    nb = grid.n_band
-    mag = np.abs(lam).reshape(s, -1)
-    band = np.abs(lam[:, :, :nb]).reshape(s, -1)
-    noise = noise_gain(lam, qlnr).reshape(s, -1)
-    rho = converged_ratio(q[:, :, :nb], qlnr[:, :, :nb]).reshape(s, -1)
-    return band.max(1), mag.max(1), noise.max(1), rho.max(1)
+def _grids(grid) -> tuple[FamilyResponses, ...]:
+    """The family's responses as a tuple of grids: the model's, then any measured (`tune --frf`)."""
+    return grid if isinstance(grid, tuple) else (grid,)
+
+
+def _evaluate(grid, x: np.ndarray, lead: int):
+    """Per candidate (S,): slowest learning in the band, sampled ∞-norm, noise gain and converged
+    error in the band; worst over the family (every grid of `grid`: the model's members on their
+    frequencies, a measured FRF's on its points)."""
+    out = None
+    for g in _grids(grid):
+        lam, qlnr, q = pd_factors(g, x, lead)
+        s = lam.shape[0]
+        nb = g.n_band
+        zero = np.zeros(s)
+        band = np.abs(lam[:, :, :nb]).reshape(s, -1).max(1) if nb else zero
+        mag = np.abs(lam).reshape(s, -1).max(1)
+        noise = noise_gain(lam, qlnr).reshape(s, -1).max(1)
+        rho = converged_ratio(q[:, :, :nb], qlnr[:, :, :nb]).reshape(s, -1).max(1) if nb else zero
+        r = (band, mag, noise, rho)
+        out = r if out is None else tuple(np.maximum(a, b) for a, b in zip(out, r, strict=True))
+    return out
 
 
 # -- the optimisation ---------------------------------------------------------------------------
@@ -101,7 +112,7 @@ def _bounds(config: Config, band: float) -> list[tuple[float, float]]:
     return [_KP_BOUNDS, _KD_BOUNDS, (math.log10(lo), math.log10(0.45 * config.actuation.sample_rate))]
 
 
-def _penalised(grid: FamilyResponses, lead: int, norm_max: float, noise_max: float, rho_max: float):
+def _penalised(grid, lead: int, norm_max: float, noise_max: float, rho_max: float):
     def fun(x):
         x = np.asarray(x, dtype=float)
         one = x.ndim == 1
@@ -119,7 +130,7 @@ def _penalised(grid: FamilyResponses, lead: int, norm_max: float, noise_max: flo
 
 
 def _polish(
-    grid: FamilyResponses,
+    grid,
     lead: int,
     x0: np.ndarray,
     bounds,
@@ -129,21 +140,18 @@ def _polish(
 ):
     """SLSQP on the epigraph form: min t s.t. t ≥ |λ| on the band, the two bounds; from x0."""
 
-    def parts(y):
-        lam, qlnr, q = pd_factors(grid, y[:3, None], lead)
-        nb = grid.n_band
-        return np.abs(lam[0]), noise_gain(lam, qlnr)[0], converged_ratio(q[:, :, :nb], qlnr[:, :, :nb])[0]
-
     def cons(y):
-        mag, noise, rho = parts(y)
-        return np.concatenate(
-            [
-                y[3] - mag[:, : grid.n_band].ravel(),
-                norm_max - mag.max(axis=0),
-                noise_max - np.minimum(noise, 1e3).max(axis=0),
-                rho_max - rho.max(axis=0),
-            ]
-        )
+        out = []
+        for g in _grids(grid):
+            lam, qlnr, q = pd_factors(g, y[:3, None], lead)
+            nb = g.n_band
+            mag, noise = np.abs(lam[0]), noise_gain(lam, qlnr)[0]
+            out += [y[3] - mag[:, :nb].ravel(), norm_max - mag.max(axis=0)]
+            out += [noise_max - np.minimum(noise, 1e3).max(axis=0)]
+            if nb:
+                rho = converged_ratio(q[:, :, :nb], qlnr[:, :, :nb])[0]
+                out.append(rho_max - rho.max(axis=0))
+        return np.concatenate(out)
 
     band0 = float(_evaluate(grid, x0[:, None], lead)[0][0])
     res = so.minimize(
@@ -159,7 +167,7 @@ def _polish(
     return y
 
 
-def _solve_lead(grid: FamilyResponses, lead: int, bounds, limits: tuple[float, float, float], seed: int):
+def _solve_lead(grid, lead: int, bounds, limits: tuple[float, float, float], seed: int):
     fun = _penalised(grid, lead, *limits)
     de = so.differential_evolution(
         fun,
@@ -200,6 +208,9 @@ class LearningSynthesis:
     per_lead: dict
     before_metrics: PdMetrics
     after_metrics: PdMetrics
+    measured: dict = field(default_factory=dict)
+    """with a measured FRF (`tune --frf`): its points and band edge, and max |λ| over them (the
+    sampled norm on the measurement, worst of M3/M4) before and after [-]; empty without"""
 
     @property
     def parameters(self) -> dict:
@@ -221,6 +232,7 @@ class LearningSynthesis:
                 "per_lead": self.per_lead,
                 "before_detail": self.before_metrics.to_dict(),
                 "after_detail": self.after_metrics.to_dict(),
+                "measured": self.measured,
             }
         )
 
@@ -249,28 +261,34 @@ _METHOD = (
 )
 
 
-def _binding(
-    grid: FamilyResponses, x: np.ndarray, lead: int, bounds, limits, lifted: tuple[float, str] | None
-) -> str:
-    """Readable list of the constraints active (slack < _ACTIVE) at x."""
+def _binding(grid, x: np.ndarray, lead: int, bounds, limits, lifted: tuple[float, str] | None) -> str:
+    """Readable list of the constraints active (slack < _ACTIVE) at x (over every grid of `grid`);
+    where the band's minimax is levelled: on the model's grid."""
     norm_max, noise_max, rho_max = limits
-    lam, qlnr, q = pd_factors(grid, x[:, None], lead)
+    worst: dict[str, tuple[float, str]] = {}
+    for g in _grids(grid):
+        lam, qlnr, q = pd_factors(g, x[:, None], lead)
+        nb = g.n_band
+        figs = {"mag": np.abs(lam[0]), "noise": noise_gain(lam, qlnr)[0]}
+        if nb:
+            figs["rho"] = converged_ratio(q[:, :, :nb], qlnr[:, :, :nb])[0]
+        for k, a in figs.items():
+            i, j = np.unravel_index(int(np.argmax(a)), a.shape)
+            if k not in worst or a[i, j] > worst[k][0]:
+                worst[k] = (float(a[i, j]), f"{g.names[i]}, {g.f[j]:.3g} Hz")
+    grid = _grids(grid)[0]
+    lam = pd_factors(grid, x[:, None], lead)[0]
     mag = np.abs(lam[0])
-    noise = noise_gain(lam, qlnr)[0]
     nb = grid.n_band
-    rho = converged_ratio(q[:, :, :nb], qlnr[:, :, :nb])[0]
     out = []
+    (m_max, m_at), (n_max, n_at), (r_max, r_at) = worst["mag"], worst["noise"], worst["rho"]
 
-    def where(a):
-        i, j = np.unravel_index(int(np.argmax(a)), a.shape)
-        return f"{grid.names[i]}, {grid.f[j]:.3g} Hz"
-
-    if norm_max - mag.max() < _ACTIVE:
-        out.append(f"sampled ∞-norm over the family = {mag.max():.3f} ≤ {norm_max:.3f} ({where(mag)})")
-    if noise_max - noise.max() < _ACTIVE * noise_max:
-        out.append(f"noise gain = {noise.max():.3f} ≤ {noise_max:g} ({where(noise)})")
-    if rho_max - rho.max() < _ACTIVE * rho_max * 10:
-        out.append(f"converged error |e_∞/e_0| = {rho.max():.4f} ≤ {rho_max:g} in the band ({where(rho)})")
+    if norm_max - m_max < _ACTIVE:
+        out.append(f"sampled ∞-norm over the family = {m_max:.3f} ≤ {norm_max:.3f} ({m_at})")
+    if noise_max - n_max < _ACTIVE * noise_max:
+        out.append(f"noise gain = {n_max:.3f} ≤ {noise_max:g} ({n_at})")
+    if rho_max - r_max < _ACTIVE * rho_max * 10:
+        out.append(f"converged error |e_∞/e_0| = {r_max:.4f} ≤ {rho_max:g} in the band ({r_at})")
     if lifted is not None:
         out.append(f"lifted σ̄ over the family = {lifted[0]:.3f} ({lifted[1]})")
     names = ("k_p", "k_d", "Q cut-off")
@@ -299,6 +317,7 @@ def synthesize_learning(
     *,
     band_hz: float | None = None,
     progress: Callable[[int, int, str], None] | None = None,
+    frf=None,
 ) -> LearningSynthesis:
     """Synthesise the PD / phase-lead learning law and its Q filter (module docstring).
 
@@ -311,6 +330,10 @@ def synthesize_learning(
         Upper edge of the learning band [Hz]; default `learning_band_hz(config)`.
     progress : callable, optional
         ``progress(done, total, label)``, called per lead and at the end.
+    frf : design.frf.MeasuredFrf, optional
+        A measured plant: its loops with and without the observer (`frf_checks.loop_responses`)
+        join the family as two members on its usable points (`frf_checks.usable_points`), under
+        the same objective and bounds (`tune --frf`).
 
     Returns
     -------
@@ -325,6 +348,11 @@ def synthesize_learning(
     band = learning_band_hz(config, band_hz)
     ilc = config.ilc
     grid = family_responses(config, band)
+    if frf is not None:
+        from mlrt_design.design.frf_checks import measured_learning_responses
+
+        measured_grid = measured_learning_responses(config, frf, band)
+        grid = (grid, measured_grid)
     bounds = _bounds(config, band)
     margin = ilc.synthesis_margin
     norm_max = 1.0 - margin
@@ -383,6 +411,15 @@ def synthesize_learning(
             / (1 - margin),
         }
         binding = max(over, key=over.get)
+    measured = {}
+    if frf is not None:
+        x0 = np.array([ilc.k_p, ilc.k_d, math.log10(ilc.q_cutoff_hz)])
+        measured = {
+            "points": int(measured_grid.f.size),
+            "band_points": int(measured_grid.n_band),
+            "norm_before": float(_evaluate(measured_grid, x0[:, None], ilc.lead)[1][0]),
+            "norm_after": float(_evaluate(measured_grid, best_x[:, None], best_lead)[1][0]),
+        }
     if progress is not None:
         progress(total, total, "learning law: done")
     return LearningSynthesis(
@@ -403,4 +440,5 @@ def synthesize_learning(
         per_lead={lead: (r[1] if r[1] < 1.0 else math.inf) for lead, r in results.items()},
         before_metrics=before_m,
         after_metrics=after_m,
+        measured=measured,
     )

@@ -94,7 +94,7 @@ class _Point:
 class _Evaluator:
     """(σ, f_v) ↦ `_Point`, memoised; the PID-only loops resolved once."""
 
-    def __init__(self, config: Config, axis: str):
+    def __init__(self, config: Config, axis: str, frf=None):
         self.config, self.axis = config, axis
         self.theta = float(axis_inertia(config, axis))
         self.lowpass_hz = config.observer.lowpass_hz
@@ -108,6 +108,7 @@ class _Evaluator:
         self.w_rej = np.array([2.0 * np.pi * REJECTION_HZ])
         self.noise_pid = [self._noise_peak(closed_loop(p)) for p in self.pid]
         self.t_dy_pid = [abs(ss_response(closed_loop(p), self.w_rej, 0, 1)[0]) for p in self.pid]
+        self.measured = None if frf is None else _MeasuredLoop(config, frf)
         self.memo: dict[tuple[float, float], _Point] = {}
         self.evaluations = 0
         # points asked for, memo hits included: what one synthesis visits does not depend on what
@@ -141,8 +142,39 @@ class _Evaluator:
                 ms_nom = ms
             elif m.theta_scale == 1.0 and m.extra_delay == 1:
                 ms_d1 = ms
+        names = [m.name for m in self.members]
+        if self.measured is not None:
+            ms_all.append(self.measured.ms(sigma, fv))
+            names.append(self.measured.name)
         i = int(np.argmax(ms_all))
-        return _Point(ms_all[i], self.members[i].name, max(noise), float(rej), ms_nom, ms_d1)
+        return _Point(ms_all[i], names[i], max(noise), float(rej), ms_nom, ms_d1)
+
+
+class _MeasuredLoop:
+    """A measured plant P (`design.frf`) as one more observer member (`tune --frf`): the loop
+    L = z^(−n_d)·[(C + O_y)·P + O_u] (`frf_checks.loop_responses`) on its usable points, with the
+    candidate observer of the measured axis; Ms = max 1/|1 + L| over the points (a measurement is
+    known only there; its closed-loop stability cannot be counted from a band)."""
+
+    name = "measured FRF, DOB"
+
+    def __init__(self, config: Config, frf):
+        from mlrt_design.design.frf_checks import usable_points
+
+        sub = usable_points(config, frf)
+        parts = loop_parts(config, sub.axis, sampled=True, observer=False)
+        self.w = 2.0 * np.pi * sub.frequencies_hz
+        self.p = sub.response
+        self.c = ss_response(parts.controller, self.w)
+        self.d = np.exp(-1j * self.w * parts.dt * parts.delay)
+        self.dt = parts.dt
+        self.theta = float(axis_inertia(config, sub.axis))
+        self.lowpass_hz = config.observer.lowpass_hz
+
+    def ms(self, sigma: float, fv: float) -> float:
+        o = observer_from_parameters(self.theta, sigma, self.lowpass_hz, fv, self.dt)
+        loop = self.d * ((self.c + ss_response(o, self.w, 0, 0)) * self.p + ss_response(o, self.w, 0, 1))
+        return float(np.max(1.0 / np.abs(1.0 + loop)))
 
 
 def _violations(p: _Point, config: Config) -> list[str]:
@@ -304,6 +336,9 @@ class ObserverSynthesis:
     tradeoff: ObserverTradeoff
     method: str = METHOD
     evaluations: int = 0
+    measured: dict = dataclasses.field(default_factory=dict)
+    """with a measured FRF (`tune --frf`): Ms of its loop with the observer on its points,
+    before and after [-]; empty without"""
 
     def to_dict(self) -> dict:
         return json_safe(
@@ -316,6 +351,7 @@ class ObserverSynthesis:
                 "after": self.after,
                 "axes": {a: {"before": b, "after": c} for a, (b, c) in self.axes.items()},
                 "tradeoff": self.tradeoff.to_dict(),
+                "measured": self.measured,
             }
         )
 
@@ -340,7 +376,7 @@ class ObserverSynthesis:
         )
 
 
-def synthesize_observer(config: Config, *, progress: Progress | None = None) -> ObserverSynthesis:
+def synthesize_observer(config: Config, *, progress: Progress | None = None, frf=None) -> ObserverSynthesis:
     """Choose σ and the velocity filter for the most rejection at 2 Hz under the family's Ms and noise bounds.
 
     Parameters
@@ -350,6 +386,9 @@ def synthesize_observer(config: Config, *, progress: Progress | None = None) -> 
         set the constraints, observer.lowpass_hz stays as configured.
     progress : callable, optional
         `progress(done, total, label)`, told after each velocity filter tried.
+    frf : design.frf.MeasuredFrf, optional
+        A measured plant: one more member under the Ms bound, its loop with the observer on its
+        usable points (`_MeasuredLoop`; `tune --frf`).
 
     Returns
     -------
@@ -360,7 +399,7 @@ def synthesize_observer(config: Config, *, progress: Progress | None = None) -> 
     ----------
     .. [1] F. Xu, K. Zhang, X. Xu, Sensors 22 (2022) 4270, Sect. 3, Eq. 15–17.
     """
-    ev = _evaluator(config, DESIGN_AXIS)
+    ev = _evaluator(config, DESIGN_AXIS) if frf is None else _Evaluator(config, DESIGN_AXIS, frf)
     calls_before = ev.calls
     fv_max = VELOCITY_FILTER_MAX_FRACTION * config.actuation.sample_rate
     grid = np.geomspace(VELOCITY_FILTER_MIN_HZ, fv_max, 7)
@@ -382,6 +421,16 @@ def synthesize_observer(config: Config, *, progress: Progress | None = None) -> 
     costs = [cost(np.log(f)) for f in grid]
     best = int(np.argmin(costs))
     before = observer_metrics(config)
+    obs = config.observer
+
+    def measured(sigma: float, fv: float) -> dict:
+        if ev.measured is None:
+            return {}
+        return {
+            "ms_before": ev.measured.ms(obs.sigma, obs.velocity_filter_hz),
+            "ms_after": ev.measured.ms(sigma, fv),
+        }
+
     if not np.isfinite(costs[best]):
         # no filter admits even the smallest σ: say what fails there at the configured filter
         why = _violations(ev(SIGMA_RANGE[0], config.observer.velocity_filter_hz), config) or ["σ range"]
@@ -395,6 +444,7 @@ def synthesize_observer(config: Config, *, progress: Progress | None = None) -> 
             {a: (before, before) for a in AXES},
             curve,
             evaluations=ev.calls - calls_before,
+            measured=measured(obs.sigma, obs.velocity_filter_hz),
         )
     lo = np.log(grid[max(best - 1, 0)])
     hi = np.log(grid[min(best + 1, len(grid) - 1)])
@@ -417,6 +467,7 @@ def synthesize_observer(config: Config, *, progress: Progress | None = None) -> 
         axes,
         observer_tradeoff(tuned),
         evaluations=ev.calls - calls_before,
+        measured=measured(sigma, fv),
     )
 
 

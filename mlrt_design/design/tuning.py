@@ -83,6 +83,9 @@ class TuneResult:
     learning: Any
     feasible: bool
     binding: str
+    frf: Any = None
+    """with a measured FRF (`tune --frf`): `frf_checks.FrfCheckReport` of the tuned design on it
+    (every check must pass for the result to be feasible); None without"""
 
     def table(self) -> list[dict]:
         """One row per (axis, quantity): axis, source, key, label, unit, before, after."""
@@ -136,6 +139,7 @@ class TuneResult:
                 "table": self.table(),
                 "observer": self.observer.to_dict(),
                 "learning": self.learning.to_dict(),
+                "frf": None if self.frf is None else self.frf.to_dict(),
             }
         )
 
@@ -165,6 +169,7 @@ def tune(
     progress: Progress | None = None,
     band_hz: float | None = None,
     learning_synthesis: Callable[..., Any] | None = None,
+    frf=None,
 ) -> TuneResult:
     """Synthesise the observer, then the learning law on the loop with that observer.
 
@@ -179,6 +184,12 @@ def tune(
         significant harmonics; `design.ilc_synthesis.learning_band_hz`).
     learning_synthesis : callable, optional
         Replaces `design.ilc_synthesis.synthesize_learning` (same signature and result).
+    frf : design.frf.MeasuredFrf, optional
+        A measured plant (`tune --frf`): both syntheses constrain it as one more family member
+        on its usable points (the observer: Ms; the learning law: its M3 and M4 loops under the
+        same bounds), and the tuned design must pass `frf_checks.frf_checks` on it — what they
+        cannot change (the PID's phase margin, the family's coverage) makes the result infeasible,
+        named in `binding`.
 
     Returns
     -------
@@ -201,10 +212,25 @@ def tune(
 
         return tell
 
-    obs = synthesize_observer(config, progress=part(0, split))
-    learning = learning_synthesis(obs.config, band_hz=band_hz, progress=part(split, _STEPS - split - 1))
+    extra = {} if frf is None else {"frf": frf}
+    obs = synthesize_observer(config, progress=part(0, split), **extra)
+    learning = learning_synthesis(
+        obs.config, band_hz=band_hz, progress=part(split, _STEPS - split - 1), **extra
+    )
     feasible = bool(obs.feasible and learning.feasible)
     binding = f"observer: {obs.binding}; learning: {learning.binding}"
+    measured = None
+    if frf is not None:
+        from mlrt_design.design.frf_checks import frf_checks
+
+        measured = frf_checks(learning.config if feasible else config, frf)
+        if not measured.ok:
+            feasible = False
+            binding += "; measured FRF: " + "; ".join(
+                f"{c.name} fails (value {_num(c.value)}, limit {_num(c.limit)})" for c in measured.failed
+            )
     if progress is not None:
         progress(_STEPS, _STEPS, "tuned" if feasible else "no design meets the constraints")
-    return TuneResult(config, learning.config if feasible else config, obs, learning, feasible, binding)
+    return TuneResult(
+        config, learning.config if feasible else config, obs, learning, feasible, binding, measured
+    )
