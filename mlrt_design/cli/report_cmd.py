@@ -53,6 +53,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "parameters, residuals and predictions (default; about 80-100 s on 2 cores); --no-calibrated: "
         "the default model against the data only",
     )
+    parser.add_argument(
+        "--frf",
+        metavar="FILE",
+        default=None,
+        help="add a section with the design's checks on a measured plant FRF (CSV, `frf`; as `check --frf`)",
+    )
     add_executor_options(parser, "the Monte-Carlo study and the calibration")
 
 
@@ -77,6 +83,13 @@ def run(args: argparse.Namespace) -> int:
             "--workers/--scheduler", "given with --montecarlo N or --calibrated (they run its study)", None
         )
     config = load_config(args.config)
+    frf = None
+    if args.frf is not None:  # a bad file: exit 2 before any work
+        from mlrt_design.design.frf import read_frf
+        from mlrt_design.design.frf_checks import usable_points
+
+        frf = read_frf(args.frf)
+        usable_points(config, frf)
     measured, logs = None, ()
     if args.measured != "none" or args.log:
         from mlrt_design.cli.calibrate_cmd import load_logs, load_measured
@@ -103,6 +116,7 @@ def run(args: argparse.Namespace) -> int:
         measured=measured,
         logs=logs,
         calibrate=calibrate,
+        frf=frf,
     )
     html = next(p for p in outcome.paths if p.name == "stability_report.html")
     checks = outcome.data.checks
@@ -115,7 +129,8 @@ def run(args: argparse.Namespace) -> int:
             f"Monte Carlo: yield {y['passed']}/{y['n']} = {y['fraction']:.3f} "
             f"({100 * y['confidence']:.0f} % CI {y['low']:.3f}–{y['high']:.3f})"
         )
-    for c in checks.failed:
+    frf_failed = () if outcome.data.frf is None else outcome.data.frf.report.failed
+    for c in (*checks.failed, *frf_failed):
         print(f"mlrt-design report: FAILED {c.name}: value {c.value}, limit {c.limit}", file=sys.stderr)
     for name in outcome.diverged:
         print(f"mlrt-design report: run diverged: {name}", file=sys.stderr)

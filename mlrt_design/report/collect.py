@@ -44,10 +44,12 @@ class ReportData:
     tuning: Any = None  # report.tuned.TuningData (collect(..., tuned=True)), else None
     robustness: Any = None  # robustness.MonteCarloResult, or None without --montecarlo
     measurement: Any = None  # report.measured.MeasurementData, or None without measured data
+    frf: Any = None  # report.frf.FrfData (collect(..., frf=...)), or None without a measured FRF
 
     @property
     def passed(self) -> bool:
-        return bool(self.checks.ok)
+        """Every design check passed, and every check on the measured FRF when one was given."""
+        return bool(self.checks.ok) and (self.frf is None or self.frf.ok)
 
 
 def last_trial_windows(config: Config) -> dict[str, tuple[float, float]]:
@@ -117,6 +119,7 @@ def collect(
     measured=None,
     logs: tuple = (),
     calibrate: bool = False,
+    frf=None,
 ) -> ReportData:
     """Design, check and simulate `config`; `progress(done, total, label)` is told each stage.
 
@@ -138,6 +141,9 @@ def collect(
     (`calibration.calibrate`, its screen and starts on `executor`; 80–100 s on 2 cores) and the
     calibrated model predicts M1–M4 on every experiment. `logs`: trial logs (`measured.TrialLog`) drawn
     over the simulated runs of the same controller and experiment (their indices belong in `measured`).
+
+    `frf`: a measured plant FRF (`design.frf.MeasuredFrf`): the design's checks on it
+    (`check --frf`), the model's response and the family's envelope there (`report.frf`).
     """
     import concurrent.futures
     import multiprocessing
@@ -174,6 +180,13 @@ def collect(
         t = stage(0, "design checks")
         checks = run_checks(config)
         timing["design_checks"] = time.perf_counter() - t
+        frf_data = None
+        if frf is not None:
+            from mlrt_design.report.frf import collect_frf
+
+            t = time.perf_counter()
+            frf_data = collect_frf(config, frf)
+            timing["frf_checks"] = time.perf_counter() - t
 
         t = stage(1, "force constants")
         constants = force_constants(config)
@@ -272,4 +285,5 @@ def collect(
         tuning=tuning,
         robustness=robustness,
         measurement=measurement,
+        frf=frf_data,
     )

@@ -1,6 +1,7 @@
 """The stability report's content: a `Document` of view-models built from the collected results.
 
-Order (the order an engineer reads it): the design checks; the configuration and its
+Order (the order an engineer reads it): the design checks; the design on a measured FRF (when
+given); the configuration and its
 assumptions; the magnetic model (geometry, force constants, Γ conditioning, coupling); the PID
 loops; the disturbance observer; the ILC convergence; the experiments; the configured design beside the
 tuned one (unless `tuned` is off); the robustness of built tables (with a Monte-Carlo study);
@@ -12,6 +13,7 @@ compute no physics and run nothing (`collect` did).
 from __future__ import annotations
 
 from mlrt_design.report.document import Document, Figure
+from mlrt_design.report.frf import frf_section
 from mlrt_design.report.groups import axis_groups
 from mlrt_design.report.sections_checks import check_section
 from mlrt_design.report.sections_design import dob_section, ilc_section, pid_section
@@ -51,6 +53,7 @@ def build_document(data, figures: dict[str, Figure], *, generated: str, config_s
         ilc.subsections.append(convergence)
     sections = [
         check_section(data),
+        frf_section(data, figures),
         config_section(data, config_source),
         magnetics_section(data, figures),
         pid_section(data, figures, groups),

@@ -146,6 +146,17 @@ def render_figures(data) -> dict[str, Figure]:
                 "The tuned design's ILC convergence per trial, design prediction (lines) and simulation "
                 "(markers); left: the clean configuration, right: the report's.",
             )
+    frf = getattr(data, "frf", None)
+    if frf is not None:
+        add(
+            "frf",
+            "frf_measured",
+            frf.plot(),
+            f"Measured plant FRF of axis {AXIS_LABELS[frf.report.axis]} (points, with their 95 % bounds "
+            "simultaneous over the points) against the model's nominal sampled plant (line) and the plant "
+            "family's envelope (shaded: |P| of θ × (1 ± plant_range), the phase of one more sample of delay); "
+            "ringed: points outside it.",
+        )
     paper = data.paper
     for key in paper.table_keys():
         title = next(t for k, t, _ in TABLES if k == key)
