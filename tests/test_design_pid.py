@@ -46,6 +46,36 @@ def test_integral_gain_is_the_largest_under_the_peak_bounds():
     assert max(_dense_peaks(g_more, theta)) > 1.4
 
 
+def _zoomed_peaks(gains: PidGains, theta: float):
+    """Ms, Mt of the continuous loop: the 200 000-point sweep, then a 20 001-point zoom of ±2 steps
+    around each maximum (spacing ~1e-7 in ln ω: its own error is below 1e-12 relative)."""
+
+    def loop(w):
+        s = 1j * w
+        c = gains.kp + gains.ki / s + gains.kd * s / (gains.tf * s + 1)
+        return c / (theta * s**2)
+
+    w = np.geomspace(1e-2, 1e6, 200_000)
+    out = []
+    for mag in (lambda lw: 1 / np.abs(1 + lw), lambda lw: np.abs(lw / (1 + lw))):
+        y = mag(loop(w))
+        i = int(np.argmax(y))
+        wz = np.geomspace(w[max(i - 2, 0)], w[min(i + 2, w.size - 1)], 20_001)
+        out.append(float(max(y.max(), mag(loop(wz)).max())))
+    return out
+
+
+def test_peak_bounds_hold_to_the_refined_tolerance():
+    """The tuner's Ms, Mt are refined peaks (`hinf.peak_gain`), not grid maxima: the active bound
+    (Mt on this loop) holds against the independent zoomed sweep to 1e-8 (the grid maximum alone
+    let the true Mt exceed 1.4 by ~1e-6) and is active to 1e-6."""
+    theta = 2.5
+    g = tune_pid(ct.tf([1.0], [theta, 0.0, 0.0]), 21.0, 68.5)
+    ms, mt = _zoomed_peaks(g, theta)
+    assert ms <= 1.4 * (1 + 1e-8) and mt <= 1.4 * (1 + 1e-8)
+    assert max(ms, mt) == pytest.approx(1.4, rel=1e-6)
+
+
 def test_gains_scale_with_theta(default_config):
     gz, gg = axis_pid(default_config, "z"), axis_pid(default_config, "gamma")
     k = default_config.mass.inertia_z / default_config.mass.mass

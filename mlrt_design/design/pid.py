@@ -17,7 +17,9 @@ The remaining two degrees of freedom are chosen as
    optimisation, MIGO). With the two equality constraints eliminated this is a one-dimensional
    problem in ki whose feasible set is an interval [0, ki*] (the peaks grow monotonically
    with ki); it is solved by bracketing and bisection rather than with a convex-concave
-   solver, which would add nothing for one variable.
+   solver, which would add nothing for one variable. Ms and Mt are the peaks over a 4000-point
+   log grid to 1000·ω_c (Nyquist when sampled) with every local maximum refined
+   (`hinf.peak_gain`, ~1e-9 relative), so the bounds hold to that tolerance, not to the grid's.
 
 The same construction tunes the sampled loop (plant held by ZOH, controller discretised by
 the chosen method, n samples of computation delay): the discretised controller is linear in
@@ -245,10 +247,22 @@ def _build_loop(
 
 
 def _peaks(loop: _Loop, g: np.ndarray, w: np.ndarray, pr: np.ndarray, br: np.ndarray):
-    """(Ms, Mt, number of gain crossovers) on the grid w."""
+    """(Ms, Mt, number of gain crossovers): Ms = max |1/(1 + L)|, Mt = max |L/(1 + L)| over the band
+    of the grid w, every local maximum of the grid refined (`hinf.peak_gain`, ~1e-9 relative)."""
+    from mlrt_design.design.hinf import peak_gain
+
     lw = (g[0] * br[0] + g[1] * br[1] + g[2] * br[2]) * pr
-    ms = np.max(1.0 / np.abs(1.0 + lw))
-    mt = np.max(np.abs(lw / (1.0 + lw)))
+
+    def loop_at(x):
+        p, b = loop.responses(np.asarray(x, dtype=float))
+        return (g[0] * b[0] + g[1] * b[1] + g[2] * b[2]) * p
+
+    def t_mag(x):
+        lx = loop_at(x)
+        return np.abs(lx / (1.0 + lx))
+
+    ms = peak_gain(lambda x: 1.0 / np.abs(1.0 + loop_at(x)), w, values=1.0 / np.abs(1.0 + lw)).value
+    mt = peak_gain(t_mag, w, values=np.abs(lw / (1.0 + lw))).value
     crossings = int(np.count_nonzero(np.diff(np.sign(np.abs(lw) - 1.0))))
     return ms, mt, crossings
 
