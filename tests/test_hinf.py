@@ -126,3 +126,40 @@ def test_loop_margins_peaks_are_norms(publication):
     assert lm.sensitivity_peak == pytest.approx(_dense_peak(sensitivity(loop)), rel=TOL)
     assert lm.complementary_peak == pytest.approx(_dense_peak(complementary_sensitivity(loop)), rel=TOL)
     assert 95.0 < lm.sensitivity_peak_hz < 103.0
+
+
+def _dense_noise_gain(config: Config) -> float:
+    """Independent peak of the PD law's noise gain √(1 + |Q·G·N_r|²/(1 − |λ|²)) over the family:
+    `convergence.learning_factor_parts` (Q, G_ILC, λ; not the synthesis' vectorised kernel) on a
+    40 000-point log grid to Nyquist, then a 20 001-point zoom of ±2 steps around the maximum."""
+    from mlrt_design.design.convergence import learning_factor_parts
+    from mlrt_design.design.family import plant_family
+
+    nyq = 0.5 / config.actuation.sample_time * (1 - 1e-9)
+
+    def gain(m, f):
+        q, g, lam = learning_factor_parts(m.config, f, m.reference_response("z", f))
+        return np.sqrt(1 + np.abs(q * g * m.reference_response("z", f)) ** 2 / (1 - np.abs(lam) ** 2))
+
+    best = 0.0
+    for m in plant_family(config, "z"):
+        f = np.geomspace(1e-3, nyq, 40_000)
+        y = gain(m, f)
+        i = int(np.argmax(y))
+        fz = np.geomspace(f[max(i - 2, 0)], f[min(i + 2, f.size - 1)], 20_001)
+        best = max(best, float(y.max()), float(gain(m, fz).max()))
+    return best
+
+
+def test_pd_law_noise_gain_is_the_refined_peak():
+    """`pd_metrics`' noise gain (what the learning-law synthesis is verified against and `tune`
+    reports) is the refined peak over the family, to 1e-9 of the independent dense sweep, for a
+    fast law whose noise gain peaks in the loop's band (the tuned default's parameters)."""
+    from mlrt_design.design.pd_law import pd_metrics
+
+    cfg = Config().replace(
+        ilc={"law": "pd", "k_p": 0.809, "k_d": -9.11e-5, "lead": 1, "q_cutoff_hz": 17.4}
+    )
+    m = pd_metrics(cfg, lifted=False)
+    ref = _dense_noise_gain(cfg)
+    assert m.noise_gain == pytest.approx(ref, rel=1e-9)

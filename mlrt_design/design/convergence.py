@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.optimize as so
 import scipy.sparse.linalg as spla
 
 from mlrt_design import _validate as v
@@ -182,24 +181,23 @@ class IlcNorm:
 def convergence_norm(
     config: Config, axis: str, f, *, sampled: bool, observer: bool = False, theta_scale: float = 1.0
 ) -> tuple[IlcNorm, np.ndarray]:
-    """‖Q(1 − N_r·G_ILC)‖∞ on the grid `f` [Hz], its maximum refined by a bounded scalar search in
-    log f between the grid neighbours, and |Q(1 − N_r·G_ILC)| on the grid (Eq. 25)."""
+    """‖Q(1 − N_r·G_ILC)‖∞ over the band of the grid `f` [Hz] (positive, increasing), every local
+    maximum of the grid refined by a bounded scalar search in log f between its neighbours
+    (`hinf.peak_gain`: exact to ~1e-9 relative for every peak the grid brackets), and
+    |Q(1 − N_r·G_ILC)| on the grid (Eq. 25)."""
+    from mlrt_design.design.hinf import peak_gain
+
+    f = np.asarray(f, dtype=float)
     nr = reference_response(config, axis, f, sampled=sampled, observer=observer, theta_scale=theta_scale)
     lam = np.abs(_factor(config, f, nr, sampled)[2])
-    i = int(np.argmax(lam))
 
-    def neg(lf):
-        fi = np.atleast_1d(np.exp(lf))
+    def mag(w):
+        fi = np.atleast_1d(w) / (2.0 * np.pi)
         n1 = reference_response(config, axis, fi, sampled=sampled, observer=observer, theta_scale=theta_scale)
-        return -float(np.abs(_factor(config, fi, n1, sampled)[2])[0])
+        return np.abs(_factor(config, fi, n1, sampled)[2])
 
-    peak, peak_f = float(lam[i]), float(f[i])
-    lo, hi = f[max(i - 1, 0)], f[min(i + 1, f.size - 1)]
-    if hi > lo:
-        res = so.minimize_scalar(neg, bounds=(np.log(lo), np.log(hi)), method="bounded")
-        if -res.fun > peak:
-            peak, peak_f = float(-res.fun), float(np.exp(res.x))
-    return IlcNorm(peak, peak_f), lam
+    p = peak_gain(mag, 2.0 * np.pi * f, values=lam)
+    return IlcNorm(p.value, p.hz), lam
 
 
 def ilc_error_ratio(

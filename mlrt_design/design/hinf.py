@@ -4,8 +4,9 @@ Every peak over frequency the design takes (Ms, Mt, the observer's noise gain, �
 this module. Two primitives:
 
 `peak_gain(fun, w)` — the peak of any |response| ω ↦ fun(ω) over a band. The response is
-evaluated on the grid `w` and *every* local maximum of the grid (the ends included) is refined by
-a bounded Brent search in log ω between its neighbours (scipy `minimize_scalar`, ``xatol`` 1e-10
+evaluated on the grid `w` and every local maximum of the grid (the ends included) that could be
+the band's peak (within 0.85 of the grid's largest value: a bracketed peak's grid value is
+within 0.894 of it) is refined by a bounded Brent search in log ω between its neighbours (scipy `minimize_scalar`, ``xatol`` 1e-10
 in ln ω). Exact, to 1e-9 relative, for every peak the grid brackets, i.e. whose half-power width
 exceeds two grid steps; a peak narrower than that can be missed (a grid of 2000 log-spaced
 points per 5 decades, 0.6 % steps, brackets every resonance with damping above ~0.6 %).
@@ -53,6 +54,8 @@ __all__ = [
 RTOL = 1e-6
 #: Brent's tolerance on ln ω when refining a grid maximum (peak value exact to ~1e-9 relative)
 REFINE_XATOL = 1e-10
+#: local maxima of the grid below this fraction of its largest value are not refined (`peak_gain`)
+_BRACKETED = 0.85
 #: a pencil eigenvalue is on the unit circle / imaginary axis within this (relative) distance
 _ON_BOUNDARY = 1e-7
 
@@ -179,6 +182,12 @@ def peak_gain(
         cand.append(0)
     if y[-1] >= y[-2]:
         cand.append(w.size - 1)
+    # a bracketed peak's nearest grid point is within a quarter of its half-power half-width:
+    # its grid value is ≥ 1/√1.25 ≈ 0.894 of the peak, so a local maximum below _BRACKETED of the
+    # grid's largest value cannot be the band's peak (skipping it saves the search, e.g. over
+    # the rounding-level ripple of a flat response)
+    top = float(np.max(y))
+    cand = [i for i in cand if y[i] >= _BRACKETED * top]
 
     def scalar(x: float) -> float:
         return float(np.abs(fun(np.array([x])))[0])

@@ -20,7 +20,9 @@ points, refined peak) and the lifted σ̄ of every member for every trial length
 use (`lifted_norm`) verified, and so is the spectral radius of the back-to-back map of every
 member and trial length (the loop's state carried across the trial boundary, `design.carried`);
 if any exceeds 1 − margin the sampled bound is tightened by 0.02 and the problem solved again
-(at most 4 times).
+(at most 4 times). The noise gain is verified the same way on its refined peak over the family
+(`pd_metrics`, every grid maximum refined by `hinf.peak_gain`); above its bound, the grid's bound
+is tightened by the shortfall and the problem solved again.
 
 Optimiser: scipy's differential evolution (vectorised over the population, seeded) on
 (k_ip, k_id, log₁₀ cut-off) for each ℓ, then SLSQP on the epigraph form (min t, t ≥ |λ| on the
@@ -254,7 +256,8 @@ _METHOD = (
     "scipy.optimize.differential_evolution (vectorised, seed 0) on (k_ip, k_id, log10 Q cut-off) "
     "for each lead 0..{max_lead}, then SLSQP on the epigraph form from the best two leads' optima; "
     "lifted σ̄ and the back-to-back spectral radius over the family verified on the optimum (sampled "
-    "bound tightened by 0.02 and re-solved if either fails). "
+    "bound tightened by 0.02 and re-solved if either fails), and the noise gain on its refined peak "
+    "(the grid's bound tightened by its shortfall and re-solved if above). "
     "Why: the objective and constraints are maxima over frequency (non-smooth) and non-convex in "
     "the cut-off and the lead, so a global population search over three variables comes first "
     "(cheap on precomputed N_r); SLSQP then lands on the active constraints. Not convex: no cvxpy."
@@ -386,15 +389,25 @@ def synthesize_learning(
         if progress is not None:
             progress(MAX_LEAD + 1, total, "learning law: lifted check over the family")
         after_m = pd_metrics(tuned, band, carried=True)
+        # the refined noise-gain peak (`pd_metrics`), not the 263-point grid's, must meet its bound
+        noise_ok = after_m.noise_gain <= ilc.noise_gain_max * (1.0 + _FEASIBLE)
         verified = (
             after_m.lifted_norm_family <= 1.0 - margin
             and after_m.sampled_norm_family <= 1.0 - margin + 1e-3
             and after_m.carried_radius_family <= 1.0 - margin
+            and noise_ok
         )
         if best_f >= 1.0 or verified:
             break
-        lifted_note = (after_m.lifted_norm_family, after_m.lifted_norm_member)
-        limits = (limits[0] - 0.02, *limits[1:])
+        if noise_ok:
+            lifted_note = (after_m.lifted_norm_family, after_m.lifted_norm_member)
+            limits = (limits[0] - 0.02, *limits[1:])
+        else:  # the grid's bound tightened by the grid's shortfall, and solved again
+            limits = (
+                limits[0],
+                limits[1] * ilc.noise_gain_max / after_m.noise_gain * (1.0 - 1e-3),
+                limits[2],
+            )
     feasible = bool(best_f < 1.0 and verified)
     if feasible:
         binding = _binding(grid, best_x, best_lead, bounds, limits, lifted_note)
@@ -402,7 +415,9 @@ def synthesize_learning(
         band_v, norm_v, noise_v, rho_v = (float(a[0]) for a in _evaluate(grid, best_x[:, None], best_lead))
         over = {
             f"sampled ∞-norm over the family {norm_v:.3f} > {limits[0]:.3f}": norm_v / limits[0],
-            f"noise gain {noise_v:.3f} > {limits[1]:g}": noise_v / limits[1],
+            f"noise gain {max(noise_v, after_m.noise_gain):.3f} > {ilc.noise_gain_max:g}": max(
+                noise_v / limits[1], after_m.noise_gain / ilc.noise_gain_max
+            ),
             f"converged error {rho_v:.4f} > {limits[2]:g} in the band": rho_v / limits[2],
             f"lifted σ̄ over the family {after_m.lifted_norm_family:.3f} > {1 - margin:.3f} "
             f"({after_m.lifted_norm_member})": after_m.lifted_norm_family / (1 - margin),

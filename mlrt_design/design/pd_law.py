@@ -36,6 +36,7 @@ from mlrt_design.design.convergence import (
     lifted_norm,
 )
 from mlrt_design.design.family import plant_family
+from mlrt_design.design.hinf import peak_gain
 from mlrt_design.design.ilc import trial_lengths
 
 __all__ = [
@@ -259,7 +260,8 @@ def pd_metrics(
             m.config, REFERENCE_AXIS, f_full, sampled=True, observer=m.observer, theta_scale=m.theta_scale
         )[0]
         norms[m.name] = (nm.norm, nm.peak_hz)
-        for f in (f_band, f_full):
+
+        def factors(f, m=m):
             g = FamilyResponses(
                 (m.name,),
                 f,
@@ -269,13 +271,27 @@ def pd_metrics(
                 ilc.q_damping,
                 ilc.filtering == "zero-phase",
             )
-            lam, qlnr, q = pd_factors(g, x, ilc.lead)
-            gain = noise_gain(lam, qlnr)[0, 0]
-            if gain.max() > noise:
-                noise, noise_at = float(gain.max()), (m.name, float(f[int(np.argmax(gain))]))
-            if f is f_band:
-                lam_band.append(lam[0, 0])
-                rho_band.append((1.0 - q[0, 0]) / (1.0 - q[0, 0] + qlnr[0, 0]))
+            return pd_factors(g, x, ilc.lead)
+
+        lam, qlnr, q = factors(f_band)
+        lam_band.append(lam[0, 0])
+        rho_band.append((1.0 - q[0, 0]) / (1.0 - q[0, 0] + qlnr[0, 0]))
+        band_gain = noise_gain(lam, qlnr)[0, 0]
+        # the noise gain's peak to Nyquist, every local maximum of the grid refined (`hinf.peak_gain`);
+        # searched on the excess over 1 (≥ 0), where the rounding-level ripple of a flat 1 stays small
+        lam, qlnr, _ = factors(f_full)
+        excess = peak_gain(
+            lambda w, factors=factors: noise_gain(*factors(np.atleast_1d(w) / (2.0 * np.pi))[:2])[0, 0] - 1.0,
+            2.0 * np.pi * f_full,
+            values=noise_gain(lam, qlnr)[0, 0] - 1.0,
+        )
+        peak = dataclasses.replace(excess, value=1.0 + excess.value)
+        for value, at in (
+            (peak.value, peak.hz),
+            (float(band_gain.max()), float(f_band[int(np.argmax(band_gain))])),
+        ):
+            if value > noise:
+                noise, noise_at = float(value), (m.name, at)
     worst = max(norms, key=lambda k: norms[k][0])
     lifted_worst, lifted_member = math.nan, ""
     if lifted:
