@@ -20,9 +20,10 @@ points, refined peak) and the lifted σ̄ of every member for every trial length
 use (`lifted_norm`) verified, and so is the spectral radius of the back-to-back map of every
 member and trial length (the loop's state carried across the trial boundary, `design.carried`);
 if any exceeds 1 − margin the sampled bound is tightened by 0.02 and the problem solved again
-(at most 4 times). The noise gain is verified the same way on its refined peak over the family
-(`pd_metrics`, every grid maximum refined by `hinf.peak_gain`); above its bound, the grid's bound
-is tightened by the shortfall and the problem solved again.
+(at most 4 times). The noise gain and the converged error in the band are verified the same
+way, on their refined peaks over the family (`pd_metrics`, every grid maximum refined by
+`hinf.peak_gain`); above its bound, that grid's bound is tightened by the shortfall and the
+problem solved again.
 
 Optimiser: scipy's differential evolution (vectorised over the population, seeded) on
 (k_ip, k_id, log₁₀ cut-off) for each ℓ, then SLSQP on the epigraph form (min t, t ≥ |λ| on the
@@ -256,8 +257,8 @@ _METHOD = (
     "scipy.optimize.differential_evolution (vectorised, seed 0) on (k_ip, k_id, log10 Q cut-off) "
     "for each lead 0..{max_lead}, then SLSQP on the epigraph form from the best two leads' optima; "
     "lifted σ̄ and the back-to-back spectral radius over the family verified on the optimum (sampled "
-    "bound tightened by 0.02 and re-solved if either fails), and the noise gain on its refined peak "
-    "(the grid's bound tightened by its shortfall and re-solved if above). "
+    "bound tightened by 0.02 and re-solved if either fails), and the noise gain and converged error "
+    "on their refined peaks (the grid's bound tightened by its shortfall and re-solved if above). "
     "Why: the objective and constraints are maxima over frequency (non-smooth) and non-convex in "
     "the cut-off and the lead, so a global population search over three variables comes first "
     "(cheap on precomputed N_r); SLSQP then lands on the active constraints. Not convex: no cvxpy."
@@ -389,25 +390,25 @@ def synthesize_learning(
         if progress is not None:
             progress(MAX_LEAD + 1, total, "learning law: lifted check over the family")
         after_m = pd_metrics(tuned, band, carried=True)
-        # the refined noise-gain peak (`pd_metrics`), not the 263-point grid's, must meet its bound
+        # the refined peaks (`pd_metrics`), not the 263-point grid's, must meet their bounds
         noise_ok = after_m.noise_gain <= ilc.noise_gain_max * (1.0 + _FEASIBLE)
+        rho_ok = after_m.converged_error_band <= ilc.converged_error_max * (1.0 + _FEASIBLE)
         verified = (
             after_m.lifted_norm_family <= 1.0 - margin
             and after_m.sampled_norm_family <= 1.0 - margin + 1e-3
             and after_m.carried_radius_family <= 1.0 - margin
             and noise_ok
+            and rho_ok
         )
         if best_f >= 1.0 or verified:
             break
-        if noise_ok:
+        if noise_ok and rho_ok:
             lifted_note = (after_m.lifted_norm_family, after_m.lifted_norm_member)
             limits = (limits[0] - 0.02, *limits[1:])
-        else:  # the grid's bound tightened by the grid's shortfall, and solved again
-            limits = (
-                limits[0],
-                limits[1] * ilc.noise_gain_max / after_m.noise_gain * (1.0 - 1e-3),
-                limits[2],
-            )
+        else:  # a grid's bound tightened by the grid's shortfall, and solved again
+            noise_scale = min(1.0, ilc.noise_gain_max / after_m.noise_gain * (1.0 - 1e-3))
+            rho_scale = min(1.0, ilc.converged_error_max / after_m.converged_error_band * (1.0 - 1e-3))
+            limits = (limits[0], limits[1] * noise_scale, limits[2] * rho_scale)
     feasible = bool(best_f < 1.0 and verified)
     if feasible:
         binding = _binding(grid, best_x, best_lead, bounds, limits, lifted_note)

@@ -183,7 +183,8 @@ class PdMetrics:
     `sampled_norm_peak_hz`) [-]; lifted_norm_family: lifted σ̄, worst member and trial length
     (`lifted_norm_member`) [-], NaN when not computed; noise_gain: `noise_gain`, worst frequency
     (`noise_gain_peak_hz`) and member (`noise_gain_member`)
-    and member [-]; converged_error_band: |e_∞/e_0| worst over band and family [-].
+    and member [-]; converged_error_band: |e_∞/e_0| worst over band and family, its grid maxima
+    refined (`hinf.peak_gain`) [-].
     """
 
     band_hz: float
@@ -255,6 +256,7 @@ def pd_metrics(
     x = np.array([[ilc.k_p], [ilc.k_d], [math.log10(ilc.q_cutoff_hz)]])
     norms: dict[str, tuple[float, float]] = {}
     lam_band, rho_band, noise, noise_at = [], [], 0.0, ("", math.nan)
+    rho_peak = 0.0
     for m in fam:
         nm = convergence_norm(
             m.config, REFERENCE_AXIS, f_full, sampled=True, observer=m.observer, theta_scale=m.theta_scale
@@ -276,6 +278,17 @@ def pd_metrics(
         lam, qlnr, q = factors(f_band)
         lam_band.append(lam[0, 0])
         rho_band.append((1.0 - q[0, 0]) / (1.0 - q[0, 0] + qlnr[0, 0]))
+
+        # the converged error's peak over the band (f > 0; |1 − Q| = 0 at f = 0), grid maxima refined
+        def rho_at(w, factors=factors):
+            _, ql, qq = factors(np.atleast_1d(w) / (2.0 * np.pi))
+            return converged_ratio(qq, ql)[0, 0]
+
+        rho_peak = max(
+            rho_peak,
+            float(np.abs(rho_band[-1]).max()),
+            peak_gain(rho_at, 2.0 * np.pi * f_band[1:], values=np.abs(rho_band[-1][1:])).value,
+        )
         band_gain = noise_gain(lam, qlnr)[0, 0]
         # the noise gain's peak to Nyquist, every local maximum of the grid refined (`hinf.peak_gain`);
         # searched on the excess over 1 (≥ 0), where the rounding-level ripple of a flat 1 stays small
@@ -327,7 +340,7 @@ def pd_metrics(
         noise_gain=noise,
         noise_gain_member=noise_at[0],
         noise_gain_peak_hz=noise_at[1],
-        converged_error_band=float(np.abs(np.array(rho_band)).max()),
+        converged_error_band=float(rho_peak),
         members={k: val[0] for k, val in norms.items()},
         carried_radius_family=float(carried_worst),
         carried_radius_member=carried_member,
