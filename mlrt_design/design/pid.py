@@ -18,8 +18,8 @@ The remaining two degrees of freedom are chosen as
    problem in ki whose feasible set is an interval [0, ki*] (the peaks grow monotonically
    with ki); it is solved by bracketing and bisection rather than with a convex-concave
    solver, which would add nothing for one variable. Ms and Mt are the peaks over a 4000-point
-   log grid to 1000·ω_c (Nyquist when sampled) with every local maximum refined
-   (`hinf.peak_gain`, ~1e-9 relative), so the bounds hold to that tolerance, not to the grid's.
+   log grid to 1000·ω_c (Nyquist when sampled), certified ∞-norms (`hinf`, to 1e-10 relative),
+   so the bounds hold to that tolerance, not to the grid's.
 
 The same construction tunes the sampled loop (plant held by ZOH, controller discretised by
 the chosen method, n samples of computation delay): the discretised controller is linear in
@@ -246,24 +246,43 @@ def _build_loop(
     )
 
 
-def _peaks(loop: _Loop, g: np.ndarray, w: np.ndarray, pr: np.ndarray, br: np.ndarray):
-    """(Ms, Mt, number of gain crossovers): Ms = max |1/(1 + L)|, Mt = max |L/(1 + L)| over the band
-    of the grid w, every local maximum of the grid refined (`hinf.peak_gain`, ~1e-9 relative)."""
-    from mlrt_design.design.hinf import peak_gain
+#: relative tolerance of the tuner's certified Ms and Mt (`hinf`): the bounds hold to it
+PEAK_RTOL = 1e-10
+
+
+def _peaks(loop: _Loop, g: np.ndarray, w: np.ndarray, pr: np.ndarray, br: np.ndarray, stable: bool = True):
+    """(Ms, Mt, number of gain crossovers): Ms = ‖1/(1 + L)‖∞, Mt = ‖L/(1 + L)‖∞, exact to
+    `PEAK_RTOL` (the certified ∞-norm of `hinf`, from the grid w's values) when the loop is
+    stable; otherwise the grid's local maxima refined (`hinf.peak_gain`) over the band of w."""
+    from mlrt_design.design.hinf import _hinf, peak_gain
 
     lw = (g[0] * br[0] + g[1] * br[1] + g[2] * br[2]) * pr
+    s_mag, t_mag = 1.0 / np.abs(1.0 + lw), np.abs(lw / (1.0 + lw))
+    crossings = int(np.count_nonzero(np.diff(np.sign(np.abs(lw) - 1.0))))
+    if stable:
+        # L = P·C in series, x = (x_P, x_C); P strictly proper: S = (A − BC, B, −C, 1), T = (A − BC, B, C, 0)
+        p, bs = loop.plant, loop.basis
+        gg = np.reshape(g, (1, 3))
+        cc, dc = gg @ bs.C, gg @ bs.D
+        n_p = p.A.shape[0]
+        a = np.block([[p.A, p.B @ cc], [np.zeros((bs.A.shape[0], n_p)), bs.A]])
+        b = np.vstack([p.B @ dc, bs.B])
+        c = np.hstack([p.C, np.zeros((1, bs.A.shape[0]))])
+        a_cl = a - b @ c
+        ms = _hinf(a_cl, b, -c, np.ones((1, 1)), loop.dt, w=w, values=s_mag, rtol=PEAK_RTOL).value
+        mt = _hinf(a_cl, b, c, np.zeros((1, 1)), loop.dt, w=w, values=t_mag, rtol=PEAK_RTOL).value
+        return ms, mt, crossings
 
     def loop_at(x):
-        p, b = loop.responses(np.asarray(x, dtype=float))
-        return (g[0] * b[0] + g[1] * b[1] + g[2] * b[2]) * p
+        pw, bw = loop.responses(np.asarray(x, dtype=float))
+        return (g[0] * bw[0] + g[1] * bw[1] + g[2] * bw[2]) * pw
 
-    def t_mag(x):
+    def t_at(x):
         lx = loop_at(x)
         return np.abs(lx / (1.0 + lx))
 
-    ms = peak_gain(lambda x: 1.0 / np.abs(1.0 + loop_at(x)), w, values=1.0 / np.abs(1.0 + lw)).value
-    mt = peak_gain(t_mag, w, values=np.abs(lw / (1.0 + lw))).value
-    crossings = int(np.count_nonzero(np.diff(np.sign(np.abs(lw) - 1.0))))
+    ms = peak_gain(lambda x: 1.0 / np.abs(1.0 + loop_at(x)), w, values=s_mag).value
+    mt = peak_gain(t_at, w, values=t_mag).value
     return ms, mt, crossings
 
 
@@ -366,7 +385,7 @@ def tune_pid(
     ki_tiny = 1e-9 * gains_for(0.0)[0] * wc
     if not feasible(ki_tiny):
         g0 = gains_for(0.0)
-        ms, mt, _ = _peaks(loop, g0, w, pr, br)
+        ms, mt, _ = _peaks(loop, g0, w, pr, br, stable=False)
         raise MlrtInputError(
             f"`pid` targets ({crossover_hz} Hz, {phase_margin_deg}°) cannot be met by a filtered PID "
             f"within Ms ≤ {max_sensitivity}, Mt ≤ {max_complementary_sensitivity} even with ki = 0 "
