@@ -9,7 +9,12 @@ against a bare `python -c "import control"`, all measured in one run, interleave
   design work (margins, refined ∞-norms, lifted and back-to-back maps) done in the process;
 - import control: the floor — python-control and scipy.signal are most of a warm check.
 
-Targets: cold ≤ 3× warm; warm ≤ 1.25× the bare import. Prints medians of `--runs` runs (default
+Targets: cold ≤ 3× warm; warm ≤ 1.25× the bare import.
+
+Every command runs with bytecode caching on (``PYTHONDONTWRITEBYTECODE`` removed from the
+environment), as an installed package runs: python-control's modules are read from their .pyc
+files, so are this package's after the first run (with it set, this package's ~50 modules are
+compiled from source in every process, ~0.3 s, and the bare import is not charged for that). Prints medians of `--runs` runs (default
 5) and the ratios of the medians; each round runs the three commands back to back so machine
 load affects them alike.
 
@@ -30,8 +35,15 @@ COLD_RATIO_MAX = 3.0
 WARM_RATIO_MAX = 1.25
 
 
+def _env(**extra: str) -> dict:
+    """The environment of every timed command: this one with bytecode caching on, plus `extra`."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return {**env, **extra}
+
+
 def _run(cmd: list[str], env: dict | None = None) -> tuple[float, int]:
     """(wall [s], exit code) of one fresh process."""
+    env = _env() if env is None else env
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False, env=env)
     return time.perf_counter() - t0, proc.returncode
@@ -47,13 +59,13 @@ def main() -> None:
     cold, warm, computed, floor, codes = [], [], [], [], set()
     for _ in range(runs):
         with tempfile.TemporaryDirectory(prefix="mlrt-cold-") as tmp:
-            wall, code = _run(check, {**os.environ, "MLRT_DESIGN_CACHE": tmp})
+            wall, code = _run(check, _env(MLRT_DESIGN_CACHE=tmp))
             cold.append(wall)
             codes.add(code)
         wall, code = _run(check)
         warm.append(wall)
         codes.add(code)
-        wall, code = _run(check, {**os.environ, "MLRT_DESIGN_RESULT_CACHE": "off"})
+        wall, code = _run(check, _env(MLRT_DESIGN_RESULT_CACHE="off"))
         computed.append(wall)
         codes.add(code)
         floor.append(_run(bare)[0])
