@@ -157,9 +157,31 @@ def test_pd_law_noise_gain_is_the_refined_peak():
     fast law whose noise gain peaks in the loop's band (the tuned default's parameters)."""
     from mlrt_design.design.pd_law import pd_metrics
 
-    cfg = Config().replace(
-        ilc={"law": "pd", "k_p": 0.809, "k_d": -9.11e-5, "lead": 1, "q_cutoff_hz": 17.4}
-    )
+    cfg = Config().replace(ilc={"law": "pd", "k_p": 0.809, "k_d": -9.11e-5, "lead": 1, "q_cutoff_hz": 17.4})
     m = pd_metrics(cfg, lifted=False)
     ref = _dense_noise_gain(cfg)
     assert m.noise_gain == pytest.approx(ref, rel=1e-9)
+
+
+def test_convergence_norm_is_the_refined_peak_of_a_coarse_grid():
+    """The gate's ‖Q(1 − N_r·G_ILC)‖∞ (`convergence.convergence_norm`) from a 60-point grid equals the
+    peak of an independent 200 000-point sweep with a zoom (`learning_factor_parts`) to 1e-9, on
+    the sampled loop with the observer and on the θ × 1.3 member."""
+    from mlrt_design.design.convergence import convergence_norm, learning_factor_parts, reference_response
+
+    cfg = Config()
+    nyq = 0.5 / cfg.actuation.sample_time * (1 - 1e-9)
+    for kw in ({"observer": True}, {"theta_scale": 1.3}):
+
+        def lam(f, kw=kw):
+            return np.abs(
+                learning_factor_parts(cfg, f, reference_response(cfg, "z", f, sampled=True, **kw))[2]
+            )
+
+        f = np.geomspace(1e-3, nyq, 200_000)
+        y = lam(f)
+        i = int(np.argmax(y))
+        fz = np.geomspace(f[max(i - 2, 0)], f[min(i + 2, f.size - 1)], 20_001)
+        ref = max(float(y.max()), float(lam(fz).max()))
+        norm = convergence_norm(cfg, "z", np.geomspace(1e-3, nyq, 60), sampled=True, **kw)[0]
+        assert norm.norm == pytest.approx(ref, rel=1e-9)
