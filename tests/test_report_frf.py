@@ -7,8 +7,8 @@ the envelope), so what the section must show is known: the reference is `frf_che
 from __future__ import annotations
 
 import dataclasses
-import io
 import importlib
+import io
 import json
 
 import numpy as np
@@ -90,3 +90,19 @@ def test_plotting_takes_arrays_only():
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     assert buf.getvalue().startswith(b"\x89PNG")
+
+
+@pytest.mark.parametrize(
+    "text", [None, "frequency_hz,gain\n1,2\n", "# sample_time: 0.002\nfrequency_hz,re,im\n1,1,0\n"]
+)
+def test_report_frf_bad_file_exits_2_before_any_work(monkeypatch, tmp_path, capsys, text):
+    import mlrt_design.report as report
+    from mlrt_design.cli import main
+
+    monkeypatch.setattr(report, "write_report", lambda *a, **k: pytest.fail("report started"))
+    path = tmp_path / "f.csv"
+    if text is not None:
+        path.write_text(text)
+    argv = ["report", "--frf", str(path), "--out", str(tmp_path / "r"), "--no-calibrated", "--no-tuned"]
+    assert main(argv) == 2
+    assert "--frf" in capsys.readouterr().err
