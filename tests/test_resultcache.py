@@ -153,3 +153,22 @@ def test_the_calibration_from_the_cache_is_the_computed_one(cache_on, monkeypatc
     assert len(calls) == 1
     assert loaded.calibration.calibrated_config == computed.calibration.calibrated_config
     assert _json(loaded) == _json(computed)
+
+
+def test_check_loads_its_report_from_the_cache(cache_on, monkeypatch, capsys, tmp_path):
+    """`mlrt-design check` computes the gate once per configuration (and code): the second run
+    loads it and prints the same JSON to the last digit; another configuration is computed."""
+    import mlrt_design.design as design
+    from mlrt_design.cli import main
+
+    calls = _counting(monkeypatch, design, "run_checks")
+    assert main(["check", "--json"]) == 0
+    first = capsys.readouterr().out
+    assert main(["check", "--json"]) == 0
+    assert capsys.readouterr().out == first
+    assert len(calls) == 1
+    other = tmp_path / "other.toml"
+    other.write_text("[ilc]\nplant_range = 0.2\n")
+    assert main(["check", "--json", "--config", str(other)]) == 0
+    assert json.loads(capsys.readouterr().out)["config_digest"] != json.loads(first)["config_digest"]
+    assert len(calls) == 2
