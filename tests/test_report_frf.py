@@ -86,7 +86,7 @@ def test_plotting_takes_arrays_only():
         "phase_high_deg": 0 * f,
     }
     fig = plot_frf_envelope(f, g, g * 1.1, env, radius=0.01 * np.abs(g), outside_hz=[10.0])
-    assert len(fig.axes) == 2
+    assert len(fig.axes) == 3
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     assert buf.getvalue().startswith(b"\x89PNG")

@@ -154,8 +154,8 @@ def render_figures(data) -> dict[str, Figure]:
             frf.plot(),
             f"Measured plant FRF of axis {AXIS_LABELS[frf.report.axis]} (points, with their 95 % bounds "
             "simultaneous over the points) against the model's nominal sampled plant (line) and the plant "
-            "family's envelope (shaded: |P| of θ × (1 ± plant_range), the phase of one more sample of delay); "
-            "ringed: points outside it.",
+            "family's envelope (shaded: |P| of θ × (1 ± plant_range), the phase of one more sample of delay): "
+            "|P|, then magnitude and phase relative to the model; ringed: points outside the envelope.",
         )
     paper = data.paper
     for key in paper.table_keys():
