@@ -44,6 +44,7 @@ def test_tune_frf_turns_a_failing_measured_check_into_a_pass(tmp_path, capsys):
     assert main(["tune", "--frf", str(csv), "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "measured plant of axis z" in text and "all checks on the measured response passed" in text
+    assert "Also constrained by a measured FRF of axis z (70 points" in out.read_text()
     tuned = load_config(out)
     after = frf_checks(tuned, frf)
     assert after.ok

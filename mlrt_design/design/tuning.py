@@ -124,6 +124,12 @@ class TuneResult:
             f"Observer: {self.observer.binding} binds.",
             f"Learning: {self.learning.binding} binds.",
         ]
+        if self.frf is not None:
+            fig = self.frf.figures
+            text.append(
+                f"Also constrained by a measured FRF of axis {self.frf.axis} ({fig['points']} points, "
+                f"{fig['band_hz'][0]:.3g}–{fig['band_hz'][1]:.3g} Hz): every check --frf on it passes."
+            )
         lines = ["# " + w for t in text for w in textwrap.wrap(t, 94)]
         lines.append("# Tuned keys (before -> after):")
         for key, a, b in self.changed() or [("(none)", "", "")]:
