@@ -8,6 +8,7 @@ TOML table into them, naming the dotted key of anything it rejects, and back.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import sys
 import types
@@ -21,13 +22,19 @@ from mlrt_design.errors import ConfigError
 _FLOAT_MAX_INT = int(sys.float_info.max)
 
 
+@functools.cache
+def _fields(cls: type) -> tuple[dict[str, Any], tuple[str, ...]]:
+    """(type hints, names of the init fields) of dataclass `cls`: resolved once per class, since
+    `typing.get_type_hints` evaluates every annotation string anew (most of a `Config.replace`)."""
+    return get_type_hints(cls), tuple(f.name for f in dataclasses.fields(cls) if f.init)
+
+
 def from_dict(cls: type, data: Any, prefix: str = "") -> Any:
     """Build dataclass `cls` from a TOML table `data`; missing keys keep defaults."""
     where = prefix or "configuration"
     if not isinstance(data, dict):
         fail(where, "a table", data)
-    hints = get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls) if f.init]
+    hints, names = _fields(cls)
     unknown = sorted(set(data) - set(names))
     if unknown:
         # a quoted TOML key may hold anything (newlines, 10 kB): show such a key as a cut repr
