@@ -25,8 +25,9 @@ import pytest  # noqa: E402
 
 from mlrt_design.config import Config  # noqa: E402
 
-#: modules whose tests share no module fixture and are long: scheduled test by test
-SPLIT_MODULES = frozenset({"test_notebooks"})
+#: modules of long, independent tests: scheduled test by test (a module fixture is then built on
+#: each worker that runs one of its tests: test_report_regenerate's 32 runs, ~10 s, twice at most)
+SPLIT_MODULES = frozenset({"test_notebooks", "test_report_regenerate"})
 #: the longest modules (measured with --durations), queued first in this order
 SLOW_FIRST = (
     "test_report_regenerate",

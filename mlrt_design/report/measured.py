@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["MeasurementData", "collect_measurement", "sensor_indices"]
+__all__ = ["MeasurementData", "collect_measurement", "indices_rows", "sensor_indices"]
 
 
 @dataclass(frozen=True)
@@ -42,29 +42,31 @@ class MeasurementData:
         ]
 
     def to_dict(self) -> dict:
-        def indices(table):
-            if table is None:
-                return None
-            return [
-                {
-                    "controller": c,
-                    "scenario": s,
-                    **(
-                        {"diverged": True}
-                        if v is None
-                        else {"e_rms": v.e_rms, "e_max": v.e_max, "e_max_all": v.e_max_all}
-                    ),
-                }
-                for (c, s), v in table.items()
-            ]
-
         return {
             "source": self.measured.source,
             "default": self.default.to_dict(),
             "calibration": None if self.calibration is None else self.calibration.to_dict(),
-            "default_sensor_indices": indices(self.default_indices),
-            "calibrated_predictions": indices(self.predicted),
+            "default_sensor_indices": indices_rows(self.default_indices),
+            "calibrated_predictions": indices_rows(self.predicted),
         }
+
+
+def indices_rows(table: dict | None) -> list[dict] | None:
+    """results.json rows of a (controller, scenario) → LogIndices table (None: diverged)."""
+    if table is None:
+        return None
+    return [
+        {
+            "controller": c,
+            "scenario": s,
+            **(
+                {"diverged": True}
+                if v is None
+                else {"e_rms": v.e_rms, "e_max": v.e_max, "e_max_all": v.e_max_all}
+            ),
+        }
+        for (c, s), v in table.items()
+    ]
 
 
 def sensor_indices(paper, signal: str) -> dict:
