@@ -52,3 +52,8 @@ def failing_task(plan, sample):
     if sample.index == plan["bad"]:
         raise ZeroDivisionError(f"sample {sample.index}")
     return {"x": float(sample.index)}
+
+
+def pid_task(plan, sample):
+    """The worker's process id and the plan's tag: which process ran a sample, for which study."""
+    return {"pid": os.getpid(), "tag": plan["tag"]}

@@ -18,7 +18,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from _study_tasks import crash_once_task, failing_task, toy_task  # noqa: E402  (tests/ is on sys.path)
+from _study_tasks import crash_once_task, failing_task, pid_task, toy_task  # noqa: E402  (tests/ is on sys.path)
 from scipy import stats
 
 from mlrt_design.errors import MlrtInputError
@@ -89,6 +89,26 @@ def test_local_pool_gives_the_in_process_table(tmp_path, reference):
     schema = reference.schema
     assert schema.field("ok").type == pa.bool_() and schema.field("count").type == pa.int64()
     assert schema.field("tag").type == pa.string() and schema.field("mean").type == pa.float64()
+
+
+def test_an_open_local_pool_runs_its_studies_on_the_same_workers(tmp_path):
+    def pids(result):
+        return set(result.table().column("pid").to_pylist())
+
+    def study(tag):
+        return Study(pid_task, {"tag": tag}, n=8, seed=SEED, chunk_size=1)
+
+    executor = LocalExecutor(2)
+    with executor:
+        first = run_study(study("a"), tmp_path / "a", executor=executor)
+        second = run_study(study("b"), tmp_path / "b", executor=executor)
+    # each study got its own plan, and the second one the first one's processes
+    assert first.table().column("tag").to_pylist() == ["a"] * 8
+    assert second.table().column("tag").to_pylist() == ["b"] * 8
+    assert pids(second) <= pids(first) and os.getpid() not in pids(first)
+    # closed: the workers are gone, and the next study (its own `with`) starts new ones
+    third = run_study(study("c"), tmp_path / "c", executor=executor)
+    assert not pids(third) & pids(first)
 
 
 def test_dask_cluster_gives_the_in_process_table(tmp_path, reference, cluster):

@@ -379,8 +379,8 @@ def calibrate(
             fail("parameters", "at least one that a fitted cell depends on", ",".join(unreached))
         problem = CalibrationProblem(config, measured, names, holdout)
 
-    u0s = _starts(problem, starts, config.simulation.seed, max(screen, starts), executor)
     if executor is None:
+        u0s = _starts(problem, starts, config.simulation.seed, max(screen, starts))
         records = []
         for i, u0 in enumerate(u0s):
             row = start_task(
@@ -390,7 +390,11 @@ def calibrate(
             if progress is not None:
                 progress(i + 1, len(u0s), f"start {i + 1}/{len(u0s)}: cost {row['cost']:.3g}")
     else:
-        rows = _as_study(problem, start_task, u0s, config.simulation.seed, executor, progress, "starts")
+        # one open executor for both studies: the starts run on the workers that ran the screen,
+        # with the loops they built for it
+        with executor:
+            u0s = _starts(problem, starts, config.simulation.seed, max(screen, starts), executor)
+            rows = _as_study(problem, start_task, u0s, config.simulation.seed, executor, progress, "starts")
         records = [_record(problem, int(row["index"]), row) for row in rows]
     # simulations run elsewhere: the starts' on the executor, and the screen's (one per point) there
     elsewhere = (

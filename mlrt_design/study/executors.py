@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import collections
 import concurrent.futures as cf
+import hashlib
 import multiprocessing
 import os
 import pickle
@@ -110,14 +111,13 @@ class SerialExecutor(Executor):
 
 
 # --- local process pool ---------------------------------------------------------------------
-# the task and plan of this worker process, set once by the pool's initializer
+# the task and plan of the study this worker process runs, unpickled once per study (`_pool_chunk`)
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker(task, plan) -> None:
+def _init_worker() -> None:
     # Ctrl-C is the driver's to handle (it stops the pool); a worker would only die noisily
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _WORKER["task"], _WORKER["plan"] = task, plan
 
 
 def _stop(pool: cf.ProcessPoolExecutor, *, kill: bool) -> None:
@@ -130,15 +130,24 @@ def _stop(pool: cf.ProcessPoolExecutor, *, kill: bool) -> None:
         process.join()
 
 
-def _pool_chunk(seed: int, indices: range, points) -> pa.Table:
+def _pool_chunk(key: str, payload: bytes, seed: int, indices: range, points) -> pa.Table:
+    """One chunk in a worker; the study's (task, plan) come pickled as `payload`, unpickled only
+    when the worker meets a new study (`key`), so what the plan builds in the worker's caches
+    (compiled loops, field models) serves every chunk and, in one open executor, the next study."""
+    if _WORKER.get("key") != key:
+        _WORKER["task"], _WORKER["plan"] = pickle.loads(payload)
+        _WORKER["key"] = key
     return run_chunk(_WORKER["task"], _WORKER["plan"], seed, indices, points)
 
 
 class LocalExecutor(Executor):
     """A pool of `workers` processes on this machine.
 
-    The task and the plan are pickled once per worker process (the pool's initializer), not
-    once per chunk. Processes are started with `start_method` ("spawn" by default: safe with
+    The task and the plan are pickled once per study and unpickled once per worker and study.
+    The processes live while the executor is open: studies run inside one ``with executor:``
+    block (the calibration's screen and its starts, say) share them, and with them what the
+    first study built in each worker; `run_study` alone opens and closes it around one study.
+    Processes are started with `start_method` ("spawn" by default: safe with
     the threads that numpy, CasADi and the driver may hold, at the cost of a fresh import per
     worker; the calling script then needs an ``if __name__ == "__main__":`` guard). A worker
     that dies breaks the whole pool in the standard library: the pool is then restarted and the
@@ -156,14 +165,17 @@ class LocalExecutor(Executor):
         if start_method not in multiprocessing.get_all_start_methods():
             fail("start_method", "one of " + ", ".join(multiprocessing.get_all_start_methods()), start_method)
         self.retries, self.start_method = retries, start_method
+        self._live: cf.ProcessPoolExecutor | None = None
 
-    def _pool(self, study: Study) -> cf.ProcessPoolExecutor:
+    def _pool(self) -> cf.ProcessPoolExecutor:
         return cf.ProcessPoolExecutor(
-            self.workers,
-            mp_context=multiprocessing.get_context(self.start_method),
-            initializer=_init_worker,
-            initargs=(study.task, study.plan),
+            self.workers, mp_context=multiprocessing.get_context(self.start_method), initializer=_init_worker
         )
+
+    def close(self) -> None:
+        if self._live is not None:
+            pool, self._live = self._live, None
+            _stop(pool, kill=False)
 
     def execute(self, study, chunks):
         try:
@@ -173,12 +185,14 @@ class LocalExecutor(Executor):
                 f"`task` must be a module-level function the worker processes can import; got "
                 f"{study.task!r} ({exc})"
             ) from None
+        payload = pickle.dumps((study.task, study.plan))
+        key = hashlib.sha256(payload).hexdigest()
         pending = collections.deque(chunks)
         window = 2 * self.workers
         running: dict[cf.Future, int] = {}
         restarts = 0
         finished = False
-        pool = self._pool(study)
+        pool, self._live = self._live or self._pool(), None
         try:
             while pending or running:
                 broken = False
@@ -186,7 +200,12 @@ class LocalExecutor(Executor):
                     chunk = pending[0]
                     try:
                         future = pool.submit(
-                            _pool_chunk, study.seed, study.chunk_range(chunk), study.chunk_points(chunk)
+                            _pool_chunk,
+                            key,
+                            payload,
+                            study.seed,
+                            study.chunk_range(chunk),
+                            study.chunk_points(chunk),
                         )
                     except cf.process.BrokenProcessPool:
                         broken = True
@@ -221,12 +240,15 @@ class LocalExecutor(Executor):
                     pending.extendleft(reversed(lost))
                     running.clear()
                     _stop(pool, kill=True)
-                    pool = self._pool(study)
+                    pool = self._pool()
             finished = True
         finally:
-            # stopped early (an error, Ctrl-C, the caller closing us): the chunks in flight
-            # are lost anyway, so do not wait for them
-            _stop(pool, kill=not finished)
+            if finished:
+                self._live = pool  # for the next study of this open executor; `close` stops it
+            else:
+                # stopped early (an error, Ctrl-C, the caller closing us): the chunks in flight
+                # are lost anyway, so do not wait for them
+                _stop(pool, kill=True)
 
 
 # --- Dask distributed ---------------------------------------------------------------------
