@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
 from mlrt_design import _validate as v
+from mlrt_design.config.learning import law_scales_gains
 
 if TYPE_CHECKING:
     from mlrt_design.config import Config
@@ -50,7 +51,8 @@ class DatasetSettings:
     k_ip and k_id of G_ILC (Eq. 18) both scaled by it [-] (1 = as configured), 0.01 to 100; a
     labelled assumption about the learning law the data set ran with, identified by
     `mlrt-design calibrate` from M3/M4 cells, never applied to the configured design (the
-    configured ilc.law must be "pd" when it is not 1)"""
+    configured ilc.law must learn with k_p and k_d, as "pd" does, when it is not 1:
+    `config.learning.law_scales_gains`)"""
     source: str = ""
     """where the values above came from (written by `mlrt-design calibrate`; free text)"""
 
@@ -101,8 +103,9 @@ def dataset_config(config: Config, axis: str | None = None) -> Config:
     Raises
     ------
     ConfigError
-        A learning-gain scale other than 1 with a configured law other than "pd" (the scale
-        multiplies k_ip and k_id of Eq. 18); per-axis filters without an axis.
+        A learning-gain scale other than 1 with a configured law that does not learn with k_p
+        and k_d (`config.learning.law_scales_gains`; the scale multiplies k_ip and k_id of
+        Eq. 18); per-axis filters without an axis.
     """
     d = config.dataset
     if axis is not None:
@@ -118,10 +121,11 @@ def dataset_config(config: Config, axis: str | None = None) -> Config:
     if lowpass > 0.0 and lowpass != config.observer.lowpass_hz:
         updates["observer"] = {"lowpass_hz": lowpass}
     if d.learning_gain_scale != 1.0:
-        if config.ilc.law != "pd":
+        if not law_scales_gains(config.ilc.law):
             v.fail(
                 "dataset.learning_gain_scale",
-                f'1 unless ilc.law is "pd" (it scales k_ip and k_id of Eq. 18; ilc.law is "{config.ilc.law}")',
+                '1 unless ilc.law learns with k_p and k_d (it scales k_ip and k_id of Eq. 18, as "pd" '
+                f'does; ilc.law is "{config.ilc.law}")',
                 d.learning_gain_scale,
             )
         s = d.learning_gain_scale

@@ -19,6 +19,7 @@ __all__ = [
     "NormOptimalSettings",
     "ConstrainedSettings",
     "law_names",
+    "law_scales_gains",
     "register_law_name",
     "unregister_law_name",
 ]
@@ -27,6 +28,9 @@ __all__ = [
 #: the two lifted laws of this module), and every law a program adds with
 #: `mlrt_design.design.laws.register_law` (which calls `register_law_name`)
 _LAW_NAMES: list[str] = ["pd", "norm-optimal", "constrained"]
+#: the laws whose learning gains are ilc.k_p and ilc.k_d (G_ILC of Eq. 18), which
+#: dataset.learning_gain_scale scales (the design layer's `LearningLaw.scales_gains`)
+_GAIN_SCALED: set[str] = {"pd"}
 
 
 def law_names() -> tuple[str, ...]:
@@ -34,18 +38,31 @@ def law_names() -> tuple[str, ...]:
     return tuple(_LAW_NAMES)
 
 
-def register_law_name(name: str) -> None:
-    """Accept `name` as ``ilc.law`` (idempotent); the design layer's registry calls this."""
+def register_law_name(name: str, *, scales_gains: bool = False) -> None:
+    """Accept `name` as ``ilc.law`` (idempotent); the design layer's registry calls this.
+
+    scales_gains: the law learns with ilc.k_p and ilc.k_d (G_ILC of Eq. 18), so that
+    dataset.learning_gain_scale applies to it (`law_scales_gains`)."""
     if not isinstance(name, str) or not name.strip():
         v.fail("law name", "a non-empty string", name)
     if name not in _LAW_NAMES:
         _LAW_NAMES.append(name)
+    if name in _LAW_NAMES[3:]:
+        (_GAIN_SCALED.add if scales_gains else _GAIN_SCALED.discard)(name)
 
 
 def unregister_law_name(name: str) -> None:
     """Stop accepting `name` (a law a program registered; the built-in three stay)."""
     if name in _LAW_NAMES[3:]:
         _LAW_NAMES.remove(name)
+        _GAIN_SCALED.discard(name)
+
+
+def law_scales_gains(name: str) -> bool:
+    """Whether the registered law `name` learns with ilc.k_p and ilc.k_d (G_ILC of Eq. 18), the
+    gains dataset.learning_gain_scale scales."""
+    v.one_of("ilc.law", name, law_names())
+    return name in _GAIN_SCALED
 
 
 @dataclass(frozen=True)

@@ -41,6 +41,7 @@ from mlrt_design.design._freq import ss_response
 from mlrt_design.design.checks import Check
 from mlrt_design.design.convergence import _factor
 from mlrt_design.design.frf import CONFIDENCE, MeasuredFrf
+from mlrt_design.design.laws import law_trait
 from mlrt_design.design.loops import loop_parts
 from mlrt_design.design.pd_law import learning_band_hz
 
@@ -236,7 +237,7 @@ def frf_checks(config: Config, frf: MeasuredFrf, *, coherence_min: float = COHER
             f"above observer.max_sensitivity = {config.observer.max_sensitivity:g}"
         )
 
-    if config.ilc.law == "pd":
+    if law_trait(config.ilc.law, "frequency_gated"):
         band = learning_band_hz(config)
         in_band = f <= band
         for loop, nr in (("pid", resp["Nr_pid"]), ("dob", resp["Nr_dob"])):

@@ -17,7 +17,16 @@ A learning law (`LearningLaw`) supplies, from the configuration:
   simulation.
 
 `get_law(config.ilc.law)` returns the configured one; `register_law(law)` adds one (and makes
-``ilc.law`` accept its name). Nothing else compares law names. The built-in laws:
+``ilc.law`` accept its name). Besides, a law may declare (class attributes, False when absent;
+asked with `law_trait`):
+
+- ``scales_gains``: it learns with ilc.k_p and ilc.k_d (G_ILC of Eq. 18), so the data set's
+  learning_gain_scale applies to it (recorded in `config.learning` for the configuration layer);
+- ``frequency_gated``: its trial-to-trial factor on a loop's frequency response is Eq. 18's
+  Q(1 − N_r·G_ILC), so a measured FRF gates its convergence (`design.frf_checks`);
+- ``exported``: `mlrt_design.export` emits its update (Eq. 18's) in the generated controller.
+
+Nothing else compares law names. The built-in laws:
 
 - "pd" (`Eq18Law`): u_k = Q·(u_{k−1} + G_ILC·e_{k−1}), Eq. 18 with lead (`design.ilc`);
 - "norm-optimal" (`NormOptimalLaw`): the lifted norm-optimal law (`design.lifted_laws`);
@@ -80,6 +89,8 @@ __all__ = [
     "register_law",
     "unregister_law",
     "get_law",
+    "law_trait",
+    "LAW_TRAITS",
     "registered_laws",
     "lifted_checks",
     "carried_figures",
@@ -235,7 +246,7 @@ def register_law(law: LearningLaw) -> LearningLaw:
             "axis_update, trial_map, carried_trial_map, analyse, checks, predicted_trial_e_rms); "
             f"got {type(law).__name__}"
         )
-    register_law_name(law.name)
+    register_law_name(law.name, scales_gains=law_trait(law, "scales_gains"))
     _REGISTRY[law.name] = law
     return law
 
@@ -251,6 +262,17 @@ def unregister_law(name: str) -> None:
 def registered_laws() -> tuple[str, ...]:
     """The names of the registered laws, in registration order."""
     return tuple(_REGISTRY)
+
+
+#: the behaviours a law may declare beyond the protocol (module docstring)
+LAW_TRAITS: tuple[str, ...] = ("scales_gains", "frequency_gated", "exported")
+
+
+def law_trait(law: LearningLaw | str, trait: str) -> bool:
+    """Whether `law` (a law or a registered name) declares `trait` (one of `LAW_TRAITS`)."""
+    v.one_of("trait", trait, LAW_TRAITS)
+    law = get_law(law) if isinstance(law, str) else law
+    return bool(getattr(law, trait, False))
 
 
 def get_law(name: str) -> LearningLaw:
@@ -499,6 +521,9 @@ class Eq18Law:
     name = "pd"
     summary = "Eq. 18, u_k = Q·(u_(k−1) + G_ILC·z^lead·e_(k−1))"
     uses_command = False
+    scales_gains = True
+    frequency_gated = True
+    exported = True
 
     def trial_update(self, config, axes, n, *, observer=False, command_bounds=None) -> TrialUpdate:
         return Eq18Learning.from_config(config, n)

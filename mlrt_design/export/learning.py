@@ -120,7 +120,9 @@ def learning_update_function(config: Config, n: int) -> ca.Function:
     """
     v.positive_int("n", n, minimum=3)
     ilc, ts = config.ilc, config.actuation.sample_time
-    if ilc.law != "pd":
+    from mlrt_design.design.laws import law_trait  # the registry says which law is emitted
+
+    if not law_trait(ilc.law, "exported"):
         raise ExportUnsupported(_unsupported_message(config, n))
     u = ca.MX.sym("u", 1, n)
     e = ca.MX.sym("e", 1, n)
