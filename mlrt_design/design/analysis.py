@@ -10,7 +10,7 @@ import numpy as np
 
 from mlrt_design._json import json_safe
 from mlrt_design.config import Config
-from mlrt_design.config.experiments import TRIAL_PERIODS
+from mlrt_design.config.experiments import experiments, trial_periods
 from mlrt_design.design import _tables
 from mlrt_design.design._freq import ss_response
 from mlrt_design.design.convergence import (
@@ -222,7 +222,7 @@ class LiftedNorm:
     """σ̄ of the lifted trial-to-trial map over one trial of an experiment's repeated reference."""
 
     trial: str
-    """the trial: "track" (Track1/Track2) or "circle" (config.experiments.TRIAL_PERIODS)"""
+    """the trial's name: "track" (Track1/Track2) or "circle" (`config.experiments.trial_periods`)"""
     period_s: float
     """trial period [s]"""
     samples: int
@@ -353,9 +353,10 @@ def analyse_ilc(config: Config, axis: str) -> IlcAnalysis:
     fam_c = tuple(convergence_norm(config, axis, f_c, sampled=False, theta_scale=s)[0].norm for s in scales)
     fam_s = tuple(convergence_norm(config, axis, f_s, sampled=True, theta_scale=s)[0].norm for s in scales)
     trials = PREDICTED_TRIALS
-    f0 = 1.0 / TRIAL_PERIODS["track"]
+    periods = trial_periods()
+    f0 = 1.0 / experiments()[0].period  # the first experiment's trial: Track1's
     lifted = tuple(
-        LiftedNorm(name, TRIAL_PERIODS[name], n, lifted_norm(config, axis, n))
+        LiftedNorm(name, periods[name], n, lifted_norm(config, axis, n))
         for name, n in trial_lengths(config).items()
     )
     ratio = tuple(float(abs(ilc_error_ratio(config, axis, [f0], k)[0])) for k in range(trials))

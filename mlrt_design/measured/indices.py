@@ -5,7 +5,7 @@ Format (one index of one controller on one experiment per row; leading "#" lines
     controller,scenario,index,value,trial,uncertainty,source,note
     M1,track1-none,e_rms,3.083e-06,,5e-10,"Sensors 22 (2022) 4270, Tables 1-4",last trial
 
-controller: one of `mlrt_design.sim.CONTROLLER_NAMES`; scenario: one of `SCENARIO_NAMES`; index:
+controller: one of `mlrt_design.sim.CONTROLLER_NAMES`; scenario: a registered experiment (`config.experiments`); index:
 ``e_rms`` (RMS error), ``e_max`` (largest |error|) of a trial, or ``e_max_all`` (largest |error| of
 the whole run after its first 0.5 s); value: SI (m for Track1 and the circle's contour error, rad
 for Track2). Optional: trial (1-based trial number; empty means the last trial, the publication's
@@ -27,15 +27,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mlrt_design._display import DISPLAY_UNITS
+from mlrt_design.config.experiments import experiment_names
 from mlrt_design.measured._files import MeasuredDataError, cell_error, read_table
 from mlrt_design.sim.controllers import CONTROLLER_NAMES
-from mlrt_design.sim.scenarios import (
-    CIRCLE_RADIUS,
-    SCENARIO_NAMES,
-    TRACK1_AMPLITUDE,
-    TRACK2_AMPLITUDE,
-    get_scenario,
-)
+from mlrt_design.sim.scenarios import get_scenario
 
 __all__ = [
     "INDEX_NAMES",
@@ -60,8 +55,7 @@ PUBLICATION_MEASUREMENTS = Path(__file__).resolve().parent.parent / "data" / "pu
 
 def error_limit(scenario: str) -> float:
     """Largest plausible error of `scenario` [m or rad]: its reference's amplitude (see module docstring)."""
-    track = get_scenario(scenario).track
-    return {"track1": TRACK1_AMPLITUDE, "track2": TRACK2_AMPLITUDE, "circle": CIRCLE_RADIUS}[track]
+    return get_scenario(scenario).error_limit
 
 
 @dataclass(frozen=True)
@@ -215,8 +209,8 @@ def indices_from_frame(frame, source: str = "<table>", comments: tuple[str, ...]
         controller, scenario, index = (_text(rec[c]) for c in ("controller", "scenario", "index"))
         if controller not in CONTROLLER_NAMES:
             raise cell_error(source, i, "controller", "one of " + ", ".join(CONTROLLER_NAMES), controller)
-        if scenario not in SCENARIO_NAMES:
-            raise cell_error(source, i, "scenario", "one of " + ", ".join(SCENARIO_NAMES), scenario)
+        if scenario not in experiment_names():
+            raise cell_error(source, i, "scenario", "one of " + ", ".join(experiment_names()), scenario)
         if index not in INDEX_NAMES:
             raise cell_error(source, i, "index", "one of " + ", ".join(INDEX_NAMES), index)
         unit = get_scenario(scenario).unit

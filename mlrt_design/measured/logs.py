@@ -40,13 +40,14 @@ import numpy as np
 from mlrt_design._atomic import write_atomically, write_bytes_atomically
 from mlrt_design._display import DISPLAY_UNITS
 from mlrt_design._validate import one_of
+from mlrt_design.config.experiments import experiment_names
 from mlrt_design.dynamics.axes import AXES
 from mlrt_design.measured._files import MeasuredDataError, cell_error, read_table
 from mlrt_design.measured.indices import MeasuredIndex, MeasuredIndices, error_limit
 from mlrt_design.sim.controllers import CONTROLLER_NAMES
 from mlrt_design.sim.metrics import contour_error, max_abs, rms, trial_rms, window
 from mlrt_design.sim.results import SimulationResult
-from mlrt_design.sim.scenarios import CIRCLE_RADIUS, SCENARIO_NAMES, TRACK1_CENTRE, get_scenario
+from mlrt_design.sim.scenarios import get_scenario
 
 __all__ = [
     "TrialLog",
@@ -71,20 +72,20 @@ TRANSLATION_LIMIT = 0.02
 ROTATION_LIMIT = 1.0
 #: largest |coil current| [A]: far beyond the table's amplifiers (a current in mA would exceed it)
 CURRENT_LIMIT = 100.0
-#: the index window of e_max_all starts this long after the first sample [s] (as `run_plan`)
+#: the index window of e_max_all starts this long after the first sample [s] (as `run_plan`): the
+#: publication's experiments' `Experiment.settle`; a log's own experiment's is used
 SETTLE = 0.5
 N_COILS = 8
 
 
 def tracked_axes(scenario: str) -> tuple[str, ...]:
     """The axes whose reference and position a log of `scenario` must hold."""
-    return ("x", "y") if get_scenario(scenario).track == "circle" else (get_scenario(scenario).axis,)
+    return get_scenario(scenario).tracked_axes
 
 
 def _largest_reference(scenario: str) -> float:
     """Largest |reference| of the tracked axes [m or rad] (module docstring)."""
-    track = get_scenario(scenario).track
-    return TRACK1_CENTRE + error_limit(scenario) if track == "track1" else error_limit(scenario)
+    return get_scenario(scenario).largest_reference
 
 
 @dataclass(frozen=True)
@@ -138,7 +139,7 @@ class LogIndices:
             (f"e_RMS, last trial [{name}]", f"{self.e_rms * factor:.4g}"),
             (f"e_M, last trial [{name}]", f"{self.e_max * factor:.4g}"),
             (
-                f"largest |e| after {SETTLE:g} s [{name}]",
+                f"largest |e| after {get_scenario(self.scenario).settle:g} s [{name}]",
                 "—" if self.e_max_all is None else f"{self.e_max_all * factor:.4g}",
             ),
             (f"per-trial e_RMS [{name}]", ", ".join(f"{v * factor:.4g}" for v in self.trial_e_rms)),
@@ -173,8 +174,9 @@ class TrialLog:
     @property
     def error(self) -> np.ndarray:
         """The experiment's error [m, rad] per sample: r − x on the tracked axis, the contour error for the circle."""
-        if get_scenario(self.scenario).track == "circle":
-            return contour_error(self.position["x"], self.position["y"], CIRCLE_RADIUS)
+        scenario = get_scenario(self.scenario)
+        if scenario.contour:
+            return contour_error(self.position["x"], self.position["y"], scenario.contour_radius)
         axis = get_scenario(self.scenario).axis
         return self.reference[axis] - self.position[axis]
 
@@ -284,7 +286,7 @@ def log_from_frame(
     frame = frame.rename(columns=lambda c: str(c).strip())  # a copy: the caller's frame is left alone
     if len(frame) == 0:
         raise MeasuredDataError(f"{source}: the log must hold data rows; got none")
-    label = _label(frame, "scenario", SCENARIO_NAMES, source)
+    label = _label(frame, "scenario", experiment_names(), source)
     if scenario is not None and label is not None and label != scenario:
         raise cell_error(source, 1, "scenario", f"the scenario given ({scenario!r})", label)
     scenario = scenario or label
@@ -468,7 +470,7 @@ def log_indices(log: TrialLog) -> LogIndices:
         )
     error = log.error
     last = slice((trials - 1) * n, trials * n)
-    after = window(log.time - log.time[0], SETTLE, np.inf, h)
+    after = window(log.time - log.time[0], scenario.settle, np.inf, h)
     return LogIndices(
         controller=log.controller,
         scenario=log.scenario,

@@ -12,8 +12,18 @@ from mlrt_design.sim.controllers import CONTROLLER_NAMES, CONTROLLERS, Controlle
 from mlrt_design.sim.plan import RunPlan, build_plan
 from mlrt_design.sim.results import PaperResult, SimulationResult
 from mlrt_design.sim.runner import run_paper, run_paper_suite, run_plan, simulate
-from mlrt_design.sim.scenarios import SCENARIO_NAMES, SCENARIOS, Scenario, get_scenario
+from mlrt_design.sim.scenarios import Scenario, get_scenario
 from mlrt_design.sim.truth import SimulatedTable, default_table
+
+
+def __getattr__(name: str):
+    # SCENARIOS, SCENARIO_NAMES: read from the experiment registry when asked for (`sim.scenarios`)
+    if name in ("SCENARIOS", "SCENARIO_NAMES"):
+        from mlrt_design.sim import scenarios
+
+        return getattr(scenarios, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "CONTROLLERS",

@@ -29,13 +29,13 @@ import numpy as np
 
 from mlrt_design._validate import in_range, one_of, positive_int
 from mlrt_design.config import Config
+from mlrt_design.config.experiments import get_experiment, undisturbed_experiment
 from mlrt_design.design.frf import MeasuredFrf, estimate_frf
 from mlrt_design.errors import SimulationDiverged
 from mlrt_design.sim.controllers import axis_controller, get_controller
 from mlrt_design.sim.loop import LoopSettings, initial_state
 from mlrt_design.sim.plan import build_plan
 from mlrt_design.sim.plant import sensor_noise
-from mlrt_design.sim.scenarios import TRACK1_CENTRE
 from mlrt_design.sim.siso import rest_input
 from mlrt_design.sim.truth import SimulatedTable
 
@@ -62,9 +62,10 @@ DEFAULT_AMPLITUDE = {"z": 50e-6, "gamma": 0.5e-3}
 F_MAX_HZ = 200.0
 #: default excited lines per decade of the quasi-logarithmic multisine
 LINES_PER_DECADE = 40
-#: scenario whose plant, noise and controller the experiment borrows, per axis
-_SCENARIO = {"z": "track1-none", "gamma": "track2-none"}
-_OPERATING_POINT = {"z": TRACK1_CENTRE, "gamma": 0.0}
+#: scenario whose plant, noise and controller the experiment borrows, per axis: the axis's first
+#: undisturbed experiment of the registry (Track1, Track2), and the centre of its reference
+_SCENARIO = {a: undisturbed_experiment(axis=a).name for a in ("z", "gamma")}
+_OPERATING_POINT = {a: get_experiment(_SCENARIO[a]).reference.wave(a).centre or 0.0 for a in _SCENARIO}
 
 
 def multisine(n: int, lines: np.ndarray, amplitude: float) -> np.ndarray:

@@ -33,6 +33,7 @@ import numpy as np
 from mlrt_design._codegen import compiled
 from mlrt_design._validate import fail, one_of
 from mlrt_design.config import Config
+from mlrt_design.config.experiments import experiment_names
 from mlrt_design.dynamics import AXES
 from mlrt_design.sim._kernels import trial_function
 from mlrt_design.sim.controllers import ControllerSpec, axis_controller, get_controller
@@ -42,8 +43,6 @@ from mlrt_design.sim.loop import LoopSettings, StepFunction, initial_state, step
 from mlrt_design.sim.metrics import contour_error
 from mlrt_design.sim.plant import axis_force_map, sensor_noise
 from mlrt_design.sim.scenarios import (
-    CIRCLE_RADIUS,
-    SCENARIO_NAMES,
     Scenario,
     disturbance_weights,
     foam_random_force,
@@ -78,15 +77,16 @@ SECONDS_PER_SAMPLE = {"siso": 1e-5, "coupled": 1e-4}
 
 def samples_per_trial(config: Config, scenario: Scenario) -> int:
     """Samples of one trial (one reference period) at config.actuation.sample_rate."""
-    return int(round(scenario.period * config.actuation.sample_rate))
+    return scenario.samples(config.actuation.sample_rate)
 
 
 def scenario_rngs(
     config: Config, scenario: Scenario
 ) -> tuple[np.random.Generator, np.random.Generator, np.random.Generator]:
     """(noise, foam, vibration) generators of `scenario`, derived from config.simulation.seed
-    (children of one SeedSequence by index: adding the third left the first two unchanged)."""
-    ss = np.random.SeedSequence([config.simulation.seed, 2, SCENARIO_NAMES.index(scenario.name)])
+    (children of one SeedSequence by index: adding the third left the first two unchanged); the
+    experiment enters by its place in the registry (`config.experiments.experiment_names`)."""
+    ss = np.random.SeedSequence([config.simulation.seed, 2, experiment_names().index(scenario.name)])
     noise, foam, vibration = ss.spawn(3)
     return tuple(np.random.default_rng(s) for s in (noise, foam, vibration))
 
@@ -144,14 +144,14 @@ class RunPlan:
 
     def tracking_error(self, reference: np.ndarray, position: np.ndarray) -> np.ndarray:
         """The experiment's error [m, rad]: the contour error for the circle, r − x on the tracked axis."""
-        if self.scenario.track == "circle":
-            return contour_error(position[0], position[1], CIRCLE_RADIUS)
+        if self.scenario.contour:
+            return contour_error(position[0], position[1], self.scenario.contour_radius)
         row = self.axes.index(self.scenario.axis)
         return reference[row] - position[row]
 
     def shown(self, rows: np.ndarray) -> np.ndarray:
         """The rows a result keeps: x and y (2, n) for the circle, the tracked axis (n,) otherwise."""
-        if self.scenario.track == "circle":
+        if self.scenario.contour:
             return rows[[self.axes.index("x"), self.axes.index("y")]]
         return rows[self.axes.index(self.scenario.axis)]
 
@@ -184,7 +184,7 @@ def _check_run_size(config: Config, scenario: Scenario, coupled: bool) -> None:
     budget = MEMORY_FRACTION * _physical_memory()
     if size <= budget and seconds <= TIME_CEILING:
         return
-    name = "simulation.circle_trials" if scenario.track == "circle" else "simulation.n_trials"
+    name = f"simulation.{scenario.trials_key}"
     trials = scenario.n_trials(config)
     fit = int(trials * min(budget / size, TIME_CEILING / seconds))
     fail(
@@ -336,7 +336,7 @@ def build_plan(
         # the trial-synchronous force (force-map error along the stroke) joins the held input
         held = held + periodic_force(scen, t, config)
     foam = (
-        foam_random_force(total, config, rng_foam) if scen.disturbance == "polyfoam" else np.zeros(total + 1)
+        foam_random_force(total, config, rng_foam) if scen.disturbed_by("polyfoam") else np.zeros(total + 1)
     )
     complex_on, foam_on = disturbance_weights(scen)
     switches = {
@@ -346,7 +346,7 @@ def build_plan(
         "sensor_latency": config.simulation.measurement.latency,
     }
     if coupled:
-        moving = ("x", "y") if scen.axis == "xy" else (scen.axis,)
+        moving = scen.tracked_axes
         step, trial_fn, backend, info = _coupled_loop(
             _loop_config(config), settings, moving, force_map, table, n
         )

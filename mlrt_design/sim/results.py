@@ -13,7 +13,13 @@ import numpy as np
 
 from mlrt_design._display import DISPLAY_UNITS
 from mlrt_design._validate import one_of
-from mlrt_design.sim.scenarios import RECOVERY_FACTOR, STEP_SCENARIOS, STEP_TABLE_TITLE, TABLES
+from mlrt_design.config.experiments import (
+    get_experiment,
+    result_tables,
+    step_experiments,
+    undisturbed_experiment,
+)
+from mlrt_design.sim.scenarios import RECOVERY_FACTOR, STEP_TABLE_TITLE
 
 __all__ = ["SimulationResult", "PaperResult"]
 
@@ -185,6 +191,12 @@ def _settle_time(error: np.ndarray, time: np.ndarray, start: float, end: float, 
     return None if last == len(t) - 1 else float(t[last] + h - start)
 
 
+def _baseline(scenario: str) -> str | None:
+    """The undisturbed experiment on the same track as `scenario` (the recovery threshold's), or None."""
+    base = undisturbed_experiment(track=get_experiment(scenario).track)
+    return None if base is None else base.name
+
+
 @dataclass(frozen=True)
 class PaperResult:
     """All 32 runs (M1–M4 × the eight experiments) and the publication-style tables.
@@ -250,7 +262,7 @@ class PaperResult:
     def _repr_html_(self) -> str:
         """The publication's tables (µm, mrad) and the step-rejection table (Jupyter's rich display)."""
         parts = [
-            _html_table(*self.table(key), caption=next(t for k, t, _ in TABLES if k == key))
+            _html_table(*self.table(key), caption=next(t for k, t, _ in result_tables() if k == key))
             for key in self.table_keys()
         ]
         step = self.step_table()
@@ -266,8 +278,9 @@ class PaperResult:
 
     def table_scenarios(self, key: str) -> list[str]:
         """The experiments of table `key` ("track1", "track2", "circle") that ran, in the table's order."""
-        one_of("key", key, tuple(k for k, _, _ in TABLES))
-        scenarios = next(s for k, _, s in TABLES if k == key)
+        tables = result_tables()
+        one_of("key", key, tuple(k for k, _, _ in tables))
+        scenarios = next(s for k, _, s in tables if k == key)
         return [s for s in scenarios if any(r.scenario == s for r in self.runs)]
 
     def table(self, key: str) -> tuple[list[str], list[list[str]]]:
@@ -293,7 +306,7 @@ class PaperResult:
 
     def table_keys(self) -> list[str]:
         """Keys of the publication's tables present (one convergence figure each); not the step table."""
-        return [k for k, _, s in TABLES if any(r.scenario in s for r in self.runs)]
+        return [k for k, _, s in result_tables() if any(r.scenario in s for r in self.runs)]
 
     def step_table(
         self, step_interval: tuple[float, float] | None = None
@@ -303,7 +316,7 @@ class PaperResult:
         The last-trial indices miss the step (applied at t_on, removed at t_off, default 5 s and 6 s),
         so per step experiment: e_max_all [µm or mrad], the largest |e| after the first 0.5 s; and,
         when the step interval is known (argument, else `self.step_interval`) and the same
-        controller's "none" experiment ran, two recovery times [s] with the threshold
+        controller's undisturbed experiment on the same track ran, two recovery times [s] with the threshold
         e_thr = 2·e_M(none) (e_M over the last trial, noise included):
 
           on  = t₁ − t_on,  t₁ the earliest time with |e(t)| < e_thr for all t in [t₁, t_off);
@@ -312,7 +325,7 @@ class PaperResult:
         A cell reads "not recovered" if |e| ≥ e_thr on the last sample of that window (for "off":
         the error stays above e_thr to the end of the run, e.g. ILC replaying the learned step).
         """
-        present = [s for s in STEP_SCENARIOS if any(r.scenario == s for r in self.runs)]
+        present = [s for s in step_experiments() if any(r.scenario == s for r in self.runs)]
         if not present:
             return None
         interval = step_interval if step_interval is not None else self.step_interval
@@ -333,11 +346,15 @@ class PaperResult:
                     continue
                 row.append(f"{r.e_max_all * factor:.3f}")
                 if interval is not None:
-                    row += self._recovery_cells(r, s.replace("-step", "-none"), interval)
+                    row += self._recovery_cells(r, _baseline(s), interval)
             rows.append(row)
         return header, rows
 
-    def _recovery_cells(self, run: SimulationResult, none: str, interval: tuple[float, float]) -> list[str]:
+    def _recovery_cells(
+        self, run: SimulationResult, none: str | None, interval: tuple[float, float]
+    ) -> list[str]:
+        if none is None:
+            return ["—", "—"]
         try:
             base = self.get(run.controller, none)
         except KeyError:
@@ -365,7 +382,7 @@ class PaperResult:
             "",
         ]
         for key in self.table_keys():
-            title = next(t for k, t, _ in TABLES if k == key)
+            title = next(t for k, t, _ in result_tables() if k == key)
             header, rows = self.table(key)
             lines += [f"## {title}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
             lines += ["| " + " | ".join(row) + " |" for row in rows]

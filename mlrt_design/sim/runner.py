@@ -19,12 +19,13 @@ import numpy as np
 from mlrt_design._validate import one_of
 from mlrt_design.config import Config
 from mlrt_design.config.dataset import dataset_assumptions_text, dataset_config
+from mlrt_design.config.experiments import experiment_names
 from mlrt_design.errors import MlrtInputError, SimulationDiverged
 from mlrt_design.sim.controllers import CONTROLLER_NAMES, get_controller
 from mlrt_design.sim.metrics import max_abs, rms, window
 from mlrt_design.sim.plan import RunPlan, build_plan
 from mlrt_design.sim.results import INDEX_SIGNALS, PaperResult, SimulationResult
-from mlrt_design.sim.scenarios import SCENARIO_NAMES, get_scenario
+from mlrt_design.sim.scenarios import get_scenario
 
 __all__ = ["simulate", "run_plan", "run_paper", "run_paper_suite", "divergence_message"]
 
@@ -128,7 +129,7 @@ def run_plan(
     error = plan.tracking_error(ref, series[indexed])
     h = plan.sample_time
     last = slice((trials - 1) * n, trials * n)
-    after = window(t, 0.5, np.inf, h)  # empty for a run of one 0.4 s circle trial
+    after = window(t, plan.scenario.settle, np.inf, h)  # empty for a run of one 0.4 s circle trial
     info = {}
     if "currents" in series:
         info["max_current"] = float(np.max(np.abs(series["currents"])))
@@ -189,7 +190,7 @@ def simulate(
     raise_on_divergence: bool = True,
     as_measured: bool = False,
 ) -> SimulationResult:
-    """Run `controller` (M1–M4) on `scenario` (one of `SCENARIO_NAMES`) on the simulated table.
+    """Run `controller` (M1–M4) on `scenario` (a registered experiment, `config.experiments`) on the simulated table.
 
     Parameters
     ----------
@@ -237,10 +238,12 @@ def run_paper(
     *,
     progress: Callable[[int, int, str], None] | None = None,
     controllers: tuple[str, ...] = CONTROLLER_NAMES,
-    scenarios: tuple[str, ...] = SCENARIO_NAMES,
+    scenarios: tuple[str, ...] | None = None,
     as_measured: bool = False,
 ) -> PaperResult:
     """All controller × scenario runs (default 4 × 8 = 32); diverged runs are recorded, not raised.
+
+    scenarios: default every registered experiment (`config.experiments.experiment_names`).
 
     progress(done, total, label) is called before each run and once at the end. `as_measured`:
     every run as `simulate(..., as_measured=True)` (the [dataset] assumptions applied, indices of
@@ -248,6 +251,7 @@ def run_paper(
     """
     for c in controllers:
         get_controller(c)
+    scenarios = experiment_names() if scenarios is None else tuple(scenarios)
     for s in scenarios:
         get_scenario(s)
     start = _time.perf_counter()

@@ -1,4 +1,7 @@
-"""The publication's experiments (Sect. 4): references and external disturbances.
+"""The experiments' signals (Sect. 4): references and the models of the external disturbances.
+
+The experiments themselves are data in `mlrt_design.config.experiments` (the registry: reference,
+disturbances, trials, windows, axis); this module evaluates them for a run.
 
 Every disturbance is a force (Track1, N) or torque (Track2, N·m) on the table, the f_d of
 θ·Ẍ = u + f_d (Eq. 7), evaluated from the *true* state inside the plant's integration.
@@ -9,22 +12,38 @@ force is a seeded sequence at the sample rate, interpolated linearly between sam
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 from scipy import signal
 
-from mlrt_design._validate import one_of
 from mlrt_design.config import Config
-from mlrt_design.config.experiments import CIRCLE_OMEGA, TRACK_OMEGA  # shared with the design check
+from mlrt_design.config.experiments import (  # the registry: shared with the design check and the report
+    CIRCLE_OMEGA,
+    CIRCLE_RADIUS,
+    TRACK1_AMPLITUDE,
+    TRACK1_CENTRE,
+    TRACK2_AMPLITUDE,
+    TRACK_OMEGA,
+    Experiment,
+    experiment_names,
+    get_experiment,
+    register_experiment,
+    registry,
+    result_tables,
+    step_experiments,
+    unregister_experiment,
+)
 from mlrt_design.config.simulation import Polyfoam
 
 __all__ = [
-    "SCENARIOS",
-    "SCENARIO_NAMES",
+    "SCENARIOS",  # noqa: F822 (module __getattr__: read from the registry)
+    "SCENARIO_NAMES",  # noqa: F822 (module __getattr__: read from the registry)
     "Scenario",
+    "Experiment",
     "get_scenario",
+    "register_experiment",
+    "unregister_experiment",
     "reference",
     "reference_rate",
     "external_force",
@@ -33,101 +52,58 @@ __all__ = [
     "foam_random_force",
     "vibration_force",
     "periodic_force",
-    "TABLES",
-    "STEP_SCENARIOS",
+    "TABLES",  # noqa: F822 (module __getattr__: read from the registry)
+    "STEP_SCENARIOS",  # noqa: F822 (module __getattr__: read from the registry)
     "STEP_TABLE_TITLE",
     "RECOVERY_FACTOR",
+    "TRACK_OMEGA",
+    "CIRCLE_OMEGA",
+    "TRACK1_CENTRE",
+    "TRACK1_AMPLITUDE",
+    "TRACK2_AMPLITUDE",
+    "CIRCLE_RADIUS",
 ]
 
-TRACK1_CENTRE = 3.0e-3  # z_d centre [m] (publication: 3 mm)
-TRACK1_AMPLITUDE = 0.5e-3  # [m]
-TRACK2_AMPLITUDE = 0.1  # [rad]
-CIRCLE_RADIUS = 0.6e-3  # [m]
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """One experiment of the publication (Sect. 4).
-
-    name: CLI name; index: the publication's scenario number (1 none, 2 step, 3 complex,
-    4 polyfoam; 0 for the circle); track: "track1", "track2" or "circle"; disturbance:
-    "none", "step", "complex" or "polyfoam"; axis: the tracked axis ("z", "gamma"; "xy" for
-    the circle); period: one trial [s]; coupled: whether it needs the 6-DOF model.
-    """
-
-    name: str
-    index: int
-    track: str
-    disturbance: str
-    axis: str
-    period: float
-    coupled: bool
-
-    @property
-    def unit(self) -> str:
-        """SI unit of the tracked coordinate and its errors."""
-        return "rad" if self.axis == "gamma" else "m"
-
-    def n_trials(self, config: Config) -> int:
-        """Trials per run (config.simulation.n_trials, or circle_trials for the circle)."""
-        sim = config.simulation
-        return sim.circle_trials if self.track == "circle" else sim.n_trials
-
-
-def _make() -> dict[str, Scenario]:
-    out = {}
-    for track, axis in (("track1", "z"), ("track2", "gamma")):
-        kinds = ("none", "step", "complex", "polyfoam") if track == "track1" else ("none", "step", "complex")
-        for index, kind in enumerate(kinds, start=1):
-            name = f"{track}-{kind}"
-            out[name] = Scenario(name, index, track, kind, axis, 2.0 * math.pi / TRACK_OMEGA, False)
-    out["circle"] = Scenario("circle", 0, "circle", "none", "xy", 2.0 * math.pi / CIRCLE_OMEGA, True)
-    return out
-
-
-#: name → scenario, in the publication's order
-SCENARIOS: dict[str, Scenario] = _make()
-#: the scenario names accepted by `--scenario`
-SCENARIO_NAMES: tuple[str, ...] = tuple(SCENARIOS)
+#: one experiment of the publication (Sect. 4): `mlrt_design.config.experiments.Experiment`
+Scenario = Experiment
 
 
 def get_scenario(name: str) -> Scenario:
-    """The scenario called `name`; `MlrtInputError` naming the allowed ones otherwise."""
-    one_of("scenario", name, SCENARIO_NAMES)
-    return SCENARIOS[name]
+    """The experiment called `name` (`config.experiments.get_experiment`); `ConfigError` naming
+    the registered ones otherwise."""
+    return get_experiment(name)
+
+
+def __getattr__(name: str):
+    # read from the registry when asked for, so that a registered experiment is in them:
+    # SCENARIOS (name → experiment, a live read-only view), SCENARIO_NAMES (the names accepted by
+    # `--scenario`), TABLES ((key, title, experiments) of the results tables), STEP_SCENARIOS (the
+    # step experiments of the step-rejection table)
+    if name == "SCENARIOS":
+        return registry()
+    if name == "SCENARIO_NAMES":
+        return experiment_names()
+    if name == "TABLES":
+        return result_tables()
+    if name == "STEP_SCENARIOS":
+        return step_experiments()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def reference(scenario: Scenario, t: np.ndarray, config: Config) -> np.ndarray:
-    """Desired pose at times t [s]: array (6, len(t)) of (x, y, z, α, β, γ) [m, rad].
+    """Desired pose at times t [s]: array (6, len(t)) of (x, y, z, α, β, γ) [m, rad]
+    (`Experiment.reference`; z at the nominal gap unless the reference moves it).
 
     Track1: z_d = 3 + 0.5·sin(πt) mm; Track2: γ_d = 0.1·sin(πt) rad at the nominal gap;
     circle: x_d = 0.6·cos(5πt) mm, y_d = 0.6·sin(5πt) mm at the nominal gap.
     """
-    t = np.asarray(t, dtype=float)
-    pose = np.zeros((6, t.size))
-    pose[2] = config.working_range.nominal_gap
-    if scenario.track == "track1":
-        pose[2] = TRACK1_CENTRE + TRACK1_AMPLITUDE * np.sin(TRACK_OMEGA * t)
-    elif scenario.track == "track2":
-        pose[5] = TRACK2_AMPLITUDE * np.sin(TRACK_OMEGA * t)
-    else:
-        pose[0] = CIRCLE_RADIUS * np.cos(CIRCLE_OMEGA * t)
-        pose[1] = CIRCLE_RADIUS * np.sin(CIRCLE_OMEGA * t)
-    return pose
+    return scenario.reference.pose(t, config.working_range.nominal_gap)
 
 
 def reference_rate(scenario: Scenario, t: float, config: Config) -> np.ndarray:
     """Time derivative of `reference` at time t [s]: (6,) [m/s, rad/s] (exact, for the start state)."""
     del config  # the rates do not depend on the nominal gap
-    rate = np.zeros(6)
-    if scenario.track == "track1":
-        rate[2] = TRACK1_AMPLITUDE * TRACK_OMEGA * math.cos(TRACK_OMEGA * t)
-    elif scenario.track == "track2":
-        rate[5] = TRACK2_AMPLITUDE * TRACK_OMEGA * math.cos(TRACK_OMEGA * t)
-    else:
-        rate[0] = -CIRCLE_RADIUS * CIRCLE_OMEGA * math.sin(CIRCLE_OMEGA * t)
-        rate[1] = CIRCLE_RADIUS * CIRCLE_OMEGA * math.cos(CIRCLE_OMEGA * t)
-    return rate
+    return scenario.reference.rate(t)
 
 
 def _complex_force(z, t):
@@ -160,7 +136,7 @@ def _foam_force(z, zdot, f_random, foam: Polyfoam):
 
 def disturbance_weights(scenario: Scenario) -> tuple[float, float]:
     """(complex, foam) switches of `scenario`'s state-dependent disturbances: 1.0 on, 0.0 off."""
-    return float(scenario.disturbance == "complex"), float(scenario.disturbance == "polyfoam")
+    return float("complex" in scenario.disturbances), float("polyfoam" in scenario.disturbances)
 
 
 def external_force(axis: str, polyfoam: Polyfoam, q, qdot, t, held, f_random, complex_on, foam_on):
@@ -178,9 +154,9 @@ def external_force(axis: str, polyfoam: Polyfoam, q, qdot, t, held, f_random, co
 
 
 def held_disturbance(scenario: Scenario, t: np.ndarray, config: Config) -> np.ndarray:
-    """The step disturbance of scenario 2 per sample (held over [t_k, t_k+1)); zeros otherwise."""
+    """The step disturbance (scenario 2's) per sample (held over [t_k, t_k+1)); zeros otherwise."""
     t = np.asarray(t, dtype=float)
-    if scenario.disturbance != "step":
+    if "step" not in scenario.disturbances:
         return np.zeros(t.size)
     step = config.simulation.step
     size = step.force if scenario.axis == "z" else step.torque
@@ -236,25 +212,12 @@ def periodic_force(scenario: Scenario, t: np.ndarray, config: Config) -> np.ndar
     a1, a2 = {"z": (per.force_1, per.force_2), "gamma": (per.torque_1, per.torque_2)}.get(
         scenario.axis, (0.0, 0.0)
     )
-    if scenario.track not in ("track1", "track2") or (a1 == 0.0 and a2 == 0.0):
+    if a1 == 0.0 and a2 == 0.0:  # also every experiment tracking no z or γ (the circle)
         return np.zeros(t.size)
-    s = np.sin(TRACK_OMEGA * t)
+    s = np.sin(scenario.reference.omega * t)
     return a1 * s + a2 * (2.0 * s * s - 1.0)
 
 
-#: table layout of the publication: (title, scenarios as columns)
-TABLES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
-    (
-        "track1",
-        "Track1 (z), tracking error",
-        ("track1-none", "track1-step", "track1-complex", "track1-polyfoam"),
-    ),
-    ("track2", "Track2 (γ), tracking error", ("track2-none", "track2-step", "track2-complex")),
-    ("circle", "Circle (x–y), contour error", ("circle",)),
-)
-
-#: the step experiments of the step-rejection table (not in TABLES: no convergence figure of its own)
-STEP_SCENARIOS: tuple[str, ...] = ("track1-step", "track2-step")
 STEP_TABLE_TITLE = "Step rejection (whole run after 0.5 s)"
-#: recovery threshold = this factor × e_M of the same controller's "none" experiment
+#: recovery threshold = this factor × e_M of the same controller's undisturbed experiment on the track
 RECOVERY_FACTOR = 2.0
