@@ -54,9 +54,9 @@ from mlrt_design.calibration.parameters import (
 from mlrt_design.calibration.problem import CalibrationProblem
 from mlrt_design.calibration.result import CalibrationResult, ParameterEstimate, StartRecord
 from mlrt_design.config import Config
+from mlrt_design.config.experiments import experiment_names
 from mlrt_design.measured.indices import MeasuredIndices
 from mlrt_design.sim.controllers import CONTROLLER_NAMES
-from mlrt_design.sim.scenarios import SCENARIO_NAMES
 from mlrt_design.study.seeding import Sample
 
 __all__ = ["calibrate", "information_criteria", "DEFAULT_STARTS", "DEFAULT_SCREEN", "MAX_STARTS"]
@@ -74,7 +74,7 @@ DIFF_STEP = 0.01
 
 def _check_holdout(holdout) -> tuple[str, ...]:
     names = tuple(holdout or ())
-    allowed = set(CONTROLLER_NAMES) | set(SCENARIO_NAMES)
+    allowed = set(CONTROLLER_NAMES) | set(experiment_names())
     for name in names:
         if name not in allowed:
             fail(

@@ -110,7 +110,7 @@ class CalibrationParameter:
         if (self.dc_only and not spec.dc) or (self.ilc_only and not spec.ilc):
             return False
         scen = get_scenario(scenario)
-        if self.disturbances is not None and scen.disturbance not in self.disturbances:
+        if self.disturbances is not None and not set(scen.disturbances) & set(self.disturbances):
             return False
         return scen.axis in self.axes
 
@@ -395,17 +395,20 @@ def reaches(p: CalibrationParameter, run: tuple[str, str], names: tuple[str, ...
 def needed_cells(p: CalibrationParameter, names: tuple[str, ...], config: Config) -> str:
     """The cells that would reach `p` when `names` are fitted on `config`, in words ("a cell of M3
     or M4 on Track1 (z) or Track2 (γ) or the circle")."""
+    from mlrt_design.config.experiments import experiments
     from mlrt_design.sim.controllers import CONTROLLER_NAMES
-    from mlrt_design.sim.scenarios import SCENARIO_NAMES
 
-    runs = [(c, s) for c in CONTROLLER_NAMES for s in SCENARIO_NAMES if reaches(p, (c, s), names, config)]
+    runs = [
+        (c, e.name) for c in CONTROLLER_NAMES for e in experiments() if reaches(p, (c, e.name), names, config)
+    ]
     if not runs:
         return "no cell (another fitted or set parameter overrides it on every axis)"
     controllers = list(dict.fromkeys(c for c, _ in runs))
     scenarios = list(dict.fromkeys(s for _, s in runs))
-    tracks = sorted({get_scenario(s).track for s in scenarios}, key=["track1", "track2", "circle"].index)
-    names = {"track1": "Track1 (z)", "track2": "Track2 (γ)", "circle": "the circle"}
-    where = " or ".join(names[t] for t in tracks)
+    order = [e.name for e in experiments()]  # the trajectories in the registry's order
+    where = " or ".join(
+        dict.fromkeys(get_scenario(s).description for s in sorted(scenarios, key=order.index))
+    )
     if p.disturbances is not None:
         where += " with the " + " or ".join(p.disturbances) + " disturbance"
     return f"a cell of {' or '.join(controllers)} on {where}"

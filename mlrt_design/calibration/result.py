@@ -146,7 +146,7 @@ def diagnosis(
             else ": fit " + ", ".join(h for h in harmonics if fitted is None or h not in fitted) + ")"
         )
     )
-    if ctrl.ilc and scen.disturbance == "none" and scen.track != "circle":
+    if ctrl.ilc and not scen.disturbances and not scen.contour:
         return (
             "the learning law the data set ran with: the learning controller removes less (or more) of "
             "the repeatable error than simulated"
@@ -165,7 +165,7 @@ def diagnosis(
             "disturbance model (assumed) is too strong, or the terms differ between experiments"
         )
     axis_filter = "observer_lowpass_z" if scen.axis == "z" else "observer_lowpass_gamma"
-    if scen.disturbance == "step" and ctrl.dc:
+    if scen.disturbed_by("step") and ctrl.dc:
         return (
             "the data set's observer: its D̂ (σ, filtering) rejects the step less than the simulated one"
             + _term(
@@ -175,16 +175,16 @@ def diagnosis(
                 f" ({axis_filter} is fitted: its bounds do not reach it, so σ itself differs)",
             )
         )
-    if scen.disturbance == "step":
+    if scen.disturbed_by("step"):
         return "the loop gain the data set ran with (the step peak of M1/M3 is set by the PID alone)"
-    if scen.track == "circle":
+    if scen.contour:
         return (
             "a repeatable x–y error the family does not reach (no vibration or periodic force on x, y): "
             "the lateral loops' tracking lag (the data set's gains may not be the stated ones) or an "
             "x–y force-map error (the force-map mismatch as a runtime scale is not in the family)"
             + _crest_note(crest)
         )
-    if scen.disturbance in ("complex", "polyfoam"):
+    if scen.disturbed_by("complex") or scen.disturbed_by("polyfoam"):
         return (
             "the experiment's disturbance model, which is assumed (Sect. 4): its size or its spectrum"
             + _crest_note(crest)

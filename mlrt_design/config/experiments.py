@@ -45,6 +45,7 @@ __all__ = [
     "result_tables",
     "step_experiments",
     "undisturbed_experiment",
+    "window_groups",
     "trial_periods",
     "TRACK_OMEGA",
     "CIRCLE_OMEGA",
@@ -153,11 +154,12 @@ class Experiment:
 
     name: the CLI name (``--scenario``); index: the publication's scenario number (1 none, 2 step,
     3 complex, 4 polyfoam; 0 for the circle); track: the trajectory's name ("track1", …), also the
-    key of the results table it is a column of; label: the trajectory in words ("Track1 (z)");
-    title: the caption of that table; axis: the tracked axis ("z", "gamma"; "xy": the contour error
+    key of the results table it is a column of; label: the trajectory's short name in prose
+    ("Track1", "circle"); description: it in a phrase ("Track1 (z)", "the circle"); title: the
+    caption of that table; axis: the tracked axis ("z", "gamma"; "xy": the contour error
     of an x–y circle); reference: the desired pose; disturbances: names of `DISTURBANCES` (empty:
     undisturbed); trial: the name of its trial length ("track": 2 s, "circle": 0.4 s; the design
-    check's per-trial figures are named by it); trials_key: the ``config.simulation`` key holding
+    check's per-trial figures are named by it; default: its `track`); trials_key: the ``config.simulation`` key holding
     the trial count; coupled: whether it needs the 6-DOF table (moving x and y); settle: e_max_all
     is the largest error after this time [s].
     """
@@ -166,16 +168,19 @@ class Experiment:
     index: int
     track: str
     label: str
+    description: str
     title: str
     axis: str
     reference: Reference
     disturbances: tuple[str, ...] = ()
-    trial: str = "track"
+    trial: str = ""
     trials_key: str = "n_trials"
     coupled: bool = False
     settle: float = 0.5
 
     def __post_init__(self) -> None:
+        if not self.trial:
+            object.__setattr__(self, "trial", self.track)
         one_of("experiment.axis", self.axis, (*POSE, "xy"))
         for kind in self.disturbances:
             one_of("experiment.disturbances", kind, DISTURBANCES)
@@ -325,6 +330,20 @@ def undisturbed_experiment(*, track: str | None = None, axis: str | None = None)
     return None
 
 
+def window_groups(
+    config: Any, names: tuple[str, ...] | None = None
+) -> tuple[tuple[str, tuple[float, float]], ...]:
+    """The last-trial windows of experiments `names` (default all), each with the trajectories
+    that share it: (("Track1, Track2", (22.0, 24.0)), ("circle", (4.4, 4.8))) by default."""
+    groups: dict[tuple[float, float], list[str]] = {}
+    for e in _REGISTRY.values():
+        if names is None or e.name in names:
+            labels = groups.setdefault(e.last_trial_window(config), [])
+            if e.label not in labels:
+                labels.append(e.label)
+    return tuple((", ".join(labels), window) for window, labels in groups.items())
+
+
 def trial_periods() -> dict[str, float]:
     """One ILC trial (one reference period) of each trial name [s]: {"track": 2.0, "circle": 0.4}
     for the publication's experiments."""
@@ -376,6 +395,7 @@ def _publication() -> None:
     tracks = (
         (
             "track1",
+            "Track1",
             "Track1 (z)",
             "Track1 (z), tracking error",
             "z",
@@ -384,6 +404,7 @@ def _publication() -> None:
         ),
         (
             "track2",
+            "Track2",
             "Track2 (γ)",
             "Track2 (γ), tracking error",
             "gamma",
@@ -391,15 +412,18 @@ def _publication() -> None:
             ((), ("step",), ("complex",)),
         ),
     )
-    for track, label, title, axis, ref, kinds in tracks:
+    for track, label, description, title, axis, ref, kinds in tracks:
         for index, kind in enumerate(kinds, start=1):
             name = f"{track}-{kind[0] if kind else 'none'}"
-            register_experiment(Experiment(name, index, track, label, title, axis, ref, kind))
+            register_experiment(
+                Experiment(name, index, track, label, description, title, axis, ref, kind, trial="track")
+            )
     circle = Reference(CIRCLE_OMEGA, (Wave("x", CIRCLE_RADIUS, "cos"), Wave("y", CIRCLE_RADIUS, "sin")))
     register_experiment(
         Experiment(
             "circle",
             0,
+            "circle",
             "circle",
             "the circle",
             "Circle (x–y), contour error",

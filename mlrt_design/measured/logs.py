@@ -167,6 +167,11 @@ class TrialLog:
         return get_scenario(self.scenario).unit
 
     @property
+    def contour(self) -> bool:
+        """Whether its error is a contour error (its experiment's, `Experiment.contour`)."""
+        return get_scenario(self.scenario).contour
+
+    @property
     def sample_time(self) -> float:
         """The median time step [s]."""
         return float(np.median(np.diff(self.time)))

@@ -36,7 +36,7 @@ def plot_traces(measured, simulated=None, *, ax=None, fig: Figure | None = None)
     name, factor = DISPLAY_UNITS[logs[0][0].unit]
     for log, kind, colour in logs:
         ax.plot(*_envelope(log.time, log.error * factor), lw=0.6, color=colour, label=_label(log, kind))
-    kind = "contour error" if logs[0][0].scenario == "circle" else "tracking error x_d − x"
+    kind = "contour error" if logs[0][0].contour else "tracking error x_d − x"
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"{kind} [{name}]")
     ax.set_title(logs[0][0].scenario, fontsize=9)

@@ -42,7 +42,7 @@ def _new(fig: Figure | None, rows: int, cols: int, size: tuple[float, float]):
 
 def _error_label(result) -> str:
     name, _ = DISPLAY_UNITS[result.unit]
-    kind = "contour error" if result.scenario == "circle" else "tracking error x_d − x"
+    kind = "contour error" if result.contour else "tracking error x_d − x"
     return f"{kind} [{name}]"
 
 

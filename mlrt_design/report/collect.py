@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mlrt_design.config import Config
-from mlrt_design.sim import CONTROLLER_NAMES, SCENARIO_NAMES
+from mlrt_design.config.experiments import experiments
+from mlrt_design.sim import CONTROLLER_NAMES
 
 __all__ = ["ReportData", "collect", "last_trial_windows"]
 
@@ -51,15 +52,10 @@ class ReportData:
 
 
 def last_trial_windows(config: Config) -> dict[str, tuple[float, float]]:
-    """Scenario name → (start, end) [s] of its last trial, where the indices are taken:
-    ((n − 1)·period, n·period) with n the scenario's trial count in `config`."""
-    from mlrt_design.sim.scenarios import SCENARIOS
-
-    out = {}
-    for name, scenario in SCENARIOS.items():
-        n = scenario.n_trials(config)
-        out[name] = ((n - 1) * scenario.period, n * scenario.period)
-    return out
+    """Experiment name → (start, end) [s] of its last trial, where the indices are taken:
+    ((n − 1)·period, n·period) with n the experiment's trial count in `config`
+    (`Experiment.last_trial_window`), for every registered experiment."""
+    return {e.name: e.last_trial_window(config) for e in experiments()}
 
 
 def run_robustness(config: Config, n: int, out, *, executor=None, progress: Progress | None = None):
@@ -108,7 +104,7 @@ def collect(
     *,
     progress: Progress | None = None,
     controllers: tuple[str, ...] = CONTROLLER_NAMES,
-    scenarios: tuple[str, ...] = SCENARIO_NAMES,
+    scenarios: tuple[str, ...] | None = None,
     parallel: bool | None = False,
     tuned: bool = False,
     montecarlo: int | None = None,
@@ -120,7 +116,8 @@ def collect(
 ) -> ReportData:
     """Design, check and simulate `config`; `progress(done, total, label)` is told each stage.
 
-    `controllers`/`scenarios` select a part of the experiment suite (default: all 32 runs).
+    `controllers`/`scenarios` select a part of the experiment suite (default: every registered
+    experiment, the publication's 32 runs).
     `parallel`: run the coupling analysis (the longest single stage) in a second, spawned
     process while this one designs and simulates (None: when the machine has more than one
     CPU). The results are the same either way. Off by default, because a spawned process
@@ -155,6 +152,7 @@ def collect(
     if parallel and _coupling_cached(config):
         parallel = False  # loaded in milliseconds: a second process would only cost its start
     timing: dict[str, float] = {}
+    scenarios = tuple(e.name for e in experiments()) if scenarios is None else tuple(scenarios)
     n_runs = len(controllers) * len(scenarios)
     total = 4 + n_runs + (1 + n_runs if tuned else 0) + (montecarlo is not None) + (measured is not None)
 

@@ -43,10 +43,22 @@ __all__ = [
     "lag_floor",
     "measurement_lag",
     "TRACK_AXES",
+    "track_axes",
 ]
 
-#: undisturbed experiment of each tracked axis
-TRACK_AXES: tuple[tuple[str, str], ...] = (("z", "track1-none"), ("gamma", "track2-none"))
+
+def track_axes() -> tuple[tuple[str, str], ...]:
+    """(axis, experiment): the first undisturbed single-axis experiment of each tracked axis in the
+    experiment registry (`config.experiments.undisturbed_experiment`): z Track1, γ Track2."""
+    from mlrt_design.config.experiments import experiments, undisturbed_experiment
+
+    axes = dict.fromkeys(e.axis for e in experiments() if not e.coupled)
+    found = ((a, undisturbed_experiment(axis=a)) for a in axes)
+    return tuple((a, e.name) for a, e in found if e is not None)
+
+
+#: undisturbed experiment of each tracked axis, of the publication's experiments (`track_axes`)
+TRACK_AXES: tuple[tuple[str, str], ...] = track_axes()
 #: (learning controller, its no-learning counterpart, observer in the loop)
 _PAIRS = (("M3", "M1", False), ("M4", "M2", True))
 #: the clean configuration's `simulation` replacements (those of tests/test_sim_evidence.py)
@@ -193,7 +205,7 @@ def convergence_comparisons(config: Config, paper, *, clean: bool = True) -> lis
 
     ideal = clean_config(config) if clean else None
     out = []
-    for axis, scenario in TRACK_AXES:
+    for axis, scenario in track_axes():
         scen = get_scenario(scenario)
         f0 = 1.0 / scen.period
         for learner, baseline, observer in _PAIRS:
@@ -305,4 +317,4 @@ def plot_comparisons(comparisons: list[ConvergenceComparison]):
 
 
 def _axis(scenario: str) -> str:
-    return dict((s, a) for a, s in TRACK_AXES)[scenario].replace("gamma", "γ")
+    return dict((s, a) for a, s in track_axes())[scenario].replace("gamma", "γ")

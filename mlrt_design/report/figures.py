@@ -34,9 +34,9 @@ def _for_group(group: list[str]) -> str:
 
 def render_figures(data) -> dict[str, Figure]:
     """Every figure of the report, keyed as `content.build_document` expects."""
+    from mlrt_design.config.experiments import result_tables
     from mlrt_design.report.convergence import plot_comparisons
     from mlrt_design.report.groups import axis_groups, dob_groups
-    from mlrt_design.sim.scenarios import TABLES
 
     figs: dict[str, Figure] = {}
 
@@ -148,14 +148,14 @@ def render_figures(data) -> dict[str, Figure]:
             )
     paper = data.paper
     for key in paper.table_keys():
-        title = next(t for k, t, _ in TABLES if k == key)
+        title = next(t for k, t, _ in result_tables() if k == key)
         add(
             f"conv_{key}",
             f"convergence_{key}",
             paper.plot_convergence(key),
             f"{title}: e_RMS of every trial, M1–M4.",
         )
-        for scenario in next(s for k, _, s in TABLES if k == key):
+        for scenario in next(s for k, _, s in result_tables() if k == key):
             if any(r.scenario == scenario for r in paper.runs):
                 add(
                     f"err_{scenario}",

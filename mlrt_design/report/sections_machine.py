@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from mlrt_design.config.experiments import TRIAL_PERIODS
+from mlrt_design.config.experiments import trial_periods
 from mlrt_design.config.machine import COIL_PITCH, COILS_PER_PHASE, N_PHASES, PHASE_PITCH
 from mlrt_design.report.document import Preformatted, Prose, Quantity, Section, Table, Text, Values
 from mlrt_design.report.labels import AXIS_LABELS
@@ -26,7 +26,7 @@ def _mm(x: float) -> str:
 def _parameter_rows(cfg) -> list[tuple[Text, Text, Text]]:
     m, c, ms, act, wr = cfg.magnets, cfg.coils, cfg.mass, cfg.actuation, cfg.working_range
     deg = math.degrees
-    periods = ", ".join(f"{k} {v:g} s" for k, v in TRIAL_PERIODS.items())
+    periods = ", ".join(f"{k} {v:g} s" for k, v in trial_periods().items())
     rows = [
         (
             "magnet ring",

@@ -9,8 +9,8 @@ predictions of M1–M4 on every experiment beside the default model's own. Nothi
 from __future__ import annotations
 
 from mlrt_design._display import DISPLAY_UNITS
+from mlrt_design.config.experiments import result_tables
 from mlrt_design.report.document import Prose, Quantity, Section, Table, Text
-from mlrt_design.sim.scenarios import TABLES
 
 __all__ = ["measurement_section"]
 
@@ -142,7 +142,7 @@ def _prediction_tables(sec: Section, data, m) -> None:
         (c.controller, c.scenario) for c in m.measured if c.index == "e_rms" and c.trial is None
     }
     controllers = list(dict.fromkeys(c for c, _ in m.predicted))
-    for _key, title, scenarios in TABLES:
+    for _key, title, scenarios in result_tables():
         present = [s for s in scenarios if any(s == sc for _, sc in m.predicted)]
         if not present:
             continue

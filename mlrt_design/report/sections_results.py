@@ -4,11 +4,12 @@ experiments (Sect. 4) with the step-rejection table, and the provenance."""
 from __future__ import annotations
 
 from mlrt_design._display import DISPLAY_UNITS
+from mlrt_design.config.experiments import experiments, result_tables, step_experiments, window_groups
 from mlrt_design.report.document import Prose, Quantity, Section, Table, Text
 from mlrt_design.report.labels import AXIS_LABELS
 from mlrt_design.report.publication import CITATION
 from mlrt_design.sim import CONTROLLERS
-from mlrt_design.sim.scenarios import RECOVERY_FACTOR, STEP_TABLE_TITLE, TABLES
+from mlrt_design.sim.scenarios import RECOVERY_FACTOR, STEP_TABLE_TITLE
 
 __all__ = ["convergence_subsection", "experiment_section", "provenance_section"]
 
@@ -132,6 +133,7 @@ def experiment_section(data, figures: dict) -> Section:
     """One subsection per publication table (last-trial e_RMS, e_M), and the step table."""
     paper = data.paper
     windows = data.windows
+    ran = tuple(dict.fromkeys(r.scenario for r in paper.runs))
     sec = Section("Experiments", "experiments")
     sec.add(
         Prose(
@@ -139,14 +141,17 @@ def experiment_section(data, figures: dict) -> Section:
             {
                 "citation": CITATION,
                 "controllers": [(c.name, c.label) for c in CONTROLLERS.values()],
-                "track": [Quantity(t, "s", 3) for t in windows["track1-none"]],
-                "circle": [Quantity(t, "s", 3) for t in windows["circle"]],
+                "windows": [
+                    (labels, [Quantity(t, "s", 3) for t in window])
+                    for labels, window in window_groups(data.config, ran)
+                ],
+                "contour": any(e.contour for e in experiments() if e.name in ran),
             },
         )
     )
     controllers = list(dict.fromkeys(r.controller for r in paper.runs))
     for key in paper.table_keys():
-        title, scenarios = next((t, s) for k, t, s in TABLES if k == key)
+        title, scenarios = next((t, s) for k, t, s in result_tables() if k == key)
         header, _ = paper.table(key)
         present = [s for s in scenarios if any(r.scenario == s for r in paper.runs)]
         rows = []
@@ -174,6 +179,7 @@ def experiment_section(data, figures: dict) -> Section:
     if data.step_table is not None:
         step = data.config.simulation.step
         header, rows = data.step_table
+        first = next(s for s in step_experiments() if s in ran)  # the first step experiment that ran
         sub = Section(STEP_TABLE_TITLE, "exp-step")
         sub.add(
             Prose(
@@ -183,8 +189,8 @@ def experiment_section(data, figures: dict) -> Section:
                     "torque": Quantity(step.torque, "N·m"),
                     "start": Quantity(step.start, "s"),
                     "end": Quantity(step.end, "s"),
-                    "last_trial": [Quantity(t, "s", 3) for t in windows["track1-step"]],
-                    "run_end": Quantity(windows["track1-step"][1], "s", 3),
+                    "last_trial": [Quantity(t, "s", 3) for t in windows[first]],
+                    "run_end": Quantity(windows[first][1], "s", 3),
                     "factor": Quantity(RECOVERY_FACTOR),
                 },
             ),

@@ -7,8 +7,8 @@ convergence, and the experiments' tables for both. Present only when `collect` r
 from __future__ import annotations
 
 from mlrt_design._display import DISPLAY_UNITS
+from mlrt_design.config.experiments import result_tables
 from mlrt_design.report.document import Prose, Quantity, Section, Table, Text
-from mlrt_design.sim.scenarios import TABLES
 
 __all__ = ["tuning_section"]
 
@@ -79,7 +79,7 @@ def tuning_section(data, figures: dict) -> Section | None:
     sec.add(figures.get("tuning_learning"), figures.get("tuning_tradeoff"), figures.get("tuning_convergence"))
     controllers = list(dict.fromkeys(r.controller for r in data.paper.runs))
     for key in data.paper.table_keys():
-        title, scenarios = next((t, s) for k, t, s in TABLES if k == key)
+        title, scenarios = next((t, s) for k, t, s in result_tables() if k == key)
         present = [s for s in scenarios if any(r.scenario == s for r in data.paper.runs)]
         present = [s for s in present if any(r.scenario == s for r in tuning.paper.runs)]
         if not present:

@@ -11,7 +11,7 @@ from pathlib import Path, PurePosixPath
 from mlrt_design._atomic import check_output_dir, write_files_atomically
 from mlrt_design.config import Config
 from mlrt_design.report.collect import Progress, ReportData, collect
-from mlrt_design.sim import CONTROLLER_NAMES, SCENARIO_NAMES
+from mlrt_design.sim import CONTROLLER_NAMES
 
 __all__ = ["MONTECARLO_DIR", "REPORT_FILES", "ReportOutcome", "build_report_files", "write_report"]
 
@@ -87,7 +87,7 @@ def write_report(
     config_source: str = "embedded defaults",
     progress: Progress | None = None,
     controllers: tuple[str, ...] = CONTROLLER_NAMES,
-    scenarios: tuple[str, ...] = SCENARIO_NAMES,
+    scenarios: tuple[str, ...] | None = None,
     parallel: bool | None = False,
     tuned: bool = False,
     montecarlo: int | None = None,

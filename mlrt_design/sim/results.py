@@ -103,6 +103,11 @@ class SimulationResult:
     def diverged(self) -> bool:
         return self.diverged_at is not None
 
+    @property
+    def contour(self) -> bool:
+        """Whether its error is a contour error (its experiment's, `Experiment.contour`)."""
+        return get_experiment(self.scenario).contour
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe summary with the keys other checks read (SI units)."""
         out = {
