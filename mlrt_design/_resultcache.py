@@ -9,7 +9,8 @@ tuned design. `cached(name, compute, *inputs)` returns ``compute()`` and keeps i
 - every input: a `Config` by its digest (`Config.digest`, the canonical TOML), anything else by its
   pickle (a `measured.MeasuredIndices` data set: its cells and source),
 - this package's code (`_codegen.source_digest`: every .py file) and its shipped data files
-  (the fitted field models and measured data in ``mlrt_design/data``),
+  (the fitted field models and measured data in ``mlrt_design/data``), and the experiments
+  registered (`config.experiments`, which a program may extend),
 - the versions of Python and of the numerical libraries results come from.
 
 A changed configuration, data set, code or library is a new key: a stale result is never
@@ -87,7 +88,16 @@ def key(name: str, *inputs) -> str:
     for value in inputs:
         h.update(b"\0" + _input_digest(value))
     h.update(_environment_digest().encode())
+    h.update(_experiments_digest())
     return h.hexdigest()[:32]
+
+
+def _experiments_digest() -> bytes:
+    """The registered experiments (`config.experiments`): a program may register its own after
+    import, and the trial lengths, tables and runs of a result follow them."""
+    from mlrt_design.config.experiments import experiments
+
+    return hashlib.sha256(repr(experiments()).encode()).hexdigest().encode()
 
 
 def _path(name: str, *inputs) -> Path:

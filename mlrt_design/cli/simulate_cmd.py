@@ -11,12 +11,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--controller", required=True, metavar="NAME", help="M1 (PID), M2 (PIDDC), M3 (LPID) or M4 (LPIDDC)"
     )
+    from mlrt_design.config.experiments import experiment_names
+
+    *names, last = experiment_names()
     parser.add_argument(
         "--scenario",
         required=True,
         metavar="NAME",
-        help="track1-none, track1-step, track1-complex, track1-polyfoam, track2-none, track2-step, "
-        "track2-complex or circle",
+        help=f"{', '.join(names)} or {last}" if names else last,  # the registered experiments
     )
     add_config_option(parser)
     add_as_measured_option(parser)
