@@ -152,4 +152,4 @@ def test_report_collects_its_table_window_and_step(cfg):
     titles = [s.title for s in sec.subsections]
     assert titles == ["Short track (z), tracking error", "Step rejection (whole run after 0.5 s)"]
     text = prose_text(sec.blocks[0])
-    assert "short track: 6–7 s" in text and "contour" not in text
+    assert "short track: 6–7 s" in text and "Track1, Track2: 12–14 s" in text  # 7 trials of each

@@ -143,9 +143,9 @@ def experiment_section(data, figures: dict) -> Section:
                 "controllers": [(c.name, c.label) for c in CONTROLLERS.values()],
                 "windows": [
                     (labels, [Quantity(t, "s", 3) for t in window])
-                    for labels, window in window_groups(data.config, ran)
+                    for labels, window in window_groups(data.config)  # of every registered experiment
                 ],
-                "contour": any(e.contour for e in experiments() if e.name in ran),
+                "contour": any(e.contour for e in experiments()),
             },
         )
     )
