@@ -84,9 +84,7 @@ def test_one_entry_is_in_every_query(experiment):
 def test_registration_is_validated(experiment):
     with pytest.raises(ConfigError, match="not registered yet"):
         ex.register_experiment(experiment)
-    clash = ex.Experiment(
-        "short-other", 1, "short2", "s", "s", "t", "z", experiment.reference, trial="track"
-    )
+    clash = ex.Experiment("short-other", 1, "short2", "s", "s", "t", "z", experiment.reference, trial="track")
     with pytest.raises(ConfigError, match="`experiment.trial`"):  # "track" is 2 s, this 1 s
         ex.register_experiment(clash)
     with pytest.raises(ConfigError, match="`experiment.disturbances`"):
