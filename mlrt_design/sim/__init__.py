@@ -12,13 +12,13 @@ from mlrt_design.sim.controllers import CONTROLLER_NAMES, CONTROLLERS, Controlle
 from mlrt_design.sim.plan import RunPlan, build_plan
 from mlrt_design.sim.results import PaperResult, SimulationResult
 from mlrt_design.sim.runner import run_paper, run_paper_suite, run_plan, simulate
-from mlrt_design.sim.scenarios import Scenario, get_scenario
+from mlrt_design.sim.scenarios import SCENARIOS, Scenario, get_scenario
 from mlrt_design.sim.truth import SimulatedTable, default_table
 
 
 def __getattr__(name: str):
-    # SCENARIOS, SCENARIO_NAMES: read from the experiment registry when asked for (`sim.scenarios`)
-    if name in ("SCENARIOS", "SCENARIO_NAMES"):
+    # SCENARIO_NAMES: read from the experiment registry when asked for (`sim.scenarios`)
+    if name == "SCENARIO_NAMES":
         from mlrt_design.sim import scenarios
 
         return getattr(scenarios, name)

@@ -37,7 +37,7 @@ from mlrt_design.config.experiments import (  # the registry: shared with the de
 from mlrt_design.config.simulation import Polyfoam
 
 __all__ = [
-    "SCENARIOS",  # noqa: F822 (module __getattr__: read from the registry)
+    "SCENARIOS",
     "SCENARIO_NAMES",  # noqa: F822 (module __getattr__: read from the registry)
     "Scenario",
     "Experiment",
@@ -74,13 +74,15 @@ def get_scenario(name: str) -> Scenario:
     return get_experiment(name)
 
 
+#: name → experiment, in registration order (the publication's first): a live, read-only view of
+#: the registry (`config.experiments.register_experiment`)
+SCENARIOS = registry()
+
+
 def __getattr__(name: str):
     # read from the registry when asked for, so that a registered experiment is in them:
-    # SCENARIOS (name → experiment, a live read-only view), SCENARIO_NAMES (the names accepted by
-    # `--scenario`), TABLES ((key, title, experiments) of the results tables), STEP_SCENARIOS (the
-    # step experiments of the step-rejection table)
-    if name == "SCENARIOS":
-        return registry()
+    # SCENARIO_NAMES (the names accepted by `--scenario`), TABLES ((key, title, experiments) of
+    # the results tables), STEP_SCENARIOS (the step experiments of the step-rejection table)
     if name == "SCENARIO_NAMES":
         return experiment_names()
     if name == "TABLES":
