@@ -144,6 +144,7 @@ def test_report_collects_its_table_window_and_step(cfg):
     # no undisturbed experiment on its track: no recovery threshold, the cells say so
     assert step_rows[0][2:] == ["—", "—"]
     assert "short.csv" in paper.files(dpi=20)
+    assert "Indices over the last trial (short track: 6–7 s)" in paper.to_markdown()
 
     data = SimpleNamespace(paper=paper, windows=windows, config=cfg, step_table=paper.step_table())
     sec = experiment_section(data, {})

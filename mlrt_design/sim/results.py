@@ -207,7 +207,9 @@ class PaperResult:
     """All 32 runs (M1–M4 × the eight experiments) and the publication-style tables.
 
     step_interval: (start, end) [s] of the step disturbance (config.simulation.step); when it is
-    None the step-rejection table has no recovery-time columns.
+    None the step-rejection table has no recovery-time columns. windows: the last-trial windows
+    the indices are taken over, each with the trajectories sharing it
+    (`config.experiments.window_groups`; empty: not stated).
     """
 
     runs: tuple[SimulationResult, ...]
@@ -216,6 +218,7 @@ class PaperResult:
     step_interval: tuple[float, float] | None = None
     index_signal: str = "position"
     dataset: str = ""
+    windows: tuple[tuple[str, tuple[float, float]], ...] = ()
 
     @property
     def basis(self) -> str:
@@ -377,10 +380,13 @@ class PaperResult:
 
     def to_markdown(self) -> str:
         """The tables as Markdown (rows M1–M4; e_RMS and e_M per experiment)."""
+        windows = "; ".join(
+            f"{labels.replace(', ', '/')}: {start:g}–{end:g} s" for labels, (start, end) in self.windows
+        )
         lines = [
             "# Time-domain validation: the publication's experiments",
             "",
-            "Indices over the last trial (Track1/Track2: 22–24 s; circle: 4.4–4.8 s). "
+            f"Indices over the last trial{f' ({windows})' if windows else ''}. "
             "M1 PID, M2 PIDDC, M3 LPID, M4 LPIDDC.",
             "",
             f"Indices: {self.basis}.",

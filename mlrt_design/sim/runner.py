@@ -19,7 +19,7 @@ import numpy as np
 from mlrt_design._validate import one_of
 from mlrt_design.config import Config
 from mlrt_design.config.dataset import dataset_assumptions_text, dataset_config
-from mlrt_design.config.experiments import experiment_names
+from mlrt_design.config.experiments import experiment_names, window_groups
 from mlrt_design.errors import MlrtInputError, SimulationDiverged
 from mlrt_design.sim.controllers import CONTROLLER_NAMES, get_controller
 from mlrt_design.sim.metrics import max_abs, rms, window
@@ -270,6 +270,7 @@ def run_paper(
         step_interval=(config.simulation.step.start, config.simulation.step.end),
         index_signal=config.dataset.index_signal if as_measured else "position",
         dataset=dataset_assumptions_text(config) if as_measured else "",
+        windows=window_groups(config, scenarios),
     )
 
 
