@@ -1,14 +1,18 @@
 """The exported controller: per-sample time in C, the trial-boundary update's time, code and data size.
 
-Exports the six-axis controller (`mlrt-design export`, default configuration or --config), builds
-a timing harness against its static library (the sources' own flags, -std=c99 -O2 ...), and runs
---samples samples (default 100 000: 50 trials of 2000) of the nominal pose with seeded sensor noise,
-after --warmup samples; each mlrt_step and each mlrt_trial_boundary is timed with
-clock_gettime(CLOCK_MONOTONIC). The harness runs pinned to one core (sched_setaffinity, when
-allowed). Prints median, 99.9th percentile and worst per sample (target: 99.9th ≤ 20 µs, 2 % of
-the 1 ms period), the update's median and worst, and the library's text/data/bss sizes.
-On a shared virtual machine the worst case includes pre-emption by other processes: it says
-nothing about the code, only the percentiles do.
+Exports the six-axis controller (`mlrt-design export`, default configuration or --config) and
+times it with `mlrt_design.export.timing.time_export`: --samples samples (default 100 000: 50
+trials of 2000) of the nominal pose with seeded sensor noise after --warmup samples (4000: caches,
+branch predictors, the trial memory touched), each mlrt_step and mlrt_trial_boundary timed with
+clock_gettime(CLOCK_MONOTONIC), the harness pinned to one core (sched_setaffinity), with
+--realtime at SCHED_FIFO priority where allowed. Prints median, 99th, 99.9th percentile and worst
+per sample (target: 99.9th ≤ 20 µs, 2 % of the 1 ms period) over all samples and over the samples
+during which the process was not involuntarily switched out (getrusage's ru_nivcsw): on a shared
+machine the worst case is pre-emption by other processes, the code's own worst case is the clean
+maximum. Builds: the sources' own flags (-std=c99 -O2 ..., IEEE), and --flags for more
+(e.g. "-O3 -march=native"). Then, per learning law (pd with zero-phase and with causal Q; the
+other laws are not exported, their refusal is printed), the trial-boundary update's time (median,
+worst) and whether it fits in one sample beside a step, and the static library's text/data/bss.
 
 --compare also runs the simulated table with the exported controller (double) against the
 toolkit's own simulation for every controller × experiment (32 runs, --trials trials each) and
@@ -16,7 +20,8 @@ prints the largest relative deviation of position, measured, applied command and
 with --single also the single-precision build's largest deviation (currents [A] against the double
 build, position [µm, µrad] against the simulation).
 
-Run: python benchmarks/bench_export.py [--samples 100000] [--precision double] [--compare --trials 2 --single]
+Run: python benchmarks/bench_export.py [--samples 100000] [--precision double] [--realtime]
+     [--flags "-O3 -march=native"] [--compare --trials 2 --single]
 """
 
 from __future__ import annotations
@@ -24,128 +29,75 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
-import statistics
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-HARNESS = r"""
-#define _POSIX_C_SOURCE 199309L
-#include <stdio.h>
-#include <stdlib.h>
-#include <time.h>
-#include "mlrt_controller.h"
 
-static double now(void) {
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
-/* xorshift noise in [-0.5, 0.5) (the timing does not depend on its distribution) */
-static unsigned long long seed = 88172645463325252ULL;
-static double noise(void) {
-    seed ^= seed << 13; seed ^= seed >> 7; seed ^= seed << 17;
-    return (double)(seed >> 11) / 9007199254740992.0 - 0.5;
-}
-
-int main(int argc, char **argv) {
-    static mlrt_state s;
-    mlrt_output out;
-    casadi_real raw[MLRT_N_AXES * MLRT_N_RAW], ref[MLRT_N_AXES], y0[MLRT_N_AXES], u0[MLRT_N_AXES];
-    long n = atol(argv[1]), warm = atol(argv[2]), i, k = 0, nb = 0;
-    double gap = atof(argv[3]), t0, *dt = malloc(sizeof(double) * (size_t)n);
-    double *db = malloc(sizeof(double) * (size_t)(n / MLRT_N_TRIAL + 2));
-    int a, j;
-    FILE *f;
-    if (argc != 5) return 2;
-    f = fopen(argv[4], "w");
-    for (a = 0; a < MLRT_N_AXES; ++a) { ref[a] = (a == 2) ? gap : 0; y0[a] = ref[a]; u0[a] = 0; }
-    if (mlrt_init(&s, 4, y0, u0)) return 1;
-    for (i = -warm; i < n; ++i) {
-        for (a = 0; a < MLRT_N_AXES; ++a)
-            for (j = 0; j < MLRT_N_RAW; ++j) raw[a * MLRT_N_RAW + j] = ref[a] + 1e-6 * noise();
-        t0 = now();
-        if (mlrt_step(&s, k, raw, ref, &out)) return 1;
-        if (i >= 0) dt[i] = now() - t0;
-        if (++k == MLRT_N_TRIAL) {
-            k = 0;
-            t0 = now();
-            if (mlrt_trial_boundary(&s)) return 1;
-            if (i >= 0) db[nb++] = now() - t0;
-        }
-    }
-    for (i = 0; i < n; ++i) fprintf(f, "%.9e\n", dt[i]);
-    fprintf(f, "boundary\n");
-    for (i = 0; i < nb; ++i) fprintf(f, "%.9e\n", db[i]);
-    fclose(f);
-    printf("%.17g\n", (double)out.currents[0]);
-    return 0;
-}
-"""
+def _line(label: str, t: dict) -> str:
+    s, c = t["step_us"], t["step_not_preempted_us"]
+    return (
+        f"{label}: median {s['median']:.2f} µs, 99th {s['p99']:.2f} µs, 99.9th {s['p99.9']:.2f} µs, worst "
+        f"{s['worst']:.1f} µs; not pre-empted ({c['n']} of {s['n']}): 99.9th {c['p99.9']:.2f} µs, worst "
+        f"{c['worst']:.1f} µs; target 99.9th <= {t['target_p999_us']:.0f} µs: "
+        f"{'met' if t['target_met'] else 'NOT met'}"
+    )
 
 
-def _percentile(values: list[float], q: float) -> float:
-    ordered = sorted(values)
-    return ordered[min(len(ordered) - 1, int(round(q * (len(ordered) - 1))))]
-
-
-def timing(config, precision: str, samples: int, warmup: int) -> dict:
+def timing(config, precision: str, samples: int, warmup: int, flags: list[str], realtime: bool) -> dict:
+    """Per-sample timing of the default law's export with the sources' flags and each of `flags`."""
     from mlrt_design.export import export_controller
     from mlrt_design.export.csource import CFLAGS
+    from mlrt_design.export.timing import time_export
 
+    out = {}
     with tempfile.TemporaryDirectory() as folder:
-        out = Path(folder) / "ctrl"
-        export_controller(config, out, precision)
-        subprocess.run(
-            ["make", "-C", str(out), "libmlrt_controller.a", "libmlrt_controller.so"],
-            check=True,
-            capture_output=True,
+        ctrl = Path(folder) / "ctrl"
+        info = export_controller(config, ctrl, precision)
+        gap = config.working_range.nominal_gap
+        for extra in ["", *flags]:
+            cflags = (*CFLAGS, *extra.split()) if extra else CFLAGS
+            t = time_export(ctrl, samples, warmup, gap=gap, cflags=cflags, realtime=realtime).summary()
+            out[t["cflags"]] = t
+            print(_line(f"per sample ({precision}, {t['cflags']}, core {t['pinned_core']})", t), flush=True)
+    return {"precision": precision, "state_bytes": info["state_bytes_lp64"], "builds": out}
+
+
+def laws(config, samples: int, warmup: int) -> dict:
+    """Trial-boundary time and library size per learning law (pd zero-phase, pd causal; the others refused)."""
+    from mlrt_design.export import ExportUnsupported, export_controller
+    from mlrt_design.export.timing import library_size, time_export
+
+    rows = {}
+    variants = [
+        ("pd, zero-phase Q", dataclasses.replace(config.ilc, law="pd", filtering="zero-phase")),
+        ("pd, causal Q", dataclasses.replace(config.ilc, law="pd", filtering="causal")),
+        ("norm-optimal", dataclasses.replace(config.ilc, law="norm-optimal")),
+        ("constrained", dataclasses.replace(config.ilc, law="constrained")),
+    ]
+    for label, ilc in variants:
+        c = dataclasses.replace(config, ilc=ilc)
+        with tempfile.TemporaryDirectory() as folder:
+            ctrl = Path(folder) / "ctrl"
+            try:
+                info = export_controller(c, ctrl)
+            except ExportUnsupported as exc:
+                rows[label] = {"exported": False, "reason": str(exc)}
+                print(f"{label}: not exported: {exc}", flush=True)
+                continue
+            t = time_export(ctrl, samples, warmup, gap=c.working_range.nominal_gap).summary()
+            size = library_size(ctrl)
+        b, s = t["boundary_us"], t["step_us"]
+        fits = b["worst"] + s["p99.9"] <= 1e6 * c.actuation.sample_time
+        rows[label] = {"exported": True, "boundary_us": b, "fits_in_one_sample": fits, "library_bytes": size}
+        print(
+            f"{label}: trial boundary (6 axes, N = {t['samples'] and 2000}) median {b['median']:.0f} µs, worst "
+            f"{b['worst']:.0f} µs over {b['n']}; with a step's 99.9th: "
+            f"{'fits' if fits else 'does NOT fit'} in one {1e3 * c.actuation.sample_time:g} ms sample; library "
+            f"text {size['text']} B, data {size['data']} B, bss {size['bss']} B",
+            flush=True,
         )
-        (out / "bench.c").write_text(HARNESS)
-        exe = out / "bench"
-        subprocess.run(["cc", *CFLAGS, str(out / "bench.c"), str(out / "libmlrt_controller.a"), "-o", str(exe),
-                        "-lm"], check=True, capture_output=True, cwd=out)  # fmt: skip
-        size = subprocess.run(["size", str(out / "libmlrt_controller.so")], capture_output=True, text=True)
-        pin = None
-        try:
-            cores = sorted(os.sched_getaffinity(0))
-            pin = cores[-1]
-        except (AttributeError, OSError):
-            pass
-
-        def pinned():
-            if pin is not None:
-                os.sched_setaffinity(0, {pin})
-
-        log = out / "times.txt"
-        subprocess.run([str(exe), str(samples), str(warmup), repr(config.working_range.nominal_gap), str(log)],
-                       check=True, capture_output=True, preexec_fn=pinned)  # fmt: skip
-        text = log.read_text().split("boundary\n")
-        steps = [float(x) for x in text[0].split()]
-        bounds = [float(x) for x in text[1].split()]
-        sizes = size.stdout.split("\n")[1].split()[:3] if size.returncode == 0 else ["?", "?", "?"]
-        info = json.loads((out / "export.json").read_text())
-    return {
-        "precision": precision,
-        "samples": len(steps),
-        "pinned_core": pin,
-        "step_us": {
-            "median": 1e6 * statistics.median(steps),
-            "p99.9": 1e6 * _percentile(steps, 0.999),
-            "worst": 1e6 * max(steps),
-        },
-        "boundary_us": {
-            "n": len(bounds),
-            "median": 1e6 * statistics.median(bounds),
-            "worst": 1e6 * max(bounds),
-        },
-        "library_bytes": {"text": sizes[0], "data": sizes[1], "bss": sizes[2]},
-        "state_bytes": info["state_bytes_lp64"],
-        "norm_optimal_if_exported": info["norm_optimal_if_exported"],
-    }
+    return rows
 
 
 def compare(config, trials: int, single: bool) -> list[dict]:
@@ -194,21 +146,25 @@ def main() -> int:
     parser.add_argument("--samples", type=int, default=100_000)
     parser.add_argument("--warmup", type=int, default=4000)
     parser.add_argument("--precision", default="double", choices=("double", "single"))
+    parser.add_argument(
+        "--flags", action="append", default=[], help='more flags to time, e.g. "-O3 -march=native"'
+    )
+    parser.add_argument(
+        "--realtime", action="store_true", help="SCHED_FIFO priority for the harness if allowed"
+    )
+    parser.add_argument("--no-laws", action="store_true", help="skip the per-law boundary and size figures")
+    parser.add_argument("--json", default=None, help="write the figures to this file")
     parser.add_argument("--compare", action="store_true")
     parser.add_argument("--trials", type=int, default=2)
     parser.add_argument("--single", action="store_true", help="--compare also in single precision")
     args = parser.parse_args()
     config = load_config(args.config)
-    result = timing(config, args.precision, args.samples, args.warmup)
-    print(json.dumps(result, indent=2))
-    s = result["step_us"]
-    print(
-        f"per sample ({result['samples']} samples, {args.precision}, core {result['pinned_core']}): median "
-        f"{s['median']:.2f} µs, 99.9th {s['p99.9']:.2f} µs, worst {s['worst']:.1f} µs; target 99.9th <= 20 µs: "
-        f"{'met' if s['p99.9'] <= 20 else 'NOT met'}; trial boundary median {result['boundary_us']['median']:.1f} µs"
-    )
+    result = {"timing": timing(config, args.precision, args.samples, args.warmup, args.flags, args.realtime)}
+    if not args.no_laws:
+        result["laws"] = laws(config, min(args.samples, 20_000), args.warmup)
     if args.compare:
         rows = compare(config, args.trials, args.single)
+        result["compare"] = rows
         worst = max(max(r["position"], r["measured"], r["u_applied"]) for r in rows)
         ok = all(r["e_rms_6"] and r["e_max_6"] for r in rows)
         print(f"{len(rows)} runs: largest relative deviation {worst:.3g}; indices to 6 digits: {ok}")
@@ -219,6 +175,8 @@ def main() -> int:
                 f"{max(r['single_position_um_or_urad'] for r in rows if 'track2' not in r['run']):.3g} µm (z, x/y), "
                 f"{max(r['single_position_um_or_urad'] for r in rows if 'track2' in r['run']):.3g} µrad (γ)"
             )
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
     return 0
 
 

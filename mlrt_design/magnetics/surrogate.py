@@ -20,8 +20,9 @@ by the digest of the configuration sections Γ depends on, the imperfections and
 and in memory; the default geometry's ideal surrogate ships with the package
 (`magnetics.shipped`), so it is never fitted on a user's machine.
 
-Evaluation: the Chebyshev recursions and the basis vector φ are a small SX function; Γ is one
-MX product of the (48 × n_basis) constant with φ, which generates a single dense loop in C.
+Evaluation: the Chebyshev recursions and the basis vector φ are a small SX function; Γ is the
+product of the (48 × n_basis) constant with φ in blocks of 8 basis functions (`_blocked_product`:
+48 independent sums per block, each in a dot product's order), a short loop in C.
 Outside the box the Function extrapolates silently (a casadi.Function cannot raise);
 `wrench_matrix_surrogate` checks the box and raises `MlrtInputError`. From Python,
 `WrenchSurrogate.evaluate` is the same polynomial in numpy (T_n(s) = cos(n·arccos s), φ by one
@@ -65,10 +66,10 @@ __all__ = [
     "write_shipped_surrogate",
 ]
 
-#: compiler flags for the surrogate's C (pass to `compiled.compile_function`): it is 48 dot
-#: products of length n_basis, which -O3 vectorises once reassociation is allowed (-ffast-math:
+#: compiler flags for the surrogate's C (pass to `compiled.compile_function`): 48 sums of length
+#: n_basis (`_blocked_product`), which -O3 may vectorise once reassociation is allowed (-ffast-math:
 #: the sums change in the last bits, ~1e-15 relative; the code has no NaN/Inf logic to break).
-#: About 3× faster than -O1 (bench_surrogate.py).
+#: The exported controller does not use them (IEEE -O2, `export.csource.CFLAGS`).
 SURROGATE_C_FLAGS = ("-O3", "-ffast-math")
 #: bump when the fitting procedure changes (invalidates the disk cache and the shipped surrogate)
 _VERSION = 1
@@ -316,6 +317,43 @@ def _basis_function(settings: SurrogateSettings) -> ca.Function:
     return ca.Function("surrogate_basis", [s], [ca.vertcat(*out)], ["s"], ["phi"])
 
 
+#: basis functions per block of `_blocked_product` (8: the fastest of 4–48 at -O2 measured)
+PRODUCT_BLOCK = 8
+
+
+def _blocked_product(coefficients: np.ndarray, phi: ca.MX) -> ca.MX:
+    """C·φ (m × n by n × 1) as `mapaccum` over blocks of `PRODUCT_BLOCK` basis functions.
+
+    Each block is straight-line SX: acc_i ← (((acc_i + C_i,j·φ_j) + C_i,j+1·φ_j+1) + …), the m
+    sums independent. Every entry is summed in the order of one dot product over j (bit-identical
+    to ``ca.dot(C_i, φ)``, zero columns padding n to whole blocks add exact zeros), but the m
+    dependency chains interleave: 48 sequential dot products of length 672 are bound by the
+    floating-point add's latency (≈ 29 µs at -O2 without reassociation; -ffast-math vectorises
+    them); the blocked form runs in ≈ 12 µs at -O2 with IEEE semantics (bench_export.py).
+    CasADi's generated mtimes is a sparse triple loop with indexed stores (≈ 160 µs at -O1).
+    """
+    m, n = coefficients.shape
+    b = PRODUCT_BLOCK
+    n_blocks = -(-n // b)
+    pad = n_blocks * b - n
+    coef = np.hstack([coefficients, np.zeros((m, pad))]) if pad else coefficients
+    phi = ca.vertcat(phi, ca.DM.zeros(pad, 1)) if pad else phi
+    acc, cb, pb = ca.SX.sym("acc", m), ca.SX.sym("c", m, b), ca.SX.sym("phi", b)
+    rows = []
+    for i in range(m):
+        r = acc[i]
+        for k in range(b):
+            r = r + cb[i, k] * pb[k]
+        rows.append(r)
+    block = ca.Function(
+        "surrogate_block", [acc, cb, pb], [ca.vertcat(*rows)], ["acc", "c", "phi"], ["acc_next"]
+    )
+    sums = block.mapaccum("surrogate_blocks", n_blocks)(
+        ca.DM.zeros(m, 1), ca.DM(coef), ca.reshape(phi, b, n_blocks)
+    )
+    return sums[:, -1]
+
+
 @functools.lru_cache(maxsize=16)
 def wrench_surrogate_function(
     config: Config | None = None,
@@ -332,10 +370,7 @@ def wrench_surrogate_function(
     basis = _basis_function(model.settings)
     pose = ca.MX.sym("pose", 6)
     s = (2.0 * pose - ca.DM(model.lo + model.hi)) / ca.DM(model.hi - model.lo)
-    phi = basis(s)
-    # one dot product per entry: CasADi's generated mtimes is a sparse triple loop with indexed
-    # stores (≈ 160 µs for 48 × 672 at -O1); 48 casadi_dot loops vectorise (SURROGATE_C_FLAGS)
-    vec = ca.vertcat(*(ca.dot(ca.DM(row), phi) for row in model.coefficients))
+    vec = _blocked_product(np.asarray(model.coefficients, dtype=float), basis(s))
     gamma = ca.reshape(vec, 6, N_PHASES)
     return ca.Function("wrench_matrix_surrogate", [pose], [gamma], ["pose"], ["gamma"])
 
