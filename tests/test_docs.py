@@ -187,6 +187,8 @@ def test_docs_build_without_warnings(built_html):
         "plotting.sweep",
         "plotting.measured",
         "plotting.calibration",
+        "plotting.deployment",
+        "export.timing",
     ),
 )
 def test_every_public_name_is_documented(built_html, name):

@@ -10,6 +10,8 @@ diverges (the report is still written, the failure at its top), 2 on bad input. 
 does not change the exit code (`mlrt-design montecarlo --min-yield` gates on it). By default the
 report also confronts the simulated table with the shipped measurements of the publication and
 calibrates it against them (`--measured`, `--no-calibrated`); the configured design is unchanged.
+With ``--deployment`` it exports the controller to C and adds a Deployment section (equivalence
+with the simulation, timing, size); a learning law the exporter refuses is exit 2, before any run.
 """
 
 from __future__ import annotations
@@ -52,6 +54,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="calibrate the simulated table against the measured data and add the calibrated model's "
         "parameters, residuals and predictions (default; about 80-100 s on 2 cores); --no-calibrated: "
         "the default model against the data only",
+    )
+    parser.add_argument(
+        "--deployment",
+        action="store_true",
+        help="add a Deployment section: the controller exported to C, its equivalence with the "
+        "simulation, per-sample timing and size (about 26 s on 2 cores)",
     )
     add_executor_options(parser, "the Monte-Carlo study and the calibration")
 
@@ -103,6 +111,7 @@ def run(args: argparse.Namespace) -> int:
         measured=measured,
         logs=logs,
         calibrate=calibrate,
+        deployment=args.deployment,
     )
     html = next(p for p in outcome.paths if p.name == "stability_report.html")
     checks = outcome.data.checks

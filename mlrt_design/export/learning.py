@@ -33,7 +33,7 @@ from mlrt_design.config import Config
 from mlrt_design.design.ilc import q_filter_coefficients
 from mlrt_design.export.errors import ExportUnsupported
 
-__all__ = ["learning_update_function", "norm_optimal_storage", "SUPPORTED_LAWS"]
+__all__ = ["learning_update_function", "norm_optimal_storage", "require_exportable", "SUPPORTED_LAWS"]
 
 #: learning laws whose trial-boundary update the exporter generates
 SUPPORTED_LAWS: tuple[str, ...] = ("pd",)
@@ -93,6 +93,13 @@ def _circular(row: ca.MX, shift: int, n: int) -> ca.MX:
     return ca.horzcat(row[:, shift:], row[:, :shift])
 
 
+def require_exportable(config: Config, n: int | None = None) -> None:
+    """Raise `ExportUnsupported` (naming the law and why) unless config.ilc.law is in `SUPPORTED_LAWS`;
+    n: the trial's samples the message sizes the norm-optimal matrices for (default 2000)."""
+    if config.ilc.law not in SUPPORTED_LAWS:
+        raise ExportUnsupported(_unsupported_message(config, 2000 if n is None else n))
+
+
 def learning_update_function(config: Config, n: int) -> ca.Function:
     """ "mlrt_ilc_update": (u (N), e (N)) → u_next (N), one axis's update of config.ilc.law.
 
@@ -120,8 +127,7 @@ def learning_update_function(config: Config, n: int) -> ca.Function:
     """
     v.positive_int("n", n, minimum=3)
     ilc, ts = config.ilc, config.actuation.sample_time
-    if ilc.law != "pd":
-        raise ExportUnsupported(_unsupported_message(config, n))
+    require_exportable(config, n)
     u = ca.MX.sym("u", 1, n)
     e = ca.MX.sym("e", 1, n)
     lead = _circular(e, ilc.lead, n)

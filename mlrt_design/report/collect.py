@@ -6,7 +6,9 @@ range), the magnetic model's force constants, its measured accuracy and Γ over 
 turn, the experiment suite (`sim.run_paper`), the predicted-against-simulated ILC convergence
 (its own clean runs), the cross-axis coupling left after allocation
 (`dynamics.coupling_analysis`), the provenance and, when asked for, a Monte-Carlo study of
-built tables (`robustness.run_montecarlo`, its folder kept beside the report). After `collect` nothing is designed,
+built tables (`robustness.run_montecarlo`, its folder kept beside the report) and, when asked for, the
+exported C controller (`report.deployment`: its export, equivalence in the loop, timing, size). After
+`collect` nothing is designed,
 analysed or simulated: the report's sections only select and convert these results.
 """
 
@@ -44,6 +46,7 @@ class ReportData:
     tuning: Any = None  # report.tuned.TuningData (collect(..., tuned=True)), else None
     robustness: Any = None  # robustness.MonteCarloResult, or None without --montecarlo
     measurement: Any = None  # report.measured.MeasurementData, or None without measured data
+    deployment: Any = None  # report.deployment.DeploymentData (collect(..., deployment=True)), else None
 
     @property
     def passed(self) -> bool:
@@ -117,6 +120,7 @@ def collect(
     measured=None,
     logs: tuple = (),
     calibrate: bool = False,
+    deployment: bool = False,
 ) -> ReportData:
     """Design, check and simulate `config`; `progress(done, total, label)` is told each stage.
 
@@ -138,6 +142,10 @@ def collect(
     (`calibration.calibrate`, its screen and starts on `executor`; 80–100 s on 2 cores) and the
     calibrated model predicts M1–M4 on every experiment. `logs`: trial logs (`measured.TrialLog`) drawn
     over the simulated runs of the same controller and experiment (their indices belong in `measured`).
+
+    `deployment`: export the controller to C and measure it (`report.deployment.collect_deployment`:
+    about 26 s on 2 shared cores, so off by default); a learning law the exporter refuses raises
+    `export.ExportUnsupported` before anything runs.
     """
     import concurrent.futures
     import multiprocessing
@@ -150,13 +158,19 @@ def collect(
     from mlrt_design.report.provenance import provenance
     from mlrt_design.sim import run_paper
 
+    if deployment:
+        from mlrt_design.export.learning import require_exportable
+
+        require_exportable(config)  # refuse an unsupported law before the long stages
     if parallel is None:
         parallel = (os.cpu_count() or 1) > 1
     if parallel and _coupling_cached(config):
         parallel = False  # loaded in milliseconds: a second process would only cost its start
     timing: dict[str, float] = {}
     n_runs = len(controllers) * len(scenarios)
-    total = 4 + n_runs + (1 + n_runs if tuned else 0) + (montecarlo is not None) + (measured is not None)
+    total = (
+        4 + n_runs + (1 + n_runs if tuned else 0) + (montecarlo is not None) + (measured is not None) + deployment
+    )
 
     def stage(done: int, label: str) -> float:
         if progress is not None:
@@ -216,11 +230,11 @@ def collect(
             from mlrt_design.report.measured import collect_measurement
 
             label = "model against measurement" + (": calibration" if calibrate else "")
-            t = stage(total - 2 - (montecarlo is not None), label)
+            t = stage(total - 2 - (montecarlo is not None) - deployment, label)
 
             def cal_progress(done: int, starts: int, text: str) -> None:
                 if progress is not None:
-                    progress(total - 2 - (montecarlo is not None), total, f"calibration {text}")
+                    progress(total - 2 - (montecarlo is not None) - deployment, total, f"calibration {text}")
 
             measurement = collect_measurement(
                 config,
@@ -232,6 +246,14 @@ def collect(
                 progress=cal_progress,
             )
             timing["measurement"] = time.perf_counter() - t
+
+        deployed = None
+        if deployment:
+            from mlrt_design.report.deployment import collect_deployment
+
+            t = stage(total - 2 - (montecarlo is not None), "deployment: the exported C controller")
+            deployed = collect_deployment(config)
+            timing["deployment"] = time.perf_counter() - t
 
         t = stage(total - 1 - (montecarlo is not None), "coupling over the working range")
         coupling, timing["coupling"] = pending.result() if pending is not None else _timed_coupling(config)
@@ -272,4 +294,5 @@ def collect(
         tuning=tuning,
         robustness=robustness,
         measurement=measurement,
+        deployment=deployed,
     )

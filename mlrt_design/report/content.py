@@ -4,7 +4,7 @@ Order (the order an engineer reads it): the design checks; the configuration and
 assumptions; the magnetic model (geometry, force constants, Γ conditioning, coupling); the PID
 loops; the disturbance observer; the ILC convergence; the experiments; the configured design beside the
 tuned one (unless `tuned` is off); the robustness of built tables (with a Monte-Carlo study);
-provenance. The
+the exported C controller (with ``deployment``); provenance. The
 sections select values from the result objects and convert them to display units; they
 compute no physics and run nothing (`collect` did).
 """
@@ -14,6 +14,7 @@ from __future__ import annotations
 from mlrt_design.report.document import Document, Figure
 from mlrt_design.report.groups import axis_groups
 from mlrt_design.report.sections_checks import check_section
+from mlrt_design.report.sections_deployment import deployment_section
 from mlrt_design.report.sections_design import dob_section, ilc_section, pid_section
 from mlrt_design.report.sections_machine import config_section, magnetics_section
 from mlrt_design.report.sections_measured import measurement_section
@@ -60,6 +61,7 @@ def build_document(data, figures: dict[str, Figure], *, generated: str, config_s
         tuning_section(data, figures),
         measurement_section(data, figures),
         robustness_section(data, figures),
+        deployment_section(data, figures),
         provenance_section(data, generated),
     ]
     sections = [s for s in sections if s is not None]

@@ -217,4 +217,15 @@ def render_figures(data) -> dict[str, Figure]:
                 else "the watched metrics (no check failed on any sampled table)."
             ),
         )
+    deployed = getattr(data, "deployment", None)
+    if deployed is not None:
+        from mlrt_design.plotting.deployment import plot_step_times
+
+        add(
+            "deployment_timing",
+            "deployment_timing",
+            plot_step_times(deployed.timing),
+            "Exported controller: histogram of the execution time per sample (log counts); "
+            "orange: samples during which the process was switched out by the scheduler.",
+        )
     return figs

@@ -95,6 +95,7 @@ def write_report(
     measured=None,
     logs: tuple = (),
     calibrate: bool = False,
+    deployment: bool = False,
 ) -> ReportOutcome:
     """Design, check and simulate `config` and write its report into `out_dir`, all or nothing.
 
@@ -104,6 +105,7 @@ def write_report(
     `montecarlo`: add the robustness section from a Monte-Carlo study of that many built tables,
     kept in ``out_dir/montecarlo/`` (its rows reproduce every sample), run on `executor`.
     `measured`, `logs`, `calibrate`: the "model against measurement" section (see `collect`).
+    `deployment`: the "Deployment" section, the controller exported to C and measured (see `collect`).
     """
     start = time.perf_counter()
     out = Path(out_dir)
@@ -121,6 +123,7 @@ def write_report(
         measured=measured,
         logs=logs,
         calibrate=calibrate,
+        deployment=deployment,
     )
     files = build_report_files(data, config_source=config_source)
     stale = [name for name in _previous_files(out) if name not in files]
