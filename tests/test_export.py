@@ -182,6 +182,17 @@ def test_cli_export_builds_with_make_and_the_example_runs_a_csv(default_config, 
     info = json.loads((out / "export.json").read_text())
     assert info["axes"] == ["x", "y", "z", "alpha", "beta", "gamma"] and info["precision"] == "double"
     assert "mlrt_controller.fmu" in info["files"]
+    # the law: PD with the configured zero-phase Q; the norm-optimal storage it would need, in bytes
+    assert (
+        info["learning_law"] == "pd" and info["ilc_filtering"] == default_config.ilc.filtering == "zero-phase"
+    )
+    header = (out / "mlrt_controller.h").read_text()
+    assert "Eq. 18, zero-phase Q over the stored trial" in header
+    n = info["trial_samples"]
+    assert n == 2000
+    assert f"{n * n * 8} bytes each for N = {n}" in header  # 32 000 000 B per operator in double
+    assert f"{2 * 6 * n * n * 8} bytes for the 6 axes" in header
+    assert info["norm_optimal_if_exported"]["dense_bytes_total"] == 2 * 6 * n * n * 8
     # no mutable globals: every file-scope static of the library is const data or a function
     for name in ("mlrt_generated.c", "mlrt_controller.c"):
         for line in (out / name).read_text().splitlines():

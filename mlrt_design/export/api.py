@@ -61,6 +61,7 @@ def describe(ctrl: ExportedController, precision: str, config: Config, files: li
         "state_bytes_lp64": state_bytes(ctrl, precision),
         "ilc_memory_bytes": 2 * ctrl.n_axes * ctrl.n_trial * real,
         "learning_law": ctrl.law,
+        "ilc_filtering": ctrl.filtering,
         "norm_optimal_if_exported": norm_optimal_storage(ctrl.n_trial, ctrl.n_axes, real),
         "allocation": "Gamma surrogate (magnetics.surrogate) at the measured pose, minimum-norm "
         "pseudo-inverse, direction-preserving scaling to the current limit",

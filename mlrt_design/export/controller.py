@@ -55,7 +55,8 @@ class ExportedController:
 
     axes: the controlled axes in order; n_raw: raw sensor samples per axis and sample; n_window:
     the median window; n_pid, n_observer, n_delay: state sizes (all axes); n_phases: currents;
-    n_trial: samples of one ILC trial; sample_time [s]; law: config.ilc.law.
+    n_trial: samples of one ILC trial; sample_time [s]; law: config.ilc.law; filtering: its Q
+    filtering (config.ilc.filtering: "zero-phase" or "causal").
     """
 
     step: ca.Function
@@ -71,6 +72,7 @@ class ExportedController:
     n_trial: int
     sample_time: float
     law: str
+    filtering: str = ""
 
     @property
     def n_axes(self) -> int:
@@ -150,6 +152,7 @@ def controller_from_step(
         n_trial=int(n_trial),
         sample_time=settings.sample_time,
         law=config.ilc.law,
+        filtering=config.ilc.filtering,
     )
 
 

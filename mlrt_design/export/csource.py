@@ -26,6 +26,7 @@ import casadi as ca
 
 from mlrt_design.errors import MlrtInputError
 from mlrt_design.export.controller import ExportedController
+from mlrt_design.export.learning import norm_optimal_storage
 from mlrt_design.export.templates import GENERATED_PROLOGUE, HEADER, MAIN, MAKEFILE, SOURCE
 
 __all__ = ["PRECISIONS", "CFLAGS", "write_sources", "build_shared", "state_bytes", "SOURCE_FILES"]
@@ -37,8 +38,7 @@ CFLAGS: tuple[str, ...] = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-p
 SOURCE_FILES: tuple[str, ...] = ("mlrt_generated.c", "mlrt_controller.c")
 
 _LAW_TEXT = {
-    "pd": "u_k = Q(u_(k-1) + G_ILC e_(k-1)), Eq. 18, zero-phase or causal Q over the stored trial, "
-    "periodic edges",
+    "pd": "u_k = Q(u_(k-1) + G_ILC e_(k-1)), Eq. 18, {filtering} Q over the stored trial, periodic edges",
 }
 
 
@@ -88,7 +88,11 @@ def write_sources(ctrl: ExportedController, folder: Path, precision: str, meta: 
     source = folder / "mlrt_generated.c"
     source.write_text(GENERATED_PROLOGUE + source.read_text())
     wk = _work(ctrl)
+    storage = norm_optimal_storage(ctrl.n_trial, ctrl.n_axes, 8 if precision == "double" else 4)
     values = {
+        "NO_BYTES_MATRIX": storage["dense_bytes_per_matrix"],
+        "NO_BYTES_TOTAL": storage["dense_bytes_total"],
+        "NO_MULADDS": storage["dense_multiply_adds_per_update"],
         "VERSION": meta.get("version", ""),
         "DIGEST": meta.get("digest", ""),
         "PRECISION": f"{precision} (casadi_real = {PRECISIONS[precision]})",
@@ -111,7 +115,7 @@ def write_sources(ctrl: ExportedController, folder: Path, precision: str, meta: 
         "DELAY": ctrl.n_delay // ctrl.n_axes,
         "LIMIT": f"{meta.get('current_limit', 0.0):g}",
         "LAW": ctrl.law,
-        "LAW_TEXT": _LAW_TEXT.get(ctrl.law, ""),
+        "LAW_TEXT": _LAW_TEXT.get(ctrl.law, "").format(filtering=ctrl.filtering or "zero-phase or causal"),
         "AXES": ", ".join(ctrl.axes),
         "GAMMA": meta.get("gamma", "Gamma as the simulation's allocation evaluates it"),
         **wk,

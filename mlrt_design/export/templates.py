@@ -30,6 +30,10 @@ HEADER = r"""/* mlrt_controller.h: the LPIDDC controller of the magnetically lev
  *   ($GAMMA), and stores e_ILC[k] = r - y for the learning law.
  * After the last sample of a trial, mlrt_trial_boundary(): the learning law's update
  *   (ilc.law = "$LAW": $LAW_TEXT) for every axis; nothing for M1, M2.
+ *   Learning laws exported: "pd" only. "norm-optimal" is refused: its closed form stores two dense
+ *   N x N operators per axis, $NO_BYTES_MATRIX bytes each for N = $N_TRIAL in this precision,
+ *   $NO_BYTES_TOTAL bytes for the $N_AXES axes ($NO_MULADDS multiply-adds per trial boundary);
+ *   "constrained" (a QP per trial) is refused.
  *
  * Axes, in order: $AXES.
  * Memory: everything lives in mlrt_state (MLRT_STATE_BYTES = $STATE_BYTES bytes on an LP64 target

@@ -2,7 +2,8 @@
 
 One module per topic: `geometry` (ring, coils, phases), `design` (Bode, Nyquist,
 sensitivity, learning factor), `simulation` (errors, convergence curves), `measured`,
-`calibration`, `montecarlo`, `sweep` and `deployment` (the exported controller's timing). Result objects' `.plot()` methods delegate here.
+`calibration`, `montecarlo`, `sweep` and `deployment` (the exported controller's timing).
+Result objects' `.plot()` methods delegate here.
 
 Plotting is a leaf: the functions take result objects by duck type, or plain arrays, and import
 only numpy, matplotlib and the package's base helpers (`mlrt_design._display` for the display
