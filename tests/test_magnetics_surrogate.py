@@ -130,3 +130,22 @@ def test_box_and_settings(default_config):
         SurrogateSettings(widen=2.0)
     # second call: memory cache, no refit
     assert wrench_surrogate(default_config) is wrench_surrogate(default_config)
+
+
+@pytest.mark.parametrize("n", [13, 16])
+def test_blocked_product_sums_each_entry_in_a_dot_products_order(n):
+    """C·φ in blocks (the generated C's form) is the sequential sum Σ_j C_ij·φ_j bit for bit,
+    a partial last block included (zero padding adds exact zeros)."""
+    from mlrt_design.magnetics.surrogate import _blocked_product
+
+    rng = np.random.default_rng(n)
+    c, v = rng.standard_normal((5, n)), rng.standard_normal(n)
+    x = ca.MX.sym("x", n)
+    got = np.array(ca.Function("f", [x], [_blocked_product(c, x)])(v)).ravel()
+    want = []
+    for row in c:
+        r = 0.0
+        for a, b in zip(row, v, strict=True):
+            r += a * b
+        want.append(r)
+    assert got.tolist() == want
