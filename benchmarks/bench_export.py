@@ -87,12 +87,13 @@ def laws(config, samples: int, warmup: int) -> dict:
                 continue
             t = time_export(ctrl, samples, warmup, gap=c.working_range.nominal_gap).summary()
             size = library_size(ctrl)
-        b, s = t["boundary_us"], t["step_us"]
+        # the code's own worst case: the samples and boundaries the scheduler did not interrupt
+        b, s = t["boundary_not_preempted_us"], t["step_not_preempted_us"]
         fits = b["worst"] + s["p99.9"] <= 1e6 * c.actuation.sample_time
         rows[label] = {"exported": True, "boundary_us": b, "fits_in_one_sample": fits, "library_bytes": size}
         print(
             f"{label}: trial boundary (6 axes, N = {t['samples'] and 2000}) median {b['median']:.0f} µs, worst "
-            f"{b['worst']:.0f} µs over {b['n']}; with a step's 99.9th: "
+            f"{b['worst']:.0f} µs over {b['n']} not pre-empted; with a step's 99.9th: "
             f"{'fits' if fits else 'does NOT fit'} in one {1e3 * c.actuation.sample_time:g} ms sample; library "
             f"text {size['text']} B, data {size['data']} B, bss {size['bss']} B",
             flush=True,

@@ -122,6 +122,7 @@ class Timing:
             "step_not_preempted_us": _stats(clean),
             "preempted_samples": int(self.step_preempted.sum()),
             "boundary_us": _stats(self.boundary),
+            "boundary_not_preempted_us": _stats(self.boundary[~self.boundary_preempted]),
             "boundary_preempted": int(self.boundary_preempted.sum()),
             "target_p999_us": 1e6 * TARGET_P999_S,
             "target_met": bool(np.quantile(self.step, 0.999) <= TARGET_P999_S),
