@@ -322,17 +322,17 @@ PRODUCT_BLOCK = 8
 
 
 def _blocked_product(coefficients: np.ndarray, phi: ca.MX) -> ca.MX:
-    """C·φ (m × n by n × 1) as a `fold` (mapaccum, the last sum kept) over blocks of
-    `PRODUCT_BLOCK` basis functions.
+    """C·φ (m × n by n × 1) as one call per block of `PRODUCT_BLOCK` basis functions.
 
     Each block is straight-line SX: acc_i ← (((acc_i + C_i,j·φ_j) + C_i,j+1·φ_j+1) + …), the m
     sums independent. Every entry is summed in the order of one dot product over j (bit-identical
     to ``ca.dot(C_i, φ)``, zero columns padding n to whole blocks add exact zeros), but the m
     dependency chains interleave: 48 sequential dot products of length 672 are bound by the
     floating-point add's latency (≈ 29 µs at -O2 without reassociation; -ffast-math vectorises
-    them); the blocked form runs in ≈ 12 µs at -O2 with IEEE semantics (bench_export.py;
-    `mapaccum` keeping every partial sum spent 22 % of the instructions copying them, 84 separate
-    calls ran slower than the loop).
+    them); the blocked form runs in ≈ 12 µs at -O2 with IEEE semantics (bench_export.py). One
+    call per block, not `mapaccum`/`fold` over the blocks: those copied every partial sum out (22 %
+    of the instructions) and reserve work memory for the whole coefficient matrix (+178 kB in the
+    exported controller's state), the calls ≈ 1 200 values.
     CasADi's generated mtimes is a sparse triple loop with indexed stores (≈ 160 µs at -O1).
     """
     m, n = coefficients.shape
@@ -351,8 +351,10 @@ def _blocked_product(coefficients: np.ndarray, phi: ca.MX) -> ca.MX:
     block = ca.Function(
         "surrogate_block", [acc, cb, pb], [ca.vertcat(*rows)], ["acc", "c", "phi"], ["acc_next"]
     )
-    blocks = block.fold(n_blocks)  # mapaccum keeping the last sum only: no copy of every partial sum
-    return blocks(ca.DM.zeros(m, 1), ca.DM(coef), ca.reshape(phi, b, n_blocks))
+    out = ca.MX(ca.DM.zeros(m, 1))
+    for j in range(n_blocks):  # one call per block, its coefficients a constant of the call
+        out = block(out, ca.DM(coef[:, j * b : (j + 1) * b]), phi[j * b : (j + 1) * b])
+    return out
 
 
 @functools.lru_cache(maxsize=16)
