@@ -92,7 +92,7 @@ def laws(config, samples: int, warmup: int) -> dict:
         fits = b["worst"] + s["p99.9"] <= 1e6 * c.actuation.sample_time
         rows[label] = {"exported": True, "boundary_us": b, "fits_in_one_sample": fits, "library_bytes": size}
         print(
-            f"{label}: trial boundary (6 axes, N = {t['samples'] and 2000}) median {b['median']:.0f} µs, worst "
+            f"{label}: trial boundary (6 axes, N = {info['trial_samples']}) median {b['median']:.0f} µs, worst "
             f"{b['worst']:.0f} µs over {b['n']} not pre-empted; with a step's 99.9th: "
             f"{'fits' if fits else 'does NOT fit'} in one {1e3 * c.actuation.sample_time:g} ms sample; library "
             f"text {size['text']} B, data {size['data']} B, bss {size['bss']} B",

@@ -26,6 +26,7 @@ from mlrt_design.report.deployment import collect_deployment
 from mlrt_design.report.document import Quantity
 from mlrt_design.report.render import to_markdown
 from mlrt_design.report.results import results_dict
+from mlrt_design.report.sections_deployment import _us
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="needs the system C compiler")
 collect_module = importlib.import_module("mlrt_design.report.collect")
@@ -86,7 +87,7 @@ def test_the_section_appears_with_its_figures_when_asked(collected, deployed):
     md = files["stability_report.md"].decode()
     assert "figures/deployment_timing.png" in md
     t = deployed.timing.summary()
-    assert str(Quantity(t["step_us"]["p99.9"], "µs", 3)) in md
+    assert str(_us(t["step_us"]["p99.9"])) in md and str(_us(t["step_not_preempted_us"]["p99.9"])) in md
     assert str(Quantity(deployed.equivalence["position_rel"], digits=2)) in md
     assert str(Quantity(deployed.library_bytes["text"], "B", 6)) in md
     results = json.loads(files["results.json"])
@@ -99,7 +100,7 @@ def test_the_section_is_absent_otherwise(collected):
     data = dataclasses.replace(collected, deployment=None)
     doc = build_document(data, {}, generated="now", config_source="test")
     assert TITLE not in to_markdown(doc)
-    assert results_dict(data, generated="now", files=[])["deployment"] is None
+    assert "deployment" not in results_dict(data, generated="now", files=[])
 
 
 def test_an_unsupported_law_is_refused_before_anything_runs(monkeypatch, tmp_path):

@@ -307,8 +307,8 @@ int main(int argc, char **argv) {
 
 MAKEFILE = r"""# Build the exported controller: a shared library, a static library and the example.
 # CFLAGS: strict C99 at -O2 with IEEE arithmetic, the build the equivalence with the simulation is
-# tested on. For speed on a known target, e.g. make CFLAGS="-std=c99 -O3 -march=native" (measured
-# ~20 % faster per sample on an x86-64 build machine, benchmarks/bench_export.py; not portable).
+# tested on. A known target may try e.g. make CFLAGS="-std=c99 -O3 -march=native" (not portable;
+# no measurable gain per sample on an x86-64 build machine, benchmarks/bench_export.py).
 # -ffast-math is not recommended: the equivalence (1e-9 relative) is verified for IEEE builds only.
 CC ?= cc
 CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Werror -pedantic

@@ -8,8 +8,8 @@ e_RMS), `experiments` (the 32 runs as `mlrt-design paper --json` gives them), `t
 the comparison section: the `tune` result, the tuned design's experiments, convergence comparisons
 and learning factors), `robustness` (the Monte-Carlo study's summary.json, or None), `measurement`
 (the measured data set against the default and the calibrated model, or None), `deployment` (the
-exported C controller: its export.json, equivalence in the loop, timing summary, library size; or
-None without ``deployment=True``), `provenance`
+exported C controller: its export.json, equivalence in the loop, timing summary, library size; only
+with ``deployment=True``, so a report without it has the keys it had before), `provenance`
 (config SHA-256, versions), `generated` (UTC time), `timing` (stage wall times [s]) and `files`
 (the report's own files, so a later report replaces exactly these).
 """
@@ -43,7 +43,11 @@ def results_dict(data, *, generated: str, files: list[str]) -> dict:
             **({"tuned_design": data.tuning.to_dict()} if getattr(data, "tuning", None) is not None else {}),
             "robustness": None if data.robustness is None else data.robustness.summary,
             "measurement": None if getattr(data, "measurement", None) is None else data.measurement.to_dict(),
-            "deployment": None if getattr(data, "deployment", None) is None else data.deployment.to_dict(),
+            **(
+                {"deployment": data.deployment.to_dict()}
+                if getattr(data, "deployment", None) is not None
+                else {}
+            ),
             "provenance": data.provenance,
             "generated": generated,
             "timing": dict(data.timing),

@@ -15,6 +15,9 @@ __all__ = ["deployment_section"]
 
 
 def _us(value: float | None) -> Quantity:
+    """A time given in µs, shown in ms from 1 ms up."""
+    if value is not None and value >= 1000.0:
+        return Quantity(value / 1000.0, "ms", 3)
     return Quantity(value, "µs", 3)
 
 
@@ -26,32 +29,28 @@ def deployment_section(data, figures: dict) -> Section | None:
     info, eq, t = d.export, d.equivalence, d.timing.summary()
     no = info["norm_optimal_if_exported"]
     sec = Section("Deployment: the exported C controller", "deployment")
-    sec.add(
-        Prose(
-            "deployment",
-            {
-                "law": info["learning_law"],
-                "precision": info["precision"],
-                "axes": ", ".join(info["axes"]),
-                "n_trial": info["trial_samples"],
-                "state_bytes": Quantity(info["state_bytes_lp64"], "B", 6),
-                "ilc_bytes": Quantity(info["ilc_memory_bytes"], "B", 6),
-                "norm_optimal_mib": Quantity(no["dense_bytes_total"] / 2**20, "MiB", 3),
-                "run": d.run,
-                "trials": TRIALS,
-                "position_rel": Quantity(eq["position_rel"], digits=2),
-                "u_applied_rel": Quantity(eq["u_applied_rel"], digits=2),
-                "tolerance": Quantity(eq["tolerance_rel"], digits=1),
-                "single_currents": Quantity(1e6 * eq["single_currents_A"], "µA", 2),
-                "single_position": Quantity(1e9 * eq["single_position_m"], "nm", 2),
-                "noise": Quantity(1e9 * eq["sensor_noise_m"], "nm", 3),
-                "samples": t["samples"],
-                "cflags": t["cflags"],
-                "preempted": t["preempted_samples"],
-                "met": t["target_met"],
-            },
-        )
-    )
+    context = {
+        "law": info["learning_law"],
+        "precision": info["precision"],
+        "axes": ", ".join(info["axes"]),
+        "n_trial": info["trial_samples"],
+        "state_bytes": Quantity(info["state_bytes_lp64"], "B", 6),
+        "ilc_bytes": Quantity(info["ilc_memory_bytes"], "B", 6),
+        "norm_optimal_mib": Quantity(no["dense_bytes_total"] / 2**20, "MiB", 3),
+        "run": d.run,
+        "trials": TRIALS,
+        "position_rel": Quantity(eq["position_rel"], digits=2),
+        "u_applied_rel": Quantity(eq["u_applied_rel"], digits=2),
+        "tolerance": Quantity(eq["tolerance_rel"], digits=1),
+        "single_currents": Quantity(1e6 * eq["single_currents_A"], "µA", 2),
+        "single_position": Quantity(1e9 * eq["single_position_m"], "nm", 2),
+        "noise": Quantity(1e9 * eq["sensor_noise_m"], "nm", 3),
+        "samples": t["samples"],
+        "cflags": t["cflags"],
+        "preempted": t["preempted_samples"],
+        "met": t["target_met"],
+    }
+    sec.add(*(Prose(name, context) for name in ("deployment", "deployment_equivalence", "deployment_timing")))
     s, c, b = t["step_us"], t["step_not_preempted_us"], t["boundary_us"]
     rows = [
         (Text("step, all samples"), Quantity(s["n"]), _us(s["median"]), _us(s["p99"]), _us(s["p99.9"]), _us(s["worst"])),
