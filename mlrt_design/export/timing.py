@@ -29,6 +29,8 @@ __all__ = ["HARNESS", "Timing", "time_export", "library_size", "TARGET_P999_S"]
 #: the real-time target: 99.9th percentile of the per-sample time ≤ 2 % of the 1 ms period [s]
 TARGET_P999_S = 20e-6
 
+#: the harness's C source: argv samples, warm-up, gap [m], log file; logs "time preempted" per
+#: step, then "boundary" and one line per trial boundary
 HARNESS = r"""
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
