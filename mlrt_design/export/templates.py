@@ -30,6 +30,10 @@ HEADER = r"""/* mlrt_controller.h: the LPIDDC controller of the magnetically lev
  *   ($GAMMA), and stores e_ILC[k] = r - y for the learning law.
  * After the last sample of a trial, mlrt_trial_boundary(): the learning law's update
  *   (ilc.law = "$LAW": $LAW_TEXT) for every axis; nothing for M1, M2.
+ *   Learning laws exported: "pd" only. "norm-optimal" is refused: its closed form stores two dense
+ *   N x N operators per axis, $NO_BYTES_MATRIX bytes each for N = $N_TRIAL in this precision,
+ *   $NO_BYTES_TOTAL bytes for the $N_AXES axes ($NO_MULADDS multiply-adds per trial boundary);
+ *   "constrained" (a QP per trial) is refused.
  *
  * Axes, in order: $AXES.
  * Memory: everything lives in mlrt_state (MLRT_STATE_BYTES = $STATE_BYTES bytes on an LP64 target
@@ -302,6 +306,10 @@ int main(int argc, char **argv) {
 """
 
 MAKEFILE = r"""# Build the exported controller: a shared library, a static library and the example.
+# CFLAGS: strict C99 at -O2 with IEEE arithmetic, the build the equivalence with the simulation is
+# tested on. A known target may try e.g. make CFLAGS="-std=c99 -O3 -march=native" (not portable;
+# no measurable gain per sample on an x86-64 build machine, benchmarks/bench_export.py).
+# -ffast-math is not recommended: the equivalence (1e-9 relative) is verified for IEEE builds only.
 CC ?= cc
 CFLAGS ?= -std=c99 -O2 -Wall -Wextra -Werror -pedantic
 SOURCES = mlrt_generated.c mlrt_controller.c
