@@ -397,7 +397,7 @@ def test_report_refuses_bad_input_without_leaving_files(content, folder):
     assert run_report(content, folder).code == 2
 
 
-# -- the cases the property found or the issue named ---------------------------------------------
+# -- the cases the property found or a review named ----------------------------------------------
 @pytest.mark.parametrize(
     ("text", "key"),
     [

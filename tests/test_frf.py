@@ -74,7 +74,7 @@ def light_table():
 
 
 def test_identified_plant_within_1_percent_and_1_degree_of_the_true_sampled_plant(light_table):
-    """The issue's target on z: 1 % and 1° of the true sampled loop where the coherence is above
+    """The identification's accuracy target on z: 1 % and 1° of the true sampled loop where the coherence is above
     0.9 (default experiment: 32 periods of 2 s, 50 µm RMS, 40 lines per decade, 0.5–200 Hz)."""
     cfg, frf = light_table
     true = ss_response(

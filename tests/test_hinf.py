@@ -4,7 +4,7 @@ Reference: python-control's own frequency response (`ct.frequency_response`, not
 `_freq.ss_response`) on a uniform 5 001-point grid over the whole band, then a 5 001-point zoom of ±2 grid
 steps around its largest point (spacing below 1e-5 of the resonance's width: its own error is
 below 1e-9 relative). `hinf_norm` certifies its value within [value, value·(1 + 2·RTOL)],
-RTOL = 1e-6, so 3e-6 is the tolerance; the issue's target is 1e-4.
+RTOL = 1e-6, so 3e-6 is the tolerance; the accuracy the gate is held to is 1e-4.
 """
 
 from __future__ import annotations

@@ -51,7 +51,7 @@ def _reference_b(ring, points, pose):
 
 @pytest.mark.parametrize("pose", POSES)
 def test_flux_density_matches_magpylib(default_config, pose):
-    """≤ 2 % RMS (the issue's bound) and max error ≤ 3 % of max|B| in the coil volume.
+    """≤ 2 % RMS (the accuracy set for the field model) and max error ≤ 3 % of max|B| in the coil volume.
 
     Measured ≈ 0.3–0.5 % RMS: the fit drops terms below TOLERANCE and harmonics ≥ 98.
     """

@@ -3,7 +3,7 @@
 Reference: `wrench_matrix_function` (the quadrature model, itself checked against Magpylib in
 test_magnetics_wrench.py) at seeded random poses inside the surrogate box, drawn independently
 of the fit's Sobol design. Tolerance 1e-3 of each block's (forces, torques) largest entry: the
-issue's target; the fit's measured error is ≈ 5e-4 (truncation at pose degree 3 — the quadrature
+accuracy set for the surrogate; the fit's measured error is ≈ 5e-4 (truncation at pose degree 3 — the quadrature
 model's Chebyshev coefficients in x, y fall to ~3e-5 only at degree 4).
 """
 

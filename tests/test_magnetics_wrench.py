@@ -61,7 +61,7 @@ def _assert_blocks_close(gamma, ref, tol):
     ],
 )
 def test_gamma_matches_magpylib_at_the_same_nodes(default_config, pose, nodes):
-    """Every entry within 2 % of its block's largest (the issue's bound); measured ≈ 0.3 %.
+    """Every entry within 2 % of its block's largest (the accuracy set for the Γ model); measured ≈ 0.3 %.
     (N = 2 keeps Magpylib's cost, ~60 µs per point and segment, inside
     the test budget; the field-model error does not depend on N.)"""
     config = default_config.replace(quadrature={"nodes": nodes})
