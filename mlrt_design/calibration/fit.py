@@ -54,9 +54,9 @@ from mlrt_design.calibration.parameters import (
 from mlrt_design.calibration.problem import CalibrationProblem
 from mlrt_design.calibration.result import CalibrationResult, ParameterEstimate, StartRecord
 from mlrt_design.config import Config
+from mlrt_design.config.experiments import experiment_names
 from mlrt_design.measured.indices import MeasuredIndices
 from mlrt_design.sim.controllers import CONTROLLER_NAMES
-from mlrt_design.sim.scenarios import SCENARIO_NAMES
 from mlrt_design.study.seeding import Sample
 
 __all__ = ["calibrate", "information_criteria", "DEFAULT_STARTS", "DEFAULT_SCREEN", "MAX_STARTS"]
@@ -74,7 +74,7 @@ DIFF_STEP = 0.01
 
 def _check_holdout(holdout) -> tuple[str, ...]:
     names = tuple(holdout or ())
-    allowed = set(CONTROLLER_NAMES) | set(SCENARIO_NAMES)
+    allowed = set(CONTROLLER_NAMES) | set(experiment_names())
     for name in names:
         if name not in allowed:
             fail(
@@ -379,8 +379,8 @@ def calibrate(
             fail("parameters", "at least one that a fitted cell depends on", ",".join(unreached))
         problem = CalibrationProblem(config, measured, names, holdout)
 
-    u0s = _starts(problem, starts, config.simulation.seed, max(screen, starts), executor)
     if executor is None:
+        u0s = _starts(problem, starts, config.simulation.seed, max(screen, starts))
         records = []
         for i, u0 in enumerate(u0s):
             row = start_task(
@@ -390,7 +390,11 @@ def calibrate(
             if progress is not None:
                 progress(i + 1, len(u0s), f"start {i + 1}/{len(u0s)}: cost {row['cost']:.3g}")
     else:
-        rows = _as_study(problem, start_task, u0s, config.simulation.seed, executor, progress, "starts")
+        # one open executor for both studies: the starts run on the workers that ran the screen,
+        # with the loops they built for it
+        with executor:
+            u0s = _starts(problem, starts, config.simulation.seed, max(screen, starts), executor)
+            rows = _as_study(problem, start_task, u0s, config.simulation.seed, executor, progress, "starts")
         records = [_record(problem, int(row["index"]), row) for row in rows]
     # simulations run elsewhere: the starts' on the executor, and the screen's (one per point) there
     elsewhere = (

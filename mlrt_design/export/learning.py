@@ -31,12 +31,16 @@ import numpy as np
 from mlrt_design import _validate as v
 from mlrt_design.config import Config
 from mlrt_design.design.ilc import q_filter_coefficients
+from mlrt_design.design.laws import law_trait, registered_laws
 from mlrt_design.export.errors import ExportUnsupported
 
-__all__ = ["learning_update_function", "norm_optimal_storage", "SUPPORTED_LAWS"]
+__all__ = ["exported_laws", "learning_update_function", "norm_optimal_storage", "require_exportable"]
 
-#: learning laws whose trial-boundary update the exporter generates
-SUPPORTED_LAWS: tuple[str, ...] = ("pd",)
+
+def exported_laws() -> tuple[str, ...]:
+    """The registered learning laws whose trial-boundary update the exporter generates (those
+    declaring the `exported` trait in `design.laws`)."""
+    return tuple(name for name in registered_laws() if law_trait(name, "exported"))
 
 
 #: samples a biquad block unrolls: straight-line C for the block, one call per block
@@ -93,6 +97,13 @@ def _circular(row: ca.MX, shift: int, n: int) -> ca.MX:
     return ca.horzcat(row[:, shift:], row[:, :shift])
 
 
+def require_exportable(config: Config, n: int | None = None) -> None:
+    """Raise `ExportUnsupported` (naming the law and why) unless config.ilc.law is in `exported_laws()`;
+    n: the trial's samples the message sizes the norm-optimal matrices for (default 2000)."""
+    if not law_trait(config.ilc.law, "exported"):
+        raise ExportUnsupported(_unsupported_message(config, 2000 if n is None else n))
+
+
 def learning_update_function(config: Config, n: int) -> ca.Function:
     """ "mlrt_ilc_update": (u (N), e (N)) → u_next (N), one axis's update of config.ilc.law.
 
@@ -120,8 +131,7 @@ def learning_update_function(config: Config, n: int) -> ca.Function:
     """
     v.positive_int("n", n, minimum=3)
     ilc, ts = config.ilc, config.actuation.sample_time
-    if ilc.law != "pd":
-        raise ExportUnsupported(_unsupported_message(config, n))
+    require_exportable(config, n)
     u = ca.MX.sym("u", 1, n)
     e = ca.MX.sym("e", 1, n)
     lead = _circular(e, ilc.lead, n)
@@ -168,11 +178,11 @@ def _unsupported_message(config: Config, n: int) -> str:
             f"{n}×{n} operators per axis ({size['dense_bytes_per_matrix'] / 2**20:.1f} MiB each in "
             f"double, {size['dense_bytes_total'] / 2**20:.0f} MiB for six axes) and its matrix-free "
             "form a conjugate-gradient solve of data-dependent length; supported: "
-            + ", ".join(SUPPORTED_LAWS)
+            + ", ".join(exported_laws())
         )
     if law == "constrained":
         return (
             "ilc.law = 'constrained' is not exported: it solves a QP with cvxpy at every trial "
-            f"boundary, which has no generated-C form here; supported: {', '.join(SUPPORTED_LAWS)}"
+            f"boundary, which has no generated-C form here; supported: {', '.join(exported_laws())}"
         )
-    return f"ilc.law = {law!r} is not exported; supported: {', '.join(SUPPORTED_LAWS)}"
+    return f"ilc.law = {law!r} is not exported; supported: {', '.join(exported_laws())}"

@@ -6,7 +6,9 @@ range), the magnetic model's force constants, its measured accuracy and Γ over 
 turn, the experiment suite (`sim.run_paper`), the predicted-against-simulated ILC convergence
 (its own clean runs), the cross-axis coupling left after allocation
 (`dynamics.coupling_analysis`), the provenance and, when asked for, a Monte-Carlo study of
-built tables (`robustness.run_montecarlo`, its folder kept beside the report). After `collect` nothing is designed,
+built tables (`robustness.run_montecarlo`, its folder kept beside the report) and, when asked for, the
+exported C controller (`report.deployment`: its export, equivalence in the loop, timing, size). After
+`collect` nothing is designed,
 analysed or simulated: the report's sections only select and convert these results.
 """
 
@@ -18,7 +20,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mlrt_design.config import Config
-from mlrt_design.sim import CONTROLLER_NAMES, SCENARIO_NAMES
+from mlrt_design.config.experiments import experiments
+from mlrt_design.sim import CONTROLLER_NAMES
 
 __all__ = ["ReportData", "collect", "last_trial_windows"]
 
@@ -45,6 +48,7 @@ class ReportData:
     robustness: Any = None  # robustness.MonteCarloResult, or None without --montecarlo
     measurement: Any = None  # report.measured.MeasurementData, or None without measured data
     frf: Any = None  # report.frf.FrfData (collect(..., frf=...)), or None without a measured FRF
+    deployment: Any = None  # report.deployment.DeploymentData (collect(..., deployment=True)), else None
 
     @property
     def passed(self) -> bool:
@@ -53,15 +57,10 @@ class ReportData:
 
 
 def last_trial_windows(config: Config) -> dict[str, tuple[float, float]]:
-    """Scenario name → (start, end) [s] of its last trial, where the indices are taken:
-    ((n − 1)·period, n·period) with n the scenario's trial count in `config`."""
-    from mlrt_design.sim.scenarios import SCENARIOS
-
-    out = {}
-    for name, scenario in SCENARIOS.items():
-        n = scenario.n_trials(config)
-        out[name] = ((n - 1) * scenario.period, n * scenario.period)
-    return out
+    """Experiment name → (start, end) [s] of its last trial, where the indices are taken:
+    ((n − 1)·period, n·period) with n the experiment's trial count in `config`
+    (`Experiment.last_trial_window`), for every registered experiment."""
+    return {e.name: e.last_trial_window(config) for e in experiments()}
 
 
 def run_robustness(config: Config, n: int, out, *, executor=None, progress: Progress | None = None):
@@ -110,7 +109,7 @@ def collect(
     *,
     progress: Progress | None = None,
     controllers: tuple[str, ...] = CONTROLLER_NAMES,
-    scenarios: tuple[str, ...] = SCENARIO_NAMES,
+    scenarios: tuple[str, ...] | None = None,
     parallel: bool | None = False,
     tuned: bool = False,
     montecarlo: int | None = None,
@@ -120,10 +119,12 @@ def collect(
     logs: tuple = (),
     calibrate: bool = False,
     frf=None,
+    deployment: bool = False,
 ) -> ReportData:
     """Design, check and simulate `config`; `progress(done, total, label)` is told each stage.
 
-    `controllers`/`scenarios` select a part of the experiment suite (default: all 32 runs).
+    `controllers`/`scenarios` select a part of the experiment suite (default: every registered
+    experiment, the publication's 32 runs).
     `parallel`: run the coupling analysis (the longest single stage) in a second, spawned
     process while this one designs and simulates (None: when the machine has more than one
     CPU). The results are the same either way. Off by default, because a spawned process
@@ -144,6 +145,9 @@ def collect(
 
     `frf`: a measured plant FRF (`design.frf.MeasuredFrf`): the design's checks on it
     (`check --frf`), the model's response and the family's envelope there (`report.frf`).
+    `deployment`: export the controller to C and measure it (`report.deployment.collect_deployment`:
+    about 26 s on 2 shared cores, so off by default); a learning law the exporter refuses raises
+    `export.ExportUnsupported` before anything runs.
     """
     import concurrent.futures
     import multiprocessing
@@ -156,13 +160,20 @@ def collect(
     from mlrt_design.report.provenance import provenance
     from mlrt_design.sim import run_paper
 
+    if deployment:
+        from mlrt_design.export.learning import require_exportable
+
+        require_exportable(config)  # refuse an unsupported law before the long stages
     if parallel is None:
         parallel = (os.cpu_count() or 1) > 1
     if parallel and _coupling_cached(config):
         parallel = False  # loaded in milliseconds: a second process would only cost its start
     timing: dict[str, float] = {}
+    scenarios = tuple(e.name for e in experiments()) if scenarios is None else tuple(scenarios)
     n_runs = len(controllers) * len(scenarios)
-    total = 4 + n_runs + (1 + n_runs if tuned else 0) + (montecarlo is not None) + (measured is not None)
+    total = (
+        4 + n_runs + (1 + n_runs if tuned else 0) + (montecarlo is not None) + (measured is not None) + deployment
+    )
 
     def stage(done: int, label: str) -> float:
         if progress is not None:
@@ -229,11 +240,11 @@ def collect(
             from mlrt_design.report.measured import collect_measurement
 
             label = "model against measurement" + (": calibration" if calibrate else "")
-            t = stage(total - 2 - (montecarlo is not None), label)
+            t = stage(total - 2 - (montecarlo is not None) - deployment, label)
 
             def cal_progress(done: int, starts: int, text: str) -> None:
                 if progress is not None:
-                    progress(total - 2 - (montecarlo is not None), total, f"calibration {text}")
+                    progress(total - 2 - (montecarlo is not None) - deployment, total, f"calibration {text}")
 
             measurement = collect_measurement(
                 config,
@@ -245,6 +256,14 @@ def collect(
                 progress=cal_progress,
             )
             timing["measurement"] = time.perf_counter() - t
+
+        deployed = None
+        if deployment:
+            from mlrt_design.report.deployment import collect_deployment
+
+            t = stage(total - 2 - (montecarlo is not None), "deployment: the exported C controller")
+            deployed = collect_deployment(config)
+            timing["deployment"] = time.perf_counter() - t
 
         t = stage(total - 1 - (montecarlo is not None), "coupling over the working range")
         coupling, timing["coupling"] = pending.result() if pending is not None else _timed_coupling(config)
@@ -286,4 +305,5 @@ def collect(
         robustness=robustness,
         measurement=measurement,
         frf=frf_data,
+        deployment=deployed,
     )

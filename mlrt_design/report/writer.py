@@ -11,7 +11,7 @@ from pathlib import Path, PurePosixPath
 from mlrt_design._atomic import check_output_dir, write_files_atomically
 from mlrt_design.config import Config
 from mlrt_design.report.collect import Progress, ReportData, collect
-from mlrt_design.sim import CONTROLLER_NAMES, SCENARIO_NAMES
+from mlrt_design.sim import CONTROLLER_NAMES
 
 __all__ = ["MONTECARLO_DIR", "REPORT_FILES", "ReportOutcome", "build_report_files", "write_report"]
 
@@ -87,7 +87,7 @@ def write_report(
     config_source: str = "embedded defaults",
     progress: Progress | None = None,
     controllers: tuple[str, ...] = CONTROLLER_NAMES,
-    scenarios: tuple[str, ...] = SCENARIO_NAMES,
+    scenarios: tuple[str, ...] | None = None,
     parallel: bool | None = False,
     tuned: bool = False,
     montecarlo: int | None = None,
@@ -96,6 +96,7 @@ def write_report(
     logs: tuple = (),
     calibrate: bool = False,
     frf=None,
+    deployment: bool = False,
 ) -> ReportOutcome:
     """Design, check and simulate `config` and write its report into `out_dir`, all or nothing.
 
@@ -107,6 +108,7 @@ def write_report(
     `measured`, `logs`, `calibrate`: the "model against measurement" section (see `collect`).
     `frf`: a measured plant FRF (`design.frf.MeasuredFrf`): a section with the `check --frf` rows
     and a figure of the model's and the measured response in the family's envelope.
+    `deployment`: the "Deployment" section, the controller exported to C and measured (see `collect`).
     """
     start = time.perf_counter()
     out = Path(out_dir)
@@ -125,6 +127,7 @@ def write_report(
         logs=logs,
         calibrate=calibrate,
         frf=frf,
+        deployment=deployment,
     )
     files = build_report_files(data, config_source=config_source)
     stale = [name for name in _previous_files(out) if name not in files]
