@@ -172,7 +172,12 @@ def collect(
     scenarios = tuple(e.name for e in experiments()) if scenarios is None else tuple(scenarios)
     n_runs = len(controllers) * len(scenarios)
     total = (
-        4 + n_runs + (1 + n_runs if tuned else 0) + (montecarlo is not None) + (measured is not None) + deployment
+        4
+        + n_runs
+        + (1 + n_runs if tuned else 0)
+        + (montecarlo is not None)
+        + (measured is not None)
+        + deployment
     )
 
     def stage(done: int, label: str) -> float:
