@@ -24,7 +24,8 @@ asked with `law_trait`):
   learning_gain_scale applies to it (recorded in `config.learning` for the configuration layer);
 - ``frequency_gated``: its trial-to-trial factor on a loop's frequency response is Eq. 18's
   Q(1 − N_r·G_ILC), so a measured FRF gates its convergence (`design.frf_checks`);
-- ``exported``: `mlrt_design.export` emits its update (Eq. 18's) in the generated controller.
+- ``exported``: `mlrt_design.export` emits its update in the generated controller (Eq. 18's;
+  the norm-optimal law's as dense operators read from a data file, `export.learning`).
 
 Nothing else compares law names. The built-in laws:
 
@@ -568,6 +569,7 @@ class NormOptimalLawEntry(LiftedLaw):
 
     name = "norm-optimal"
     summary = "norm-optimal, min w_e·‖e_(k+1)‖² + w_Δ·‖Δu‖² + w_u·‖u_(k+1)‖² per trial"
+    exported = True
 
     def axis_update(self, config: Config, axis: str, n: int, *, observer: bool = False):
         return norm_optimal_law(config, axis, n, observer=observer).update
@@ -589,6 +591,7 @@ class ConstrainedLawEntry(NormOptimalLawEntry):
     name = "constrained"
     summary = "constrained norm-optimal (QP within the amplifiers' command range)"
     uses_command = True
+    exported = False  # a QP per trial (cvxpy): no generated form
 
     def trial_update(self, config, axes, n, *, observer=False, command_bounds=None) -> TrialUpdate:
         if command_bounds is None:

@@ -20,6 +20,8 @@ trajectory; the ILC's trial memory (`N` samples per axis) is indexed by the tria
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
@@ -27,7 +29,7 @@ import numpy as np
 
 from mlrt_design.config import Config
 from mlrt_design.dynamics import AXES
-from mlrt_design.export.learning import learning_update_function
+from mlrt_design.export.learning import learning_row_function, learning_update_function, write_learning_data
 from mlrt_design.sim.controllers import AxisController, axis_controller
 from mlrt_design.sim.loop import LoopSettings, controller_function, state_layout
 
@@ -56,7 +58,9 @@ class ExportedController:
     axes: the controlled axes in order; n_raw: raw sensor samples per axis and sample; n_window:
     the median window; n_pid, n_observer, n_delay: state sizes (all axes); n_phases: currents;
     n_trial: samples of one ILC trial; sample_time [s]; law: config.ilc.law; filtering: its Q
-    filtering (config.ilc.filtering: "zero-phase" or "causal").
+    filtering (config.ilc.filtering: "zero-phase" or "causal"); learning_data: for "norm-optimal",
+    ``learning_data(path, precision) -> dict`` writes its operators (`learning.write_learning_data`)
+    and `learning` is the row Function "mlrt_ilc_row"; None for "pd" (`learning` "mlrt_ilc_update").
     """
 
     step: ca.Function
@@ -73,6 +77,7 @@ class ExportedController:
     sample_time: float
     law: str
     filtering: str = ""
+    learning_data: Callable[..., dict] | None = None
 
     @property
     def n_axes(self) -> int:
@@ -138,10 +143,13 @@ def controller_from_step(
     state = state_layout(settings, controllers)
     sizes = dict(state.blocks)
     n_raw = settings.oversampling
+    rows = config.ilc.law == "norm-optimal"
+    if rows:
+        learning_update_function(config, n_trial)  # the law's checks
     return ExportedController(
         step=_step_function(controller, len(axes), settings.median_window, n_raw),
         rest=_rest_function(settings, controllers),
-        learning=learning_update_function(config, n_trial),
+        learning=learning_row_function(n_trial) if rows else learning_update_function(config, n_trial),
         axes=tuple(axes),
         n_raw=n_raw,
         n_window=settings.median_window,
@@ -153,6 +161,7 @@ def controller_from_step(
         sample_time=settings.sample_time,
         law=config.ilc.law,
         filtering=config.ilc.filtering,
+        learning_data=functools.partial(write_learning_data, config, tuple(axes), int(n_trial)) if rows else None,
     )
 
 

@@ -26,7 +26,8 @@ import casadi as ca
 
 from mlrt_design.errors import MlrtInputError
 from mlrt_design.export.controller import ExportedController
-from mlrt_design.export.learning import norm_optimal_storage
+from mlrt_design.export import templates as t
+from mlrt_design.export.learning import LEARNING_FILE, norm_optimal_storage
 from mlrt_design.export.templates import GENERATED_PROLOGUE, HEADER, MAIN, MAKEFILE, SOURCE
 
 __all__ = ["PRECISIONS", "CFLAGS", "write_sources", "build_shared", "state_bytes", "SOURCE_FILES"]
@@ -39,7 +40,25 @@ SOURCE_FILES: tuple[str, ...] = ("mlrt_generated.c", "mlrt_controller.c")
 
 _LAW_TEXT = {
     "pd": "u_k = Q(u_(k-1) + G_ILC e_(k-1)), Eq. 18, {filtering} Q over the stored trial, periodic edges",
+    "norm-optimal": "u_(k+1) = W [u_k; e_k], W = [M_u M_e] = [Q(I - w_u H^-1)  w_e Q H^-1 N_r^T], the "
+    "simulation's closed form as two dense N x N operators per axis (data, read from MLRT_LEARNING_FILE)",
 }
+
+_PD_NOTE = """ *   Learning laws exported: "pd" and "norm-optimal" (an export of norm-optimal reads its dense
+ *   N x N operators from a data file: two per axis, {matrix} bytes each for N = {n} in this
+ *   precision, {total} bytes for the {axes} axes and one loop's design); "constrained" (a QP per
+ *   trial) is refused.
+"""
+
+_NO_NOTE = """ *   The update is spread over the next trial: mlrt_trial_boundary() only stores [u_k; e_k] of
+ *   every axis; mlrt_step() at sample k computes row k of u_(k+1) = W [u_k; e_k] for every axis
+ *   (2N = {row} multiply-adds per axis, by the generated mlrt_ilc_row) just before it uses it,
+ *   the same arithmetic as the whole update at once ({muladds} multiply-adds for the {axes} axes,
+ *   too long for one sample). mlrt_ilc_finish() computes the remaining rows at once.
+ *   Operators: MLRT_LEARNING_FILE ({file_bytes} bytes: M3's design, then M4's, {loop_bytes} each;
+ *   layout: {layout}; SHA-256 {sha256}), loaded with mlrt_load_learning() into memory the caller
+ *   provides and attached with mlrt_set_learning() after mlrt_init(); instances share them.
+"""
 
 
 def _alloc(n: int) -> int:
@@ -62,6 +81,7 @@ def state_bytes(ctrl: ExportedController, precision: str) -> int:
     real = 8 if precision == "double" else 4
     wk = _work(ctrl)
     n, nw, nt = ctrl.n_axes, ctrl.n_axes * ctrl.n_window, ctrl.n_trial
+    rows = ctrl.learning_data is not None
     reals = (
         2 * (nw + _alloc(ctrl.n_pid) + _alloc(ctrl.n_observer) + _alloc(ctrl.n_delay))
         + 2 * n * nt
@@ -73,6 +93,8 @@ def state_bytes(ctrl: ExportedController, precision: str) -> int:
     size = reals * real
     size = -(-size // 8) * 8  # the pointer arrays are 8-aligned
     size += 8 * (wk["SZ_ARG"] + wk["SZ_RES"] + _alloc(wk["SZ_IW"])) + 8 + 4 + 4
+    if rows:  # ilc_data, ilc_prev (2 N per axis), rows_done
+        size += 8 + -(-2 * n * nt * real // 8) * 8 + 8
     return size
 
 
@@ -88,6 +110,11 @@ def write_sources(ctrl: ExportedController, folder: Path, precision: str, meta: 
     source = folder / "mlrt_generated.c"
     source.write_text(GENERATED_PROLOGUE + source.read_text())
     wk = _work(ctrl)
+    real = 8 if precision == "double" else 4
+    data = None
+    if ctrl.learning_data is not None:
+        data = ctrl.learning_data(folder / LEARNING_FILE, precision)
+        meta["learning_data"] = data
     storage = norm_optimal_storage(ctrl.n_trial, ctrl.n_axes, 8 if precision == "double" else 4)
     values = {
         "NO_BYTES_MATRIX": storage["dense_bytes_per_matrix"],
@@ -117,6 +144,7 @@ def write_sources(ctrl: ExportedController, folder: Path, precision: str, meta: 
         "LAW": ctrl.law,
         "LAW_TEXT": _LAW_TEXT.get(ctrl.law, "").format(filtering=ctrl.filtering or "zero-phase or causal"),
         "AXES": ", ".join(ctrl.axes),
+        **_law_parts(ctrl, storage, data, real),
         "GAMMA": meta.get("gamma", "Gamma as the simulation's allocation evaluates it"),
         **wk,
     }
@@ -128,7 +156,55 @@ def write_sources(ctrl: ExportedController, folder: Path, precision: str, meta: 
     }
     for name, template in files.items():
         (folder / name).write_text(string.Template(template).substitute(values))
-    return sorted(["mlrt_generated.c", "mlrt_generated.h", *files])
+    return sorted(["mlrt_generated.c", "mlrt_generated.h", *files, *([LEARNING_FILE] if data else [])])
+
+
+def _law_parts(ctrl: ExportedController, storage: dict, data: dict | None, real: int) -> dict[str, str]:
+    """The law-specific text and C of the header and the source (`templates`)."""
+    n = ctrl.n_trial
+    per_loop = storage["dense_bytes_total"]
+    if data is None:
+        note = _PD_NOTE.format(matrix=storage["dense_bytes_per_matrix"], n=n, total=per_loop, axes=ctrl.n_axes)
+        return {
+            "LAW_NOTE": note,
+            "MEMORY_EXCEPT": "",
+            "RETURN_CODES": "",
+            "LEARNING_DEFINES": "",
+            "LEARNING_FIELDS": "",
+            "LEARNING_DECLS": "",
+            "GET_ILC_NOTE": "",
+            "FINISH_NOTE": " (nothing to do for this law: mlrt_trial_boundary() computes it)",
+            "INIT_LEARNING": "",
+            "STEP_LEARNING": "",
+            "BOUNDARY": t.PD_BOUNDARY,
+            "ROWS": "",
+        }
+    note = _NO_NOTE.format(
+        row=2 * n,
+        muladds=storage["dense_multiply_adds_per_update"],
+        axes=ctrl.n_axes,
+        file_bytes=data["bytes"],
+        loop_bytes=data["bytes_per_loop"],
+        layout=data["layout"].replace("*/", "* /"),
+        sha256=data["sha256"],
+    )
+    return {
+        "LAW_NOTE": note,
+        "MEMORY_EXCEPT": " but the operators (MLRT_LEARNING_BYTES, the caller's, read only)",
+        "RETURN_CODES": ", -3 the operators not attached (mlrt_set_learning)",
+        "LEARNING_DEFINES": t.NO_DEFINES.replace("{sha256}", data["sha256"])
+        .replace("{values}", str(data["values_per_loop"]))
+        .replace("{bytes}", f"{data['bytes_per_loop']} bytes"),
+        "LEARNING_FIELDS": t.NO_FIELDS,
+        "LEARNING_DECLS": t.NO_DECLS,
+        "GET_ILC_NOTE": "; rows not yet computed by mlrt_step hold the previous trial's values "
+        "(mlrt_ilc_finish() first for the whole update)",
+        "FINISH_NOTE": " instead of row by row in mlrt_step() (e.g. in a pause between trials)",
+        "INIT_LEARNING": t.NO_INIT,
+        "STEP_LEARNING": t.NO_STEP,
+        "BOUNDARY": t.NO_BOUNDARY,
+        "ROWS": t.NO_ROWS,
+    }
 
 
 def build_shared(folder: Path, target: Path | None = None, extra_flags: tuple[str, ...] = ()) -> Path:

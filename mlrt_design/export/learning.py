@@ -15,18 +15,28 @@ domain, as a target runs it (O(N) operations, no FFT, no N×N matrix):
 
 Each pass is one Function of the trial (`_biquad_pass`: blocks of straight-line C), called four times.
 
-"norm-optimal" (`design.lifted_laws.NormOptimalLaw`): its closed form u_{k+1} = Q·(Q_u·u_k + L·e_k)
-has two dense N×N operators per axis (`norm_optimal_storage`: 32 MB each in double for N = 2000);
-the toolkit applies it matrix-free instead (N_r by FFT convolution with its N Markov parameters,
-H⁻¹ by preconditioned conjugate gradients), an iteration count that depends on the data. Neither
-form is generated here. "constrained" solves a QP per trial (cvxpy), which has no generated form.
-For both `learning_update_function` raises `ExportUnsupported`, naming the law.
+"norm-optimal" (`design.lifted_laws.NormOptimalLaw`): the simulation's update u_{k+1} = Q·(u_k + Δu),
+H·Δu = w_e·N_rᵀ·e_k − w_u·u_k (H = w_e·N_rᵀN_r + (w_Δ + w_u)·I, solved there by preconditioned
+CG to 1e-13), is linear in (u_k, e_k): u_{k+1} = M_u·u_k + M_e·e_k with the dense N×N operators
+M_u = Q·(I − w_u·H⁻¹) and M_e = w_e·Q·H⁻¹·N_rᵀ (`norm_optimal_matrices`, by Cholesky; H⁻¹ has no
+Toeplitz structure, Q is circulant). Per axis the exporter stacks them as W = [M_u  M_e] (N×2N)
+and writes W's rows, row-major, into a binary file (`write_learning_data`); the generated
+"mlrt_ilc_row" (x (2N), w (2N)) → x·w, x = [u_k; e_k], takes one row of W as an input (the
+matrices are data, not compiled-in constants) and the C computes row k of every axis just before
+sample k of the next trial uses it: 2N multiply-adds per axis and sample instead of 4N² at the
+boundary. "mlrt_ilc_update" (u, e, w (2N×N)) → u_{k+1} is the same row Function mapped over the
+N rows, for the check in Python. Both designs are stored, M3's loop (without the observer) and
+M4's (with it), as the simulation designs them. "constrained" solves a QP per trial (cvxpy),
+which has no generated form: `learning_update_function` raises `ExportUnsupported`, naming it.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
+import scipy.linalg as sla
 
 from mlrt_design import _validate as v
 from mlrt_design.config import Config
@@ -34,7 +44,22 @@ from mlrt_design.design.ilc import q_filter_coefficients
 from mlrt_design.design.laws import law_trait, registered_laws
 from mlrt_design.export.errors import ExportUnsupported
 
-__all__ = ["exported_laws", "learning_update_function", "norm_optimal_storage", "require_exportable"]
+__all__ = [
+    "exported_laws",
+    "learning_update_function",
+    "learning_row_function",
+    "norm_optimal_matrices",
+    "write_learning_data",
+    "LEARNING_FILE",
+    "LEARNING_LOOPS",
+    "norm_optimal_storage",
+    "require_exportable",
+]
+
+#: the binary file of the norm-optimal operators beside the sources
+LEARNING_FILE = "mlrt_learning.bin"
+#: the designs the file holds, in order: (controller, observer in the design loop)
+LEARNING_LOOPS: tuple[tuple[str, bool], ...] = (("M3", False), ("M4", True))
 
 
 def exported_laws() -> tuple[str, ...]:
@@ -105,7 +130,9 @@ def require_exportable(config: Config, n: int | None = None) -> None:
 
 
 def learning_update_function(config: Config, n: int) -> ca.Function:
-    """ "mlrt_ilc_update": (u (N), e (N)) → u_next (N), one axis's update of config.ilc.law.
+    """ "mlrt_ilc_update": (u (N), e (N)) → u_next (N), one axis's update of config.ilc.law; for
+    "norm-optimal" a third input w (2N×N): the axis's W = [M_u  M_e] transposed (column j = row j,
+    `norm_optimal_matrices`).
 
     Parameters
     ----------
@@ -123,7 +150,7 @@ def learning_update_function(config: Config, n: int) -> ca.Function:
     Raises
     ------
     ExportUnsupported
-        For config.ilc.law other than "pd" (naming the law and why).
+        For a law not in `exported_laws()` (naming the law and why).
 
     References
     ----------
@@ -132,6 +159,11 @@ def learning_update_function(config: Config, n: int) -> ca.Function:
     v.positive_int("n", n, minimum=3)
     ilc, ts = config.ilc, config.actuation.sample_time
     require_exportable(config, n)
+    if ilc.law == "norm-optimal":
+        row = learning_row_function(n)
+        u, e, w = ca.MX.sym("u", n), ca.MX.sym("e", n), ca.MX.sym("w", 2 * n, n)
+        out = row.map(n)(ca.vertcat(u, e), w)
+        return ca.Function("mlrt_ilc_update", [u, e, w], [out.T], ["u", "e", "w"], ["u_next"])
     u = ca.MX.sym("u", 1, n)
     e = ca.MX.sym("e", 1, n)
     lead = _circular(e, ilc.lead, n)
@@ -155,7 +187,7 @@ def norm_optimal_storage(n: int, n_axes: int, real_bytes: int = 8) -> dict:
 
     Dense closed form: u_{k+1} = Q·(Q_u·u_k + L·e_k) (`design.lifted_laws.NormOptimalLaw`) with two
     dense N×N operators per axis (Q_u and L with Q folded in; H⁻¹ = (w_e·N_rᵀN_r + (w_Δ+w_u)·I)⁻¹
-    leaves no Toeplitz structure), 4·N² multiply-adds per axis and update. Matrix-free form (the
+    leaves no Toeplitz structure), 2·N² multiply-adds per axis and update. Matrix-free form (the
     toolkit's): N Markov parameters of N_r and N/2 + 1 preconditioner gains per axis, plus FFTs
     and a conjugate-gradient loop.
     """
@@ -164,22 +196,79 @@ def norm_optimal_storage(n: int, n_axes: int, real_bytes: int = 8) -> dict:
         "dense_matrices_per_axis": 2,
         "dense_bytes_per_matrix": per_matrix,
         "dense_bytes_total": 2 * per_matrix * n_axes,
-        "dense_multiply_adds_per_update": 4 * n * n * n_axes,
+        "dense_multiply_adds_per_update": 2 * n * n * n_axes,
         "matrix_free_bytes_total": (n + n // 2 + 1) * real_bytes * n_axes,
+    }
+
+
+def learning_row_function(n: int) -> ca.Function:
+    """ "mlrt_ilc_row": (x (2N), w (2N)) → y = Σ_j x_j·w_j, in the order j = 0…2N−1 (casadi_dot):
+    one row of u_{k+1} = W·[u_k; e_k] with the row w of W an input."""
+    v.positive_int("n", n, minimum=3)
+    x, w = ca.MX.sym("x", 2 * n), ca.MX.sym("w", 2 * n)
+    return ca.Function("mlrt_ilc_row", [x, w], [ca.dot(x, w)], ["x", "w"], ["y"])
+
+
+def norm_optimal_matrices(config: Config, axes: tuple[str, ...], n: int, *, observer: bool) -> np.ndarray:
+    """W = [M_u  M_e] of each axis, shape (n_axes, N, 2N), the simulation's norm-optimal update
+    u_{k+1} = Q·(u_k + H⁻¹(w_e·N_rᵀ·e_k − w_u·u_k)) as a matrix (module docstring).
+
+    The law's own pieces (`design.lifted_laws.norm_optimal_law`): N_r from its Markov parameters,
+    Q its robustness filter's gains at the rfft bins (applied to the identity), H by Cholesky.
+    """
+    from mlrt_design.design.lifted_laws import norm_optimal_law
+
+    out = np.empty((len(axes), n, 2 * n))
+    eye = np.eye(n)
+    for i, a in enumerate(axes):
+        law = norm_optimal_law(config, a, n, observer=observer)
+        nr = law.loop.matrix()
+        we, wd, wu = law.weight_error, law.weight_change, law.weight_input
+        h = we * (nr.T @ nr) + (wd + wu) * eye
+        h_inv = sla.cho_solve(sla.cho_factor(h), eye)
+        q = eye if law.q is None else np.fft.irfft(law.q[:, None] * np.fft.rfft(eye, axis=0), n, axis=0)
+        q_h = q @ h_inv
+        out[i, :, :n] = q - wu * q_h
+        out[i, :, n:] = we * (q_h @ nr.T)
+    return out
+
+
+def write_learning_data(
+    config: Config, axes: tuple[str, ...], n: int, path, precision: str = "double"
+) -> dict:
+    """Write the norm-optimal operators of `LEARNING_LOOPS` to `path`; returns the layout, size and SHA-256.
+
+    Layout: little-endian IEEE 754 (float64 for "double", float32 for "single"), no header,
+    value [loop][axis][row i][j] at index ((loop·n_axes + axis)·N + i)·2N + j, j < N: M_u[i, j],
+    j ≥ N: M_e[i, j − N] (row i of W = [M_u  M_e], row-major); loop 0 is M3's design, 1 M4's.
+    """
+    import hashlib
+
+    dtype = "<f8" if precision == "double" else "<f4"
+    digest = hashlib.sha256()
+    with open(path, "wb") as f:
+        for _, observer in LEARNING_LOOPS:
+            block = norm_optimal_matrices(config, axes, n, observer=observer).astype(dtype).tobytes()
+            digest.update(block)
+            f.write(block)
+    real = 8 if precision == "double" else 4
+    per_loop = len(axes) * n * 2 * n
+    return {
+        "file": Path(path).name,
+        "sha256": digest.hexdigest(),
+        "bytes": len(LEARNING_LOOPS) * per_loop * real,
+        "bytes_per_loop": per_loop * real,
+        "values_per_loop": per_loop,
+        "dtype": f"little-endian IEEE 754 {'float64' if real == 8 else 'float32'}",
+        "loops": [{"controller": c, "observer": o} for c, o in LEARNING_LOOPS],
+        "layout": "no header; value [loop][axis][row i][j] at ((loop*n_axes + axis)*N + i)*2N + j; "
+        "row i of W = [M_u M_e]: j < N M_u[i][j], j >= N M_e[i][j - N]; u_next[i] = "
+        "sum_j W[i][j]*x[j], x = [u_k; e_k]; loop 0 M3 (design without the observer), 1 M4",
     }
 
 
 def _unsupported_message(config: Config, n: int) -> str:
     law = config.ilc.law
-    if law == "norm-optimal":
-        size = norm_optimal_storage(n, 6)
-        return (
-            "ilc.law = 'norm-optimal' is not exported: its closed form needs two dense "
-            f"{n}×{n} operators per axis ({size['dense_bytes_per_matrix'] / 2**20:.1f} MiB each in "
-            f"double, {size['dense_bytes_total'] / 2**20:.0f} MiB for six axes) and its matrix-free "
-            "form a conjugate-gradient solve of data-dependent length; supported: "
-            + ", ".join(exported_laws())
-        )
     if law == "constrained":
         return (
             "ilc.law = 'constrained' is not exported: it solves a QP with cvxpy at every trial "

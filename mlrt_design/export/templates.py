@@ -30,16 +30,12 @@ HEADER = r"""/* mlrt_controller.h: the LPIDDC controller of the magnetically lev
  *   ($GAMMA), and stores e_ILC[k] = r - y for the learning law.
  * After the last sample of a trial, mlrt_trial_boundary(): the learning law's update
  *   (ilc.law = "$LAW": $LAW_TEXT) for every axis; nothing for M1, M2.
- *   Learning laws exported: "pd" only. "norm-optimal" is refused: its closed form stores two dense
- *   N x N operators per axis, $NO_BYTES_MATRIX bytes each for N = $N_TRIAL in this precision,
- *   $NO_BYTES_TOTAL bytes for the $N_AXES axes ($NO_MULADDS multiply-adds per trial boundary);
- *   "constrained" (a QP per trial) is refused.
- *
+$LAW_NOTE *
  * Axes, in order: $AXES.
- * Memory: everything lives in mlrt_state (MLRT_STATE_BYTES = $STATE_BYTES bytes on an LP64 target
+ * Memory: everything$MEMORY_EXCEPT lives in mlrt_state (MLRT_STATE_BYTES = $STATE_BYTES bytes on an LP64 target
  * with this precision; mlrt_state_size() returns sizeof); no allocation, no mutable globals, so
  * any number of instances run independently (re-entrant). Not thread-safe per instance.
- * Return codes: 0 ok, -1 bad argument, -2 a generated function failed.
+ * Return codes: 0 ok, -1 bad argument, -2 a generated function failed$RETURN_CODES.
  */
 #ifndef MLRT_CONTROLLER_H
 #define MLRT_CONTROLLER_H
@@ -67,7 +63,7 @@ extern "C" {
 #define MLRT_SZ_RES $SZ_RES
 #define MLRT_SZ_IW $SZ_IW
 #define MLRT_SZ_W $SZ_W
-
+$LEARNING_DEFINES
 typedef struct mlrt_output {
     casadi_real currents[MLRT_N_PHASES]; /* phase currents [A] */
     casadi_real wrench[MLRT_N_AXES];     /* applied command s*u [N (x, y, z), N m (alpha, beta, gamma)] */
@@ -96,7 +92,7 @@ typedef struct mlrt_state {
     const casadi_real *arg[MLRT_SZ_ARG];
     casadi_real *res[MLRT_SZ_RES];
     casadi_int iw[$SZ_IW_ALLOC];
-    long trial;      /* completed trials */
+$LEARNING_FIELDS    long trial;      /* completed trials */
     int controller;  /* 1..4: M1 PID, M2 PIDDC, M3 LPID, M4 LPIDDC */
     int learning;    /* the ILC runs (M3, M4) */
 } mlrt_state;
@@ -115,9 +111,11 @@ int mlrt_trial_boundary(mlrt_state *s);
 /* Copy the dynamic state (MLRT_N_STATE values) out of / into an instance. */
 int mlrt_get_state(const mlrt_state *s, casadi_real x[MLRT_N_STATE]);
 int mlrt_set_state(mlrt_state *s, const casadi_real x[MLRT_N_STATE]);
-/* The ILC feed-forward of one axis for the coming trial (MLRT_N_TRIAL values). */
+/* The ILC feed-forward of one axis for the coming trial (MLRT_N_TRIAL values)$GET_ILC_NOTE. */
 int mlrt_get_ilc(const mlrt_state *s, int axis, casadi_real u[MLRT_N_TRIAL]);
-
+/* Complete the learning law's update of the coming trial now$FINISH_NOTE. */
+int mlrt_ilc_finish(mlrt_state *s);
+$LEARNING_DECLS
 #ifdef __cplusplus
 }
 #endif
@@ -131,7 +129,7 @@ static void copy_real(const casadi_real *from, casadi_real *to, long n) {
     long i;
     for (i = 0; i < n; ++i) to[i] = from[i];
 }
-
+$ROWS
 size_t mlrt_state_size(void) { return sizeof(mlrt_state); }
 
 int mlrt_init(mlrt_state *s, int controller, const casadi_real y0[MLRT_N_AXES],
@@ -144,7 +142,7 @@ int mlrt_init(mlrt_state *s, int controller, const casadi_real y0[MLRT_N_AXES],
     s->dc_on = (controller == 2 || controller == 4) ? 1 : 0;
     s->learning = (controller == 3 || controller == 4);
     s->trial = 0;
-    s->arg[0] = y0;
+$INIT_LEARNING    s->arg[0] = y0;
     s->arg[1] = u_rest;
     s->arg[2] = &s->dc_on;
     s->res[0] = s->window;
@@ -158,7 +156,7 @@ int mlrt_step(mlrt_state *s, long k, const casadi_real raw[MLRT_N_AXES * MLRT_N_
               const casadi_real ref[MLRT_N_AXES], mlrt_output *out) {
     int a;
     if (!s || !raw || !ref || !out || k < 0 || k >= MLRT_N_TRIAL) return -1;
-    for (a = 0; a < MLRT_N_AXES; ++a) s->ilc_k[a] = s->u_ilc[a * MLRT_N_TRIAL + k];
+$STEP_LEARNING    for (a = 0; a < MLRT_N_AXES; ++a) s->ilc_k[a] = s->u_ilc[a * MLRT_N_TRIAL + k];
     s->arg[0] = s->window;
     s->arg[1] = s->pid;
     s->arg[2] = s->observer;
@@ -187,22 +185,7 @@ int mlrt_step(mlrt_state *s, long k, const casadi_real raw[MLRT_N_AXES * MLRT_N_
     return 0;
 }
 
-int mlrt_trial_boundary(mlrt_state *s) {
-    int a;
-    if (!s) return -1;
-    if (s->learning) {
-        for (a = 0; a < MLRT_N_AXES; ++a) {
-            s->arg[0] = s->u_ilc + a * MLRT_N_TRIAL;
-            s->arg[1] = s->e_ilc + a * MLRT_N_TRIAL;
-            s->res[0] = s->u_next;
-            if (mlrt_ilc_update(s->arg, s->res, s->iw, s->w, 0)) return -2;
-            copy_real(s->u_next, s->u_ilc + a * MLRT_N_TRIAL, MLRT_N_TRIAL);
-        }
-    }
-    s->trial += 1;
-    return 0;
-}
-
+$BOUNDARY
 int mlrt_get_state(const mlrt_state *s, casadi_real x[MLRT_N_STATE]) {
     if (!s || !x) return -1;
     copy_real(s->window, x, MLRT_N_AXES * MLRT_MEDIAN_WINDOW);
@@ -339,4 +322,124 @@ GENERATED_PROLOGUE = """/* added by mlrt-design: the generated functions keep un
 #if defined(__GNUC__)
 #pragma GCC diagnostic ignored "-Wunused-parameter"
 #endif
+"""
+
+#: the learning law's parts of the header and the source (substituted as they are, no placeholders)
+PD_BOUNDARY = r"""int mlrt_trial_boundary(mlrt_state *s) {
+    int a;
+    if (!s) return -1;
+    if (s->learning) {
+        for (a = 0; a < MLRT_N_AXES; ++a) {
+            s->arg[0] = s->u_ilc + a * MLRT_N_TRIAL;
+            s->arg[1] = s->e_ilc + a * MLRT_N_TRIAL;
+            s->res[0] = s->u_next;
+            if (mlrt_ilc_update(s->arg, s->res, s->iw, s->w, 0)) return -2;
+            copy_real(s->u_next, s->u_ilc + a * MLRT_N_TRIAL, MLRT_N_TRIAL);
+        }
+    }
+    s->trial += 1;
+    return 0;
+}
+
+int mlrt_ilc_finish(mlrt_state *s) { return s ? 0 : -1; }
+"""
+
+NO_DEFINES = r"""/* norm-optimal ILC: the operators W = [M_u M_e] (N x 2N per axis) of one loop's design, row-major,
+ * read from MLRT_LEARNING_FILE (see mlrt_load_learning) */
+#define MLRT_LEARNING_FILE "mlrt_learning.bin"
+#define MLRT_LEARNING_SHA256 "{sha256}"
+#define MLRT_LEARNING_VALUES {values}L /* per loop: MLRT_N_AXES * MLRT_N_TRIAL * 2 * MLRT_N_TRIAL */
+#define MLRT_LEARNING_BYTES (MLRT_LEARNING_VALUES * (long)sizeof(casadi_real)) /* {bytes} */
+"""
+
+NO_FIELDS = r"""    const casadi_real *ilc_data; /* W of this controller's loop (mlrt_set_learning), read only, shareable */
+    casadi_real ilc_prev[MLRT_N_AXES * 2 * MLRT_N_TRIAL]; /* per axis [u_k; e_k], the trial learnt from */
+    long rows_done;  /* rows of the coming trial's u_ILC computed so far */
+"""
+
+NO_DECLS = r"""/* Read the operators of controller 3 (M3's design) or 4 (M4's) from the file `path` (MLRT_LEARNING_FILE,
+ * 2 * MLRT_LEARNING_BYTES bytes: M3's section, then M4's) into `data` (MLRT_LEARNING_VALUES values,
+ * the caller's memory; stdio, at start-up). 0 ok, -1 bad argument, -4 the file is missing or not of
+ * that size, -5 the host is not little-endian. Check MLRT_LEARNING_SHA256 (sha256sum) beforehand. */
+int mlrt_load_learning(const char *path, int controller, casadi_real *data);
+/* Point an instance (after mlrt_init) at the operators of its controller's loop; the data are only
+ * read, so instances may share them. Required before the first trial boundary of M3, M4. */
+int mlrt_set_learning(mlrt_state *s, const casadi_real *data);
+"""
+
+NO_INIT = r"""    s->rows_done = MLRT_N_TRIAL; /* the first trial: u_ILC = 0, nothing to compute */
+"""
+
+NO_STEP = r"""    if (s->learning && s->rows_done <= k) {
+        int rc = ilc_rows(s, k + 1); /* row k of the update: 2 N multiply-adds per axis */
+        if (rc) return rc;
+    }
+"""
+
+NO_BOUNDARY = r"""int mlrt_trial_boundary(mlrt_state *s) {
+    int a, rc;
+    if (!s) return -1;
+    if (s->learning) {
+        if (!s->ilc_data) return -3;
+        if (s->rows_done < MLRT_N_TRIAL && (rc = ilc_rows(s, MLRT_N_TRIAL)) != 0) return rc;
+        for (a = 0; a < MLRT_N_AXES; ++a) {
+            copy_real(s->u_ilc + a * MLRT_N_TRIAL, s->ilc_prev + 2L * a * MLRT_N_TRIAL, MLRT_N_TRIAL);
+            copy_real(s->e_ilc + a * MLRT_N_TRIAL, s->ilc_prev + (2L * a + 1) * MLRT_N_TRIAL, MLRT_N_TRIAL);
+        }
+        s->rows_done = 0; /* the rows are computed by mlrt_step, row k at sample k (or mlrt_ilc_finish) */
+    }
+    s->trial += 1;
+    return 0;
+}
+
+int mlrt_ilc_finish(mlrt_state *s) {
+    if (!s) return -1;
+    return (s->learning && s->rows_done < MLRT_N_TRIAL) ? ilc_rows(s, MLRT_N_TRIAL) : 0;
+}
+
+int mlrt_set_learning(mlrt_state *s, const casadi_real *data) {
+    if (!s || !data) return -1;
+    s->ilc_data = data;
+    return 0;
+}
+
+int mlrt_load_learning(const char *path, int controller, casadi_real *data) {
+    union { unsigned int i; unsigned char c[sizeof(unsigned int)]; } probe;
+    FILE *f;
+    size_t got;
+    if (!path || !data || controller < 3 || controller > 4) return -1;
+    probe.i = 1u;
+    if (probe.c[0] != 1) return -5;
+    f = fopen(path, "rb");
+    if (!f) return -4;
+    if (fseek(f, 0L, SEEK_END) != 0 || ftell(f) != 2L * MLRT_LEARNING_BYTES
+        || fseek(f, (controller - 3) * MLRT_LEARNING_BYTES, SEEK_SET) != 0) {
+        fclose(f);
+        return -4;
+    }
+    got = fread(data, sizeof(casadi_real), (size_t)MLRT_LEARNING_VALUES, f);
+    fclose(f);
+    return got == (size_t)MLRT_LEARNING_VALUES ? 0 : -4;
+}
+"""
+
+#: before mlrt_step in the source: the rows of the spread update
+NO_ROWS = r"""#include <stdio.h>
+
+/* rows [rows_done, upto) of every axis's u_(k+1) = W [u_k; e_k] (the generated mlrt_ilc_row per row) */
+static int ilc_rows(mlrt_state *s, long upto) {
+    long i;
+    int a;
+    if (!s->ilc_data) return -3;
+    for (i = s->rows_done; i < upto; ++i) {
+        for (a = 0; a < MLRT_N_AXES; ++a) {
+            s->arg[0] = s->ilc_prev + 2L * a * MLRT_N_TRIAL;
+            s->arg[1] = s->ilc_data + ((long)a * MLRT_N_TRIAL + i) * 2L * MLRT_N_TRIAL;
+            s->res[0] = s->u_ilc + (long)a * MLRT_N_TRIAL + i;
+            if (mlrt_ilc_row(s->arg, s->res, s->iw, s->w, 0)) return -2;
+        }
+    }
+    s->rows_done = upto;
+    return 0;
+}
 """
