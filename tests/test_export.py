@@ -92,10 +92,10 @@ def test_a_previous_export_is_replaced_atomically(cli_export, tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no staging left
 
 
-@pytest.mark.parametrize("law", ["norm-optimal", "constrained"])
+@pytest.mark.parametrize("law", ["constrained"])
 def test_unsupported_laws_are_refused_naming_the_law(default_config, law, tmp_path):
     c = dataclasses.replace(default_config, ilc=dataclasses.replace(default_config.ilc, law=law))
-    with pytest.raises(ExportUnsupported, match=law):
+    with pytest.raises(ExportUnsupported, match=f"{law}.*QP.*supported: pd, norm-optimal"):
         export_controller(c, tmp_path / "out")
     assert not (tmp_path / "out").exists()
     cfg = tmp_path / "c.toml"
@@ -268,3 +268,118 @@ def test_fmu_validates_and_reproduces_the_library_on_recorded_sensor_data(
     # a doStep from t_k outputs the sample-k currents at t_k + h (fmu module docstring)
     np.testing.assert_array_equal(got[1:], want[:-1])
     assert np.max(np.abs(want)) > 0.01  # the recording drives the controller
+
+
+def _norm_optimal(config: Config) -> Config:
+    return dataclasses.replace(config, ilc=dataclasses.replace(config.ilc, law="norm-optimal"))
+
+
+@pytest.mark.parametrize("observer", [False, True])
+def test_norm_optimal_update_matches_the_simulation_law(default_config, observer):
+    """The generated update with W = [M_u M_e] as an input against the simulation's CG solve."""
+    from mlrt_design.design.laws import get_law
+    from mlrt_design.export.learning import norm_optimal_matrices
+
+    c, n = _norm_optimal(default_config), 400
+    rng = np.random.default_rng(21)
+    u, e = 1e-5 * rng.standard_normal((2, n)), 1e-6 * rng.standard_normal((2, n))
+    axes = ("z", "gamma")
+    want = get_law("norm-optimal").trial_update(c, axes, n, observer=observer).update(u, e)
+    w = norm_optimal_matrices(c, axes, n, observer=observer)
+    fn = learning_update_function(c, n)
+    assert fn.name_in() == ["u", "e", "w"]  # the operators are an input, not compiled-in constants
+    for i in range(len(axes)):
+        assert _rel(fn(u[i], e[i], w[i].T).full().ravel(), want[i]) < 1e-12
+
+
+def test_norm_optimal_in_the_loop_matches_the_simulation(short_config, tmp_path):
+    """M4 on the circle (six axes, 400 samples, two trials) with the norm-optimal law run by the C:
+    the update spread over the second trial's samples, row k at sample k."""
+    c = _norm_optimal(short_config)
+    plan = build_plan(c, "M4", "circle")
+    ref = run_plan(plan)
+    got = run_plan_exported(plan, c, "double", tmp_path)
+    s = got.series
+    for name in ("position", "measured", "u_applied"):
+        assert _rel(plan.shown(s[name]), getattr(ref, name)) < 1e-9, name
+    for a, b in ((got.e_rms, ref.e_rms), (got.e_max, ref.e_max)):
+        assert f"{a:.6g}" == f"{b:.6g}"
+    # the C's update of the last trial equals the simulation's law on the C's own stored data
+    from mlrt_design.design.laws import get_law
+
+    n = plan.samples_per_trial
+    lib = got.library
+    assert lib.rows and (tmp_path / "mlrt_learning.bin").stat().st_size == 2 * 6 * n * 2 * n * 8
+    header = (tmp_path / "mlrt_controller.h").read_text()
+    import hashlib
+
+    digest = hashlib.sha256((tmp_path / "mlrt_learning.bin").read_bytes()).hexdigest()
+    assert f'MLRT_LEARNING_SHA256 "{digest}"' in header
+    inst = lib.instance("M4", plan.reference[:, 0], np.zeros(6))
+    rng = np.random.default_rng(5)
+    raw = s["raw"][:, :n].T + 1e-7 * rng.standard_normal((n, s["raw"].shape[0]))
+    errors = np.array([plan.reference[:, k] - inst.step(k, raw[k], plan.reference[:, k]).measured[:] for k in range(n)])
+    inst.trial_boundary()
+    want = get_law("norm-optimal").trial_update(c, plan.axes, n, observer=True).update(np.zeros((6, n)), errors.T)
+    got_u = np.array([inst.ilc(i) for i in range(6)])
+    assert _rel(got_u, want) < 1e-12
+    other = lib.instance("M4", plan.reference[:, 0], np.zeros(6))  # the operators shared, the state not
+    assert np.all(other.ilc(0) == 0.0)
+
+
+def test_norm_optimal_fmu_and_example_read_the_operators(default_config, tmp_path):
+    """A short trial (20 samples, three trials): the FMU (operators in resources/) and main.c
+    (operators from the file) reproduce the library, which loads them itself."""
+    fmpy = pytest.importorskip("fmpy")
+    from fmpy.validation import validate_fmu
+
+    from mlrt_design.export.controller import exported_controller
+
+    c, n_trial, n = _norm_optimal(default_config), 20, 60
+    out = tmp_path / "ctrl"
+    info = export_controller(c, out, fmu=True, trial_samples=n_trial)
+    data = info["learning_data"]
+    assert data["bytes"] == (out / "mlrt_learning.bin").stat().st_size == 2 * 6 * n_trial * 2 * n_trial * 8
+    assert "mlrt_learning.bin" in info["files"] and data["loops"][1] == {"controller": "M4", "observer": True}
+    fmu = out / "mlrt_controller.fmu"
+    assert validate_fmu(str(fmu)) == []
+    proc = subprocess.run(["make", "-C", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    ctrl = exported_controller(c, n_trial)
+    rng = np.random.default_rng(9)
+    pose = np.zeros(6)
+    pose[2] = c.working_range.nominal_gap
+    ref = np.tile(pose, (n, 1))
+    ref[:, 0] = 2e-5 * np.sin(2 * np.pi * np.arange(n) / n_trial)
+    raw = np.repeat(pose, ctrl.n_raw)[None] + 1e-6 * rng.standard_normal((n, 6 * ctrl.n_raw))
+    lib = ControllerLibrary(out / "libmlrt_controller.so", ctrl, "double")
+    inst = lib.instance("M4", raw[0].reshape(6, ctrl.n_raw)[:, -1], np.zeros(6))  # as the FMU and main.c
+    want = []
+    for k in range(n):
+        want.append(inst.step(k % n_trial, raw[k], ref[k]).currents[:])
+        if k % n_trial == n_trial - 1:
+            inst.trial_boundary()
+    want = np.array(want)
+    assert np.any(inst.ilc(0) != 0.0)
+    names = [f"raw.{a}[{j + 1}]" for a in ctrl.axes for j in range(ctrl.n_raw)] + [f"ref.{a}" for a in ctrl.axes]
+    signals = np.zeros(n, dtype=[("time", float)] + [(name, float) for name in names])
+    signals["time"] = np.arange(n) * ctrl.sample_time
+    both = np.hstack([raw, ref])
+    for i, name in enumerate(names):
+        signals[name] = both[:, i]
+    outputs = [f"currents[{i + 1}]" for i in range(ctrl.n_phases)]
+    result = fmpy.simulate_fmu(
+        str(fmu), start_time=0.0, stop_time=(n - 1) * ctrl.sample_time, step_size=ctrl.sample_time,
+        input=signals, output=outputs, start_values={"controller": 4},
+    )  # fmt: skip
+    got = np.stack([result[name] for name in outputs], axis=1)
+    np.testing.assert_array_equal(got[1:], want[:-1])
+    header = ",".join(["k"] + [f"raw{i}" for i in range(6 * ctrl.n_raw)] + [f"ref{i}" for i in range(6)])
+    rows = [[k % n_trial, *raw[k], *ref[k]] for k in range(n)]
+    (tmp_path / "in.csv").write_text(header + "\n" + "\n".join(",".join(f"{v:.17g}" for v in r) for r in rows) + "\n")
+    proc = subprocess.run(
+        [str(out / "mlrt_example"), "4", str(tmp_path / "in.csv"), str(tmp_path / "out.csv")],
+        capture_output=True, text=True, cwd=out,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    np.testing.assert_array_equal(np.loadtxt(tmp_path / "out.csv", delimiter=",", skiprows=1)[:, 1:9], want)

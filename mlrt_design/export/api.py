@@ -30,8 +30,11 @@ __all__ = ["export_controller", "describe", "MARKER"]
 MARKER = "export.json"
 
 
-def describe(ctrl: ExportedController, precision: str, config: Config, files: list[str]) -> dict:
-    """What an export holds: signals with units, sizes, the law, the configuration's digest."""
+def describe(
+    ctrl: ExportedController, precision: str, config: Config, files: list[str], learning_data: dict | None = None
+) -> dict:
+    """What an export holds: signals with units, sizes, the law, the configuration's digest;
+    learning_data: the norm-optimal operators' file (`learning.write_learning_data`), if any."""
     real = 8 if precision == "double" else 4
     return {
         "version": __version__,
@@ -63,6 +66,16 @@ def describe(ctrl: ExportedController, precision: str, config: Config, files: li
         "learning_law": ctrl.law,
         "ilc_filtering": ctrl.filtering,
         "norm_optimal_if_exported": norm_optimal_storage(ctrl.n_trial, ctrl.n_axes, real),
+        **(
+            {
+                "learning_data": learning_data,
+                "learning_update": "mlrt_trial_boundary stores [u_k; e_k] per axis; mlrt_step at sample k "
+                f"computes row k of u_(k+1) = W [u_k; e_k] per axis ({2 * ctrl.n_trial} multiply-adds per "
+                "axis and sample, mlrt_ilc_row); mlrt_ilc_finish computes the remaining rows at once",
+            }
+            if learning_data
+            else {}
+        ),
         "allocation": "Gamma surrogate (magnetics.surrogate) at the measured pose, minimum-norm "
         "pseudo-inverse, direction-preserving scaling to the current limit",
         "current_limit_A": config.actuation.current_limit,
@@ -131,7 +144,7 @@ def export_controller(
 
             write_fmu(ctrl, tmp, tmp / f"{MODEL_IDENTIFIER}.fmu", meta)
             files.append(f"{MODEL_IDENTIFIER}.fmu")
-        info = describe(ctrl, precision, config, [*files, MARKER])
+        info = describe(ctrl, precision, config, [*files, MARKER], meta.get("learning_data"))
         (tmp / MARKER).write_text(json.dumps(info, indent=2) + "\n")
         old = None
         if out.exists():

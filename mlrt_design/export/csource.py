@@ -178,6 +178,10 @@ def _law_parts(ctrl: ExportedController, storage: dict, data: dict | None, real:
             "STEP_LEARNING": "",
             "BOUNDARY": t.PD_BOUNDARY,
             "ROWS": "",
+            "MAIN_USAGE": "",
+            "MAIN_NOTE": "",
+            "MAIN_ARGC": "argc != 4",
+            "MAIN_LEARNING": "",
         }
     note = _NO_NOTE.format(
         row=2 * n,
@@ -204,6 +208,11 @@ def _law_parts(ctrl: ExportedController, storage: dict, data: dict | None, real:
         "STEP_LEARNING": t.NO_STEP,
         "BOUNDARY": t.NO_BOUNDARY,
         "ROWS": t.NO_ROWS,
+        "MAIN_USAGE": " [LEARNING.bin]",
+        "MAIN_NOTE": "\n * LEARNING.bin: the norm-optimal operators (default MLRT_LEARNING_FILE in the working folder),\n"
+        " * read for controllers 3 and 4 into a static buffer (MLRT_LEARNING_BYTES).",
+        "MAIN_ARGC": "argc < 4 || argc > 5",
+        "MAIN_LEARNING": t.NO_MAIN,
     }
 
 

@@ -9,6 +9,10 @@ discrete); the parameter "controller" (1..4, M1..M4). A doStep from t to t + h r
 with the inputs set at t (`mlrt_step` with the trial clock the FMU counts from the start, the
 learning law's update after every trial's last sample); its outputs are the currents applied
 over [t, t + h]. Exit from initialisation puts the controller at rest at the newest raw samples.
+For the norm-optimal law the FMU carries its operators as resources/mlrt_learning.bin: fmi2Instantiate
+allocates their buffer (one loop's, MLRT_LEARNING_BYTES) with the importer's allocator, exit from
+initialisation reads the controller's loop into it (fmuResourceLocation: a file: URI, not
+percent-decoded; a path with spaces or non-ASCII characters is not supported).
 
 The wrapper (fmi2Instantiate … fmi2FreeInstance) holds no control arithmetic: it copies values
 between FMI and `mlrt_step`. The state is allocated once in fmi2Instantiate with the importer's
@@ -29,6 +33,7 @@ from xml.sax.saxutils import escape
 from mlrt_design.errors import MlrtInputError
 from mlrt_design.export.controller import ExportedController
 from mlrt_design.export.csource import CFLAGS, SOURCE_FILES
+from mlrt_design.export.learning import LEARNING_FILE
 
 __all__ = ["write_fmu", "fmi_headers", "MODEL_IDENTIFIER"]
 
@@ -60,7 +65,7 @@ typedef struct {
     int initialised;
     fmi2CallbackFunctions cb;
     char name[64];
-} component;
+$FMU_FIELDS} component;
 
 static void logmsg(component *c, fmi2Status status, const char *msg) {
     if (c->cb.logger) c->cb.logger(c->cb.componentEnvironment, c->name, status, "error", "%s", msg);
@@ -77,7 +82,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String location,
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean logging) {
     component *c;
-    (void)location; (void)visible; (void)logging;
+    (void)visible; (void)logging;$FMU_LOCATION
     if (!cb || !cb->allocateMemory || !cb->freeMemory || type != fmi2CoSimulation) return NULL;
     if (!guid || strcmp(guid, "$GUID") != 0) return NULL;
     c = (component *)cb->allocateMemory(1, sizeof(component));
@@ -86,12 +91,12 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     c->cb = *cb;
     if (name) strncpy(c->name, name, sizeof(c->name) - 1);
     c->controller = $CONTROLLER;
-    return c;
+$FMU_INSTANTIATE    return c;
 }
 
 void fmi2FreeInstance(fmi2Component c) {
     component *m = (component *)c;
-    if (m) m->cb.freeMemory(m);
+$FMU_FREE    if (m) m->cb.freeMemory(m);
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start,
@@ -114,7 +119,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
         logmsg(m, fmi2Error, "controller must be 1..4");
         return fmi2Error;
     }
-    m->k = 0;
+$FMU_INIT    m->k = 0;
     m->initialised = 1;
     return fmi2OK;
 }
@@ -247,6 +252,50 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2Stri
 """
 
 
+_FMU_FIELDS = """    casadi_real *learning; /* norm-optimal operators, allocated in fmi2Instantiate */
+    char resources[4096];   /* the resources folder (fmuResourceLocation, a file: URI) */
+"""
+_FMU_LOCATION = """
+    if (!location) return NULL;"""
+_FMU_INSTANTIATE = """    if (strncmp(location, "file://", 7) == 0) location += 7;
+    if (strncmp(location, "localhost/", 10) == 0) location += 9;
+    if (strlen(location) + strlen(MLRT_LEARNING_FILE) + 2 > sizeof(c->resources)) {
+        cb->freeMemory(c);
+        return NULL;
+    }
+    strcpy(c->resources, location);
+    c->learning = (casadi_real *)cb->allocateMemory((size_t)MLRT_LEARNING_VALUES, sizeof(casadi_real));
+    if (!c->learning) {
+        cb->freeMemory(c);
+        return NULL;
+    }
+"""
+_FMU_FREE = """    if (m && m->learning) m->cb.freeMemory(m->learning);
+"""
+_FMU_INIT = """    if (m->state.learning) { /* M3, M4: this loop's operators from resources/ */
+        char path[4096 + 32];
+        size_t len = strlen(m->resources);
+        strcpy(path, m->resources);
+        if (len && path[len - 1] != '/') strcat(path, "/");
+        strcat(path, MLRT_LEARNING_FILE);
+        if (mlrt_load_learning(path, (int)m->controller, m->learning) || mlrt_set_learning(&m->state, m->learning)) {
+            logmsg(m, fmi2Error, "cannot read the norm-optimal operators from resources/" MLRT_LEARNING_FILE);
+            return fmi2Error;
+        }
+    }
+"""
+
+
+def _learning_parts(ctrl: ExportedController) -> dict[str, str]:
+    """The norm-optimal law's parts of the wrapper: its operators from the FMU's resources folder
+    (read at exit from initialisation, into memory allocated in fmi2Instantiate); empty for "pd"."""
+    names = ("FMU_FIELDS", "FMU_LOCATION", "FMU_INSTANTIATE", "FMU_FREE", "FMU_INIT")
+    if ctrl.learning_data is None:
+        return {**dict.fromkeys(names, ""), "FMU_LOCATION": " (void)location;"}
+    return {"FMU_FIELDS": _FMU_FIELDS, "FMU_LOCATION": _FMU_LOCATION, "FMU_INSTANTIATE": _FMU_INSTANTIATE,
+            "FMU_FREE": _FMU_FREE, "FMU_INIT": _FMU_INIT}  # fmt: skip
+
+
 def fmi_headers() -> Path:
     """The folder of FMPy's FMI 2.0 headers; `MlrtInputError` without FMPy."""
     try:
@@ -355,7 +404,10 @@ def write_fmu(ctrl: ExportedController, sources: Path, target: Path, meta: dict)
         shutil.copy2(sources / name, stage / "sources" / name)
     for name in _FMI_HEADERS:
         shutil.copy2(headers / name, stage / "sources" / name)
-    values = {"GUID": guid, "CONTROLLER": meta.get("controller", 4)}
+    values = {"GUID": guid, "CONTROLLER": meta.get("controller", 4), **_learning_parts(ctrl)}
+    if ctrl.learning_data is not None:
+        (stage / "resources").mkdir()
+        shutil.copy2(sources / LEARNING_FILE, stage / "resources" / LEARNING_FILE)
     (stage / "sources" / "fmu.c").write_text(string.Template(WRAPPER).substitute(values))
     (stage / "modelDescription.xml").write_text(_model_description(ctrl, guid, meta))
     src = [str(stage / "sources" / f) for f in (*SOURCE_FILES, "fmu.c")]

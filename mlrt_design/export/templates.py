@@ -215,13 +215,13 @@ int mlrt_get_ilc(const mlrt_state *s, int axis, casadi_real u[MLRT_N_TRIAL]) {
 
 MAIN = r"""/* main.c: run a CSV of sensor readings through the exported controller, write the currents.
  *
- *   ./mlrt_example CONTROLLER IN.csv OUT.csv
+ *   ./mlrt_example CONTROLLER IN.csv OUT.csv$MAIN_USAGE
  *
  * CONTROLLER: 1..4 (M1 PID, M2 PIDDC, M3 LPID, M4 LPIDDC). IN.csv: one header line, then one
  * line per sample: k (the trial clock, 0..MLRT_N_TRIAL-1), MLRT_N_AXES*MLRT_N_RAW raw sensor
  * samples (axis after axis, oldest first) [m, rad], MLRT_N_AXES reference values [m, rad].
  * The controller starts at rest at the first line's newest raw samples; after every sample with
- * k == MLRT_N_TRIAL-1 the learning law updates. OUT.csv: k, the phase currents [A], the scale s.
+ * k == MLRT_N_TRIAL-1 the learning law updates. OUT.csv: k, the phase currents [A], the scale s.$MAIN_NOTE
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -247,8 +247,8 @@ int main(int argc, char **argv) {
     FILE *in, *fout;
     int c, i, first = 1;
     long k, n = 0;
-    if (argc != 4) {
-        fprintf(stderr, "usage: %s CONTROLLER(1..4) IN.csv OUT.csv\n", argv[0]);
+    if ($MAIN_ARGC) {
+        fprintf(stderr, "usage: %s CONTROLLER(1..4) IN.csv OUT.csv$MAIN_USAGE\n", argv[0]);
         return 2;
     }
     in = fopen(argv[2], "r");
@@ -272,7 +272,7 @@ int main(int argc, char **argv) {
                 fprintf(stderr, "bad controller %s (1..4)\n", argv[1]);
                 return 2;
             }
-            first = 0;
+$MAIN_LEARNING            first = 0;
         }
         if (mlrt_step(&state, k, raw, ref, &out)) { fprintf(stderr, "step failed at line %ld\n", n + 2); return 1; }
         fprintf(fout, "%ld", k);
@@ -442,4 +442,14 @@ static int ilc_rows(mlrt_state *s, long upto) {
     s->rows_done = upto;
     return 0;
 }
+"""
+
+NO_MAIN = r"""            if (state.learning) { /* norm-optimal: the operators of this controller's loop */
+                static casadi_real learning[MLRT_LEARNING_VALUES];
+                const char *path = argc > 4 ? argv[4] : MLRT_LEARNING_FILE;
+                if (mlrt_load_learning(path, atoi(argv[1]), learning) || mlrt_set_learning(&state, learning)) {
+                    fprintf(stderr, "cannot read %s (%ld bytes expected)\n", path, 2L * MLRT_LEARNING_BYTES);
+                    return 2;
+                }
+            }
 """

@@ -74,6 +74,12 @@ int main(int argc, char **argv) {
     f = fopen(argv[4], "w");
     for (a = 0; a < MLRT_N_AXES; ++a) { ref[a] = (a == 2) ? gap : 0; y0[a] = ref[a]; u0[a] = 0; }
     if (mlrt_init(&s, 4, y0, u0)) return 1;
+#ifdef MLRT_LEARNING_VALUES
+    {   /* norm-optimal: M4's operators from the export's data file (run in the export folder) */
+        static casadi_real data[MLRT_LEARNING_VALUES];
+        if (mlrt_load_learning(MLRT_LEARNING_FILE, 4, data) || mlrt_set_learning(&s, data)) return 3;
+    }
+#endif
     for (i = -warm; i < n; ++i) {
         for (a = 0; a < MLRT_N_AXES; ++a)
             for (j = 0; j < MLRT_N_RAW; ++j) raw[a * MLRT_N_RAW + j] = ref[a] + 1e-6 * noise();
@@ -217,6 +223,7 @@ def time_export(
         [str(exe), str(int(samples)), str(int(warmup)), repr(float(gap)), str(log)],
         check=True,
         capture_output=True,
+        cwd=folder,  # the norm-optimal operators' file is read from the export folder
         preexec_fn=pinned,
     )
     steps, bounds = log.read_text().split("boundary\n")
