@@ -10,9 +10,12 @@ per sample (target: 99.9th ≤ 20 µs, 2 % of the 1 ms period) over all samples 
 during which the process was not involuntarily switched out (getrusage's ru_nivcsw): on a shared
 machine the worst case is pre-emption by other processes, the code's own worst case is the clean
 maximum. Builds: the sources' own flags (-std=c99 -O2 ..., IEEE), and --flags for more
-(e.g. "-O3 -march=native"). Then, per learning law (pd with zero-phase and with causal Q; the
-other laws are not exported, their refusal is printed), the trial-boundary update's time (median,
-worst) and whether it fits in one sample beside a step, and the static library's text/data/bss.
+(e.g. "-O3 -march=native"). Then, per learning law (pd with zero-phase and with causal Q,
+norm-optimal; the constrained law is not exported, its refusal is printed), the trial-boundary
+update's time (median, worst) and whether it fits in one sample beside a step, and the static
+library's text/data/bss. For norm-optimal the boundary only stores the trial's data: its update
+runs row by row inside the steps (`export.learning`), so the step times of that export are printed
+as well (its export writes the 768 MB operator file and takes about a minute).
 
 --compare also runs the simulated table with the exported controller (double) against the
 toolkit's own simulation for every controller × experiment (32 runs, --trials trials each) and
@@ -91,6 +94,9 @@ def laws(config, samples: int, warmup: int) -> dict:
         b, s = t["boundary_not_preempted_us"], t["step_not_preempted_us"]
         fits = b["worst"] + s["p99.9"] <= 1e6 * c.actuation.sample_time
         rows[label] = {"exported": True, "boundary_us": b, "fits_in_one_sample": fits, "library_bytes": size}
+        if info["learning_law"] == "norm-optimal":
+            rows[label]["step_us"] = s
+            print(_line(f"{label}: step with the update's rows", t), flush=True)
         print(
             f"{label}: trial boundary (6 axes, N = {info['trial_samples']}) median {b['median']:.0f} µs, worst "
             f"{b['worst']:.0f} µs over {b['n']} not pre-empted; with a step's 99.9th: "

@@ -318,9 +318,15 @@ def test_norm_optimal_in_the_loop_matches_the_simulation(short_config, tmp_path)
     inst = lib.instance("M4", plan.reference[:, 0], np.zeros(6))
     rng = np.random.default_rng(5)
     raw = s["raw"][:, :n].T + 1e-7 * rng.standard_normal((n, s["raw"].shape[0]))
-    errors = np.array([plan.reference[:, k] - inst.step(k, raw[k], plan.reference[:, k]).measured[:] for k in range(n)])
+    errors = np.array(
+        [plan.reference[:, k] - inst.step(k, raw[k], plan.reference[:, k]).measured[:] for k in range(n)]
+    )
     inst.trial_boundary()
-    want = get_law("norm-optimal").trial_update(c, plan.axes, n, observer=True).update(np.zeros((6, n)), errors.T)
+    want = (
+        get_law("norm-optimal")
+        .trial_update(c, plan.axes, n, observer=True)
+        .update(np.zeros((6, n)), errors.T)
+    )
     got_u = np.array([inst.ilc(i) for i in range(6)])
     assert _rel(got_u, want) < 1e-12
     other = lib.instance("M4", plan.reference[:, 0], np.zeros(6))  # the operators shared, the state not
@@ -361,7 +367,9 @@ def test_norm_optimal_fmu_and_example_read_the_operators(default_config, tmp_pat
             inst.trial_boundary()
     want = np.array(want)
     assert np.any(inst.ilc(0) != 0.0)
-    names = [f"raw.{a}[{j + 1}]" for a in ctrl.axes for j in range(ctrl.n_raw)] + [f"ref.{a}" for a in ctrl.axes]
+    names = [f"raw.{a}[{j + 1}]" for a in ctrl.axes for j in range(ctrl.n_raw)] + [
+        f"ref.{a}" for a in ctrl.axes
+    ]
     signals = np.zeros(n, dtype=[("time", float)] + [(name, float) for name in names])
     signals["time"] = np.arange(n) * ctrl.sample_time
     both = np.hstack([raw, ref])
@@ -376,7 +384,9 @@ def test_norm_optimal_fmu_and_example_read_the_operators(default_config, tmp_pat
     np.testing.assert_array_equal(got[1:], want[:-1])
     header = ",".join(["k"] + [f"raw{i}" for i in range(6 * ctrl.n_raw)] + [f"ref{i}" for i in range(6)])
     rows = [[k % n_trial, *raw[k], *ref[k]] for k in range(n)]
-    (tmp_path / "in.csv").write_text(header + "\n" + "\n".join(",".join(f"{v:.17g}" for v in r) for r in rows) + "\n")
+    (tmp_path / "in.csv").write_text(
+        header + "\n" + "\n".join(",".join(f"{v:.17g}" for v in r) for r in rows) + "\n"
+    )
     proc = subprocess.run(
         [str(out / "mlrt_example"), "4", str(tmp_path / "in.csv"), str(tmp_path / "out.csv")],
         capture_output=True, text=True, cwd=out,

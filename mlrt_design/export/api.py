@@ -31,7 +31,11 @@ MARKER = "export.json"
 
 
 def describe(
-    ctrl: ExportedController, precision: str, config: Config, files: list[str], learning_data: dict | None = None
+    ctrl: ExportedController,
+    precision: str,
+    config: Config,
+    files: list[str],
+    learning_data: dict | None = None,
 ) -> dict:
     """What an export holds: signals with units, sizes, the law, the configuration's digest;
     learning_data: the norm-optimal operators' file (`learning.write_learning_data`), if any."""

@@ -161,7 +161,9 @@ def controller_from_step(
         sample_time=settings.sample_time,
         law=config.ilc.law,
         filtering=config.ilc.filtering,
-        learning_data=functools.partial(write_learning_data, config, tuple(axes), int(n_trial)) if rows else None,
+        learning_data=functools.partial(write_learning_data, config, tuple(axes), int(n_trial))
+        if rows
+        else None,
     )
 
 

@@ -25,8 +25,8 @@ from pathlib import Path
 import casadi as ca
 
 from mlrt_design.errors import MlrtInputError
-from mlrt_design.export.controller import ExportedController
 from mlrt_design.export import templates as t
+from mlrt_design.export.controller import ExportedController
 from mlrt_design.export.learning import LEARNING_FILE, norm_optimal_storage
 from mlrt_design.export.templates import GENERATED_PROLOGUE, HEADER, MAIN, MAKEFILE, SOURCE
 
@@ -164,7 +164,9 @@ def _law_parts(ctrl: ExportedController, storage: dict, data: dict | None, real:
     n = ctrl.n_trial
     per_loop = storage["dense_bytes_total"]
     if data is None:
-        note = _PD_NOTE.format(matrix=storage["dense_bytes_per_matrix"], n=n, total=per_loop, axes=ctrl.n_axes)
+        note = _PD_NOTE.format(
+            matrix=storage["dense_bytes_per_matrix"], n=n, total=per_loop, axes=ctrl.n_axes
+        )
         return {
             "LAW_NOTE": note,
             "MEMORY_EXCEPT": "",
