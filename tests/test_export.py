@@ -331,6 +331,11 @@ def test_norm_optimal_in_the_loop_matches_the_simulation(short_config, tmp_path)
     assert _rel(got_u, want) < 1e-12
     other = lib.instance("M4", plan.reference[:, 0], np.zeros(6))  # the operators shared, the state not
     assert np.all(other.ilc(0) == 0.0)
+    single = run_plan_exported(plan, c, "single", tmp_path / "single")  # float operators
+    assert (tmp_path / "single" / "mlrt_learning.bin").stat().st_size == 2 * 6 * n * 2 * n * 4
+    sigma = c.simulation.noise.position
+    assert float(np.max(np.abs(plan.shown(single.series["position"]) - ref.position))) < sigma
+    assert float(np.max(np.abs(single.series["currents"] - s["currents"]))) < 0.01 * c.actuation.current_limit
 
 
 def test_norm_optimal_fmu_and_example_read_the_operators(default_config, tmp_path):
