@@ -159,6 +159,14 @@ def write_sources(ctrl: ExportedController, folder: Path, precision: str, meta: 
     return sorted(["mlrt_generated.c", "mlrt_generated.h", *files, *([LEARNING_FILE] if data else [])])
 
 
+def _wrap(note: str) -> str:
+    """The note's lines joined and refilled to the header's width."""
+    import textwrap
+
+    text = " ".join(line.removeprefix(" *").strip() for line in note.splitlines())
+    return "\n".join(textwrap.wrap(text, 96, initial_indent=" *   ", subsequent_indent=" *   ")) + "\n"
+
+
 def _law_parts(ctrl: ExportedController, storage: dict, data: dict | None, real: int) -> dict[str, str]:
     """The law-specific text and C of the header and the source (`templates`)."""
     n = ctrl.n_trial
@@ -185,14 +193,16 @@ def _law_parts(ctrl: ExportedController, storage: dict, data: dict | None, real:
             "MAIN_ARGC": "argc != 4",
             "MAIN_LEARNING": "",
         }
-    note = _NO_NOTE.format(
-        row=2 * n,
-        muladds=storage["dense_multiply_adds_per_update"],
-        axes=ctrl.n_axes,
-        file_bytes=data["bytes"],
-        loop_bytes=data["bytes_per_loop"],
-        layout=data["layout"].replace("*/", "* /"),
-        sha256=data["sha256"],
+    note = _wrap(
+        _NO_NOTE.format(
+            row=2 * n,
+            muladds=storage["dense_multiply_adds_per_update"],
+            axes=ctrl.n_axes,
+            file_bytes=data["bytes"],
+            loop_bytes=data["bytes_per_loop"],
+            layout=data["layout"].replace("*/", "* /"),
+            sha256=data["sha256"],
+        )
     )
     return {
         "LAW_NOTE": note,
