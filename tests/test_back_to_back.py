@@ -135,3 +135,19 @@ def test_simulated_contraction_is_the_carried_prediction(law, design, request):
 
 def test_nominal_member_name_is_the_nominal_loop():
     assert _member(Config()).name == NOMINAL
+
+
+def test_transient_growth_is_gated_on_its_limit():
+    """The gate holds the worst transient growth of the back-to-back maps below
+    checks.ilc_transient_growth_max: the same figure the carried maps report, failing when the
+    limit is set below it."""
+    from mlrt_design.design import run_checks
+
+    figures = carried_figures(Config(), "z")
+    worst = max(f.transient_growth for f in figures)
+    assert all(f.exact for f in figures) and 1.0 <= worst < 2.0
+    check = next(c for c in run_checks(Config()).checks if c.name == "z.ilc.carried.transient_growth")
+    assert check.passed and check.value == pytest.approx(worst, rel=1e-12) and check.limit == 2.0
+    strict = Config().replace(checks={"ilc_transient_growth_max": 1.0 + 0.5 * (worst - 1.0)})
+    failed = next(c for c in run_checks(strict).checks if c.name == "z.ilc.carried.transient_growth")
+    assert not failed.passed

@@ -39,8 +39,8 @@ def report():
 def test_default_design_passes_its_checks(report):
     design = [c for c in report.checks if not c.name.startswith("wrench_map.")]
     # 9 + one lifted-norm check per trial length (track, circle) + the PD law over the plant family
-    # + the back-to-back map's spectral radius (worst, and per trial length)
-    assert len(design) == 15 * len(AXES)
+    # + the back-to-back map's spectral radius (worst, and per trial length) and transient growth
+    assert len(design) == 16 * len(AXES)
     assert all(c.passed for c in design), [c.name for c in design if not c.passed]
     if _magnetics_available():
         assert report.ok, [c.name for c in report.failed]

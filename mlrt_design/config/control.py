@@ -188,6 +188,11 @@ class CheckLimits:
     """smallest acceptable phase margin of the sampled PID loop (configured method and delay) [deg]"""
     ilc_norm_max: float = 1.0
     """ILC convergence requires ‖Q(1 − N_r·G_ILC)‖∞ below this [-]"""
+    ilc_transient_growth_max: float = 2.0
+    """largest worst-case transient growth max_k ‖A_c^k‖ of the back-to-back trial map [-]: how
+    much larger the feed-forward and the carried loop state may get than where they started
+    before they shrink (2: at most double, +6 dB, the bound the observer's and the learning's
+    noise gains are held to; a monotonically convergent map has 1, the publication's law 1.19)"""
     condition_number_max: float = 100.0
     """largest acceptable condition number of Γ over the working range [-]"""
 
@@ -197,4 +202,7 @@ class CheckLimits:
             "checks.sampled_phase_margin_min_deg", self.sampled_phase_margin_min_deg, 0.0, 90.0, closed=False
         )
         v.positive("checks.ilc_norm_max", self.ilc_norm_max)
+        v.in_range(
+            "checks.ilc_transient_growth_max", self.ilc_transient_growth_max, 1.0, float("inf"), closed=False
+        )
         v.positive("checks.condition_number_max", self.condition_number_max)

@@ -14,6 +14,7 @@ the working range (`mlrt_design.magnetics.gamma_conditioning`).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 from mlrt_design._json import json_safe
@@ -164,7 +165,8 @@ def _ilc_checks(config: Config, d: AxisDesign) -> list[Check]:
 def _carried_checks(config: Config, d: AxisDesign) -> list[Check]:
     """Back-to-back trials converge: ρ of the map with the loop's state carried across the trial
     boundary (`design.carried`) below config.checks.ilc_norm_max, the worst over the nominal loops
-    with and without the observer, and per trial length; the transient growth is stated."""
+    with and without the observer, and per trial length; its worst-case transient growth below
+    config.checks.ilc_transient_growth_max."""
     if not d.ilc.carried:
         return []
     a = d.axis
@@ -186,6 +188,19 @@ def _carried_checks(config: Config, d: AxisDesign) -> list[Check]:
             f"across the trial boundary), the worst over the loops and trial lengths; worst: {text(worst)}",
         )
     ]
+    growth = max(d.ilc.carried, key=lambda x: x.transient_growth)
+    check = below(
+        f"{a}.ilc.carried.transient_growth",
+        growth.transient_growth,
+        config.checks.ilc_transient_growth_max,
+        "worst-case transient growth max_k ‖A_c^k‖ of the back-to-back trial map (how much larger "
+        "the feed-forward and the carried state get before they shrink), the worst over the loops "
+        f"and trial lengths; worst: {text(growth)}",
+    )
+    if not growth.exact:
+        # a lower bound (‖A_c^k‖ ≥ 1 for every k computed) proves nothing below the limit
+        check = dataclasses.replace(check, passed=False)
+    out.append(check)
     for trial in dict.fromkeys(c.trial for c in d.ilc.carried):
         c = max((x for x in d.ilc.carried if x.trial == trial), key=lambda x: x.spectral_radius)
         out.append(
