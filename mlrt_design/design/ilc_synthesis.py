@@ -182,11 +182,36 @@ def _solve_lead(grid: FamilyResponses, lead: int, bounds, limits: tuple[float, f
 class LearningSynthesis:
     """Result of `synthesize_learning`.
 
-    config: the input configuration with the tuned [ilc] PD law (law "pd"), or the input itself
-    when infeasible; feasible: every constraint met; binding: the constraints active at the
-    optimum (or, if infeasible, the one violated most), readable; before/after: `METRIC_KEYS`
-    of the input's and the tuned PD law; method: the optimiser and why; per_lead: the optimum's
-    objective for every lead tried (inf: infeasible).
+    Attributes
+    ----------
+    config : Config
+        The input configuration with the tuned [ilc] PD law (law "pd"; k_p, k_d, lead,
+        q_cutoff_hz), or the input itself when infeasible.
+    feasible : bool
+        Every constraint met.
+    binding : str
+        The constraints active at the optimum and where the minimax objective is levelled
+        (or, if infeasible, the constraint violated most), readable.
+    before : dict[str, float]
+        `METRIC_KEYS` of the input's PD law, by key (units as in `PdMetrics`).
+    after : dict[str, float]
+        `METRIC_KEYS` of the tuned PD law, by key (units as in `PdMetrics`).
+    method : str
+        The optimiser and why (module docstring).
+    band_hz : float
+        Upper edge of the learning band [Hz].
+    limits : dict[str, float]
+        The bounds the problem was last solved with [-]: sampled_norm_max (1 −
+        synthesis_margin, less 0.02 per retry after a failed lifted or carried check),
+        lifted_norm_max and carried_radius_max (1 − synthesis_margin), noise_gain_max and
+        converged_error_max (the configured [ilc] bounds).
+    per_lead : dict[int, float]
+        The optimum's objective, max |λ| over the band and the family [-], for every lead
+        tried [samples]; inf where infeasible.
+    before_metrics : PdMetrics
+        All figures of the input's PD law.
+    after_metrics : PdMetrics
+        All figures of the tuned PD law.
     """
 
     config: Config

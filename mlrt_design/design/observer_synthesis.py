@@ -221,9 +221,29 @@ def _evaluator(config: Config, axis: str) -> _Evaluator:
 
 @dataclass(frozen=True)
 class ObserverTradeoff:
-    """The observer's trade-off at one velocity filter: against σ [rad/s], the rejection at 2 Hz,
-    the worst Ms over the family, Ms of the nominal loop with one more sample of delay, and the
-    noise gain (all [-]); `feasible` where every constraint holds."""
+    """The observer's trade-off at one velocity filter, against σ.
+
+    Attributes
+    ----------
+    velocity_filter_hz : float
+        The velocity filter the curve is taken at [Hz].
+    sigma : numpy.ndarray
+        Observer gains σ of the curve [rad/s].
+    rejection_2hz : numpy.ndarray
+        |T_dy| with the observer over PID alone at 2 Hz, per σ [-].
+    ms_family : numpy.ndarray
+        Worst sensitivity peak Ms over the family's observer members, per σ [-].
+    ms_extra_delay : numpy.ndarray
+        Ms of the nominal loop with one more sample of delay, per σ [-].
+    noise_gain : numpy.ndarray
+        Noise → input peak with the observer over PID alone, worst over the family, per σ [-].
+    feasible : numpy.ndarray
+        Boolean, per σ: every constraint holds.
+    max_sensitivity : float
+        The bound on Ms (observer.max_sensitivity) [-].
+    max_noise_gain_ratio : float
+        The bound on the noise gain (observer.max_noise_gain_ratio) [-].
+    """
 
     velocity_filter_hz: float
     sigma: np.ndarray
@@ -287,12 +307,28 @@ def observer_tradeoff(
 class ObserverSynthesis:
     """Result of `synthesize_observer`.
 
-    config: the input configuration with the tuned observer.sigma and observer.velocity_filter_hz
-    (the input unchanged when infeasible); feasible; binding: the constraint(s) active at the
-    optimum, or the one no design meets; before/after: `observer_metrics` of the input and the
-    tuned design (axis `DESIGN_AXIS`); axes: {axis: (before, after)} for every axis; tradeoff: the
-    curve at the tuned filter; method: the optimiser; evaluations: the (σ, filter) points the search
-    visited (each a loop evaluation over the family's six observer members, unless already computed).
+    Attributes
+    ----------
+    config : Config
+        The input configuration with the tuned observer.sigma and
+        observer.velocity_filter_hz (the input unchanged when infeasible).
+    feasible : bool
+        Every constraint met.
+    binding : str
+        The constraint(s) active at the optimum, or the one no design meets, readable.
+    before : dict
+        `observer_metrics` of the input on `DESIGN_AXIS` (its keys and units).
+    after : dict
+        `observer_metrics` of the tuned design on `DESIGN_AXIS`.
+    axes : dict[str, tuple[dict, dict]]
+        ``{axis: (before, after)}``, `observer_metrics` for every axis.
+    tradeoff : ObserverTradeoff
+        The trade-off curve at the tuned velocity filter.
+    method : str
+        The optimiser and why (`METHOD`).
+    evaluations : int
+        How many (σ, filter) points the search visited, each a loop evaluation over the
+        family's six observer members unless already computed.
     """
 
     config: Config

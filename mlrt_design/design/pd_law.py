@@ -175,14 +175,47 @@ def noise_gain(lam: np.ndarray, ql_nr: np.ndarray) -> np.ndarray:
 class PdMetrics:
     """Figures of merit of the configured PD law (the keys of `METRIC_KEYS` and more).
 
-    learning_factor_band: max |λ| over [0, band] on the nominal loop [-];
-    learning_factor_band_family: the same, worst family member [-];
-    trials_to_10x: least K with |e_K/e_0| ≤ 0.1 over the band, nominal loop (inf if never);
-    sampled_norm_family: sampled ∞-norm of λ, worst member (`sampled_norm_member`, at
-    `sampled_norm_peak_hz`) [-]; lifted_norm_family: lifted σ̄, worst member and trial length
-    (`lifted_norm_member`) [-], NaN when not computed; noise_gain: `noise_gain`, worst frequency
-    (`noise_gain_peak_hz`) and member (`noise_gain_member`)
-    and member [-]; converged_error_band: |e_∞/e_0| worst over band and family [-].
+    The nominal loop is the family's first member; "worst" is over the members of
+    `plant_family` and, for the lifted and carried figures, the trial lengths too.
+
+    Attributes
+    ----------
+    band_hz : float
+        Upper edge of the learning band [Hz]; the band figures are taken over [0, band_hz].
+    learning_factor_band : float
+        max |λ| over the band, nominal loop [-].
+    learning_factor_band_family : float
+        max |λ| over the band, worst family member [-].
+    trials_to_10x : float
+        Least K with |e_K/e_0| ≤ 0.1 over the band (Eq. 25 per frequency), nominal loop
+        [trials]; inf if never.
+    sampled_norm_family : float
+        Sampled ∞-norm of λ, worst member [-].
+    sampled_norm_member : str
+        The member at which `sampled_norm_family` is attained.
+    sampled_norm_peak_hz : float
+        Frequency of that member's peak |λ| [Hz].
+    lifted_norm_family : float
+        Lifted σ̄, worst member and trial length [-]; NaN when not computed.
+    lifted_norm_member : str
+        Where `lifted_norm_family` is attained (member, trial, N); empty when not computed.
+    noise_gain : float
+        Largest `noise_gain` (ratio of the error's standard deviation with learning to
+        without it), over frequency to Nyquist and the family [-].
+    noise_gain_member : str
+        The member at which `noise_gain` is attained.
+    noise_gain_peak_hz : float
+        The frequency at which `noise_gain` is attained [Hz].
+    converged_error_band : float
+        |e_∞/e_0| (the converged ratio ρ∞), worst over the band and the family [-].
+    members : dict[str, float]
+        Sampled ∞-norm of λ of every family member, by name [-].
+    carried_radius_family : float
+        Spectral radius of the back-to-back trial map (the loop's state carried across the
+        trial boundary, `design.carried`), worst member and trial length [-]; NaN when not
+        computed.
+    carried_radius_member : str
+        Where `carried_radius_family` is attained (member, trial, N); empty when not computed.
     """
 
     band_hz: float
@@ -199,12 +232,8 @@ class PdMetrics:
     noise_gain_peak_hz: float
     converged_error_band: float
     members: dict[str, float] = field(default_factory=dict)
-    """sampled ∞-norm of every family member, by name [-]"""
     carried_radius_family: float = math.nan
-    """spectral radius of the back-to-back trial map (the loop's state carried across the trial
-    boundary, `design.carried`), worst member and trial length [-]; NaN when not computed"""
     carried_radius_member: str = ""
-    """where `carried_radius_family` is attained (member, trial, N)"""
 
     def to_dict(self) -> dict:
         return json_safe(dataclasses.asdict(self))

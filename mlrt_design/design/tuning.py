@@ -71,10 +71,20 @@ def changed_keys(before: Config, after: Config) -> list[tuple[str, Any, Any]]:
 class TuneResult:
     """Result of `tune`.
 
-    config: the tuned configuration (the input one where a synthesis was infeasible);
-    original: the input; observer: the `ObserverSynthesis`; learning: the `LearningSynthesis`
-    (run on the observer's result); feasible: both syntheses met their constraints; binding: what
-    binds in each ("observer: …; learning: …").
+    Attributes
+    ----------
+    original : Config
+        The input configuration.
+    config : Config
+        The tuned configuration (the input one where a synthesis was infeasible).
+    observer : ObserverSynthesis
+        The observer's synthesis.
+    learning : LearningSynthesis
+        The learning law's synthesis, run on the observer's result.
+    feasible : bool
+        Both syntheses met their constraints.
+    binding : str
+        What binds in each, readable ("observer: …; learning: …").
     """
 
     original: Config
