@@ -84,8 +84,18 @@ _POWER_WINDOW = 250
 class CarriedLoop:
     """The carried-state pieces of one sampled loop over an n-sample trial (module docstring).
 
-    basis: U_r (n, r), orthonormal: the free responses of the state over a trial; a_bar: Ā (r, r);
-    w_bar: W̄ (r, n); n_bins: N_r at the n DFT bins (complex, (n,)): the periodic steady state.
+    Attributes
+    ----------
+    n : int
+        Trial length [samples].
+    basis : numpy.ndarray
+        U_r, shape (n, r), orthonormal: the free responses of the state over a trial.
+    a_bar : numpy.ndarray
+        Ā, shape (r, r).
+    w_bar : numpy.ndarray
+        W̄, shape (r, n).
+    n_bins : numpy.ndarray
+        N_r at the n DFT bins, complex, shape (n,): the periodic steady state [-].
     """
 
     n: int
@@ -142,9 +152,17 @@ def carried_loop(
 class CarriedTrialMap:
     """A_c, the trial-to-trial map of [u_k; ξ_k] with the loop's state carried (module docstring).
 
-    operator: A_c as a `LinearOperator` of dimension n + r (matvec and rmatvec; complex in the DFT
-    basis of `eq18_carried_map`), in coordinates where the 2-norm is ‖u‖² + ‖ξ‖²; method: how it
-    is applied.
+    Attributes
+    ----------
+    n : int
+        Trial length [samples].
+    r : int
+        Dimension of the carried state ξ.
+    operator : scipy.sparse.linalg.LinearOperator
+        A_c, of dimension n + r (matvec and rmatvec; complex in the DFT basis of
+        `eq18_carried_map`), in coordinates where the 2-norm is ‖u‖² + ‖ξ‖².
+    method : str
+        How the operator is applied.
     """
 
     n: int

@@ -43,9 +43,23 @@ _MAX_ROUNDS = 20
 class ConstrainedLaw:
     """The norm-optimal step, or the QP that keeps the predicted command within [low, high].
 
-    law: the unconstrained norm-optimal law; command: the lifted channel ILC input → controller
-    command (`lifted_loop(..., output="u")`); low, high: bounds on the command [N or N·m];
-    knot_spacing [samples], violation_weight [-], solver: config.ilc.constrained.
+    Attributes
+    ----------
+    law : NormOptimalLaw
+        The unconstrained norm-optimal law.
+    command : LiftedLoop
+        The lifted channel ILC input → controller command (``lifted_loop(..., output="u")``).
+    low, high : float
+        Bounds on the command [N or N·m].
+    knot_spacing : int
+        Spacing of the knots of the piecewise-linear correction (config.ilc.constrained)
+        [samples].
+    violation_weight : float
+        Weight of the ℓ1-soft bound violation (config.ilc.constrained) [-].
+    solver : str
+        The cvxpy solver (config.ilc.constrained).
+    method : str
+        How the step is computed, readable.
     """
 
     law: NormOptimalLaw

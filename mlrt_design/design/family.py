@@ -38,9 +38,19 @@ NOMINAL = "nominal"
 class FamilyMember:
     """One loop of the robustness family.
 
-    name: readable label, e.g. ``"θ×0.70, delay+1, DOB"``; config: the member's configuration
-    (the input one, or with one more sample of computation delay); theta_scale: factor on the
-    axis's θ [-]; observer: whether the loop holds the disturbance observer.
+    Attributes
+    ----------
+    name : str
+        Readable label, e.g. ``"θ×0.70, delay+1, DOB"``.
+    config : Config
+        The member's configuration (the input one, or with one more sample of computation
+        delay).
+    theta_scale : float
+        Factor on the axis's θ [-].
+    observer : bool
+        Whether the loop holds the disturbance observer.
+    extra_delay : int
+        Computation delay added to the configured one [samples].
     """
 
     name: str
@@ -48,7 +58,6 @@ class FamilyMember:
     theta_scale: float
     observer: bool
     extra_delay: int = 0
-    """samples of computation delay added to the configured one [samples]"""
 
     def reference_response(self, axis: str, frequencies_hz) -> np.ndarray:
         """N_r of this member's sampled loop at `frequencies_hz` [Hz] (complex)."""

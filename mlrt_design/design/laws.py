@@ -615,9 +615,23 @@ class ConstrainedLawEntry(NormOptimalLawEntry):
 class CarriedFigures:
     """The back-to-back map of one loop and trial length (`design.carried`), for the gate's report.
 
-    loop: "PID" (M3) or "PID+DOB" (M4), the nominal member; trial: the experiment's trial name;
-    samples: n; spectral_radius: ρ(A_c) [-]; transient_growth: max_{k≥1} ‖A_c^k‖ [-], reached
-    after `transient_trial` trials (exact: the stopping rule met).
+    Attributes
+    ----------
+    loop : str
+        "PID" (M3) or "PID+DOB" (M4), the nominal member.
+    trial : str
+        The experiment's trial name.
+    samples : int
+        Trial length n [samples].
+    spectral_radius : float
+        ρ(A_c) [-]: back-to-back trials converge iff < 1.
+    transient_growth : float
+        max_{k≥1} ‖A_c^k‖ [-]; inf when ρ(A_c) ≥ 1.
+    transient_trial : int
+        The k at which `transient_growth` is reached [trials].
+    exact : bool
+        The stopping rule was met; False: ‖A_c^k‖ stayed ≥ 1 over the trials tried, and
+        `transient_growth` is a lower bound.
     """
 
     loop: str

@@ -185,8 +185,15 @@ def _cg(apply_h, precondition, b: np.ndarray) -> np.ndarray:
 class NormOptimalLaw:
     """u_{k+1} = Q_u·u_k + L·e_k of one axis (module docstring), resolved once.
 
-    loop: N_r of the nominal design loop; weights w_e, w_Δ, w_u [-]; q: the robustness filter's
-    gains at the n-point rfft bins (config.ilc's Q, periodic as in Eq. 18), None: no filter.
+    Attributes
+    ----------
+    loop : LiftedLoop
+        N_r of the nominal design loop.
+    weight_error, weight_change, weight_input : float
+        The weights w_e, w_Δ, w_u [-].
+    q : numpy.ndarray or None
+        The robustness filter's gains at the n-point rfft bins (config.ilc's Q, periodic as in
+        Eq. 18) [-]; None: no filter.
     """
 
     loop: LiftedLoop
@@ -280,11 +287,29 @@ def norm_optimal_law(config: Config, axis: str, n: int, *, observer: bool = Fals
 class NormOptimalDesign:
     """The norm-optimal law's predicted per-trial contraction per singular direction of N_r.
 
-    singular_values σ_i of N_r (descending) [-]; contraction λ_i = w_Δ/(w_e·σ_i² + w_Δ + w_u),
-    the factor by which the error along U_i approaches its limit every trial [-];
-    converged_ratio ρ_i = w_u/(w_e·σ_i² + w_u), e_∞/e_0 along U_i [-] (module docstring).
     Exact for the law without its robustness filter (ilc.norm_optimal.q_filter false), each trial
-    from rest; with the filter they hold where |Q| ≈ 1, below its cut-off. `method`: how it is computed.
+    from rest; with the filter the figures hold where |Q| ≈ 1, below its cut-off (module
+    docstring).
+
+    Attributes
+    ----------
+    axis : str
+        The axis.
+    n : int
+        Trial length [samples].
+    observer : bool
+        Whether the loop holds the disturbance observer.
+    weight_error, weight_change, weight_input : float
+        The weights w_e, w_Δ, w_u [-].
+    singular_values : numpy.ndarray
+        σ_i of N_r, descending [-].
+    method : str
+        How the figures are computed.
+    contraction : numpy.ndarray
+        λ_i = w_Δ/(w_e·σ_i² + w_Δ + w_u), the factor by which the error along U_i approaches
+        its limit every trial [-] (a property).
+    converged_ratio : numpy.ndarray
+        ρ_i = w_u/(w_e·σ_i² + w_u), e_∞/e_0 along U_i [-] (a property).
     """
 
     axis: str
@@ -358,8 +383,22 @@ def norm_optimal_design(config: Config, axis: str, n: int, *, observer: bool = F
 class LiftedLawNorms:
     """σ̄ of the lifted trial-to-trial map of the configured lifted law on every family member.
 
-    norms: {(member name, n): σ̄(Q_u − L·N_m)} [-]; worst: the largest; worst_case: its key;
-    limit: config.checks.ilc_norm_max (monotonic convergence iff worst < limit).
+    Attributes
+    ----------
+    axis : str
+        The axis.
+    law : str
+        The lifted law (config.ilc.law).
+    norms : dict[tuple[str, int], float]
+        ``{(member name, n): σ̄(Q_u − L·N_m)}`` over the family and the trial lengths [-].
+    limit : float
+        config.checks.ilc_norm_max [-]: monotonic convergence iff `worst` < limit.
+    method : str
+        How the norms are computed.
+    worst : float
+        The largest of `norms` [-] (a property).
+    worst_case : tuple[str, int]
+        Its key, (member name, n) (a property).
     """
 
     axis: str
