@@ -58,14 +58,37 @@ __all__ = [
 class CalibrationParameter:
     """One identifiable parameter.
 
-    name: short name (CLI, tables); key: the dotted configuration key it sets; unit: SI unit of
-    the key; low, high: physical bounds [unit]; scale: "log" (searched as log10) or "linear";
-    side: "input", "measurement" or "dataset-controller"; axes: the experiment axes whose runs it
-    changes ("z", "gamma", "xy"); dc_only: it changes only runs with the disturbance
-    compensation (M2, M4); ilc_only: only runs with learning (M3, M4); reason: why the bounds
-    are what they are; display: (factor, unit) for tables; scale "asinh": searched as
-    asinh(value / unit_scale) (signed); overrides: the parameter this one replaces on its axes
-    when set.
+    Attributes
+    ----------
+    name : str
+        Short name (CLI, tables).
+    key : str
+        The dotted configuration key it sets.
+    unit : str
+        SI unit of the key.
+    low, high : float
+        Physical bounds [unit].
+    scale : str
+        "log" (searched as log10), "linear", or "asinh" (searched as asinh(value /
+        unit_scale), signed).
+    side : str
+        "input", "measurement" or "dataset-controller".
+    axes : tuple[str, ...]
+        The experiment axes whose runs it changes ("z", "gamma", "xy").
+    reason : str
+        Why the bounds are what they are.
+    display : tuple[float, str]
+        (factor, unit) for tables: the value [unit] times factor, in that unit.
+    dc_only : bool
+        It changes only runs with the disturbance compensation (M2, M4).
+    disturbances : tuple[str, ...] or None
+        It changes only runs of experiments with one of these disturbances; None: any.
+    ilc_only : bool
+        It changes only runs with learning (M3, M4).
+    unit_scale : float
+        The scale of the "asinh" search coordinate [unit].
+    overrides : str or None
+        The parameter this one replaces on its axes when set.
     """
 
     name: str

@@ -47,9 +47,35 @@ SIDE_TITLES = {
 class ParameterEstimate:
     """One identified parameter: value and 95 % interval [unit], its bounds, and whether the data pin it down.
 
-    reached: some fitted cell depends on it; pinned: its interval is at most half its bounds'
-    range wide; at_bound: "lower", "upper" or "" (the estimate sits on a bound: the data ask for
-    a value the bounds do not allow, or, at the lower bound, for as little as possible).
+    Attributes
+    ----------
+    name : str
+        The parameter's short name (`CalibrationParameter.name`).
+    key : str
+        The dotted configuration key it sets.
+    unit : str
+        SI unit of the key.
+    side : str
+        "input", "measurement" or "dataset-controller" (`CalibrationParameter.side`).
+    value : float
+        The estimate [unit].
+    low, high : float
+        The 95 % interval, clipped to the bounds [unit]; the bounds when the interval is
+        unbounded.
+    bound_low, bound_high : float
+        The parameter's physical bounds [unit].
+    pinned : bool
+        Reached, and its interval at most half its bounds' range wide (in the search
+        coordinate).
+    reached : bool
+        Some fitted cell depends on it.
+    at_bound : str
+        "lower", "upper" or "": the estimate sits on a bound (the data ask for a value the
+        bounds do not allow, or, at the lower bound, for as little as possible).
+    reason : str
+        Why the bounds are what they are.
+    display : tuple[float, str]
+        (factor, unit) for tables (`shown`).
     """
 
     name: str

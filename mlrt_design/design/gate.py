@@ -16,9 +16,22 @@ __all__ = ["Check", "below"]
 class Check:
     """One design condition: `passed` when `value` meets `limit` in the sense `sense`.
 
-    limit: the bound the description names, or a [low, high] range; sense: how `value` must
-    relate to it ("<" for norms and |z|, ">=" for margins and rank, "in" for a closed range),
-    set where the check is made so that no reader has to guess it from the name.
+    Attributes
+    ----------
+    name : str
+        Dotted name, e.g. ``"z.pid.phase_margin"`` (an axis's loop) or ``"wrench_map.rank"``.
+    passed : bool
+        `value` meets `limit` in the sense `sense`.
+    value : Any
+        The checked figure, in the unit the description names.
+    limit : Any
+        The bound the description names, or a [low, high] range.
+    description : str
+        What is checked, with its unit.
+    sense : {"<", "<=", ">", ">=", "in"}
+        How `value` must relate to `limit` ("<" for norms and |z|, ">=" for margins and rank,
+        "in" for a closed range), set where the check is made so that no reader has to guess
+        it from the name.
     """
 
     name: str

@@ -206,10 +206,25 @@ def _baseline(scenario: str) -> str | None:
 class PaperResult:
     """All 32 runs (M1–M4 × the eight experiments) and the publication-style tables.
 
-    step_interval: (start, end) [s] of the step disturbance (config.simulation.step); when it is
-    None the step-rejection table has no recovery-time columns. windows: the last-trial windows
-    the indices are taken over, each with the trajectories sharing it
-    (`config.experiments.window_groups`; empty: not stated).
+    Attributes
+    ----------
+    runs : tuple[SimulationResult, ...]
+        The runs.
+    wall_time : float
+        Wall time of the whole suite [s].
+    config_digest : str
+        sha256 of the configuration the runs were made with.
+    step_interval : tuple[float, float] or None
+        (start, end) of the step disturbance (config.simulation.step) [s]; None: the
+        step-rejection table has no recovery-time columns.
+    index_signal : str
+        The signal the indices are taken from: "position" (the true position) or "sensor"
+        (the median-filtered measurement); `basis` in words.
+    dataset : str
+        The [dataset] assumptions applied to the runs (``as_measured``); empty: none.
+    windows : tuple[tuple[str, tuple[float, float]], ...]
+        The last-trial windows the indices are taken over [s], each with the trajectories
+        sharing it (`config.experiments.window_groups`); empty: not stated.
     """
 
     runs: tuple[SimulationResult, ...]
