@@ -95,14 +95,54 @@ def scenario_rngs(
 class RunPlan:
     """One controller on one experiment, resolved (see the module docstring).
 
-    axes: the loop's axes (("z",), ("gamma",) or `dynamics.AXES`); time (n_total,) [s]; reference
-    (n_axes, n_total) [m, rad]; held (n_total,) [N or N·m] (the step, the vibration and the
-    trial-synchronous force on the tracked axis), foam (n_total + 1,) [N]: the disturbance
-    sequences; noise (n_axes·n_noise, n_total) [m, rad]: the raw-sample noise;
-    switches: the per-run 0/1 signals (DC term, disturbance kinds, disturbed axis); step: the
-    per-sample Function and its named layouts, trial_function: it mapped over one trial (backend
-    "c" or "vm"); bounds (n_axes,): divergence bounds [m, rad]; saturation_window [samples];
-    learning: the law between trials (None: no ILC); info: facts about the plant for the result.
+    n_total is n_trials · samples_per_trial.
+
+    Attributes
+    ----------
+    controller : ControllerSpec
+        The controller (M1–M4).
+    scenario : Scenario
+        The experiment.
+    model : str
+        The plant part: "siso-force-map", "siso-design-model" or "coupled-6dof".
+    axes : tuple[str, ...]
+        The loop's axes: ("z",), ("gamma",) or `dynamics.AXES`.
+    sample_time : float
+        Control sample time [s].
+    samples_per_trial : int
+        Samples of one trial [samples].
+    n_trials : int
+        Number of trials.
+    time : numpy.ndarray
+        Sample times, shape (n_total,) [s].
+    reference : numpy.ndarray
+        Reference per axis, shape (n_axes, n_total) [m, rad].
+    held : numpy.ndarray
+        The step, the vibration and the trial-synchronous force on the tracked axis, shape
+        (n_total,) [N or N·m].
+    foam : numpy.ndarray
+        The foam's random force, shape (n_total + 1,) [N].
+    noise : numpy.ndarray
+        The raw-sample sensor noise, shape (n_axes·n_noise, n_total) [m, rad].
+    switches : dict[str, float]
+        Per-run parameters of the trial function: the 0/1 switches of the DC term, the
+        disturbance kinds and (coupled) the disturbed axis, and sensor_latency [s].
+    step : StepFunction
+        The per-sample Function and its named layouts.
+    trial_function : casadi.Function
+        `step` mapped over one trial.
+    backend : str
+        How `trial_function` runs: "c" (compiled) or "vm" (CasADi's virtual machine).
+    initial_state : numpy.ndarray
+        The loop's state at the start of the run.
+    bounds : numpy.ndarray
+        Divergence bounds per axis, shape (n_axes,) [m, rad].
+    saturation_window : int
+        Divergence saturation time [samples].
+    learning : LearningLaw or None
+        The law applied between trials; None: no ILC.
+    info : dict[str, Any]
+        Facts about the plant for the result.
     """
 
     controller: ControllerSpec
