@@ -18,9 +18,31 @@ __all__ = ["Residual", "Comparison", "compare"]
 class Residual:
     """One cell: measured and simulated value [SI `unit`], ratio = simulated / measured, log_ratio = ln(ratio).
 
-    status: "ok"; "not simulated" (no run of that cell); "diverged"; "no value" (the run lacks the
-    index, e.g. a trial it did not reach). ratio and log_ratio are None unless status is "ok"
-    (log_ratio also None when a value is 0).
+    Attributes
+    ----------
+    controller : str
+        The controller, "M1"–"M4".
+    scenario : str
+        The experiment.
+    index : str
+        The index's name.
+    trial : int or None
+        The trial the index is taken on; None: the last trial.
+    unit : str
+        SI unit of the values, "m" or "rad".
+    measured : float
+        The measured value [unit].
+    simulated : float or None
+        The simulated value [unit]; None unless status is "ok".
+    uncertainty : float or None
+        The measured value's uncertainty, ± on it [unit]; None: not stated.
+    status : str
+        "ok"; "not simulated" (no run of that cell); "diverged"; "no value" (the run lacks
+        the index, e.g. a trial it did not reach).
+    ratio : float or None
+        simulated / measured [-]; None unless status is "ok" (a property).
+    log_ratio : float or None
+        ln(ratio) [-]; None also when a value is 0 (a property).
     """
 
     controller: str

@@ -60,7 +60,29 @@ def error_limit(scenario: str) -> float:
 
 @dataclass(frozen=True)
 class MeasuredIndex:
-    """One measured index: value and uncertainty in SI (`unit` m or rad); trial None = the last trial."""
+    """One measured index: value and uncertainty in SI.
+
+    Attributes
+    ----------
+    controller : str
+        The controller, "M1"–"M4".
+    scenario : str
+        The experiment.
+    index : str
+        The index's name.
+    value : float
+        The measured value [unit].
+    unit : str
+        SI unit of the value, "m" or "rad".
+    trial : int or None
+        The trial the index is taken on; None: the last trial.
+    uncertainty : float or None
+        The value's uncertainty, ± on it [unit]; None: not stated.
+    source : str
+        Where the value comes from (text, e.g. the publication's table).
+    note : str
+        A remark on the value (text).
+    """
 
     controller: str
     scenario: str

@@ -35,12 +35,24 @@ __all__ = [
 class SimulatedTable:
     """Force maps and mass properties of the simulated table.
 
-    mass [kg], inertia (I_x, I_y, I_z) [kg·m²]: the simulated mover's; model_gamma, true_gamma:
-    "pose" (6) → "gamma" (6×8) Functions [N/A, N·m/A] of the allocation's model and of the
-    simulated table, or None for the ones of `magnetics` (the magnetic part of a configuration,
-    `magnetic_config`: Γ_model and the seeded Γ_true, built on first use only, so that a run whose
-    interpolation tables are on disk never builds the field model). Tables built from Γs given
-    here are not stored on disk (`store`): the disk key is the configuration's.
+    Tables built from Γs given here are not stored on disk (`store`): the disk key is the
+    configuration's.
+
+    Attributes
+    ----------
+    mass : float
+        The simulated mover's mass [kg].
+    inertia : tuple[float, float, float]
+        The simulated mover's (I_x, I_y, I_z) [kg·m²].
+    model_gamma : casadi.Function or None
+        "pose" (6) → "gamma" (6×8) [N/A, N·m/A] of the allocation's model; None: Γ_model of
+        `magnetics`.
+    true_gamma : casadi.Function or None
+        The same of the simulated table; None: the seeded Γ_true of `magnetics`.
+    magnetics : Config or None
+        The magnetic part of a configuration (`magnetic_config`) whose Γ_model and Γ_true
+        stand in for the Functions not given, built on first use only, so that a run whose
+        interpolation tables are on disk never builds the field model.
     """
 
     mass: float
