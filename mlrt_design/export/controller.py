@@ -53,10 +53,32 @@ STEP_OUTPUTS: tuple[str, ...] = (
 class ExportedController:
     """The Functions to generate and the sizes the glue code is written with.
 
-    axes: the controlled axes in order; n_raw: raw sensor samples per axis and sample; n_window:
-    the median window; n_pid, n_observer, n_delay: state sizes (all axes); n_phases: currents;
-    n_trial: samples of one ILC trial; sample_time [s]; law: config.ilc.law; filtering: its Q
-    filtering (config.ilc.filtering: "zero-phase" or "causal").
+    Attributes
+    ----------
+    step : casadi.Function
+        "mlrt_ctrl_step", the per-sample controller (module docstring).
+    rest : casadi.Function
+        "mlrt_ctrl_rest", the state at rest at the measured y0 carrying u_rest.
+    learning : casadi.Function
+        The learning law's update at the trial boundary (`export.learning`).
+    axes : tuple[str, ...]
+        The controlled axes, in order.
+    n_raw : int
+        Raw sensor samples per axis and sample period.
+    n_window : int
+        The median filter's window [samples].
+    n_pid, n_observer, n_delay : int
+        State sizes of the PIDs, the observers and the delay line, all axes together.
+    n_phases : int
+        Number of phase currents.
+    n_trial : int
+        Samples of one ILC trial [samples].
+    sample_time : float
+        Control sample time [s].
+    law : str
+        The learning law, config.ilc.law.
+    filtering : str
+        Its Q filtering, config.ilc.filtering: "zero-phase" or "causal".
     """
 
     step: ca.Function

@@ -101,8 +101,28 @@ int main(int argc, char **argv) {
 
 @dataclass(frozen=True)
 class Timing:
-    """Per-sample times `step` [s] with `step_preempted` flags, the trial boundaries `boundary` [s]
-    with theirs; `cflags` the flags built with, `core` the pinned core, `realtime` SCHED_FIFO."""
+    """Measured times of the exported controller's per-sample step and trial boundary.
+
+    A call was pre-empted when the process's involuntary context switches grew during it.
+
+    Attributes
+    ----------
+    step : numpy.ndarray
+        Time of every per-sample call [s].
+    step_preempted : numpy.ndarray
+        Boolean, per sample: the call was pre-empted.
+    boundary : numpy.ndarray
+        Time of every trial-boundary call [s].
+    boundary_preempted : numpy.ndarray
+        Boolean, per boundary: the call was pre-empted.
+    cflags : tuple[str, ...]
+        The compiler flags the harness was built with.
+    core : int or None
+        The core the harness was pinned to; None: not pinned.
+    realtime : bool
+        SCHED_FIFO was asked for and is allowed here (the harness's own attempt is not
+        visible to the caller).
+    """
 
     step: np.ndarray
     step_preempted: np.ndarray
