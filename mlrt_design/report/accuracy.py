@@ -25,8 +25,20 @@ _SAMPLES = 400
 class FieldAccuracy:
     """Field model against the exact field at `n_points` coil nodes, table at `pose`.
 
-    rms_relative: RMS of |B_model − B_exact| over RMS |B_exact| [-]; max_relative: the largest
-    component error over max |B_exact| [-]; harmonics / coefficients: the model's size.
+    Attributes
+    ----------
+    rms_relative : float
+        RMS of |B_model − B_exact| over RMS |B_exact| [-].
+    max_relative : float
+        The largest component error over the largest |B_exact| component [-].
+    n_points : int
+        Number of coil nodes compared.
+    pose : tuple[float, ...]
+        The table's pose (x, y, z, α, β, γ) [m, rad].
+    harmonics : int
+        Number of harmonics of the fitted field model.
+    coefficients : int
+        Number of coefficients of the fitted field model.
     """
 
     rms_relative: float

@@ -37,9 +37,26 @@ WARMUP = 2000
 
 @dataclass(frozen=True)
 class DeploymentData:
-    """export: the export's description (`export.api.describe`); equivalence: the deviations
-    (module docstring); timing: `export.timing.Timing`; library_bytes: text/data/bss [bytes];
-    run: the equivalence run's name; wall_time [s] of the whole collection."""
+    """The Deployment section's data (module docstring).
+
+    Attributes
+    ----------
+    export : dict
+        The export's description (`export.api.describe`).
+    equivalence : dict
+        The deviations of the exported controller from the simulation (module docstring):
+        relative ones [-] of position, measured position and applied command in double,
+        e_rms and e_max of both runs [m], the single-precision build's currents [A] and
+        position [m], the sensor noise 1σ [m] and the relative tolerance [-].
+    timing : export.timing.Timing
+        The per-sample and trial-boundary times.
+    library_bytes : dict
+        text, data and bss of the static library's objects [bytes] (`export.timing.library_size`).
+    run : str
+        The equivalence run's name, controller and experiment (``"M4 circle"``).
+    wall_time : float
+        Wall time of the whole collection [s].
+    """
 
     export: dict
     equivalence: dict

@@ -18,11 +18,27 @@ __all__ = ["MeasurementData", "collect_measurement", "indices_rows", "sensor_ind
 
 @dataclass(frozen=True)
 class MeasurementData:
-    """measured: the cells; default: Comparison with the default model; calibration: the
-    CalibrationResult (None without calibrate); default_indices, predicted: (controller, scenario) →
-    LogIndices (None: diverged) of every run, from the sensor signal, default and calibrated tables;
-    logs: the measured trial logs; runs: (controller, scenario) → simulated TrialLog (sensor signal)
-    of the table the overlays compare with."""
+    """The report's measured-data section.
+
+    Attributes
+    ----------
+    measured : MeasuredIndices
+        The measured cells.
+    default : Comparison
+        The cells against the default model.
+    calibration : CalibrationResult or None
+        The calibration; None without calibrate.
+    default_indices : dict or None
+        (controller, scenario) → `LogIndices` of every run on the default table, from the
+        sensor signal (None: diverged).
+    predicted : dict or None
+        The same on the calibrated table; None without calibrate.
+    logs : tuple
+        The measured trial logs.
+    runs : dict or None
+        (controller, scenario) → simulated `TrialLog` (sensor signal) of the table the
+        overlays compare with.
+    """
 
     measured: Any
     default: Any
