@@ -86,8 +86,31 @@ def _scale(cell: MeasuredIndex) -> float:
 class CalibrationProblem:
     """The fit of `names` to the cells of `measured` on the table of `config`.
 
-    fitted: the cells in the objective; held_out: cells left out (`holdout`), evaluated only.
     Picklable (no compiled objects): a study worker rebuilds its own loops.
+
+    Attributes
+    ----------
+    config : Config
+        The configuration whose table is fitted.
+    measured : MeasuredIndices
+        The measured cells.
+    names : tuple[str, ...]
+        The parameters fitted (`CalibrationParameter.name`).
+    holdout : tuple[str, ...]
+        Controllers or experiments whose cells are left out of the objective.
+    evaluations : int
+        Simulation batches run so far (runs found in the memo cost none).
+    parameters : tuple[CalibrationParameter, ...]
+        The parameters of `names`, in order (set on construction).
+    fitted : tuple[MeasuredIndex, ...]
+        The cells in the objective.
+    held_out : tuple[MeasuredIndex, ...]
+        The cells left out (`holdout`), evaluated only.
+    runs : tuple[tuple[str, str], ...]
+        The (controller, experiment) runs the cells need.
+    scales : numpy.ndarray
+        Relative scale of each fitted cell's residual, √(relative uncertainty² +
+        `MODEL_SPREAD`²) [-].
     """
 
     config: Config

@@ -152,16 +152,37 @@ class Reference:
 class Experiment:
     """One experiment: a reference, its disturbances, trials, index windows, axis and table.
 
-    name: the CLI name (``--scenario``); index: the publication's scenario number (1 none, 2 step,
-    3 complex, 4 polyfoam; 0 for the circle); track: the trajectory's name ("track1", …), also the
-    key of the results table it is a column of; label: the trajectory's short name in prose
-    ("Track1", "circle"); description: it in a phrase ("Track1 (z)", "the circle"); title: the
-    caption of that table; axis: the tracked axis ("z", "gamma"; "xy": the contour error
-    of an x–y circle); reference: the desired pose; disturbances: names of `DISTURBANCES` (empty:
-    undisturbed); trial: the name of its trial length ("track": 2 s, "circle": 0.4 s; the design
-    check's per-trial figures are named by it; default: its `track`); trials_key: the ``config.simulation`` key holding
-    the trial count; coupled: whether it needs the 6-DOF table (moving x and y); settle: e_max_all
-    is the largest error after this time [s].
+    Attributes
+    ----------
+    name : str
+        The CLI name (``--scenario``).
+    index : int
+        The publication's scenario number (1 none, 2 step, 3 complex, 4 polyfoam; 0 for the
+        circle).
+    track : str
+        The trajectory's name ("track1", …), also the key of the results table it is a column
+        of.
+    label : str
+        The trajectory's short name in prose ("Track1", "circle").
+    description : str
+        The trajectory in a phrase ("Track1 (z)", "the circle").
+    title : str
+        The caption of that results table.
+    axis : str
+        The tracked axis ("z", "gamma"; "xy": the contour error of an x–y circle).
+    reference : Reference
+        The desired pose.
+    disturbances : tuple[str, ...]
+        Names of `DISTURBANCES`; empty: undisturbed.
+    trial : str
+        The name of its trial length ("track": 2 s, "circle": 0.4 s; the design check's
+        per-trial figures are named by it); default: its `track`.
+    trials_key : str
+        The ``config.simulation`` key holding the trial count.
+    coupled : bool
+        Whether it needs the 6-DOF table (moving x and y).
+    settle : float
+        e_max_all is the largest error after this time [s].
     """
 
     name: str
