@@ -109,8 +109,8 @@ class CalibrationProblem:
     runs : tuple[tuple[str, str], ...]
         The (controller, experiment) runs the cells need.
     scales : numpy.ndarray
-        Relative scale of each fitted cell's residual, √(relative uncertainty² +
-        `MODEL_SPREAD`²) [-].
+        Relative scale of each fitted cell's residual, √(u² + s²) with u the cell's relative
+        uncertainty and s = `MODEL_SPREAD` [-].
     """
 
     config: Config
