@@ -2,7 +2,8 @@
 
 Build: ``python -m sphinx -W --keep-going -b html docs /tmp/mlrt-docs`` (the test suite does
 the same in tests/test_docs.py). Every page is reStructuredText: Sphinx reads it without
-an extra Markdown parser, and GitHub renders it as well.
+an extra Markdown parser, and GitHub renders it as well. The notebooks of notebooks/ are pages
+too (docs/notebooks.rst), read by myst-nb from their stored outputs, never executed here.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import inspect
 import os
 import pkgutil
 import re
+import shutil
 import sys
 import typing
 
@@ -30,10 +32,14 @@ extensions = [
     "sphinx.ext.autosummary",
     "sphinx.ext.mathjax",
     "numpydoc",
+    "myst_nb",
 ]
 
 root_doc = "index"
-exclude_patterns = ["_build"]
+# .rst pages and the notebooks; no Markdown pages (docs/assumptions.md is a pointer for GitHub
+# readers to assumptions.rst, not a page of its own)
+source_suffix = {".rst": "restructuredtext", ".ipynb": "myst-nb"}
+exclude_patterns = ["_build", "assumptions.md"]
 templates_path: list[str] = []
 html_theme = "alabaster"
 html_static_path: list[str] = []
@@ -47,6 +53,41 @@ autosummary_generate = False
 numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
+
+
+# The notebooks render from the outputs stored in them (tests/test_notebooks.py executes them
+# and keeps them small): the build runs no kernel and stays fast, and a page shows what the
+# notebook in the repository shows. Sphinx reads pages only under docs/, so the build copies
+# notebooks/*.ipynb to docs/notebooks/ (ignored by git) before it looks for sources: unlike a
+# symlink this works on every platform and in an sdist, and unlike a committed copy it cannot
+# go stale. A file is rewritten only when it changed, so an incremental build rereads only
+# the notebooks that did; copies of notebooks since removed are deleted.
+nb_execution_mode = "off"
+nb_merge_streams = True
+myst_enable_extensions = ["dollarmath"]  # the notebooks' $…$ math, rendered by MathJax
+_HERE = os.path.dirname(os.path.abspath(__file__))
+_NOTEBOOKS_SRC = os.path.join(_HERE, "..", "notebooks")
+_NOTEBOOKS_DST = os.path.join(_HERE, "notebooks")
+
+
+def _copy_notebooks() -> None:
+    os.makedirs(_NOTEBOOKS_DST, exist_ok=True)
+    wanted = {n for n in os.listdir(_NOTEBOOKS_SRC) if n.endswith(".ipynb")}
+    for name in os.listdir(_NOTEBOOKS_DST):
+        if name.endswith(".ipynb") and name not in wanted:
+            os.remove(os.path.join(_NOTEBOOKS_DST, name))
+    for name in sorted(wanted):
+        src, dst = os.path.join(_NOTEBOOKS_SRC, name), os.path.join(_NOTEBOOKS_DST, name)
+        with open(src, "rb") as f:
+            data = f.read()
+        if os.path.exists(dst):
+            with open(dst, "rb") as f:
+                if f.read() == data:
+                    continue
+        shutil.copyfile(src, dst)
+
+
+_copy_notebooks()
 
 
 # The docstrings are plain text with math in Unicode: |x| is an absolute value and

@@ -17,6 +17,7 @@ import mlrt_design.config as config_module
 from mlrt_design.config import Config
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
+NOTEBOOKS = sorted((DOCS.parent / "notebooks").glob("*.ipynb"))
 SUBPACKAGES = (
     "config",
     "magnetics",
@@ -212,3 +213,24 @@ def test_errors_are_documented(built_html):
     assert "MlrtInputError" in classes
     missing = [n for n in classes if f'id="mlrt_design.errors.{n}"' not in html_text]
     assert not missing, f"mlrt_design.errors: not on errors.html: {missing}"
+
+
+def test_notebooks_page_lists_every_notebook(built_html):
+    _, out = built_html
+    html_text = (out / "notebooks.html").read_text(encoding="utf-8")
+    assert NOTEBOOKS
+    missing = [p.stem for p in NOTEBOOKS if f'href="notebooks/{p.stem}.html"' not in html_text]
+    assert not missing, f"notebooks.html links to no page of {missing}"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_page_shows_its_stored_figures(built_html, path):
+    # rendered from the outputs stored in the notebook (nb_execution_mode = "off"): a page
+    # without an image means the notebook was committed without its outputs
+    _, out = built_html
+    page = out / "notebooks" / f"{path.stem}.html"
+    assert page.exists(), f"no page for notebooks/{path.name}"
+    images = re.findall(r'<img [^>]*src="([^"]+)"', page.read_text(encoding="utf-8"))
+    assert images, f"{page.name} shows no image: are the notebook's outputs stored?"
+    for src in images:
+        assert (page.parent / src).resolve().is_file(), f"{page.name}: image {src} was not written"
