@@ -60,10 +60,27 @@ PLANT_QUANTITY = (
 class MeasuredFrf:
     """A frequency response on measured points.
 
-    axis: the axis; frequencies_hz (m,) [Hz]; response (m,) complex [m/N or rad/(N·m) for the
-    plant]; coherence (m,) [-] or None; std (m,) σ of the response (circular complex) or None;
-    quantity: what was measured; source: where it comes from; sample_time [s] (0: unknown);
-    info: details of the experiment (periods, amplitude, …).
+    Attributes
+    ----------
+    axis : str
+        The axis.
+    frequencies_hz : numpy.ndarray
+        The measured frequencies, shape (m,) [Hz].
+    response : numpy.ndarray
+        The response, complex, shape (m,) [m/N or rad/(N·m) for the plant].
+    coherence : numpy.ndarray or None
+        Coherence per frequency, shape (m,) [-]; None: not measured.
+    std : numpy.ndarray or None
+        σ of the response (circular complex), shape (m,) [the response's unit]; None: not
+        measured.
+    quantity : str
+        What was measured (default `PLANT_QUANTITY`).
+    source : str
+        Where it comes from.
+    sample_time : float
+        Sample time of the measurement [s]; 0: unknown.
+    info : dict
+        Details of the experiment (periods, amplitude, …).
     """
 
     axis: str

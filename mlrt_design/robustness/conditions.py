@@ -70,10 +70,23 @@ class Limits:
 class NominalModel:
     """What every sample shares: the nominal configuration and Γ_model at the study's poses.
 
-    poses (N, 6) [m, rad] are measured poses (what the allocation evaluates Γ_model at); the
-    first is the nominal levitation pose. gamma_model (N, 6, 8), its pseudoinverses (N, 8, 6);
-    basis: the `magnetics.perturbation.GammaBasis` at the poses (None: Γ_true by the field model);
-    lifted_start: trial length → right singular vector of the nominal loop's lifted map.
+    Attributes
+    ----------
+    config : Config
+        The nominal configuration.
+    poses : numpy.ndarray
+        Measured poses (what the allocation evaluates Γ_model at), shape (N, 6) [m, rad]; the
+        first is the nominal levitation pose.
+    gamma_model : numpy.ndarray
+        Γ_model at the poses, shape (N, 6, 8) [N/A, N·m/A].
+    gamma_model_pinv : numpy.ndarray
+        Its pseudoinverses, shape (N, 8, 6).
+    torque_radius : float
+        r of the wrench scaling (`magnetics.wrench_scaling`: torques divided by it) [m].
+    basis : magnetics.perturbation.GammaBasis or None
+        The basis at the poses; None: Γ_true by the field model.
+    lifted_start : dict or None
+        Trial length [samples] → right singular vector of the nominal loop's lifted map.
     """
 
     config: Config
