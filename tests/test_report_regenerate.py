@@ -39,7 +39,9 @@ pytestmark = pytest.mark.slow
 
 def _differences(a, b, path="", rtol=RTOL) -> list[str]:
     if isinstance(a, dict) and isinstance(b, dict):
-        keys = (set(a) | set(b)) - VOLATILE_KEYS
+        # a configuration's digest hashes its values bit for bit; those values are compared
+        # below at RTOL (the tuned design's gains move in the last bits with the BLAS thread count)
+        keys = (set(a) | set(b)) - VOLATILE_KEYS - {"config_digest"}
         if path.endswith(".calibration"):
             keys -= {"starts", "simulations"}
         return [

@@ -114,6 +114,7 @@ def test_results_json_carries_the_summary(study):
     data.force_constants, data.field_accuracy = {}, None
     data.coupling = type("K", (), {"to_dict": lambda self: {}})()
     data.comparisons, data.provenance, data.timing = [], {}, {}
+    data.passed = True  # ReportData.passed: the checks and, when given, those on a measured FRF
     doc = results_dict(data, generated="now", files=[])
     assert doc["robustness"]["yield"] == result.summary["yield"]
 

@@ -173,16 +173,22 @@ def test_summary_is_written_and_counts_the_feasible_points(reference):
 # --- execution -------------------------------------------------------------------------------
 
 
+def same_rows(a, b) -> bool:
+    """The same columns and values bit for bit, NaN equal to NaN (pyarrow's `equals` is not: the
+    margin of a non-finite value is NaN, e.g. the transient growth of a map with ρ ≥ 1)."""
+    return a.schema.equals(b.schema) and a.to_pandas().equals(b.to_pandas())
+
+
 def test_local_pool_and_dask_give_the_in_process_table(tmp_path, reference, cluster):
     from mlrt_design.study import DaskExecutor
 
     expected = reference.table()
     pool = run_sweep(Config(), AXES, out=tmp_path / "pool", executor=LocalExecutor(2), chunk_size=1)
-    assert pool.table().equals(expected)
+    assert same_rows(pool.table(), expected)
     dask = run_sweep(
         Config(), AXES, out=tmp_path / "dask", executor=DaskExecutor(cluster.scheduler_address), chunk_size=1
     )
-    assert dask.table().equals(expected)
+    assert same_rows(dask.table(), expected)
     assert dask.summary == reference.summary
 
 
@@ -195,7 +201,7 @@ def test_resume_recomputes_only_the_missing_chunks(tmp_path, reference):
     (out / "summary.json").unlink()
     done = resume_sweep(out, executor=SerialExecutor())
     assert (done.computed, done.reused) == (1, 3)
-    assert done.table().equals(reference.table())
+    assert same_rows(done.table(), reference.table())
     with pytest.raises(MlrtInputError, match="must be a sweep folder"):
         resume_sweep(tmp_path / "nothing")
     with pytest.raises(MlrtInputError, match="already holds this study"):
