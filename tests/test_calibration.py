@@ -242,3 +242,20 @@ def test_compare_takes_the_mapping_simulate_cells_returns_none_is_a_diverged_run
     assert status[("M1", "track1-none")] == "diverged"
     assert status[("M1", "circle")] == "not simulated"
     assert all(r.simulated is None for r in table.residuals)
+
+
+def test_a_local_pool_gives_the_in_process_calibration():
+    """The screen and the starts as studies on two local processes (one open pool for both, as
+    `mlrt-design report` runs them) reach the in-process result bit for bit: every random element
+    is seeded from the configuration, and a worker runs the same simulations."""
+    from mlrt_design.study import LocalExecutor
+
+    measured = MeasuredIndices(
+        (MeasuredIndex("M1", "track1-none", "e_rms", 2e-6, "m", uncertainty=2e-8),), "one"
+    )
+    kwargs = {"parameters": ("noise_position",), "starts": 2, "screen": 2}
+    serial = calibrate(Config(), measured, **kwargs)
+    pooled = calibrate(Config(), measured, executor=LocalExecutor(2), **kwargs)
+    assert pooled.estimate("noise_position").value == serial.estimate("noise_position").value
+    assert [s.cost for s in pooled.starts] == [s.cost for s in serial.starts]
+    assert pooled.to_dict()["cells"] == serial.to_dict()["cells"]

@@ -166,10 +166,12 @@ def test_measurement_against_the_default_table(config, paper):
 def test_calibration(config):
     from mlrt_design.calibration import calibrate
     from mlrt_design.measured import publication_measurements
-    from mlrt_design.study import make_executor
 
-    # as `mlrt-design report` runs it: its screen and starts on two local processes
-    result = calibrate(config, publication_measurements(), executor=make_executor(workers=2))
+    # in this process: the screen and the starts are the same on any executor (seeded from the
+    # configuration; only the count of simulations run elsewhere, not compared, differs), and
+    # this worker's neighbour already fills the other core (`test_study_engine` and
+    # `test_calibration` run them on local processes)
+    result = calibrate(config, publication_measurements())
     diffs = _differences(
         result.to_dict(), COMMITTED["measurement"]["calibration"], "measurement.calibration", CALIBRATION_RTOL
     )
