@@ -19,7 +19,9 @@ import hashlib
 import multiprocessing
 import os
 import pickle
+import shutil
 import signal
+import tempfile
 import uuid
 from collections.abc import Iterator, Sequence
 from typing import Any
@@ -130,12 +132,14 @@ def _stop(pool: cf.ProcessPoolExecutor, *, kill: bool) -> None:
         process.join()
 
 
-def _pool_chunk(key: str, payload: bytes, seed: int, indices: range, points) -> pa.Table:
-    """One chunk in a worker; the study's (task, plan) come pickled as `payload`, unpickled only
-    when the worker meets a new study (`key`), so what the plan builds in the worker's caches
+def _pool_chunk(key: str, plan_file: str, seed: int, indices: range, points) -> pa.Table:
+    """One chunk in a worker. The study's (task, plan) are read from `plan_file` (pickled) only
+    when the worker meets a new study (`key`): a chunk carries the file's name, not the plan (a
+    Monte-Carlo plan with its Γ basis is ~70 MB), and what the plan builds in the worker's caches
     (compiled loops, field models) serves every chunk and, in one open executor, the next study."""
     if _WORKER.get("key") != key:
-        _WORKER["task"], _WORKER["plan"] = pickle.loads(payload)
+        with open(plan_file, "rb") as handle:
+            _WORKER["task"], _WORKER["plan"] = pickle.load(handle)
         _WORKER["key"] = key
     return run_chunk(_WORKER["task"], _WORKER["plan"], seed, indices, points)
 
@@ -143,7 +147,8 @@ def _pool_chunk(key: str, payload: bytes, seed: int, indices: range, points) -> 
 class LocalExecutor(Executor):
     """A pool of `workers` processes on this machine.
 
-    The task and the plan are pickled once per study and unpickled once per worker and study.
+    The task and the plan are pickled once per study into a temporary file, which each worker
+    reads once per study.
     The processes live while the executor is open: studies run inside one ``with executor:``
     block (the calibration's screen and its starts, say) share them, and with them what the
     first study built in each worker; `run_study` alone opens and closes it around one study.
@@ -187,6 +192,11 @@ class LocalExecutor(Executor):
             ) from None
         payload = pickle.dumps((study.task, study.plan))
         key = hashlib.sha256(payload).hexdigest()
+        folder = tempfile.mkdtemp(prefix="mlrt-study-")
+        plan_file = os.path.join(folder, "plan.pickle")
+        with open(plan_file, "wb") as handle:
+            handle.write(payload)
+        del payload
         pending = collections.deque(chunks)
         window = 2 * self.workers
         running: dict[cf.Future, int] = {}
@@ -202,7 +212,7 @@ class LocalExecutor(Executor):
                         future = pool.submit(
                             _pool_chunk,
                             key,
-                            payload,
+                            plan_file,
                             study.seed,
                             study.chunk_range(chunk),
                             study.chunk_points(chunk),
@@ -249,6 +259,7 @@ class LocalExecutor(Executor):
                 # stopped early (an error, Ctrl-C, the caller closing us): the chunks in flight
                 # are lost anyway, so do not wait for them
                 _stop(pool, kill=True)
+            shutil.rmtree(folder, ignore_errors=True)  # every worker that ran a chunk has read it
 
 
 # --- Dask distributed ---------------------------------------------------------------------
