@@ -20,7 +20,7 @@ from mlrt_design.sim.scenarios import (
 CFG = Config()
 
 
-def test_names_and_indices_are_the_issues():
+def test_names_and_indices_are_the_publications():
     assert SCENARIO_NAMES == (
         "track1-none",
         "track1-step",
