@@ -1,10 +1,12 @@
-"""Simulation kernels: median network, Chebyshev tables, current limit, Hermite sensor samples, RK4."""
+"""Simulation kernels: the numpy call of a Function, median network, Chebyshev tables, current limit, Hermite sensor samples, RK4."""
 
 import casadi as ca
 import numpy as np
 import pytest
 
+from mlrt_design._codegen import compiled
 from mlrt_design.sim._kernels import (
+    NumpyCall,
     chebyshev_table,
     hermite,
     limit_currents,
@@ -93,3 +95,39 @@ def test_rk4_order_four():
     ratios = np.array(errs[:-1]) / np.array(errs[1:])
     # asymptotically 2⁴ = 16; at these step sizes 18.1, 17.0, 16.5 (higher-order terms)
     assert np.all((ratios > 15) & (ratios < 19))
+
+
+def _mapped_step() -> ca.Function:
+    """A small mapaccum like a trial's: state (2,), per-sample input (3, n) → end state, outputs (4, n)."""
+    x, w = ca.SX.sym("x", 2), ca.SX.sym("w", 3)
+    step = ca.Function("s", [x, w], [ca.vertcat(x[1], -0.3 * x[0] + w[0] * w[1]), ca.vertcat(x, ca.sin(w[1:]))])
+    x0, ws = ca.MX.sym("x0", 2), ca.MX.sym("w", 3, 7)
+    xs, out = step.mapaccum(7)(x0, ws)
+    return ca.Function("trial", [x0, ws], [xs[:, 6], out])
+
+
+@pytest.mark.parametrize("backend", ["vm", "c"])
+def test_numpy_call_gives_the_usual_calls_numbers(backend):
+    fn = _mapped_step()
+    if backend == "c":
+        fn, how = compiled(fn)
+        if how != "c":
+            pytest.skip("no C compiler")
+    rng = np.random.default_rng(3)
+    call = NumpyCall(fn)
+    for _ in range(3):  # the buffer is reused call after call
+        x0, w = rng.standard_normal(2), rng.standard_normal((3, 7))
+        x_end, out = call(x0, w)
+        usual = fn(x0, w)
+        assert x_end.shape == (2, 1) and out.shape == (4, 7)
+        # the same arithmetic on the same doubles: equal bit for bit, in CasADi's column-major order
+        assert np.array_equal(x_end, usual[0].full()) and np.array_equal(out, usual[1].full())
+    with pytest.raises(ValueError, match=r"input 1 of trial: shape \(7, 3\), expected \(3, 7\)"):
+        call(x0, w.T)
+
+
+def test_numpy_call_of_a_sparse_output_densifies_it():
+    x = ca.SX.sym("x", 2)
+    fn = ca.Function("f", [x], [ca.vertcat(x[0], ca.SX(1, 1), 2 * x[1])])  # a structural zero
+    (out,) = NumpyCall(fn)(np.array([1.5, -2.0]))
+    assert np.array_equal(out, [[1.5], [0.0], [-4.0]])

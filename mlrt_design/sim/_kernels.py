@@ -177,6 +177,45 @@ def limit_currents(i_hold, i_command, limit: float):
     return s, currents
 
 
+class NumpyCall:
+    """`fn` evaluated on numpy arrays through its zero-copy buffer (`casadi.Function.buffer`).
+
+    The usual call converts every numpy input to a DM and every DM output back, which costs more
+    than the compiled arithmetic of a 2000-sample trial (~3 ms of ~4 ms); here the Function reads
+    and writes the arrays' memory directly, with the same numbers. One instance serves one thread
+    (the buffer holds the pointers of one call); a Function with a sparse input or output is
+    called the usual way.
+    """
+
+    def __init__(self, fn: ca.Function):
+        self.fn = fn
+        self._in = [(fn.size1_in(i), fn.size2_in(i)) for i in range(fn.n_in())]
+        self._out = [(fn.size1_out(i), fn.size2_out(i)) for i in range(fn.n_out())]
+        dense = all(fn.sparsity_in(i).is_dense() for i in range(fn.n_in())) and all(
+            fn.sparsity_out(i).is_dense() for i in range(fn.n_out())
+        )
+        self._buffer, self._evaluate = fn.buffer() if dense else (None, None)
+
+    def __call__(self, *args) -> tuple[np.ndarray, ...]:
+        """The outputs as float arrays of the Function's shapes (rows, columns)."""
+        if self._buffer is None:
+            return tuple(out.full() for out in self.fn.call([ca.DM(np.asarray(a, dtype=float)) for a in args]))
+        held = []  # the flattened inputs stay referenced until the evaluation has read them
+        for i, (arg, shape) in enumerate(zip(args, self._in, strict=True)):
+            a = np.asarray(arg, dtype=float)
+            if a.size != shape[0] * shape[1] or (a.ndim == 2 and a.shape != shape):
+                raise ValueError(f"input {i} of {self.fn.name()}: shape {a.shape}, expected {shape}")
+            flat = np.ascontiguousarray(a.reshape(-1, order="F"))  # CasADi's column-major order
+            held.append(flat)
+            self._buffer.set_arg(i, memoryview(flat))
+        outs = [np.empty(rows * cols) for rows, cols in self._out]
+        for i, out in enumerate(outs):
+            self._buffer.set_res(i, memoryview(out))
+        self._evaluate()
+        del held
+        return tuple(o.reshape(shape, order="F") for o, shape in zip(outs, self._out, strict=True))
+
+
 def trial_function(step: ca.Function, n: int, out_rows: list[int] | None = None) -> ca.Function:
     """`step` (x, w) → (x_next, out) mapped over n samples: (x0, W (·, n)) → (x_n, OUT (rows, n)).
 

@@ -32,6 +32,7 @@ from mlrt_design.config import Config
 from mlrt_design.config.experiments import get_experiment, undisturbed_experiment
 from mlrt_design.design.frf import MeasuredFrf, estimate_frf
 from mlrt_design.errors import SimulationDiverged
+from mlrt_design.sim._kernels import NumpyCall
 from mlrt_design.sim.controllers import axis_controller, get_controller
 from mlrt_design.sim.loop import LoopSettings, initial_state
 from mlrt_design.sim.plan import build_plan
@@ -206,6 +207,7 @@ def identification_experiment(
     noise = sensor_noise(config, periods * n, np.random.default_rng(ss), (axis,)).reshape(-1, periods * n)
     template = plan.trial_signals(0, np.zeros((1, n)))
     us, ys, limited = [], [], 0
+    trial = NumpyCall(plan.trial_function)
     for p in range(periods):
         sig = dict(template)
         sig.update(
@@ -217,13 +219,13 @@ def identification_experiment(
             foam_end=np.zeros(n),
             noise=noise[:, p * n : (p + 1) * n],
         )
-        x_end, out = plan.trial_function(x, plan.step.signals.pack(sig, n))
-        out = plan.step.outputs.unpack(out.full())
+        x_end, out = trial(x, plan.step.signals.pack(sig, n))
+        out = plan.step.outputs.unpack(out)
         if not (np.all(np.isfinite(out["measured"])) and np.all(np.isfinite(out["u_applied"]))):
             raise SimulationDiverged(
                 f"identification on {axis}: the loop diverged in period {p + 1}", time=p * n * h
             )
-        x = x_end.full().ravel()
+        x = x_end.ravel()
         limited += int(np.sum(out["limit_factor"][0] < 1.0 - 1e-12))
         us.append(out["u_applied"][0])
         ys.append(out["measured"][0])

@@ -21,6 +21,7 @@ from mlrt_design.config import Config
 from mlrt_design.config.dataset import dataset_assumptions_text, dataset_config
 from mlrt_design.config.experiments import experiment_names, window_groups
 from mlrt_design.errors import MlrtInputError, SimulationDiverged
+from mlrt_design.sim._kernels import NumpyCall
 from mlrt_design.sim.controllers import CONTROLLER_NAMES, get_controller
 from mlrt_design.sim.metrics import max_abs, rms, window
 from mlrt_design.sim.plan import RunPlan, build_plan
@@ -96,10 +97,11 @@ def run_plan(
     u_ilc = np.zeros((len(plan.axes), n))
     sat_run = np.zeros(0)
     outs, trial_rms = [], []
+    trial = NumpyCall(plan.trial_function)
     for k in range(trials):
         sl = slice(k * n, (k + 1) * n)
-        x_end, out = plan.trial_function(x, signals.pack(plan.trial_signals(k, u_ilc), n))
-        out = outputs.unpack(out.full())
+        x_end, out = trial(x, signals.pack(plan.trial_signals(k, u_ilc), n))
+        out = outputs.unpack(out)
         t_div = _first_divergence(
             np.max(np.abs(ref[:, sl] - out["position"]) / plan.bounds[:, None], axis=0), t[sl]
         )
@@ -112,7 +114,7 @@ def run_plan(
             return _diverged(plan, t_div, reason, trial_rms, raise_on_divergence, index_signal)
         trial_rms.append(rms(plan.tracking_error(ref[:, sl], out[indexed])))
         outs.append(out)
-        x = x_end.full().ravel()
+        x = x_end.ravel()
         if plan.learning is not None:
             e = ref[:, sl] - out["measured"]
             if getattr(plan.learning, "uses_command", False):
