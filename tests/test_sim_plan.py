@@ -113,3 +113,49 @@ def test_bad_plan_options_are_input_errors():
         build_plan(cfg, "M1", "circle", coupled=False)
     with pytest.raises(MlrtInputError, match="`controller` must be one of"):
         build_plan(cfg, "M5", "circle")
+
+
+def test_the_observers_numbers_are_a_runs_input_not_a_new_loop():
+    """σ and the D̂ filter's cut-off reach the loop as a signal (loop.OBSERVER_SIGNAL): a run with
+    other numbers reuses the compiled trial function, and only the filter's presence (one more
+    observer state) shapes a new one. The numbers do reach the run (M2 moves with σ), and the
+    controller part with them fixed in (`with_observer_values`, the export's form) computes what
+    the part built with them as constants computes, bit for bit on random inputs."""
+    from mlrt_design.sim.controllers import axis_controller
+    from mlrt_design.sim.loop import (
+        CONTROLLER_INPUTS,
+        OBSERVER_SIGNAL,
+        LoopSettings,
+        controller_function,
+        observer_values,
+        with_observer_values,
+    )
+    from mlrt_design.sim.siso import AxisPlant
+
+    base = Config().replace(simulation=SHORT)
+    faster = base.replace(observer={"sigma": 1500.0})
+    filtered = base.replace(observer={"lowpass_hz": 40.0})
+    filtered_other = base.replace(observer={"lowpass_hz": 90.0, "sigma": 800.0})
+    plans = {
+        name: build_plan(c, "M2", "track1-step")
+        for name, c in (("base", base), ("faster", faster), ("filtered", filtered), ("other", filtered_other))
+    }
+    assert plans["faster"].trial_function is plans["base"].trial_function
+    assert plans["other"].trial_function is plans["filtered"].trial_function
+    assert plans["filtered"].trial_function is not plans["base"].trial_function
+    for name, cfg in (("faster", faster), ("other", filtered_other)):
+        expected = observer_values((axis_controller(cfg, "z"),))
+        assert np.array_equal(plans[name].switches[OBSERVER_SIGNAL][:, 0], expected)
+    e_base, e_faster = (run_plan(plans[k]).e_max for k in ("base", "faster"))
+    assert e_faster != pytest.approx(e_base, rel=1e-3)  # σ 1500 rejects the step faster
+
+    settings = LoopSettings.from_config(filtered_other)
+    ctrl = (axis_controller(filtered_other, "z"),)
+    plant = AxisPlant.build(filtered_other, "z", None, None)
+    constants = controller_function(settings, ctrl, plant)
+    fixed = with_observer_values(controller_function(settings, ctrl, plant, observer_input=True), ctrl)
+    assert fixed.name_in() == list(CONTROLLER_INPUTS) == constants.name_in()
+    rng = np.random.default_rng(5)
+    args = [rng.standard_normal(constants.sparsity_in(i).shape) * 1e-4 for i in range(constants.n_in())]
+    for a, b in zip(constants.call(args), fixed.call(args), strict=True):
+        assert np.array_equal(a.full(), b.full())

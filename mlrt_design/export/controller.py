@@ -31,7 +31,7 @@ from mlrt_design.config import Config
 from mlrt_design.dynamics import AXES
 from mlrt_design.export.learning import learning_row_function, learning_update_function, write_learning_data
 from mlrt_design.sim.controllers import AxisController, axis_controller
-from mlrt_design.sim.loop import LoopSettings, controller_function, state_layout
+from mlrt_design.sim.loop import LoopSettings, controller_function, state_layout, with_observer_values
 
 __all__ = ["ExportedController", "exported_controller", "controller_from_step", "STEP_OUTPUTS"]
 
@@ -161,9 +161,11 @@ def controller_from_step(
     n_trial: int,
 ) -> ExportedController:
     """The exported controller around `controller`, a loop's controller part (`StepFunction.controller`
-    of a run plan, or `controller_function`): the simulated Function itself, not a copy."""
+    of a run plan, or `controller_function`): the simulated Function itself, not a copy (a run's
+    loop reads its observers' matrices as an input: they are fixed to `config`'s here)."""
     settings = LoopSettings.from_config(config)
     controllers = tuple(axis_controller(config, a) for a in axes)
+    controller = with_observer_values(controller, controllers)
     state = state_layout(settings, controllers)
     sizes = dict(state.blocks)
     n_raw = settings.oversampling

@@ -199,7 +199,9 @@ class NumpyCall:
     def __call__(self, *args) -> tuple[np.ndarray, ...]:
         """The outputs as float arrays of the Function's shapes (rows, columns)."""
         if self._buffer is None:
-            return tuple(out.full() for out in self.fn.call([ca.DM(np.asarray(a, dtype=float)) for a in args]))
+            return tuple(
+                out.full() for out in self.fn.call([ca.DM(np.asarray(a, dtype=float)) for a in args])
+            )
         held = []  # the flattened inputs stay referenced until the evaluation has read them
         for i, (arg, shape) in enumerate(zip(args, self._in, strict=True)):
             a = np.asarray(arg, dtype=float)

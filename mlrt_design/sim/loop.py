@@ -52,6 +52,9 @@ __all__ = [
     "SCALAR_SIGNALS",
     "CONTROLLER_INPUTS",
     "CONTROLLER_OUTPUTS",
+    "OBSERVER_SIGNAL",
+    "observer_values",
+    "with_observer_values",
 ]
 
 #: inputs of the controller part (`StepFunction.controller`): the median filter's raw-sample windows
@@ -72,6 +75,10 @@ CONTROLLER_OUTPUTS: tuple[str, ...] = (
     "observer_next",
     "delay_next",
 )
+#: the signal (and the controller part's last input, when the step reads it) that carries every
+#: axis's observer matrices A, B, C, D (`observer_values`): the observer's numbers are then a run's
+#: input, not compiled in, so a study or a calibration varying σ or the D̂ filter builds no new loop
+OBSERVER_SIGNAL = "observer_matrices"
 #: the per-sample scalar signals every loop reads (after "reference" and "ilc", one row per axis):
 #: time [s], held (step) disturbance [N or N·m], the foam's random force at both sample ends [N],
 #: the 0/1 switches of the DC term and of the state-dependent disturbances, and the sensors'
@@ -141,7 +148,8 @@ class Layout:
         return self.slices()[name]
 
     def pack(self, values: Mapping[str, object], n: int) -> np.ndarray:
-        """(size, n) array of the named values: each a scalar, an (n,) row or a (rows, n) block."""
+        """(size, n) array of the named values: each a scalar, an (n,) row, a (rows, n) block or a
+        (rows, 1) column held over the n samples."""
         missing = [name for name in self.names if name not in values]
         extra = [name for name in values if name not in self.names]
         if missing or extra:
@@ -149,7 +157,9 @@ class Layout:
         out = np.empty((self.size, n))
         for (name, rows), sl in zip(self.blocks, self.slices().values(), strict=True):
             value = np.asarray(values[name], dtype=float)
-            out[sl] = np.broadcast_to(value.reshape(rows, n) if value.ndim else value, (rows, n))
+            if value.ndim and value.shape != (rows, 1):
+                value = value.reshape(rows, n)
+            out[sl] = np.broadcast_to(value, (rows, n))
         return out
 
     def unpack(self, array: np.ndarray) -> dict[str, np.ndarray]:
@@ -227,8 +237,60 @@ def _blocks(vector, sizes: list[int], start: int) -> list:
     return out
 
 
+def observer_values(controllers: tuple[AxisController, ...]) -> np.ndarray:
+    """The `OBSERVER_SIGNAL` column of `controllers`: each axis's observer A, B, C, D (inputs
+    [y, u]), axis after axis, each matrix column by column."""
+    parts = [
+        np.asarray(m, dtype=float).reshape(-1, order="F")
+        for c in controllers
+        for m in (c.observer.a, c.observer.b, c.observer.c, c.observer.d)
+    ]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def _observer_matrices(controllers: tuple[AxisController, ...], values) -> list[tuple]:
+    """(A, B, C, D) of each axis: DM constants (`values` None) or blocks of the symbol `values`
+    (laid out as `observer_values`)."""
+    out, k = [], 0
+    for c in controllers:
+        mats = []
+        for m in (c.observer.a, c.observer.b, c.observer.c, c.observer.d):
+            rows, cols = np.shape(m)
+            if values is None:
+                mats.append(ca.DM(m))
+            else:
+                mats.append(ca.reshape(values[k : k + rows * cols], rows, cols))
+            k += rows * cols
+        out.append(tuple(mats))
+    return out
+
+
+def with_observer_values(controller: ca.Function, controllers: tuple[AxisController, ...]) -> ca.Function:
+    """A controller part that reads the observers' matrices (`OBSERVER_SIGNAL`) with those of
+    `controllers` fixed in: "loop_controller", `CONTROLLER_INPUTS` → `CONTROLLER_OUTPUTS`, what
+    `controller_function` gives with the matrices compiled in (the export's form); `controller`
+    itself when it has them compiled in already."""
+    names = controller.name_in()
+    if OBSERVER_SIGNAL not in names:
+        return controller
+    symbol = ca.SX if controller.is_a("SXFunction") else ca.MX
+    args = {n: symbol.sym(n, controller.sparsity_in(i)) for i, n in enumerate(names) if n != OBSERVER_SIGNAL}
+    outs = controller.call({**args, OBSERVER_SIGNAL: ca.DM(observer_values(controllers))})
+    return ca.Function(
+        "loop_controller",
+        [args[n] for n in CONTROLLER_INPUTS],
+        [outs[n] for n in CONTROLLER_OUTPUTS],
+        list(CONTROLLER_INPUTS),
+        list(CONTROLLER_OUTPUTS),
+    )
+
+
 def controller_function(
-    settings: LoopSettings, controllers: tuple[AxisController, ...], plant: PlantPart
+    settings: LoopSettings,
+    controllers: tuple[AxisController, ...],
+    plant: PlantPart,
+    *,
+    observer_input: bool = False,
 ) -> ca.Function:
     """The controller part of one sample, "loop_controller" (`CONTROLLER_INPUTS` → `CONTROLLER_OUTPUTS`).
 
@@ -237,7 +299,9 @@ def controller_function(
     `settings.delay_samples`; the plant part's allocation at y (`PlantPart.allocate`: scale s, s·u,
     the phase currents); the observer's next state from y and the applied s·u. Only `allocate`,
     `n_axes` and `symbol` of `plant` are used. The step function calls this Function, and
-    `mlrt_design.export` generates C from it.
+    `mlrt_design.export` generates C from it. With `observer_input` the observers' matrices are
+    the Function's last input, `OBSERVER_SIGNAL` (laid out as `observer_values`), instead of
+    constants; `with_observer_values` fixes them again.
 
     References
     ----------
@@ -256,6 +320,9 @@ def controller_function(
     window_s = ca.SX.sym("window", n * n_w)
     pid_s, obs_s, delay_s = (ca.SX.sym(part, rows[part]) for part in ("pid", "observer", "delay"))
     r, v_ilc, dc_on = ca.SX.sym("reference", n), ca.SX.sym("ilc", n), ca.SX.sym("dc_on")
+    n_values = observer_values(controllers).size
+    obs_values = ca.SX.sym(OBSERVER_SIGNAL, n_values) if observer_input else None
+    matrices = _observer_matrices(controllers, obs_values)
     windows = [[window_s[i * n_w + j] for j in range(n_w)] for i in range(n)]
     y = ca.vertcat(*[median(b) if n_w > 1 else b[0] for b in windows])
     pid_states = _blocks(pid_s, n_pid, 0)
@@ -265,7 +332,8 @@ def controller_function(
         e = r[i] + v_ilc[i] - y[i]
         u_pid, xp_next = c.pid.step(pid_states[i], e)
         pid_next.append(xp_next)
-        u_d.append(dc_on * (ca.mtimes(ca.DM(c.observer.c), obs_states[i]) + c.observer.d[0, 0] * y[i]))
+        _, _, c_obs, d_obs = matrices[i]
+        u_d.append(dc_on * (ca.mtimes(c_obs, obs_states[i]) + d_obs[0, 0] * y[i]))
         u_net.append(u_pid - u_d[i])
     u_net, u_d = ca.vertcat(*u_net), ca.vertcat(*u_d)
     if settings.delay_samples:
@@ -274,40 +342,43 @@ def controller_function(
         delay_next = ca.reshape(ca.horzcat(delay[:, 1:], u_net), n * settings.delay_samples, 1)
     else:
         u_cmd, delay_next = u_net, ca.SX(0, 1)
+    extra_in = [obs_values] if observer_input else []
+    input_names = [*CONTROLLER_INPUTS, OBSERVER_SIGNAL] if observer_input else list(CONTROLLER_INPUTS)
     control = ca.Function(
         "loop_control",
-        [window_s, pid_s, obs_s, delay_s, r, v_ilc, dc_on],
+        [window_s, pid_s, obs_s, delay_s, r, v_ilc, dc_on, *extra_in],
         [y, u_cmd, u_net, u_d, ca.vertcat(*pid_next), delay_next],
-        list(CONTROLLER_INPUTS),
+        input_names,
         ["y", "u_cmd", "u_net", "u_d", "pid_next", "delay_next"],
     )
 
     # --- SX piece: the observers, fed the measurement and the applied command
     y_s, u_s = ca.SX.sym("y", n), ca.SX.sym("u_applied", n)
     obs_next = [
-        ca.mtimes(ca.DM(c.observer.a), obs_states[i])
-        + ca.mtimes(ca.DM(c.observer.b), ca.vertcat(y_s[i], u_s[i]))
-        for i, c in enumerate(controllers)
+        ca.mtimes(a_obs, obs_states[i]) + ca.mtimes(b_obs, ca.vertcat(y_s[i], u_s[i]))
+        for i, (a_obs, b_obs, _, _) in enumerate(matrices)
     ]
     observer = ca.Function(
         "loop_observer",
-        [obs_s, y_s, u_s],
+        [obs_s, y_s, u_s, *extra_in],
         [ca.vertcat(*obs_next)],
-        ["observer", "y", "u_applied"],
+        ["observer", "y", "u_applied", *([OBSERVER_SIGNAL] if observer_input else [])],
         ["observer_next"],
     )
 
     # --- the controller part: measurement, control, delay, allocation, observer update
-    sizes = (n * n_w, pid_s.numel(), obs_s.numel(), delay_s.numel(), n, n, 1)
-    cin = [plant.symbol.sym(name, rows) for name, rows in zip(CONTROLLER_INPUTS, sizes, strict=True)]
+    sizes = (n * n_w, pid_s.numel(), obs_s.numel(), delay_s.numel(), n, n, 1) + (
+        (n_values,) if observer_input else ()
+    )
+    cin = [plant.symbol.sym(name, rows) for name, rows in zip(input_names, sizes, strict=True)]
     y_c, u_cmd_c, u_net_c, u_d_c, pid_c, delay_c = control(*cin)
     s_c, u_app_c, drive_c = plant.allocate(y_c, u_cmd_c)
-    obs_c = observer(cin[2], y_c, u_app_c)
+    obs_c = observer(cin[2], y_c, u_app_c, *cin[len(CONTROLLER_INPUTS) :])
     controller = ca.Function(
         "loop_controller",
         cin,
         [y_c, u_net_c, u_d_c, u_app_c, s_c, drive_c, pid_c, obs_c, delay_c],
-        list(CONTROLLER_INPUTS),
+        input_names,
         list(CONTROLLER_OUTPUTS),
     )
 
@@ -315,7 +386,11 @@ def controller_function(
 
 
 def step_function(
-    settings: LoopSettings, controllers: tuple[AxisController, ...], plant: PlantPart
+    settings: LoopSettings,
+    controllers: tuple[AxisController, ...],
+    plant: PlantPart,
+    *,
+    observer_input: bool = False,
 ) -> StepFunction:
     """The closed-loop step x[k+1], out[k] = F(x[k], w[k]) of `plant` under `controllers` (Eq. 17).
 
@@ -336,6 +411,9 @@ def step_function(
         `settings.n_noise` values each) [m, rad]. Outputs (values at t_k, before the step):
         "position", "measured", "u_net", "u_applied", "u_d" (one row per axis) [m, rad, N, N·m],
         "limit_factor" (the s of the current limit), then the plant part's `extra_outputs`.
+        With `observer_input`, the signal `OBSERVER_SIGNAL` (before "noise") carries the
+        observers' matrices (`observer_values`, the same column at every sample): `controllers`
+        then give only the observers' sizes.
 
     References
     ----------
@@ -346,8 +424,10 @@ def step_function(
         raise ValueError(f"{plant.n_axes} axes in the plant, {n} controllers")
     h, n_w, n_noise = settings.sample_time, settings.median_window, settings.n_noise
     state = state_layout(settings, controllers)
+    observer_rows = ((OBSERVER_SIGNAL, observer_values(controllers).size),) if observer_input else ()
     signals = Layout(
         (("reference", n), ("ilc", n), *((s, 1) for s in SCALAR_SIGNALS), *plant.extra_signals)
+        + observer_rows
         + (("noise", n * n_noise),)
     )
     outputs = Layout(
@@ -356,7 +436,7 @@ def step_function(
     )
     xs, ws = state.slices(), signals.slices()
 
-    controller = controller_function(settings, controllers, plant)
+    controller = controller_function(settings, controllers, plant, observer_input=observer_input)
 
     # --- SX piece: the sensors' raw-sample windows after the sample
     x = ca.SX.sym("state", state.size)
@@ -389,6 +469,7 @@ def step_function(
     y_m, u_net_m, u_d_m, u_app_m, s_m, drive_m, pid_m, obs_m, delay_m = controller(
         *(xm[xs[part]] for part in ("median", "pid", "observer", "delay")),
         *(wm[ws[name]] for name in ("reference", "ilc", "dc_on")),
+        *([wm[ws[OBSERVER_SIGNAL]]] if observer_input else []),
     )
     plant_next, median_next, extra = plant_half(xm, wm, drive_m)
     x_next = ca.vertcat(plant_next, median_next, pid_m, obs_m, delay_m)

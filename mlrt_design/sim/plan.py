@@ -39,7 +39,14 @@ from mlrt_design.sim._kernels import trial_function
 from mlrt_design.sim.controllers import ControllerSpec, axis_controller, get_controller
 from mlrt_design.sim.coupled import CoupledPlant, coupled_gamma_functions, coupled_table_info
 from mlrt_design.sim.learning import LearningLaw, learning_law
-from mlrt_design.sim.loop import LoopSettings, StepFunction, initial_state, step_function
+from mlrt_design.sim.loop import (
+    OBSERVER_SIGNAL,
+    LoopSettings,
+    StepFunction,
+    initial_state,
+    observer_values,
+    step_function,
+)
 from mlrt_design.sim.metrics import contour_error
 from mlrt_design.sim.plant import axis_force_map, sensor_noise
 from mlrt_design.sim.scenarios import (
@@ -124,9 +131,10 @@ class RunPlan:
         The foam's random force, shape (n_total + 1,) [N].
     noise : numpy.ndarray
         The raw-sample sensor noise, shape (n_axes·n_noise, n_total) [m, rad].
-    switches : dict[str, float]
+    switches : dict[str, float or numpy.ndarray]
         Per-run parameters of the trial function: the 0/1 switches of the DC term, the
-        disturbance kinds and (coupled) the disturbed axis, and sensor_latency [s].
+        disturbance kinds and (coupled) the disturbed axis, sensor_latency [s], and the
+        observers' matrices (`loop.OBSERVER_SIGNAL`, a column held over the trial).
     step : StepFunction
         The per-sample Function and its named layouts.
     trial_function : casadi.Function
@@ -250,14 +258,23 @@ _RUNTIME_ONLY = {
 }
 
 
+#: a D̂ low-pass cut-off [Hz] that stands for every one in the key of the loops' caches: the
+#: filter's numbers are a run's input (`loop.OBSERVER_SIGNAL`); only whether there is one (an
+#: observer state more) shapes the loop
+_ANY_LOWPASS_HZ = 100.0
+
+
 @functools.lru_cache(maxsize=64)
 def _loop_config(config: Config) -> Config:
-    """`config` with the `_RUNTIME_ONLY` keys, the trial counts and [dataset] at their defaults."""
+    """`config` with the `_RUNTIME_ONLY` keys, the trial counts, [dataset] and the observer's numbers
+    at their defaults (the observer's structure kept: with or without the D̂ filter)."""
     data, default = config.to_dict(), Config().to_dict()
     sim, dsim = data["simulation"], default["simulation"]
     for section, keys in _RUNTIME_ONLY.items():
         for key in keys:
             sim[section][key] = dsim[section][key]
+    filtered = data["observer"]["lowpass_hz"] > 0.0
+    data["observer"] = {**default["observer"], "lowpass_hz": _ANY_LOWPASS_HZ if filtered else 0.0}
     sim["n_trials"], sim["circle_trials"] = dsim["n_trials"], dsim["circle_trials"]
     data["dataset"] = default["dataset"]
     out = Config.from_dict(data)
@@ -271,7 +288,7 @@ def _siso_loop(
     """(step, trial function, backend, info) of `axis` (shared by every controller and experiment)."""
     ctrl = axis_controller(config, axis)
     fmap = axis_force_map(config, axis, table) if use_force_map else None
-    step = step_function(settings, (ctrl,), AxisPlant.build(config, axis, fmap, table))
+    step = step_function(settings, (ctrl,), AxisPlant.build(config, axis, fmap, table), observer_input=True)
     return (step, *_trial(config, step, n), {})
 
 
@@ -287,7 +304,7 @@ def _coupled_loop(
     model_gamma, true_gamma = coupled_gamma_functions(config, moving, force_map, table)
     ctrls = tuple(axis_controller(config, a) for a in AXES)
     plant = CoupledPlant.build(config, model_gamma, true_gamma, table)
-    step = step_function(settings, ctrls, plant)
+    step = step_function(settings, ctrls, plant, observer_input=True)
     info = {
         "force_map": coupled_table_info(config, moving, table)
         if force_map == "table"
@@ -379,11 +396,15 @@ def build_plan(
         foam_random_force(total, config, rng_foam) if scen.disturbed_by("polyfoam") else np.zeros(total + 1)
     )
     complex_on, foam_on = disturbance_weights(scen)
+    # the run's own controllers: their observers' numbers are the loop's input (the loop itself
+    # is built from `loop_config`, with the same PID and the same observer structure)
+    controllers = tuple(axis_controller(config, a) for a in axes)
     switches = {
         "dc_on": float(spec.dc),
         "complex_on": complex_on,
         "foam_on": foam_on,
         "sensor_latency": config.simulation.measurement.latency,
+        OBSERVER_SIGNAL: observer_values(controllers)[:, None],
     }
     if coupled:
         moving = scen.tracked_axes
@@ -417,7 +438,7 @@ def build_plan(
         backend=backend,
         initial_state=initial_state(
             settings,
-            tuple(axis_controller(loop_config, a) for a in axes),
+            controllers,
             pose[rows, 0],
             rate[rows],
             rest_input(config, axes),
