@@ -291,15 +291,19 @@ def test_warm_started_lanczos_gives_the_arpack_lifted_norm(default_config, model
     assert fast == pytest.approx(reference, abs=1e-8)
 
 
-def test_command_line_unreachable_scheduler_is_exit_2_within_15_s(tmp_path, capsys):
+def test_command_line_unreachable_scheduler_is_exit_2_within_its_timeout(tmp_path, capsys):
+    """With --connect-timeout 2 the answer comes within the 2 s and the client's start (the default
+    10 s is test_study_engine's)."""
     import time
 
     start = time.perf_counter()
     code = main(
         ["montecarlo", "-n", "2", "--out", str(tmp_path / "x"), "--quiet", "--scheduler", "tcp://127.0.0.1:9"]
+        + ["--connect-timeout", "2"]
     )
-    assert code == 2 and time.perf_counter() - start < 15.0
-    assert "scheduler" in capsys.readouterr().err.lower()
+    assert code == 2 and time.perf_counter() - start < 7.0
+    err = capsys.readouterr().err
+    assert "scheduler" in err.lower() and "no answer within 2 s" in err
 
 
 def test_experiments_run_on_the_sample_table(tmp_path):

@@ -259,18 +259,22 @@ def test_cli_sweep_exit_codes_and_files(tmp_path, capsys):
         assert len(err) == 1 and message in err[0], err
 
 
-def test_cli_sweep_on_a_scheduler_that_does_not_answer_is_exit_2_within_15_s(tmp_path, capsys):
+def test_cli_sweep_on_a_scheduler_that_does_not_answer_is_exit_2_within_its_timeout(tmp_path, capsys):
+    """--connect-timeout 2: exit 2 within the 2 s and the client's start; a timeout that is not
+    positive is refused by name."""
     import time
 
     from mlrt_design.cli import main
 
     start = time.perf_counter()
     # port 9 (discard) on loopback: nothing listens there
-    code = main(
-        ["sweep", "--set", "ilc.k_p=0.05", "--out", str(tmp_path / "s"), "--scheduler", "tcp://127.0.0.1:9"]
-    )
-    assert code == 2 and time.perf_counter() - start < 15.0
+    args = ["sweep", "--set", "ilc.k_p=0.05", "--out", str(tmp_path / "s"), "--scheduler", "tcp://127.0.0.1:9"]
+    code = main([*args, "--connect-timeout", "2"])
+    assert code == 2 and time.perf_counter() - start < 7.0
     assert "`--scheduler` must be the address of a running Dask scheduler" in capsys.readouterr().err
+    assert main([*args, "--connect-timeout", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "`--connect-timeout` must be" in err and len(err.strip().splitlines()) == 1
 
 
 def test_a_point_without_a_design_is_an_infeasible_row_not_a_failed_sweep(tmp_path, default_config):

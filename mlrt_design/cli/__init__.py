@@ -150,7 +150,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def add_executor_options(parser: argparse.ArgumentParser, what: str = "the study") -> None:
-    """`--workers N` and `--scheduler ADDRESS`: where `what` runs (`study.make_executor`)."""
+    """`--workers N`, `--scheduler ADDRESS` and `--connect-timeout SECONDS`: where `what` runs
+    (`study.make_executor`)."""
     parser.add_argument(
         "--workers",
         metavar="N",
@@ -163,6 +164,13 @@ def add_executor_options(parser: argparse.ArgumentParser, what: str = "the study
         metavar="ADDRESS",
         default=None,
         help=f"a Dask scheduler for {what} (default: $DASK_SCHEDULER_ADDRESS)",
+    )
+    parser.add_argument(
+        "--connect-timeout",
+        metavar="SECONDS",
+        type=float,
+        default=None,
+        help="seconds to wait for the Dask scheduler to answer (default: study.DEFAULT_CONNECT_TIMEOUT, 10)",
     )
 
 

@@ -145,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
     measured = load_measured(args.measured, load_logs(args.log))
     out = require_output_file(args.out, "--out", ".toml")
     figure = require_output_file(args.figure, "--figure", ".png") if args.figure else None
-    executor = make_executor(workers=args.workers, scheduler=args.scheduler)
+    executor = make_executor(workers=args.workers, scheduler=args.scheduler, timeout=args.connect_timeout)
     serial = args.scheduler is None and args.workers == 1
     with executor:
         result = calibrate(

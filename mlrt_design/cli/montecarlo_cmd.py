@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     from mlrt_design.study import make_executor
 
     v.in_range("--min-yield", args.min_yield, 0.0, 1.0)
-    executor = make_executor(workers=args.workers, scheduler=args.scheduler)
+    executor = make_executor(workers=args.workers, scheduler=args.scheduler, timeout=args.connect_timeout)
     progress = None if args.quiet else Progress()
     # opened here, before the nominal model is built, so an unreachable scheduler is reported at
     # once (the engine's own `with` inside does not open it again)

@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
 
         if args.montecarlo is not None:
             v.positive_int("--montecarlo", args.montecarlo)
-        executor = make_executor(args.workers, args.scheduler)
+        executor = make_executor(args.workers, args.scheduler, timeout=args.connect_timeout)
     elif args.workers is not None or args.scheduler is not None:
         v.fail(
             "--workers/--scheduler", "given with --montecarlo N or --calibrated (they run its study)", None

@@ -114,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     if args.resume is not None:
         if args.out is not None or args.axes_set or args.axes or args.config:
             fail("--resume", "given alone (the folder holds the sweep's axes and configuration)", args.resume)
-        executor = make_executor(args.workers, args.scheduler)
+        executor = make_executor(args.workers, args.scheduler, timeout=args.connect_timeout)
         result = resume_sweep(args.resume, executor=executor, progress=Progress())
     else:
         if args.out is None:
@@ -130,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
         if not axes:
             fail("--set", "at least one axis (--set KEY=SPEC or --axes FILE)", None)
         config = load_config(args.config)
-        executor = make_executor(args.workers, args.scheduler)
+        executor = make_executor(args.workers, args.scheduler, timeout=args.connect_timeout)
         result = run_sweep(
             config,
             axes,

@@ -455,7 +455,7 @@ def make_executor(
     workers: int | None = None,
     scheduler: str | None = None,
     *,
-    timeout: float = DEFAULT_CONNECT_TIMEOUT,
+    timeout: float | None = None,
     retries: int = 2,
 ) -> Executor:
     """The executor the command line asks for.
@@ -467,8 +467,9 @@ def make_executor(
     scheduler : str, optional
         A Dask scheduler address (``--scheduler``); default ``DASK_SCHEDULER_ADDRESS`` when set.
         With one, the study runs on that cluster and `workers` must not be given.
-    timeout : float
-        Seconds to wait for the scheduler [s].
+    timeout : float, optional
+        Seconds to wait for the scheduler (``--connect-timeout``) [s]; default
+        `DEFAULT_CONNECT_TIMEOUT`.
     retries : int
         Re-runs of a chunk whose worker died (local) or whose task raised (Dask).
 
@@ -477,6 +478,10 @@ def make_executor(
     Executor
         Not yet opened (a Dask executor connects on `open`).
     """
+    if timeout is None:
+        timeout = DEFAULT_CONNECT_TIMEOUT
+    else:
+        positive("--connect-timeout", timeout)
     address = scheduler if scheduler is not None else os.environ.get(SCHEDULER_ENV) or None
     if address:
         if workers is not None:
