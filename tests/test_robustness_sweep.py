@@ -268,7 +268,15 @@ def test_cli_sweep_on_a_scheduler_that_does_not_answer_is_exit_2_within_its_time
 
     start = time.perf_counter()
     # port 9 (discard) on loopback: nothing listens there
-    args = ["sweep", "--set", "ilc.k_p=0.05", "--out", str(tmp_path / "s"), "--scheduler", "tcp://127.0.0.1:9"]
+    args = [
+        "sweep",
+        "--set",
+        "ilc.k_p=0.05",
+        "--out",
+        str(tmp_path / "s"),
+        "--scheduler",
+        "tcp://127.0.0.1:9",
+    ]
     code = main([*args, "--connect-timeout", "2"])
     assert code == 2 and time.perf_counter() - start < 7.0
     assert "`--scheduler` must be the address of a running Dask scheduler" in capsys.readouterr().err

@@ -100,7 +100,9 @@ def test_rk4_order_four():
 def _mapped_step() -> ca.Function:
     """A small mapaccum like a trial's: state (2,), per-sample input (3, n) → end state, outputs (4, n)."""
     x, w = ca.SX.sym("x", 2), ca.SX.sym("w", 3)
-    step = ca.Function("s", [x, w], [ca.vertcat(x[1], -0.3 * x[0] + w[0] * w[1]), ca.vertcat(x, ca.sin(w[1:]))])
+    step = ca.Function(
+        "s", [x, w], [ca.vertcat(x[1], -0.3 * x[0] + w[0] * w[1]), ca.vertcat(x, ca.sin(w[1:]))]
+    )
     x0, ws = ca.MX.sym("x0", 2), ca.MX.sym("w", 3, 7)
     xs, out = step.mapaccum(7)(x0, ws)
     return ca.Function("trial", [x0, ws], [xs[:, 6], out])

@@ -241,6 +241,22 @@ def test_dask_retries_a_chunk_whose_worker_died(tmp_path, reference, cluster):
     assert result.table().equals(reference)
 
 
+def test_dask_sends_the_plan_again_when_it_died_with_its_only_worker(tmp_path, reference):
+    """One worker holds the scattered plan, and it dies on sample 2: the plan is lost with it (as
+    when a worker dies before the broadcast reached the others). Its nanny starts a new worker,
+    the plan is sent again and the study finishes with the serial table."""
+    from mlrt_design.study import loopback_cluster
+
+    marker = tmp_path / "crashed"
+    plan = {**PLAN, "crash_index": 2, "marker": str(marker)}
+    study = Study(crash_once_task, plan, n=N, seed=SEED, chunk_size=CHUNK)
+    with loopback_cluster(1) as single:
+        result = run_study(study, tmp_path / "dask", executor=DaskExecutor(single.scheduler_address))
+    assert marker.exists()
+    assert result.computed == N
+    assert result.table().equals(reference)
+
+
 def test_local_pool_restarts_after_a_worker_died(tmp_path, reference):
     marker = tmp_path / "crashed"
     plan = {**PLAN, "crash_index": 30, "marker": str(marker)}

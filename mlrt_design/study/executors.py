@@ -312,7 +312,9 @@ class DaskExecutor(Executor):
 
     Notes
     -----
-    The plan is sent once to every worker (``Client.scatter([plan], broadcast=True)``); the task
+    The plan is sent once to every worker (``Client.scatter([plan], broadcast=True)``); when a
+    worker dies before the broadcast reached the others and the plan is lost with it, the plan is
+    sent again and the chunks that needed it re-run (at most `retries` + 1 times). The task
     is pickled by reference with each chunk, so the workers must be able to import it (and
     mlrt_design). Every worker runs one chunk per thread: start workers with
     ``--nthreads 1`` and one process per core for CPU-bound samples.
@@ -379,35 +381,45 @@ class DaskExecutor(Executor):
         distributed = _import_distributed()
         client = self.client
         token = uuid.uuid4().hex[:8]
-        # in a list, so that a dict or list plan is sent as one object, not one key per item
-        [plan] = client.scatter([study.plan], broadcast=True, hash=False)
+        plans = [self._scatter(study.plan)]
         pending = collections.deque(chunks)
         running: dict[str, int] = {}
         finished = distributed.as_completed(loop=client.loop)
+
+        def submit(chunk: int) -> None:
+            future = client.submit(
+                run_chunk,
+                study.task,
+                plans[-1],
+                study.seed,
+                study.chunk_range(chunk),
+                study.chunk_points(chunk),
+                key=f"mlrt-study-{token}-chunk-{chunk:06d}-{len(plans)}",
+                retries=self.retries,
+                pure=False,
+            )
+            running[future.key] = chunk
+            finished.add(future)
 
         def refill() -> None:
             # twice the cluster's task slots, re-read each time: workers may come and go
             window = max(2, 2 * self.workers)
             while pending and len(running) < window:
-                chunk = pending.popleft()
-                future = client.submit(
-                    run_chunk,
-                    study.task,
-                    plan,
-                    study.seed,
-                    study.chunk_range(chunk),
-                    study.chunk_points(chunk),
-                    key=f"mlrt-study-{token}-chunk-{chunk:06d}",
-                    retries=self.retries,
-                    pure=False,
-                )
-                running[future.key] = chunk
-                finished.add(future)
+                submit(pending.popleft())
 
         try:
             refill()
             for future in finished:
                 chunk = running.pop(future.key)
+                lost = future.status == "cancelled" and len(plans) <= self.retries + 1
+                if lost:
+                    # not cancelled here: its input, the scattered plan, was lost with a worker
+                    # that died before the broadcast reached the others; the plan is sent again
+                    # (at most retries + 1 times) and the chunk run on it
+                    if future.key.endswith(f"-{len(plans)}"):
+                        plans.append(self._scatter(study.plan))
+                    submit(chunk)
+                    continue
                 try:
                     table = future.result()
                 except Exception as exc:
@@ -421,7 +433,13 @@ class DaskExecutor(Executor):
             finished.clear()
             if futures:
                 client.cancel(futures)
-            client.cancel([plan])
+            client.cancel(plans)
+
+    def _scatter(self, plan):
+        """The plan sent once to every worker (in a list, so that a dict or list plan is sent as
+        one object, not one key per item)."""
+        [future] = self.client.scatter([plan], broadcast=True, hash=False)
+        return future
 
     def describe(self) -> str:
         return f"Dask at {self.address or 'client'}, {self.workers} threads"
