@@ -13,6 +13,7 @@ are here, each a thin name for the subpackage function that does the work:
 >>> mlrt.run_paper(config)                      # the publication's 32 runs (sim.run_paper)
 >>> mlrt.calibrate(config, measured)            # the simulated table fitted to measurements
 >>> mlrt.write_report(config, "reports")        # the stability report (report.write_report)
+>>> mlrt.write_report(config, "reports", mlrt.ReportOptions(tuned=True))   # with optional sections
 
 Subpackages, and the verbs above, are imported on first use, so ``import mlrt_design`` stays cheap.
 """
@@ -24,8 +25,8 @@ from mlrt_design.errors import ConfigError, MlrtInputError, SimulationDiverged
 
 __version__ = "0.1.0"
 
-#: verb -> (module, name): resolved on first access (PEP 562), so the gate's start-up pays
-#: only for what it uses
+#: verb (and the report's options) -> (module, name): resolved on first access (PEP 562), so
+#: the gate's start-up pays only for what it uses
 _VERBS: dict[str, tuple[str, str]] = {
     "check": ("mlrt_design.design.checks", "run_checks"),
     "tune": ("mlrt_design.design.tuning", "tune"),
@@ -33,6 +34,7 @@ _VERBS: dict[str, tuple[str, str]] = {
     "run_paper": ("mlrt_design.sim", "run_paper"),
     "calibrate": ("mlrt_design.calibration", "calibrate"),
     "write_report": ("mlrt_design.report", "write_report"),
+    "ReportOptions": ("mlrt_design.report", "ReportOptions"),
 }
 
 __all__ = [

@@ -17,6 +17,7 @@ import mlrt_design
         ("run_paper", "mlrt_design.sim", "run_paper"),
         ("calibrate", "mlrt_design.calibration", "calibrate"),
         ("write_report", "mlrt_design.report", "write_report"),
+        ("ReportOptions", "mlrt_design.report", "ReportOptions"),
     ],
 )
 def test_verb_is_the_subpackage_function(verb, module, name):

@@ -49,6 +49,10 @@ def data():
 
 
 def test_section_tables_come_from_the_results(data):
+    from mlrt_design.report import ReportOptions
+
+    # the keywords made one options object, kept with the data
+    assert data.options == ReportOptions(controllers=CONTROLLERS, scenarios=SCENARIOS, tuned=True)
     sec = tuning_section(data, {})
     assert sec.title == "The configured design and the tuned design"  # codegen off: not the defaults
     tables = [b for b in sec.blocks if isinstance(b, Table)]

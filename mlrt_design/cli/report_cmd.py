@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     from mlrt_design import _validate as v
     from mlrt_design.cli._progress import Progress
     from mlrt_design.config import load_config
-    from mlrt_design.report import write_report
+    from mlrt_design.report import ReportOptions, write_report
 
     executor = None
     calibrate = args.calibrated and (args.measured != "none" or bool(args.log))
@@ -112,11 +112,7 @@ def run(args: argparse.Namespace) -> int:
         hint="the report compares trials 2 onwards",
     )
     source = f"`{args.config}`" if args.config else "the embedded defaults"
-    outcome = write_report(
-        config,
-        args.out,
-        config_source=source,
-        progress=Progress(),
+    options = ReportOptions(
         parallel=None,
         tuned=args.tuned,
         montecarlo=args.montecarlo,
@@ -127,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
         frf=frf,
         deployment=args.deployment,
     )
+    outcome = write_report(config, args.out, options, config_source=source, progress=Progress())
     html = next(p for p in outcome.paths if p.name == "stability_report.html")
     checks = outcome.data.checks
     print(f"wrote {len(outcome.paths)} files to {args.out}/ in {outcome.wall_time:.1f} s; open {html}")

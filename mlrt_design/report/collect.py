@@ -21,7 +21,7 @@ from typing import Any
 
 from mlrt_design.config import Config
 from mlrt_design.config.experiments import experiments
-from mlrt_design.sim import CONTROLLER_NAMES
+from mlrt_design.report.options import ReportOptions, report_options
 
 __all__ = ["ReportData", "collect", "last_trial_windows"]
 
@@ -49,6 +49,7 @@ class ReportData:
     measurement: Any = None  # report.measured.MeasurementData, or None without measured data
     frf: Any = None  # report.frf.FrfData (collect(..., frf=...)), or None without a measured FRF
     deployment: Any = None  # report.deployment.DeploymentData (collect(..., deployment=True)), else None
+    options: ReportOptions = field(default_factory=ReportOptions)  # what was asked for
 
     @property
     def passed(self) -> bool:
@@ -106,22 +107,17 @@ def _timed_coupling(config: Config):
 
 def collect(
     config: Config,
+    options: ReportOptions | None = None,
     *,
     progress: Progress | None = None,
-    controllers: tuple[str, ...] = CONTROLLER_NAMES,
-    scenarios: tuple[str, ...] | None = None,
-    parallel: bool | None = False,
-    tuned: bool = False,
-    montecarlo: int | None = None,
     montecarlo_out=None,
-    executor=None,
-    measured=None,
-    logs: tuple = (),
-    calibrate: bool = False,
-    frf=None,
-    deployment: bool = False,
+    **fields,
 ) -> ReportData:
     """Design, check and simulate `config`; `progress(done, total, label)` is told each stage.
+
+    `options` (`report.ReportOptions`, default none of the optional sections) says what else to
+    run; its fields may be given as keywords instead (or on top: they replace those of
+    `options`). They are:
 
     `controllers`/`scenarios` select a part of the experiment suite (default: every registered
     experiment, the publication's 32 runs).
@@ -160,6 +156,11 @@ def collect(
     from mlrt_design.report.provenance import provenance
     from mlrt_design.sim import run_paper
 
+    opts = report_options(options, fields)
+    controllers, scenarios, parallel = opts.controllers, opts.scenarios, opts.parallel
+    tuned, montecarlo, executor = opts.tuned, opts.montecarlo, opts.executor
+    measured, logs, calibrate = opts.measured, opts.logs, opts.calibrate
+    frf, deployment = opts.frf, opts.deployment
     if deployment:
         from mlrt_design.export.learning import require_exportable
 
@@ -311,4 +312,5 @@ def collect(
         measurement=measurement,
         frf=frf_data,
         deployment=deployed,
+        options=opts,
     )

@@ -11,7 +11,7 @@ from pathlib import Path, PurePosixPath
 from mlrt_design._atomic import check_output_dir, write_files_atomically
 from mlrt_design.config import Config
 from mlrt_design.report.collect import Progress, ReportData, collect
-from mlrt_design.sim import CONTROLLER_NAMES
+from mlrt_design.report.options import ReportOptions, report_options
 
 __all__ = ["MONTECARLO_DIR", "REPORT_FILES", "ReportOutcome", "build_report_files", "write_report"]
 
@@ -83,51 +83,31 @@ def _previous_files(out: Path) -> list[str]:
 def write_report(
     config: Config,
     out_dir: str | Path = "reports",
+    options: ReportOptions | None = None,
     *,
     config_source: str = "embedded defaults",
     progress: Progress | None = None,
-    controllers: tuple[str, ...] = CONTROLLER_NAMES,
-    scenarios: tuple[str, ...] | None = None,
-    parallel: bool | None = False,
-    tuned: bool = False,
-    montecarlo: int | None = None,
-    executor=None,
-    measured=None,
-    logs: tuple = (),
-    calibrate: bool = False,
-    frf=None,
-    deployment: bool = False,
+    **fields,
 ) -> ReportOutcome:
     """Design, check and simulate `config` and write its report into `out_dir`, all or nothing.
 
     Only the report's own files are replaced; figures a previous report in `out_dir` listed
     (in its results.json) and this one no longer has are removed. The report is written
-    whether or not the checks pass (`ReportOutcome.passed` says). `parallel`, `tuned`: see `collect`.
-    `montecarlo`: add the robustness section from a Monte-Carlo study of that many built tables,
-    kept in ``out_dir/montecarlo/`` (its rows reproduce every sample), run on `executor`.
-    `measured`, `logs`, `calibrate`: the "model against measurement" section (see `collect`).
-    `frf`: a measured plant FRF (`design.frf.MeasuredFrf`): a section with the `check --frf` rows
-    and a figure of the model's and the measured response in the family's envelope.
-    `deployment`: the "Deployment" section, the controller exported to C and measured (see `collect`).
+    whether or not the checks pass (`ReportOutcome.passed` says).
+
+    `options` (`report.ReportOptions`), or its fields as keywords, choose the optional sections
+    (see `collect`): `montecarlo` adds the robustness section from a Monte-Carlo study of that
+    many built tables, kept in ``out_dir/montecarlo/`` (its rows reproduce every sample), run on
+    `executor`; `measured`, `logs`, `calibrate` the "model against measurement" section; `frf` a
+    section with the `check --frf` rows and a figure of the model's and the measured response in
+    the family's envelope; `deployment` the "Deployment" section, the controller exported to C
+    and measured.
     """
     start = time.perf_counter()
     out = Path(out_dir)
     check_output_dir(out)
     data = collect(
-        config,
-        progress=progress,
-        controllers=controllers,
-        scenarios=scenarios,
-        parallel=parallel,
-        tuned=tuned,
-        montecarlo=montecarlo,
-        montecarlo_out=out / MONTECARLO_DIR,
-        executor=executor,
-        measured=measured,
-        logs=logs,
-        calibrate=calibrate,
-        frf=frf,
-        deployment=deployment,
+        config, report_options(options, fields), progress=progress, montecarlo_out=out / MONTECARLO_DIR
     )
     files = build_report_files(data, config_source=config_source)
     stale = [name for name in _previous_files(out) if name not in files]
