@@ -21,9 +21,8 @@ collect_module = importlib.import_module("mlrt_design.report.collect")
 _COLLECT = collect_module.collect
 
 
-def _reduced_collect(config, **kwargs):
-    kwargs.update(scenarios=(), parallel=False)
-    return _COLLECT(config, **kwargs)
+def _reduced_collect(config, options, **kwargs):
+    return _COLLECT(config, options.replace(scenarios=(), parallel=False), **kwargs)
 
 
 @pytest.fixture
