@@ -1,5 +1,5 @@
-"""The calibration's larger family: the trial-synchronous force, the per-axis D̂ filters and the
-data set's learning-gain scale; cells of any controller in the fit; the information criteria.
+"""The calibration's larger family: the trial-synchronous force, the x–y force-map error, the
+per-axis D̂ filters and the data set's learning-gain scale; cells of any controller in the fit; the information criteria.
 
 The recovery tests follow tests/test_calibration.py: "measured" cells are simulated on a table
 with known values of the new terms and another `simulation.seed` (another realisation of the
@@ -64,12 +64,63 @@ def test_default_periodic_force_leaves_the_run_bit_identical():
     assert a.held.tobytes() == b.held.tobytes()
 
 
+# -- the x–y force-map error ---------------------------------------------------------------
+LATERAL_ZERO = {"radial": 0.0, "anisotropic": 0.0, "shear": 0.0, "rotational": 0.0}
+
+
+def _lateral(**parts) -> Config:
+    return Config().replace(simulation={"circle_trials": 2, "lateral": {**LATERAL_ZERO, **parts}})
+
+
+def test_lateral_force_map_is_split_into_its_parts():
+    from mlrt_design.config.simulation import LateralForceMap
+
+    # K = [[r + a, s − t], [s + t, r − a]]: radial, anisotropic, shear, rotational
+    k = LateralForceMap(radial=100.0, anisotropic=20.0, shear=-7.0, rotational=3.0).matrix
+    assert k == (120.0, -10.0, -4.0, 80.0)
+    kxx, kxy, kyx, kyy = k
+    assert (kxx + kyy) / 2 == 100.0 and (kxx - kyy) / 2 == 20.0
+    assert (kxy + kyx) / 2 == -7.0 and (kyx - kxy) / 2 == 3.0
+
+
+def test_lateral_force_map_is_a_runtime_signal_that_pushes_the_circle_outwards():
+    """Positive k_r pushes the mover away from the centre: the circle's mean radius grows (the loop
+    at 2.5 Hz is stiff, in phase with the force), negative k_r pulls it in. The default is the
+    run without the term, bit for bit, and every K runs the same compiled loop."""
+    plain = build_plan(Config().replace(simulation={"circle_trials": 2}), "M1", "circle")
+    out, inward = (
+        build_plan(_lateral(radial=2000.0), "M1", "circle"),
+        build_plan(_lateral(radial=-2000.0), "M1", "circle"),
+    )
+    assert out.step.function.serialize() == plain.step.function.serialize()
+    assert out.trial_function is plain.trial_function
+    np.testing.assert_array_equal(out.switches["lateral_stiffness"][:, 0], [2000.0, 0.0, 0.0, 2000.0])
+
+    from mlrt_design.sim import run_plan
+
+    def mean_radius_error(plan):
+        r = run_plan(plan)
+        n = r.samples_per_trial
+        return float(np.mean(np.hypot(r.position[0][-n:], r.position[1][-n:]))) - 0.6e-3, r
+
+    base_dr, base = mean_radius_error(plain)
+    explicit = run_plan(build_plan(_lateral(), "M1", "circle"))
+    assert explicit.e_rms == base.e_rms and np.array_equal(explicit.position, base.position)
+    out_dr, _ = mean_radius_error(out)
+    in_dr, _ = mean_radius_error(inward)
+    # 2000 N/m at 0.6 mm is 1.2 N; the lateral loop's stiffness at 2.5 Hz, m·(2π·21 Hz)² ≈ 4e4 N/m
+    # for 2.5 kg, moves the radius by ~30 µm
+    assert out_dr - base_dr > 15e-6 and base_dr - in_dr > 15e-6
+
+
 @pytest.mark.parametrize(
     "section, key, value",
     [
         ("simulation", "periodic", {"force_1": 6.0}),
         ("simulation", "periodic", {"torque_2": -0.6}),
         ("simulation", "periodic", {"force_2": math.nan}),
+        ("simulation", "lateral", {"radial": 6000.0}),
+        ("simulation", "lateral", {"rotational": math.inf}),
         ("dataset", "observer_lowpass_hz_z", 600.0),
         ("dataset", "observer_lowpass_hz_gamma", -1.0),
         ("dataset", "learning_gain_scale", 0.0),
@@ -179,13 +230,40 @@ def test_trial_synchronous_force_is_recovered_and_noise_alone_is_rejected():
     assert test["earns_its_place"] and test["delta_aic"] > 2.0
 
 
+#: x–y force-map test: 2 µm of sensor noise and an anisotropic force-map error on the circle (a
+#: radial force of 1.5 N at twice the trial frequency). M1 sees both; M2's observers reject the
+#: input-side force and not the noise, so the force is told from the noise; the M1 Track1 cells
+#: pin the noise (on the circle it is a small part of the contour error). The radial part is not
+#: fitted here: on one circle's e_RMS and e_M its column is nearly parallel to the anisotropic
+#: one's (both raise e_M about as much as e_RMS); fitted together to a truth with k_r = 1000 N/m,
+#: k_r's interval covered the truth but more than half its range (not pinned).
+LATERAL_TRUTH = {"noise_position": 2e-6, "lateral_anisotropic": 2500.0}
+LATERAL_CELLS = (
+    ("M1", "track1-none", "e_rms"),
+    ("M1", "track1-none", "e_max"),
+    ("M1", "circle", "e_rms"),
+    ("M1", "circle", "e_max"),
+    ("M2", "circle", "e_rms"),
+    ("M2", "circle", "e_max"),
+)
+
+
+def test_xy_force_map_error_is_recovered_and_noise_alone_is_rejected():
+    base = Config().replace(simulation={"n_trials": 2, "circle_trials": 2})
+    truth = apply_parameters(base.replace(simulation={"seed": OTHER_SEED}), LATERAL_TRUTH)
+    measured = synthetic(truth, LATERAL_CELLS)
+    with_term = calibrate(base, measured, parameters=tuple(LATERAL_TRUTH), starts=1, screen=4)
+    _recovered(with_term, LATERAL_TRUTH)
+    without_term = calibrate(base, measured, parameters=("noise_position",), starts=1, screen=2)
+    _rejected(with_term, without_term)
+
+
 #: per-axis observer test: the data set's z observer filtered at 20 Hz, its γ observer at 60 Hz
 #: (where the step response depends on the filter: from 160 to 320 Hz the peak moves by only
 #: ~10 %, so a faster truth would not be pinned). M2's step response on each axis sees only that
 #: axis's filter; one shared filter cannot give both axes'. Short runs: one trial, the step moved
-#: to 0.8–1.4 s within it (its peak and the trial's e_RMS are two cells of one run). The VM
-#: backend: every new filter value rebuilds the loop, and compiling C for each costs more than
-#: these short runs themselves.
+#: to 0.8–1.4 s within it (its peak and the trial's e_RMS are two cells of one run). Every filter
+#: value runs the same compiled loop (the observer's matrices are a run's input).
 OBSERVER_TRUTH = {"observer_lowpass_z": 20.0, "observer_lowpass_gamma": 60.0}
 OBSERVER_CELLS = (
     ("M2", "track1-step", "e_max_all"),
@@ -197,7 +275,7 @@ STEP_EARLY = {**Config().to_dict()["simulation"]["step"], "start": 0.8, "end": 1
 
 
 def test_per_axis_observer_is_recovered_and_a_shared_one_is_rejected():
-    base = Config().replace(simulation={"n_trials": 1, "codegen": False, "step": STEP_EARLY})
+    base = Config().replace(simulation={"n_trials": 1, "step": STEP_EARLY})
     truth = apply_parameters(base.replace(simulation={"seed": OTHER_SEED}), OBSERVER_TRUTH)
     measured = synthetic(truth, OBSERVER_CELLS)
     with_term = calibrate(base, measured, parameters=tuple(OBSERVER_TRUTH), starts=1, screen=2)
@@ -288,8 +366,13 @@ def test_diagnosis_names_the_missing_term():
     assert "fit observer_lowpass_gamma" in diagnosis("M4", "track2-step", 0.55, None, ("observer_lowpass",))
     # a learning controller's cell: the learning law first
     assert "fit learning_gain_scale" in diagnosis("M3", "track1-none", 2.0, None, ("noise_position",))
-    # the circle: the term the family lacks
-    assert "not in the family" in diagnosis("M1", "circle", 0.2, 1.62, ("noise_position",))
+    # the circle: the x–y force-map error when it was not fitted, and beyond it when it was
+    assert "fit lateral_radial, lateral_anisotropic" in diagnosis(
+        "M1", "circle", 0.2, 1.62, ("noise_position",)
+    )
+    assert "a rotational part or higher harmonics" in diagnosis(
+        "M1", "circle", 0.2, 1.62, ("lateral_radial", "lateral_anisotropic")
+    )
 
 
 def test_a_parameter_that_barely_moves_any_cell_is_not_pinned_down():

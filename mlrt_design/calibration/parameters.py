@@ -16,18 +16,21 @@ Three kinds, reported apart:
   or per axis (z and γ apart: one filter need not serve both axes' step rejection), and the
   effective learning gains (a scale on k_ip and k_id of Eq. 18), which only M3/M4 cells reach.
 
-The input side also holds the trial-synchronous force (`config.simulation.periodic`): the
-repeatable part of the force-map error along the stroke, the first two Chebyshev harmonics of the
-position (`sim.scenarios.periodic_force`), which the noise cannot stand in for since learning
-removes it and not the noise.
+The input side also holds the repeatable part of the force-map error: along the Track1/Track2
+stroke the trial-synchronous force (`config.simulation.periodic`), the first two Chebyshev
+harmonics of the position (`sim.scenarios.periodic_force`), which the noise cannot stand in for
+since learning removes it and not the noise; in the x–y plane, which the circle tracks, its first
+order in the displacement, f_xy = K·(x, y) (`config.simulation.lateral`: its radial and
+anisotropic parts are identified, a constant and a twice-per-trial radial error on the circle,
+which its e_RMS and e_M tell apart).
 
 Every parameter is searched in a transformed coordinate — log10 for the magnitudes, which span
 decades; linear for the latency, whose lower bound is 0; asinh(v / v₀) for the signed amplitudes
 of the periodic force, logarithmic above v₀ and linear through 0 — between physical bounds stated
-with their reason. The parameters that change the compiled loop (none of the plant ones: they are
-per-sample signals; the D̂ filters of the data set's controller are compiled, ~0.3 s per value)
-are listed in `COMPILED`. A per-axis D̂ filter overrides the shared one on its axis
-(`overrides`): fitted together, the shared one reaches only the circle.
+with their reason. None of them changes the compiled loop: the plant's are per-sample signals,
+and the data set's observer reaches the loop as its matrices (`sim.loop.OBSERVER_SIGNAL`). A
+per-axis D̂ filter overrides the shared one on its axis (`overrides`): fitted together, the
+shared one reaches only the circle.
 """
 
 from __future__ import annotations
@@ -45,7 +48,6 @@ __all__ = [
     "PARAMETERS",
     "PARAMETER_NAMES",
     "DEFAULT_PARAMETERS",
-    "COMPILED",
     "get_parameter",
     "apply_parameters",
     "parameter_values",
@@ -321,6 +323,38 @@ PARAMETERS: tuple[CalibrationParameter, ...] = (
         overrides="observer_lowpass",
     ),
     CalibrationParameter(
+        "lateral_radial",
+        "simulation.lateral.radial",
+        "N/m",
+        -5000.0,
+        5000.0,
+        "asinh",
+        "input",
+        ("xy",),
+        "the radial part k_r of the x–y force-map error (positive away from the centre), signed, "
+        "within ±5000 N/m (3 N at the circle's 0.6 mm radius, an eighth of the mover's weight, as "
+        "the other forces); searched as asinh(k / 10 N/m): below 10 N/m (6 mN on the circle) it "
+        "moves the contour error by less than 0.1 µm",
+        (1.0, "N/m"),
+        unit_scale=10.0,
+    ),
+    CalibrationParameter(
+        "lateral_anisotropic",
+        "simulation.lateral.anisotropic",
+        "N/m",
+        0.0,
+        5000.0,
+        "asinh",
+        "input",
+        ("xy",),
+        "the anisotropic part k_a of the x–y force-map error, 0 to 5000 N/m: along the circle it "
+        "moves the contour error at twice the trial frequency, and its sign (and the diagonal part "
+        "k_s) only shifts that error's phase, which e_RMS and e_M do not see, so its size is "
+        "identified, with the x axis the stiffer by convention",
+        (1.0, "N/m"),
+        unit_scale=10.0,
+    ),
+    CalibrationParameter(
         "learning_gain_scale",
         "dataset.learning_gain_scale",
         "-",
@@ -340,10 +374,12 @@ PARAMETERS: tuple[CalibrationParameter, ...] = (
 PARAMETER_NAMES: tuple[str, ...] = tuple(p.name for p in PARAMETERS)
 #: identified when the caller names none: the family whose every term earns its place on the
 #: publication's data set. With all of `PARAMETER_NAMES` the fit of the shipped cells had
-#: χ² 799, AIC 825, BIC 838 against χ² 706, AIC 720, BIC 727 for these seven (the periodic force
-#: takes over part of the Track1 error there and the unreachable circle cells grow), so the
-#: periodic terms, the per-axis D̂ filters and the learning-gain scale are asked for by name
-#: (``--parameters``) when a data set has the cells that reach them (M3/M4, step peaks per axis)
+#: χ² 799, AIC 825, BIC 838 against χ² 706, AIC 720, BIC 727 for the first seven (the periodic
+#: force takes over part of the Track1 error there and the unreachable circle cells grow); the
+#: x–y force-map error's radial and anisotropic parts reach the circle, and with them the fit has
+#: χ² 64, AIC 82, BIC 91 (ΔAIC of each alone: +2.2 and +304). The periodic terms, the per-axis D̂
+#: filters and the learning-gain scale are asked for by name (``--parameters``) when a data set
+#: has the cells that reach them (M3/M4, step peaks per axis)
 DEFAULT_PARAMETERS: tuple[str, ...] = (
     "noise_position",
     "noise_angle",
@@ -352,9 +388,9 @@ DEFAULT_PARAMETERS: tuple[str, ...] = (
     "vibration_torque",
     "foam_random",
     "observer_lowpass",
+    "lateral_radial",
+    "lateral_anisotropic",
 )
-#: parameters whose every new value recompiles the loop
-COMPILED: frozenset[str] = frozenset({"observer_lowpass", "observer_lowpass_z", "observer_lowpass_gamma"})
 
 
 def get_parameter(name: str) -> CalibrationParameter:

@@ -204,10 +204,22 @@ def diagnosis(
     if scen.disturbed_by("step"):
         return "the loop gain the data set ran with (the step peak of M1/M3 is set by the PID alone)"
     if scen.contour:
+        lateral = ("lateral_radial", "lateral_anisotropic")
+        if fitted is not None and all(k in fitted for k in lateral):
+            force_map = (
+                "an x–y force-map error beyond the first order the family has (its radial and "
+                "anisotropic parts are fitted: a rotational part or higher harmonics of the position)"
+            )
+        else:
+            force_map = (
+                "an x–y force-map error (fit "
+                + ", ".join(k for k in lateral if fitted is None or k not in fitted)
+                + ": K·(x, y) reaches the circle)"
+            )
         return (
-            "a repeatable x–y error the family does not reach (no vibration or periodic force on x, y): "
-            "the lateral loops' tracking lag (the data set's gains may not be the stated ones) or an "
-            "x–y force-map error (the force-map mismatch as a runtime scale is not in the family)"
+            "a repeatable x–y error: "
+            + force_map
+            + ", or the lateral loops' tracking lag (the data set's gains may not be the stated ones)"
             + _crest_note(crest)
         )
     if scen.disturbed_by("complex") or scen.disturbed_by("polyfoam"):

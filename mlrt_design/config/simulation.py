@@ -175,8 +175,9 @@ class Periodic:
     trial's period with the phases of a position-dependent force, fixed by this convention (a
     velocity-dependent force, 90° from it, is not modelled). Signed [N or N·m], applied per
     sample with the step disturbance on the tracked axis of Track1 (z) and Track2 (γ); the
-    circle's x and y get none. 0 by default (the design is judged on the table's own force map,
-    `simulation.mismatch`; `mlrt-design calibrate` identifies these from measurements).
+    circle's x and y get none (their repeatable error is `lateral`). 0 by default (the design is
+    judged on the table's own force map, `simulation.mismatch`; `mlrt-design calibrate`
+    identifies these from measurements).
     """
 
     force_1: float = 0.0
@@ -199,6 +200,46 @@ class Periodic:
     def active(self) -> bool:
         """Any amplitude is not 0."""
         return any((self.force_1, self.force_2, self.torque_1, self.torque_2))
+
+
+@dataclass(frozen=True)
+class LateralForceMap:
+    """The x–y part of the force-map error, to first order in the displacement from the stator's
+    x–y origin (the circle's centre): f_xy = K·(x, y) (input side), with K split into its parts
+
+        K = [[k_r + k_a, k_s − k_t],
+             [k_s + k_t, k_r − k_a]]
+
+    k_r radial (positive pushes the mover away from the centre: a magnetic negative stiffness the
+    allocation's model does not have), k_a and k_s anisotropic (along x/y and along the
+    diagonals), k_t rotational (a force along the circle, anticlockwise for k_t > 0). Along the
+    circle of radius R the radial force is R·(k_r + k_a·cos 2θ + k_s·sin 2θ): a constant part and
+    one at twice the trial frequency, repeated every trial (a learning law can remove it). The
+    seeded force-map mismatch of `mismatch` barely reaches the circle (M1 circle e_RMS 9.49 µm
+    with it, 9.58 µm with Γ_true = Γ_model): this is a table's own x–y error beyond it. 0 by
+    default; `mlrt-design calibrate` identifies k_r and k_a from the circle's cells. Each part
+    within ±5000 N/m: 3 N at the circle's 0.6 mm radius, an eighth of the mover's weight (the
+    bound of the other repeatable and random forces).
+    """
+
+    radial: float = 0.0
+    """k_r, the isotropic part [N/m], −5000 to 5000 (positive: away from the centre)"""
+    anisotropic: float = 0.0
+    """k_a, the part stiffer on x than on y [N/m], −5000 to 5000"""
+    shear: float = 0.0
+    """k_s, the anisotropic part along the diagonals [N/m], −5000 to 5000"""
+    rotational: float = 0.0
+    """k_t, the antisymmetric part: a force along the circle [N/m], −5000 to 5000"""
+
+    def __post_init__(self):
+        for name in ("radial", "anisotropic", "shear", "rotational"):
+            v.in_range(f"simulation.lateral.{name}", getattr(self, name), -5000.0, 5000.0, unit="N/m")
+
+    @property
+    def matrix(self) -> tuple[float, float, float, float]:
+        """(k_xx, k_xy, k_yx, k_yy) [N/m]: K row by row (class docstring)."""
+        r, a, s, t = self.radial, self.anisotropic, self.shear, self.rotational
+        return (r + a, s - t, s + t, r - a)
 
 
 @dataclass(frozen=True)
@@ -280,6 +321,7 @@ class SimulationSettings:
     polyfoam: Polyfoam = field(default_factory=Polyfoam)
     vibration: Vibration = field(default_factory=Vibration)
     periodic: Periodic = field(default_factory=Periodic)
+    lateral: LateralForceMap = field(default_factory=LateralForceMap)
     measurement: Measurement = field(default_factory=Measurement)
     divergence: DivergenceBounds = field(default_factory=DivergenceBounds)
 

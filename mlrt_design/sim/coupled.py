@@ -83,8 +83,13 @@ class CoupledPlant:
     n_axes: ClassVar[int] = 6
     symbol: ClassVar[type] = ca.MX
     name: ClassVar[str] = "coupled_step"
-    #: which axis the experiment's disturbance acts on (0/1 switches)
-    extra_signals: ClassVar[tuple[tuple[str, int], ...]] = (("on_z", 1), ("on_gamma", 1))
+    #: which axis the experiment's disturbance acts on (0/1 switches), and the x–y force-map error
+    #: K row by row (`config.simulation.LateralForceMap`, [N/m]: held over the run)
+    extra_signals: ClassVar[tuple[tuple[str, int], ...]] = (
+        ("on_z", 1),
+        ("on_gamma", 1),
+        ("lateral_stiffness", 4),
+    )
     extra_outputs: ClassVar[tuple[tuple[str, int], ...]] = (("currents", 8),)
 
     @classmethod
@@ -120,7 +125,8 @@ class CoupledPlant:
         )
 
     def _external(self, n_w: int, signals: dict[str, slice]) -> ca.Function:
-        """The experiment's external wrench at a stage state and time."""
+        """The experiment's external wrench at a stage state and time: the disturbance on z or γ,
+        and on x, y the force-map error K·(x, y) (`config.simulation.LateralForceMap`)."""
         w = ca.SX.sym("w", n_w)
         st = ca.SX.sym("plant", 12)
         ti = ca.SX.sym("t")
@@ -139,9 +145,11 @@ class CoupledPlant:
         )
         foam = foam0 + (foam1 - foam0) * (ti - t0) / self.sample_time
         cfg = self.polyfoam
+        # the x–y force-map error at the stage's true position: f_xy = K·(x, y)
+        k = w[signals["lateral_stiffness"]]
         ext = ca.vertcat(
-            0,
-            0,
+            k[0] * st[0] + k[1] * st[1],
+            k[2] * st[0] + k[3] * st[1],
             on_z * external_force("z", cfg, st[2], st[8], ti, held, foam, complex_on, foam_on),
             0,
             0,

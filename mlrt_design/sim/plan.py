@@ -253,6 +253,7 @@ _RUNTIME_ONLY = {
     "noise": ("position", "angle"),
     "vibration": ("force", "torque", "bandwidth_hz"),
     "periodic": ("force_1", "force_2", "torque_1", "torque_2"),
+    "lateral": ("radial", "anisotropic", "shear", "rotational"),
     "polyfoam": ("random_rms", "random_bandwidth_hz"),
     "measurement": ("latency",),
 }
@@ -411,7 +412,11 @@ def build_plan(
         step, trial_fn, backend, info = _coupled_loop(
             _loop_config(config), settings, moving, force_map, table, n
         )
-        switches.update(on_z=float(scen.axis == "z"), on_gamma=float(scen.axis == "gamma"))
+        switches.update(
+            on_z=float(scen.axis == "z"),
+            on_gamma=float(scen.axis == "gamma"),
+            lateral_stiffness=np.array(config.simulation.lateral.matrix)[:, None],
+        )
         model = "coupled-6dof"
     else:
         step, trial_fn, backend, info = _siso_loop(
