@@ -22,7 +22,7 @@ def plot_calibration(result, fig: Figure | None = None) -> Figure:
     cells = result.cells()
     fig = fig if fig is not None else Figure(figsize=(9.0, 0.25 * max(len(cells), 6) + 1.4))
     ax, ax_sv = fig.subplots(1, 2, gridspec_kw={"width_ratios": [3, 1]})
-    fig.subplots_adjust(left=0.27, right=0.98, bottom=0.1, top=0.92, wspace=0.35)
+    fig.subplots_adjust(left=0.27, right=0.98, bottom=0.1, top=0.88, wspace=0.35)
     y = np.arange(len(cells))
     ax.axvspan(
         1 / AGREEMENT_FACTOR, AGREEMENT_FACTOR, color="0.9", label=f"within a factor {AGREEMENT_FACTOR:g}"
@@ -45,8 +45,9 @@ def plot_calibration(result, fig: Figure | None = None) -> Figure:
     ax.set_yticks(y, [f"{c['controller']} {c['scenario']} {c['index']}" for c in cells], fontsize=7)
     ax.invert_yaxis()
     ax.set_xlabel("simulated / measured")
-    ax.set_title("Measured against simulated", fontsize=9)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.set_title("Measured against simulated", fontsize=9, pad=16)
+    # above the axes: inside, it hid the last rows' markers
+    ax.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3, frameon=False)
     sv = np.asarray(result.singular_values)
     ax_sv.bar(np.arange(1, sv.size + 1), np.maximum(sv, 1e-6), color="tab:gray")
     ax_sv.axhline(result.weak_direction, color="tab:red", lw=0.8, ls="--")

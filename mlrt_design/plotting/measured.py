@@ -78,7 +78,7 @@ def plot_comparison(comparison, fig: Figure | None = None) -> Figure:
     cells = [r for r in comparison.residuals if r.ratio is not None and r.ratio > 0]
     fig = fig if fig is not None else Figure(figsize=(7.0, 0.25 * max(len(cells), 4) + 1.2))
     ax = fig.subplots()
-    fig.subplots_adjust(left=0.38, right=0.97, bottom=0.12, top=0.92)
+    fig.subplots_adjust(left=0.38, right=0.97, bottom=0.12, top=0.88)
     labels = [
         f"{r.controller} {r.scenario} {r.index}" + ("" if r.trial is None else f" trial {r.trial}")
         for r in cells
@@ -93,5 +93,6 @@ def plot_comparison(comparison, fig: Figure | None = None) -> Figure:
     ax.set_yticks(y, labels, fontsize=7)
     ax.invert_yaxis()
     ax.set_xlabel("simulated / measured")
-    ax.legend(fontsize=7, loc="lower right")
+    # above the axes: inside, it could hide the last rows' markers
+    ax.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2, frameon=False)
     return fig
