@@ -45,7 +45,7 @@ def plot_calibration(result, fig: Figure | None = None) -> Figure:
     ax.set_yticks(y, [f"{c['controller']} {c['scenario']} {c['index']}" for c in cells], fontsize=7)
     ax.invert_yaxis()
     ax.set_xlabel("simulated / measured")
-    ax.set_title("Measured against simulated", fontsize=9, pad=16)
+    ax.set_title("Measured against simulated", fontsize=9, pad=20)
     # above the axes: inside, it hid the last rows' markers
     ax.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3, frameon=False)
     sv = np.asarray(result.singular_values)
