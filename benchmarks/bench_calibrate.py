@@ -6,7 +6,9 @@ target ≤ 300 s wall on 2 cores. Prints the median and range of `--runs` runs, 
 run's JSON, the simulations run, the cost of each start, and how many fitted M1 cells are within a
 factor 1.5 (target: all).
 
-Run: python benchmarks/bench_calibrate.py [--runs 3] [--workers 2]
+`--parameters all` fits the whole family (`calibration.PARAMETER_NAMES`) instead of the default one.
+
+Run: python benchmarks/bench_calibrate.py [--runs 3] [--workers 2] [--parameters all|NAME,NAME,...]
 """
 
 from __future__ import annotations
@@ -28,7 +30,12 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--parameters", default=None, help="'all' or comma-separated names (default: the default family)")
     args = parser.parse_args()
+    if args.parameters == "all":
+        from mlrt_design.calibration import PARAMETER_NAMES
+
+        args.parameters = ",".join(PARAMETER_NAMES)
     walls, doc = [], None
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder) / "calibrated.toml"
@@ -45,7 +52,7 @@ def main() -> int:
             str(args.workers),
             "--out",
             str(out),
-        ]
+        ] + (["--parameters", args.parameters] if args.parameters else [])
         for _ in range(args.runs):
             t0 = time.perf_counter()
             proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
@@ -56,7 +63,8 @@ def main() -> int:
             doc = json.loads(proc.stdout)
     median = statistics.median(walls)
     print(
-        f"calibrate --measured publication, {args.workers} workers, {args.runs} runs: median {median:.1f} s "
+        f"calibrate --measured publication ({len(doc['parameters'])} parameters), {args.workers} workers, "
+        f"{args.runs} runs: median {median:.1f} s "
         f"(range {min(walls):.1f}-{max(walls):.1f} s); target <= {TARGET_S:.0f} s: "
         f"{'met' if median <= TARGET_S else 'NOT met'}"
     )
