@@ -30,7 +30,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--parameters", default=None, help="'all' or comma-separated names (default: the default family)")
+    parser.add_argument(
+        "--parameters", default=None, help="'all' or comma-separated names (default: the default family)"
+    )
     args = parser.parse_args()
     if args.parameters == "all":
         from mlrt_design.calibration import PARAMETER_NAMES

@@ -15,6 +15,7 @@ Building a large SX graph (the quadrature Γ) costs seconds; loading the object,
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import os
@@ -75,6 +76,26 @@ def _compile_source(cc: str, source: Path, target: Path, extra_flags: tuple[str,
     )
 
 
+@contextlib.contextmanager
+def _one_builder(target: Path):
+    """Held while `target` is built: another process that needs the same object (a second test
+    worker, a study's pool) waits for it and loads it instead of compiling it again. An advisory
+    lock on ``target.lock`` (POSIX); where there is none, both may compile, and the atomic rename
+    keeps either's object whole."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX
+        yield
+        return
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with open(f"{target}.lock", "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
 def compiled_by_key(name: str, key: str, build, extra_flags: tuple[str, ...] = ()) -> tuple[ca.Function, str]:
     """The Function `build()` (named `name`) as compiled C, loaded from the cache without building it
     when an object for (`name`, `key`, this package's source) exists; else built and compiled.
@@ -92,15 +113,17 @@ def compiled_by_key(name: str, key: str, build, extra_flags: tuple[str, ...] = (
     target = cache_dir() / f"{name}_k{digest}.so"
     try:
         if not target.exists():
-            fn = build()
-            if fn.name() != name:
-                raise ValueError(f"build() made casadi.Function {fn.name()!r}, expected {name!r}")
-            with tempfile.TemporaryDirectory() as tmp:
-                source_name = f"{fn.name()}.c"
-                gen = ca.CodeGenerator(source_name, {"with_header": False})
-                gen.add(fn)
-                gen.generate(tmp + os.sep)
-                _compile_source(cc, Path(tmp, source_name), target, extra_flags)
+            with _one_builder(target):
+                if not target.exists():  # not built meanwhile by another process
+                    fn = build()
+                    if fn.name() != name:
+                        raise ValueError(f"build() made casadi.Function {fn.name()!r}, expected {name!r}")
+                    with tempfile.TemporaryDirectory() as tmp:
+                        source_name = f"{fn.name()}.c"
+                        gen = ca.CodeGenerator(source_name, {"with_header": False})
+                        gen.add(fn)
+                        gen.generate(tmp + os.sep)
+                        _compile_source(cc, Path(tmp, source_name), target, extra_flags)
         return ca.external(name, str(target)), "c"
     except (OSError, subprocess.SubprocessError, RuntimeError):
         return build(), "vm"
@@ -126,7 +149,9 @@ def compiled(fn: ca.Function, extra_flags: tuple[str, ...] = ()) -> tuple[ca.Fun
             folder = cache_dir()
             target = folder / f"{fn.name()}_{key}.so"
             if not target.exists():
-                _compile_source(cc, Path(tmp, source_name), target, extra_flags)
+                with _one_builder(target):
+                    if not target.exists():  # not compiled meanwhile by another process
+                        _compile_source(cc, Path(tmp, source_name), target, extra_flags)
         return ca.external(fn.name(), str(target)), "c"
     except (OSError, subprocess.SubprocessError, RuntimeError):
         return fn, "vm"
