@@ -9,7 +9,10 @@ results are deterministic functions of the geometry, so the default geometry's a
 - `wrench_surrogate_default.npz`: the surrogate's coefficients (48 × n_basis), ~0.25 MB;
 - `gamma_samples_default.npz`: the quadrature Γ at the design check's working-range poses, the
   report's turn sweep and force-constant poses (`tables`), ~0.3 MB: a warm or cold `check`
-  needs no Γ evaluation.
+  needs no Γ evaluation;
+- `sim_tables_default.npz`: the simulation's force-map tables of the default configuration's
+  table (`sim.tables`; written by ``python -m mlrt_design.sim.shipped_tables``, since they are
+  built by the simulation layer), ~0.1 MB: a first run needs no compile of the true table's Γ.
 
 Each file holds the key it was made for (a SHA-256 over the format version, the fit's
 settings and every geometry parameter the result depends on: `gamma_geometry_digest`). A

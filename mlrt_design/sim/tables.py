@@ -17,9 +17,20 @@ The Γ functions come in with a `truth.SimulatedTable` (the configuration's own,
 supplies); this module computes nothing from Γ beyond the tables.
 
 Γ is evaluated for all nodes at once (`gamma_batch`: the C code mapped over the nodes), and
-tables are stored on disk (`mlrt_design._codegen.cache_dir()`/tables, keyed by the magnetic
-part of the configuration and the source of `magnetics` and of this module), so a warm run
-never builds the field model.
+tables are looked up (`cached_arrays`) before they are built:
+
+1. package data (`magnetics.shipped`, file `sim_tables_default.npz`): the tables the registered
+   experiments' runs use on the default configuration's table. They are deterministic functions
+   of the magnetic part of the configuration, and building them on a fresh machine costs a C
+   compile of the true table's quadrature Γ (~13 s at -O1) plus ~2 s of evaluations. The file is
+   valid for its key (format, `_TABLES_VERSION`, the magnetic sections, the seed and mismatch of
+   the true table, the tolerances below); `tests/test_sim_shipped_tables.py` rebuilds every
+   shipped table and compares (`sim.shipped_tables`). Regenerate:
+   ``python -m mlrt_design.sim.shipped_tables``;
+2. the disk cache (`mlrt_design._codegen.cache_dir()`/tables, keyed by the magnetic part of the
+   configuration and the source of `magnetics` and of this module), so a warm run never builds
+   the field model;
+3. else built from Γ, then stored in the disk cache.
 """
 
 from __future__ import annotations
@@ -37,6 +48,7 @@ from mlrt_design import _codegen
 from mlrt_design._atomic import write_atomically
 from mlrt_design.config import Config
 from mlrt_design.dynamics import AXES
+from mlrt_design.magnetics import shipped
 from mlrt_design.sim.truth import SimulatedTable, magnetic_config
 
 __all__ = [
@@ -47,6 +59,9 @@ __all__ = [
     "axis_pose",
     "coordinate_range",
     "REGULATED_HALF_WIDTH",
+    "SHIPPED_SIM_TABLES",
+    "record_fresh_builds",
+    "write_shipped_sim_tables",
 ]
 
 #: half widths of the box of the regulated coordinates (x, y, z [m], α, β, γ [rad]) in which the
@@ -59,6 +74,14 @@ TABLE_TOLERANCE = 1e-7
 #: relative tail at which the affine part ∂Γ/∂p_k (k regulated) is truncated: times the excursions of
 #: the box (k·20 µm ≈ 3.5e-3 for the ring's wavenumber k = p/r ≈ 175 /m) it is ~1e-6 of Γ
 AFFINE_TOLERANCE = 1e-3
+#: name of the shipped tables of the default configuration's table (module docstring)
+SHIPPED_SIM_TABLES = "sim_tables_default"
+#: bump when a table's construction changes on purpose (invalidates the shipped tables)
+_TABLES_VERSION = 1
+#: separates a table's kind from its array's name in the shipped file
+_KIND_SEPARATOR = "__"
+#: when not None, `cached_arrays` builds every table afresh and records it here (`record_fresh_builds`)
+_afresh: dict[str, dict[str, np.ndarray]] | None = None
 
 
 def axis_pose(config: Config, axis: str, q: float) -> np.ndarray:
@@ -108,11 +131,60 @@ def _source_hash() -> str:
     return h.hexdigest()[:16]
 
 
+def _shipped_key(config: Config) -> str:
+    """The key the shipped tables are valid for: what a table of the configuration's own Γ
+    depends on (the magnetic sections and the true table's seed and mismatch) and how it is built."""
+    d = magnetic_config(config).to_dict()
+    part = {s: d[s] for s in shipped.GAMMA_SECTIONS}
+    part["simulation"] = {"seed": d["simulation"]["seed"], "mismatch": d["simulation"]["mismatch"]}
+    settings = [TABLE_TOLERANCE, AFFINE_TOLERANCE, REGULATED_HALF_WIDTH.tolist()]
+    return shipped.key_digest("sim_tables", _TABLES_VERSION, part, settings)
+
+
+def _shipped_arrays(kind: str, config: Config) -> dict[str, np.ndarray] | None:
+    """The arrays of table `kind` in the shipped file, when it was written for `config`'s key."""
+    data = shipped.load(SHIPPED_SIM_TABLES, _shipped_key(config))
+    if data is None:
+        return None
+    prefix = kind + _KIND_SEPARATOR
+    found = {k[len(prefix) :]: v for k, v in data.items() if k.startswith(prefix)}
+    return found or None
+
+
+def record_fresh_builds(target: dict[str, dict[str, np.ndarray]] | None):
+    """From now on build every stored table from Γ (neither the shipped file nor the disk cache
+    is read or written) and record it in `target` by kind; None: back to normal. Returns the
+    previous target (`sim.shipped_tables.building_afresh` wraps this)."""
+    global _afresh
+    previous, _afresh = _afresh, target
+    pose_table.cache_clear()
+    return previous
+
+
+def write_shipped_sim_tables(config: Config, built: dict[str, dict[str, np.ndarray]]):
+    """Ship the tables `built` (by kind, as `record_fresh_builds` records them) for `config`'s
+    key (a Path)."""
+    arrays = {
+        f"{kind}{_KIND_SEPARATOR}{name}": value
+        for kind, table in built.items()
+        for name, value in table.items()
+    }
+    return shipped.save(SHIPPED_SIM_TABLES, _shipped_key(config), **arrays)
+
+
 def cached_arrays(kind: str, config: Config, build, *, use_disk: bool = True) -> dict[str, np.ndarray]:
-    """`build()` (a dict of arrays), stored in cache_dir()/tables under a key of `kind`, the
-    magnetic part of `config` and the model's source; read back instead when present."""
+    """`build()` (a dict of arrays) of the configuration's own Γ: the shipped table when the
+    package data holds it for `config`, else stored in cache_dir()/tables under a key of `kind`,
+    the magnetic part of `config` and the model's source, and read back from there when present
+    (module docstring). `use_disk` False: always `build()`."""
     if not use_disk:
         return build()
+    if _afresh is not None:
+        _afresh[kind] = arrays = build()
+        return arrays
+    arrays = _shipped_arrays(kind, config)
+    if arrays is not None:
+        return arrays
     text = json.dumps(magnetic_config(config).to_dict(), sort_keys=True) + kind + _source_hash()
     key = hashlib.sha256(text.encode()).hexdigest()[:24]
     folder = _codegen.cache_dir() / "tables"
