@@ -15,7 +15,7 @@ import pytest
 from mlrt_design.config import Config
 from mlrt_design.magnetics import shipped
 from mlrt_design.sim import build_plan, plant, tables
-from mlrt_design.sim.shipped_tables import build_experiment_tables
+from mlrt_design.sim.shipped_tables import build_experiment_tables, clear_table_caches
 
 #: rounding: see the module docstring
 SHIPPED_RTOL = 1e-12
@@ -53,14 +53,12 @@ def test_a_run_on_a_fresh_machine_evaluates_no_gamma_for_its_tables(tmp_path, mo
 
     monkeypatch.setattr(tables, "gamma_batch", no_gamma)
     monkeypatch.setattr(plant, "gamma_batch", no_gamma)
-    tables.pose_table.cache_clear()
-    plant.axis_force_map.cache_clear()
+    clear_table_caches()  # tables and loops another test of this process built
     try:
         for scenario in ("track1-none", "track2-none", "circle"):
             build_plan(Config(), "M1", scenario)
     finally:
-        tables.pose_table.cache_clear()
-        plant.axis_force_map.cache_clear()
+        clear_table_caches()
     assert not (tmp_path / "tables").exists(), "nothing is built, so nothing is written to the disk cache"
 
 

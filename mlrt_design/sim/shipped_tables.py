@@ -21,26 +21,32 @@ import numpy as np
 
 from mlrt_design.config import Config
 from mlrt_design.config.experiments import experiments
-from mlrt_design.sim import tables
-from mlrt_design.sim.plan import build_plan
+from mlrt_design.sim import plan, tables
 from mlrt_design.sim.plant import axis_force_map
 
-__all__ = ["building_afresh", "build_experiment_tables", "write_package_data"]
+__all__ = ["building_afresh", "build_experiment_tables", "clear_table_caches", "write_package_data"]
 
 
 @contextlib.contextmanager
 def building_afresh() -> Iterator[dict[str, dict[str, np.ndarray]]]:
     """Within the block every table of the configuration's own Γ is built from Γ (neither the
     shipped file nor the disk cache is read or written) and recorded, by kind, in the dict
-    yielded; the in-memory caches of the tables are emptied before and after."""
+    yielded; the in-memory caches of the tables, and of the loops built on them, are emptied
+    before and after."""
     built: dict[str, dict[str, np.ndarray]] = {}
-    axis_force_map.cache_clear()
+    clear_table_caches()
     previous = tables.record_fresh_builds(built)
     try:
         yield built
     finally:
         tables.record_fresh_builds(previous)
-        axis_force_map.cache_clear()
+        clear_table_caches()
+
+
+def clear_table_caches() -> None:
+    """Empty the in-memory caches of the force-map tables and of the loops built on them."""
+    for cached in (axis_force_map, tables.pose_table, plan._siso_loop, plan._coupled_loop):
+        cached.cache_clear()
 
 
 def build_experiment_tables(config: Config) -> dict[str, dict[str, np.ndarray]]:
@@ -48,7 +54,7 @@ def build_experiment_tables(config: Config) -> dict[str, dict[str, np.ndarray]]:
     table, each built afresh from Γ (the controller does not change which tables a run uses)."""
     with building_afresh() as built:
         for experiment in experiments():
-            build_plan(config, "M1", experiment.name)
+            plan.build_plan(config, "M1", experiment.name)
     return built
 
 

@@ -157,7 +157,6 @@ def record_fresh_builds(target: dict[str, dict[str, np.ndarray]] | None):
     previous target (`sim.shipped_tables.building_afresh` wraps this)."""
     global _afresh
     previous, _afresh = _afresh, target
-    pose_table.cache_clear()
     return previous
 
 
