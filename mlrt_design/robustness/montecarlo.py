@@ -56,18 +56,15 @@ def study_poses(config: Config, gamma_model: np.ndarray | None = None) -> np.nda
     config : Config
         The nominal configuration.
     gamma_model : ndarray, optional
-        Γ_model at `working_range_poses(config)`; computed when omitted.
+        Γ_model at `working_range_poses(config)`; when omitted, the quadrature model's at those
+        poses as the design check has them (`magnetics.tables.quadrature_gamma`: shipped for the
+        default geometry, else compiled once and cached on disk).
     """
-    from mlrt_design.magnetics import wrench_matrix_function
-    from mlrt_design.magnetics.conditioning import (
-        evaluate_gamma,
-        torque_radius,
-        working_range_poses,
-        wrench_scaling,
-    )
+    from mlrt_design.magnetics.conditioning import torque_radius, working_range_poses, wrench_scaling
+    from mlrt_design.magnetics.tables import quadrature_gamma
 
     grid = working_range_poses(config)
-    g = evaluate_gamma(wrench_matrix_function(config), grid) if gamma_model is None else gamma_model
+    g = quadrature_gamma(config, grid) if gamma_model is None else gamma_model
     sv = np.linalg.svd(wrench_scaling(torque_radius(config)) @ g, compute_uv=False)
     kappa, weakest = sv[:, 0] / sv[:, -1], sv[:, -1]
     nominal = np.array([0.0, 0.0, config.working_range.nominal_gap, 0.0, 0.0, 0.0])
