@@ -115,8 +115,12 @@ def _coil_wrenches(config: Config, poses: np.ndarray, coef, domain, scale, block
         for n0 in range(0, n_fit, block):
             ns = np.arange(n0, min(n0 + block, n_fit))
             ck = coef_k[:, ns].reshape(dr1, -1)
-            t = (vr @ ck.real + 1j * (vr @ ck.imag)).reshape(len(r), len(ns), 3, 3, dz1)
-            k = np.einsum("pncql,pl->pncq", t, vz)
+            # the r-series then the z-series, real and imaginary parts apart: the complex
+            # (nodes, n·c·q·l) product would cost three times as much in temporaries
+            shape = (len(r), len(ns), 3, 3, dz1)
+            k_re = np.einsum("pncql,pl->pncq", (vr @ ck.real).reshape(shape), vz)
+            k_im = np.einsum("pncql,pl->pncq", (vr @ ck.imag).reshape(shape), vz)
+            k = k_re + 1j * k_im
             e = (scale[ns] * np.exp(np.outer(z / r, ns) + 1j * np.outer(phi, ns)))[:, :, None, None] * k
             # B = Re W·Re E − Im W·Im E: the field per unit Re W and per unit Im W, cylindrical q
             b_cyl = np.stack([e.real, -e.imag], axis=3)  # (p, n, c, part, q)
