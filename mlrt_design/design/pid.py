@@ -410,11 +410,23 @@ def tune_pid(
     return PidGains(float(kp), float(ki), float(kd), float(tf))
 
 
-@functools.lru_cache(maxsize=16)
 def _unit_pid(config: Config) -> PidGains:
-    """The config's PID for the unit plant 1/s² (θ = 1): every axis's gains are these times θ."""
+    """The config's PID for the unit plant 1/s² (θ = 1): every axis's gains are these times θ.
+
+    Cached on what the tuning reads (the [pid] section and, when tuned for the sampled loop, the
+    sample time, delay and median-filter lag), so that configurations differing elsewhere (a
+    calibration's noise, latency or disturbances) share one tuning."""
     pid = config.pid
-    sampled = pid.tune_for == "sampled"
+    if pid.tune_for != "sampled":
+        return _unit_pid_for(pid, None, 0, 0.0)
+    actuation = config.actuation
+    return _unit_pid_for(
+        pid, actuation.sample_time, actuation.computation_delay_samples, measurement_lag(config)
+    )
+
+
+@functools.lru_cache(maxsize=16)
+def _unit_pid_for(pid, sample_time: float | None, delay_samples: int, lag: float) -> PidGains:
     return tune_pid(
         ct.tf([1.0], [1.0, 0.0, 0.0]),
         pid.crossover_hz,
@@ -422,10 +434,10 @@ def _unit_pid(config: Config) -> PidGains:
         filter_ratio=pid.filter_ratio,
         max_sensitivity=pid.max_sensitivity,
         max_complementary_sensitivity=pid.max_complementary_sensitivity,
-        sample_time=config.actuation.sample_time if sampled else None,
+        sample_time=sample_time,
         discretization=pid.discretization,
-        delay_samples=config.actuation.computation_delay_samples if sampled else 0,
-        lag=measurement_lag(config) if sampled else 0.0,
+        delay_samples=delay_samples,
+        lag=lag,
     )
 
 

@@ -128,6 +128,18 @@ def default_table(
 ) -> SimulatedTable:
     """The simulated table `config` describes (mismatched mass properties; Γ_model and the seeded
     Γ_true of its magnetic part), or with `model_gamma`/`true_gamma` in place of those Γs."""
+    if model_gamma is None and true_gamma is None:
+        return _configured_table(config)
+    return _table(config, model_gamma, true_gamma)
+
+
+@functools.lru_cache(maxsize=16)
+def _configured_table(config: Config) -> SimulatedTable:
+    """`default_table(config)`, cached: every run of a configuration asks for it."""
+    return _table(config, None, None)
+
+
+def _table(config: Config, model_gamma: ca.Function | None, true_gamma: ca.Function | None) -> SimulatedTable:
     truth = true_config(config).mass
     return SimulatedTable(
         truth.mass,
