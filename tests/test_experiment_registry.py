@@ -50,8 +50,9 @@ def experiment():
 @pytest.fixture(scope="module")
 def cfg(experiment):
     # a configuration of this module only (the seed): no cache of another test holds its design;
-    # the CasADi VM runs the loop (no C compilation for the new trial length)
-    return Config().replace(simulation={"n_trials": TRIALS, "codegen": False, "seed": 20261222})
+    # its loop of the new trial length is compiled like any other (a SISO loop compiles in ~0.3 s,
+    # and runs the test's trials 40× faster than CasADi's VM)
+    return Config().replace(simulation={"n_trials": TRIALS, "seed": 20261222})
 
 
 def test_one_entry_is_in_every_query(experiment):
