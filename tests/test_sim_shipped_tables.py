@@ -3,10 +3,15 @@
 Each shipped table is rebuilt here from Γ by the code path a changed configuration takes
 (`sim.shipped_tables.build_experiment_tables`: `build_plan` of every registered experiment, with
 the shipped file and the disk cache bypassed) and must be the same numbers: the same arithmetic
-on the same compiled Γ, so equal to rounding. The tolerance, 1e-12 of each array's largest
-entry, allows a few ulp for a compiler or libm that rounds the quadrature's transcendental
-functions differently; a stale file (a changed quadrature model or table construction) moves the
-coefficients by far more (the tables' own tolerance is 1e-7).
+on the same compiled Γ, so equal to rounding.
+- Coefficients: within 1e-12 of each array's largest entry, a few ulp for a compiler or libm
+  that rounds the quadrature's transcendental functions differently; a stale file (a changed
+  quadrature model or table construction) moves them by far more (the tables' own tolerance is
+  1e-7).
+- Degrees and axis indices: equal.
+- The scalar diagnostics (the tails and error estimates, ~1e-8 to 1e-5): relative 1e-6. They are
+  small differences of the coefficients, so one ulp of Γ moves them by ~1e-8 relative (measured
+  with 2.2e-16 relative noise on Γ_true along z: 7.7e-9); they only report the tables' accuracy.
 """
 
 import numpy as np
@@ -17,8 +22,9 @@ from mlrt_design.magnetics import shipped
 from mlrt_design.sim import build_plan, plant, tables
 from mlrt_design.sim.shipped_tables import build_experiment_tables, clear_table_caches
 
-#: rounding: see the module docstring
-SHIPPED_RTOL = 1e-12
+#: rounding (module docstring): of a coefficient array's largest entry, and of a diagnostic
+COEFFICIENT_RTOL = 1e-12
+DIAGNOSTIC_RTOL = 1e-6
 
 
 def _shipped_by_kind(config):
@@ -39,10 +45,17 @@ def test_shipped_tables_are_the_tables_the_experiments_build_afresh():
     for kind, arrays in fresh.items():
         assert sorted(arrays) == sorted(shipped_tables[kind]), kind
         for name, value in arrays.items():
-            scale = max(float(np.max(np.abs(value))), 1e-300)
-            np.testing.assert_allclose(
-                shipped_tables[kind][name], value, rtol=0, atol=SHIPPED_RTOL * scale, err_msg=f"{kind}.{name}"
-            )
+            stored, where = shipped_tables[kind][name], f"{kind}.{name}"
+            assert stored.shape == value.shape, where
+            if value.dtype.kind in "iu":
+                np.testing.assert_array_equal(stored, value, err_msg=where)
+            elif value.ndim == 0:
+                np.testing.assert_allclose(stored, value, rtol=DIAGNOSTIC_RTOL, atol=0, err_msg=where)
+            else:
+                scale = max(float(np.max(np.abs(value))), 1e-300)
+                np.testing.assert_allclose(
+                    stored, value, rtol=0, atol=COEFFICIENT_RTOL * scale, err_msg=where
+                )
 
 
 def test_a_run_on_a_fresh_machine_evaluates_no_gamma_for_its_tables(tmp_path, monkeypatch):
@@ -78,3 +91,9 @@ def test_another_magnetic_configuration_does_not_use_the_shipped_tables(change):
 def test_a_controller_or_noise_change_still_uses_them():
     config = Config().replace(simulation={"noise": {"position": 2e-6}}, pid={"crossover_hz": 25.0})
     assert tables._shipped_arrays("pose_true_x_y", config) is not None
+
+
+def test_a_regenerated_field_model_with_another_key_invalidates_them(monkeypatch):
+    real = shipped.stored_key
+    monkeypatch.setattr(shipped, "stored_key", lambda name: "another" if "field" in name else real(name))
+    assert tables._shipped_arrays("axis_z", Config()) is None

@@ -35,7 +35,7 @@ import control as ct
 import numpy as np
 
 from mlrt_design import _validate as v
-from mlrt_design.config import Config
+from mlrt_design.config import Config, PidSettings
 from mlrt_design.design._freq import ss_response
 from mlrt_design.design.sampling import measurement_lag, sampled_plant
 from mlrt_design.design.sampling import siso_plant as _plant_ss
@@ -426,7 +426,7 @@ def _unit_pid(config: Config) -> PidGains:
 
 
 @functools.lru_cache(maxsize=16)
-def _unit_pid_for(pid, sample_time: float | None, delay_samples: int, lag: float) -> PidGains:
+def _unit_pid_for(pid: PidSettings, sample_time: float | None, delay_samples: int, lag: float) -> PidGains:
     return tune_pid(
         ct.tf([1.0], [1.0, 0.0, 0.0]),
         pid.crossover_hz,

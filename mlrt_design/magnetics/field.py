@@ -56,6 +56,7 @@ from mlrt_design.magnetics.geometry import _config, ideal_polarization_local, ro
 from mlrt_design.magnetics.imperfections import Imperfections
 
 __all__ = [
+    "SHIPPED_FIELD",
     "FieldModel",
     "fit_field_model",
     "shipped_field_model",

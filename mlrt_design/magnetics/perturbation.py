@@ -99,7 +99,7 @@ def _coil_wrenches(config: Config, poses: np.ndarray, coef, domain, scale, block
     per_coil = len(nodes.coil) // _N_COILS
     if not np.array_equal(nodes.coil, np.repeat(np.arange(_N_COILS), per_coil)):
         raise RuntimeError("coil_nodes must list each coil's nodes as one block")  # pragma: no cover
-    # (k, n·c·q·l) real and imaginary parts side by side: one BLAS product per harmonic block
+    # (k, n, c, q, l): per harmonic block, the r-series is one BLAS product per part (below)
     coef_k = coef.transpose(3, 0, 1, 2, 4)  # (k, n, c, q, l)
     out = np.zeros((len(poses), 6, _N_COILS, n_fit, 3, 2))
     for ip, pose in enumerate(poses):

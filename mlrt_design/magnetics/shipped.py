@@ -44,6 +44,7 @@ __all__ = [
     "key_digest",
     "load",
     "save",
+    "stored_key",
 ]
 
 #: folder of the package data
@@ -74,6 +75,16 @@ def load(name: str, key: str) -> dict[str, np.ndarray] | None:
             if str(data["key"]) != key:
                 return None
             return {k: data[k] for k in data.files if k != "key"}
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def stored_key(name: str) -> str | None:
+    """The key `DATA_DIR/<name>.npz` was written for, or None when there is no such file: what
+    shipped data built from another shipped file puts in its own key."""
+    try:
+        with np.load(DATA_DIR / f"{name}.npz", allow_pickle=False) as data:
+            return str(data["key"])
     except (OSError, KeyError, ValueError):
         return None
 

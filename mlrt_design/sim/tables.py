@@ -49,6 +49,7 @@ from mlrt_design._atomic import write_atomically
 from mlrt_design.config import Config
 from mlrt_design.dynamics import AXES
 from mlrt_design.magnetics import shipped
+from mlrt_design.magnetics.field import SHIPPED_FIELD
 from mlrt_design.sim.truth import SimulatedTable, magnetic_config
 
 __all__ = [
@@ -76,11 +77,13 @@ TABLE_TOLERANCE = 1e-7
 AFFINE_TOLERANCE = 1e-3
 #: name of the shipped tables of the default configuration's table (module docstring)
 SHIPPED_SIM_TABLES = "sim_tables_default"
-#: bump when a table's construction changes on purpose (invalidates the shipped tables)
+#: bump when a table's construction changes on purpose (this module, `plant.axis_force_map`,
+#: `_kernels.chebyshev_table_batched`): it invalidates the shipped tables
 _TABLES_VERSION = 1
 #: separates a table's kind from its array's name in the shipped file
 _KIND_SEPARATOR = "__"
-#: when not None, `cached_arrays` builds every table afresh and records it here (`record_fresh_builds`)
+#: when not None, `cached_arrays` builds every table afresh and records it here
+#: (`record_fresh_builds`; process-wide: for the regeneration and its test, not for threads)
 _afresh: dict[str, dict[str, np.ndarray]] | None = None
 
 
@@ -133,10 +136,12 @@ def _source_hash() -> str:
 
 def _shipped_key(config: Config) -> str:
     """The key the shipped tables are valid for: what a table of the configuration's own Γ
-    depends on (the magnetic sections and the true table's seed and mismatch) and how it is built."""
+    depends on (the magnetic sections, the true table's seed and mismatch, and the shipped field
+    model Γ is built from, by its key) and how it is built."""
     d = magnetic_config(config).to_dict()
     part = {s: d[s] for s in shipped.GAMMA_SECTIONS}
     part["simulation"] = {"seed": d["simulation"]["seed"], "mismatch": d["simulation"]["mismatch"]}
+    part["field_model"] = shipped.stored_key(SHIPPED_FIELD)
     settings = [TABLE_TOLERANCE, AFFINE_TOLERANCE, REGULATED_HALF_WIDTH.tolist()]
     return shipped.key_digest("sim_tables", _TABLES_VERSION, part, settings)
 
