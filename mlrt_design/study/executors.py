@@ -407,21 +407,26 @@ class DaskExecutor(Executor):
             while pending and len(running) < window:
                 submit(pending.popleft())
 
+        runs_again: collections.Counter[int] = collections.Counter()
         try:
             refill()
             for future in finished:
                 chunk = running.pop(future.key)
-                lost = future.status == "cancelled" and len(plans) <= self.retries + 1
-                if lost:
-                    # not cancelled here: its input, the scattered plan, was lost with a worker
-                    # that died before the broadcast reached the others; the plan is sent again
-                    # (at most retries + 1 times) and the chunk run on it
-                    if future.key.endswith(f"-{len(plans)}"):
+                try:
+                    table = future.result()
+                except cf.CancelledError as exc:
+                    # not cancelled here: its input, the scattered plan, or its finished result
+                    # was lost with a worker that died (the plan before the broadcast reached
+                    # the others), and the scheduler forgot the task. The chunk runs again (at
+                    # most retries + 1 times), on the plan sent again when it ran on the newest
+                    runs_again[chunk] += 1
+                    if runs_again[chunk] > self.retries + 1:
+                        exc.add_note(_describe(study, chunk))
+                        raise
+                    if future.key.endswith(f"-{len(plans)}") and len(plans) <= self.retries + 1:
                         plans.append(self._scatter(study.plan))
                     submit(chunk)
                     continue
-                try:
-                    table = future.result()
                 except Exception as exc:
                     exc.add_note(_describe(study, chunk))
                     raise
