@@ -49,10 +49,11 @@ def experiment():
 
 @pytest.fixture(scope="module")
 def cfg(experiment):
-    # a configuration of this module only (the seed): no cache of another test holds its design;
-    # its loop of the new trial length is compiled like any other (a SISO loop compiles in ~0.3 s,
-    # and runs the test's trials 40× faster than CasADi's VM)
-    return Config().replace(simulation={"n_trials": TRIALS, "seed": 20261222})
+    # a configuration of this module only (its sensor noise): no cache of another test holds its
+    # design. Not a seed of its own: that would be another simulated table, whose Γ_true costs a
+    # 13 s compile on an empty cache. Its loop of the new trial length is compiled like any other
+    # (a SISO loop compiles in ~0.3 s and runs the test's trials 40× faster than CasADi's VM)
+    return Config().replace(simulation={"n_trials": TRIALS, "noise": {"position": 0.5125e-6}})
 
 
 def test_one_entry_is_in_every_query(experiment):
