@@ -97,3 +97,20 @@ def test_a_regenerated_field_model_with_another_key_invalidates_them(monkeypatch
     real = shipped.stored_key
     monkeypatch.setattr(shipped, "stored_key", lambda name: "another" if "field" in name else real(name))
     assert tables._shipped_arrays("axis_z", Config()) is None
+
+
+def test_a_table_of_another_configuration_is_built_from_its_own_gamma():
+    """A run of the default configuration on the table of another seed (another Γ_true) gets that
+    table's force maps, neither the shipped ones nor ones stored under the run's key."""
+    from mlrt_design.sim import default_table
+
+    other = Config().replace(simulation={"seed": 7})
+    clear_table_caches()
+    try:
+        foreign = plant.axis_force_map(Config(), "z", default_table(other))
+        own = plant.axis_force_map(other, "z", default_table(other))
+        default = plant.axis_force_map(Config(), "z", default_table(Config()))
+    finally:
+        clear_table_caches()
+    np.testing.assert_array_equal(foreign.realised.coefficients, own.realised.coefficients)
+    assert not np.array_equal(foreign.realised.coefficients, default.realised.coefficients)

@@ -67,7 +67,7 @@ class AxisForceMap:
 def axis_force_map(config: Config, axis: str, table: SimulatedTable) -> AxisForceMap:
     """Tables of the allocation (`table.model_gamma`) and the realised force (`table.true_gamma`)
     along `axis`, with the other coordinates at the nominal pose of `config` (cached in memory, and
-    on disk when `table.store`: `tables.cached_arrays`); Γ evaluated batched in compiled C."""
+    on disk when `table.stored_for(config)`: `tables.cached_arrays`); Γ evaluated batched in compiled C."""
     a = AXES.index(axis)
     low, high = coordinate_range(config, axis)
 
@@ -89,7 +89,7 @@ def axis_force_map(config: Config, axis: str, table: SimulatedTable) -> AxisForc
             out[name + "_error"] = np.array(table.error_estimate)
         return out
 
-    arrays = cached_arrays(f"axis_{axis}", config, build, use_disk=table.store)
+    arrays = cached_arrays(f"axis_{axis}", config, build, use_disk=table.stored_for(config))
     tables = [
         ChebyshevTable(float(low), float(high), arrays[name], float(arrays[name + "_error"]))
         for name in ("allocation", "realised")

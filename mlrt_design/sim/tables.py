@@ -384,7 +384,7 @@ def pose_table(config: Config, which: str, moving: tuple[str, ...], table: Simul
     """`PoseTable` of `table`'s Γ_model (`which` = "model") or Γ_true ("true") with Chebyshev
     coordinates `moving` over `coordinate_range`, the others affine about the nominal pose.
 
-    Stored on disk (`cached_arrays`) only when `table.store` (the configuration's own Γ)."""
+    Stored on disk (`cached_arrays`) only when `table.stored_for(config)` (the configuration's own Γ)."""
     idx = tuple(AXES.index(a) for a in moving)
     ranges = [coordinate_range(config, a) for a in moving]
     nominal = axis_pose(config, "z", config.working_range.nominal_gap)
@@ -395,4 +395,4 @@ def pose_table(config: Config, which: str, moving: tuple[str, ...], table: Simul
         return _build_pose_table(gamma, idx, [r[0] for r in ranges], [r[1] for r in ranges], nominal, rng)
 
     kind = f"pose_{which}_{'_'.join(moving)}"
-    return _from_arrays(cached_arrays(kind, config, build, use_disk=table.store))
+    return _from_arrays(cached_arrays(kind, config, build, use_disk=table.stored_for(config)))

@@ -66,6 +66,13 @@ class SimulatedTable:
         """Whether tables of this table's Γ may be stored on disk under the configuration's key."""
         return self.model_gamma is None and self.true_gamma is None
 
+    def stored_for(self, config: Config) -> bool:
+        """Whether a run of `config` may read and write this table's force-map tables under
+        `config`'s key (shipped or on disk): only when its Γs are `config`'s own, i.e. not given
+        as Functions and built from `config`'s magnetic part (another seed or geometry would
+        otherwise be stored under, or read from, `config`'s key)."""
+        return self.store and self.magnetics is not None and self.magnetics == magnetic_config(config)
+
     def gamma(self, which: str) -> ca.Function:
         """Γ_model (`which` = "model") or Γ_true ("true")."""
         given = self.model_gamma if which == "model" else self.true_gamma
