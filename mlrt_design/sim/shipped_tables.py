@@ -8,7 +8,8 @@ experiments use, and writes them::
     python -m mlrt_design.sim.shipped_tables
 
 (after ``python -m mlrt_design.magnetics --write-package-data`` when the magnetic model changed:
-the tables are built from the field model that command ships). `tests/test_sim_shipped_tables.py` rebuilds them the same way and compares with the file.
+the tables are built from the field model that command ships). `tests/test_sim_shipped_tables.py`
+rebuilds them the same way and compares with the file.
 """
 
 from __future__ import annotations

@@ -138,12 +138,17 @@ def _shipped_key(config: Config) -> str:
     """The key the shipped tables are valid for: what a table of the configuration's own Γ
     depends on (the magnetic sections, the true table's seed and mismatch, and the shipped field
     model Γ is built from, by its key) and how it is built."""
-    d = magnetic_config(config).to_dict()
-    part = {s: d[s] for s in shipped.GAMMA_SECTIONS}
-    part["simulation"] = {"seed": d["simulation"]["seed"], "mismatch": d["simulation"]["mismatch"]}
-    part["field_model"] = shipped.stored_key(SHIPPED_FIELD)
+    sim = config.to_dict()["simulation"]
+    true_table = {"seed": sim["seed"], "mismatch": sim["mismatch"]}
     settings = [TABLE_TOLERANCE, AFFINE_TOLERANCE, REGULATED_HALF_WIDTH.tolist()]
-    return shipped.key_digest("sim_tables", _TABLES_VERSION, part, settings)
+    return shipped.key_digest(
+        "sim_tables",
+        _TABLES_VERSION,
+        shipped.gamma_geometry_digest(config),
+        true_table,
+        shipped.stored_key(SHIPPED_FIELD),
+        settings,
+    )
 
 
 def _shipped_arrays(kind: str, config: Config) -> dict[str, np.ndarray] | None:

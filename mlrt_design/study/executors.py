@@ -312,9 +312,10 @@ class DaskExecutor(Executor):
 
     Notes
     -----
-    The plan is sent once to every worker (``Client.scatter([plan], broadcast=True)``); when a
-    worker dies before the broadcast reached the others and the plan is lost with it, the plan is
-    sent again and the chunks that needed it re-run (at most `retries` + 1 times). The task
+    The plan is sent once to every worker (``Client.scatter([plan], broadcast=True)``). A chunk
+    that comes back cancelled because a worker died with what it needed (the plan, when the
+    broadcast had not reached the others yet, or the chunk's own finished result) runs again, at
+    most `retries` + 1 times, on the plan sent again when it ran on the newest one. The task
     is pickled by reference with each chunk, so the workers must be able to import it (and
     mlrt_design). Every worker runs one chunk per thread: start workers with
     ``--nthreads 1`` and one process per core for CPU-bound samples.
