@@ -30,7 +30,12 @@ from mlrt_design._atomic import write_path_atomically
 
 __all__ = ["compiled", "compiled_by_key", "cache_dir", "compiler", "source_digest"]
 
-_FLAGS = ("-O1", "-fPIC", "-shared")
+#: -Og: the generated C of a large expression graph (the quadrature Γ: 4 MB of straight-line code)
+#: compiles in a fifth of the time it takes at -O1 (2.9 vs 13.0 s; register allocation dominates
+#: there) and runs as fast or faster (379 vs 447 ms for Γ at 200 poses; a coupled trial 9.2 ms at
+#: both), with bit-identical results: neither level reorders floating-point operations
+#: (benchmarks/bench_codegen_flags.py)
+_FLAGS = ("-Og", "-fPIC", "-shared")
 
 
 def cache_dir() -> Path:
@@ -132,8 +137,8 @@ def compiled_by_key(name: str, key: str, build, extra_flags: tuple[str, ...] = (
 def compiled(fn: ca.Function, extra_flags: tuple[str, ...] = ()) -> tuple[ca.Function, str]:
     """(`fn` as compiled C, "c") when a compiler works, else (`fn`, "vm").
 
-    `extra_flags` follow the default flags (-O1: the generated code of large expression graphs
-    compiles slowly at higher levels and gains little).
+    `extra_flags` follow the default flags (-Og: the generated code of large expression graphs
+    compiles slowly at higher levels and gains little; a later -O flag overrides it).
     """
     cc = compiler()
     if cc is None:

@@ -282,6 +282,14 @@ def _loop_config(config: Config) -> Config:
     return config if out == config else out
 
 
+#: compiler flags of a single-axis trial, after the default -Og: its C is a short step in a loop,
+#: which -O3 runs in 0.85× the time (1.07 vs 1.27 ms per 2000-sample trial,
+#: benchmarks/bench_codegen_flags.py) for the same 0.3 s of compiling, with bit-identical results
+#: (no -ffast-math, no -march: the same IEEE operations in the same order). The coupled trial
+#: gains 4 % for 2.7× the compile time, and keeps -Og.
+SISO_TRIAL_FLAGS = ("-O3",)
+
+
 @functools.lru_cache(maxsize=16)
 def _siso_loop(
     config: Config, settings: LoopSettings, axis: str, use_force_map: bool, table: SimulatedTable, n: int
@@ -290,7 +298,7 @@ def _siso_loop(
     ctrl = axis_controller(config, axis)
     fmap = axis_force_map(config, axis, table) if use_force_map else None
     step = step_function(settings, (ctrl,), AxisPlant.build(config, axis, fmap, table), observer_input=True)
-    return (step, *_trial(config, step, n), {})
+    return (step, *_trial(config, step, n, SISO_TRIAL_FLAGS), {})
 
 
 @functools.lru_cache(maxsize=8)
@@ -314,10 +322,12 @@ def _coupled_loop(
     return (step, *_trial(config, step, n), info)
 
 
-def _trial(config: Config, step: StepFunction, n: int) -> tuple[ca.Function, str]:
+def _trial(
+    config: Config, step: StepFunction, n: int, extra_flags: tuple[str, ...] = ()
+) -> tuple[ca.Function, str]:
     trial = trial_function(step.function, n)
     if config.simulation.codegen:
-        return compiled(trial)
+        return compiled(trial, extra_flags)
     return trial, "vm"
 
 

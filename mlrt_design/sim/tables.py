@@ -22,7 +22,7 @@ tables are looked up (`cached_arrays`) before they are built:
 1. package data (`magnetics.shipped`, file `sim_tables_default.npz`): the tables the registered
    experiments' runs use on the default configuration's table. They are deterministic functions
    of the magnetic part of the configuration, and building them on a fresh machine costs a C
-   compile of the true table's quadrature Γ (~13 s at -O1) plus ~2 s of evaluations. The file is
+   compile of the true table's quadrature Γ (~3 s) plus ~2 s of evaluations. The file is
    valid for its key (format, `_TABLES_VERSION`, the magnetic sections, the seed and mismatch of
    the true table, the tolerances below); `tests/test_sim_shipped_tables.py` rebuilds every
    shipped table and compares (`sim.shipped_tables`). Regenerate:
