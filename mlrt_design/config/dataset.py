@@ -12,6 +12,7 @@ the simulations of the configured design.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
@@ -81,6 +82,7 @@ class DatasetSettings:
         return own if own > 0.0 else self.observer_lowpass_hz
 
 
+@functools.lru_cache(maxsize=64)  # a calibration asks it per run, for a few configurations
 def dataset_config(config: Config, axis: str | None = None) -> Config:
     """The configuration that reproduces the data set: the configured controller with the data
     set's controller assumptions (`config.dataset`) in place; the configured design unchanged.

@@ -29,6 +29,7 @@ a plant part that calls other Functions (the coupled table's Γ) is assembled as
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -129,42 +130,48 @@ class Layout:
 
     blocks: tuple[tuple[str, int], ...]
 
-    @property
+    # derived once per layout (a trial packs and unpacks through these; the dataclass is frozen,
+    # so they cannot go stale)
+    @functools.cached_property
     def size(self) -> int:
         return sum(n for _, n in self.blocks)
 
-    @property
+    @functools.cached_property
     def names(self) -> tuple[str, ...]:
         return tuple(name for name, _ in self.blocks)
 
-    def slices(self) -> dict[str, slice]:
+    @functools.cached_property
+    def _slices(self) -> dict[str, slice]:
         out, start = {}, 0
         for name, n in self.blocks:
             out[name] = slice(start, start + n)
             start += n
         return out
 
+    def slices(self) -> dict[str, slice]:
+        return dict(self._slices)
+
     def __getitem__(self, name: str) -> slice:
-        return self.slices()[name]
+        return self._slices[name]
 
     def pack(self, values: Mapping[str, object], n: int) -> np.ndarray:
         """(size, n) array of the named values: each a scalar, an (n,) row, a (rows, n) block or a
         (rows, 1) column held over the n samples."""
-        missing = [name for name in self.names if name not in values]
-        extra = [name for name in values if name not in self.names]
-        if missing or extra:
+        if len(values) != len(self.blocks) or any(name not in values for name in self.names):
+            missing = [name for name in self.names if name not in values]
+            extra = [name for name in values if name not in self.names]
             raise KeyError(f"signals missing {missing}, unknown {extra}")
         out = np.empty((self.size, n))
-        for (name, rows), sl in zip(self.blocks, self.slices().values(), strict=True):
+        for (name, rows), sl in zip(self.blocks, self._slices.values(), strict=True):
             value = np.asarray(values[name], dtype=float)
             if value.ndim and value.shape != (rows, 1):
                 value = value.reshape(rows, n)
-            out[sl] = np.broadcast_to(value, (rows, n))
+            out[sl] = value  # a scalar or a (rows, 1) column broadcasts over the n samples
         return out
 
     def unpack(self, array: np.ndarray) -> dict[str, np.ndarray]:
         """The named blocks of a (size, n) array (views)."""
-        return {name: array[sl] for name, sl in self.slices().items()}
+        return {name: array[sl] for name, sl in self._slices.items()}
 
 
 class PlantPart(Protocol):

@@ -11,6 +11,7 @@ force is a seeded sequence at the sample rate, interpolated linearly between sam
 
 from __future__ import annotations
 
+import functools
 import math
 
 import casadi as ca
@@ -168,6 +169,13 @@ def held_disturbance(scenario: Scenario, t: np.ndarray, config: Config) -> np.nd
     return np.where(on, size, 0.0)
 
 
+@functools.lru_cache(maxsize=32)
+def _low_pass(bandwidth_hz: float, sample_rate: float) -> np.ndarray:
+    """Second-order sections of the 2nd-order Butterworth low-pass of `band_limited_noise`
+    (designed once per corner: a calibration draws thousands of runs at a few corners)."""
+    return signal.butter(2, bandwidth_hz, fs=sample_rate, output="sos")
+
+
 def band_limited_noise(
     n_samples: int, rms: float, bandwidth_hz: float, sample_rate: float, rng: np.random.Generator
 ) -> np.ndarray:
@@ -175,8 +183,8 @@ def band_limited_noise(
     settling lead-in of 10 filter time constants), scaled to `rms` over the n_samples values."""
     lead = int(math.ceil(10.0 * sample_rate / (2.0 * math.pi * bandwidth_hz)))
     white = rng.standard_normal(n_samples + lead)
-    sos = signal.butter(2, bandwidth_hz, fs=sample_rate, output="sos")
-    coloured = signal.sosfilt(sos, white)[lead:]
+    # a copy: scipy's sosfilt takes a writable array, and the cached design must stay as designed
+    coloured = signal.sosfilt(_low_pass(float(bandwidth_hz), float(sample_rate)).copy(), white)[lead:]
     actual = float(np.sqrt(np.mean(coloured**2)))
     return coloured * (rms / actual) if actual > 0 else coloured
 
