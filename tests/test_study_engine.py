@@ -266,17 +266,21 @@ def test_local_pool_restarts_after_a_worker_died(tmp_path, reference):
     assert result.table().equals(reference)
 
 
-def test_unreachable_scheduler_is_a_clear_error_within_15_s():
+def test_unreachable_scheduler_is_a_clear_error_within_the_connect_timeout():
     with socket.socket() as sock:  # a loopback port nobody listens on
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]
+    # the command line's default wait is bounded; it is the executor's, unless --connect-timeout
     assert DEFAULT_CONNECT_TIMEOUT < 15
+    assert make_executor(scheduler=f"tcp://127.0.0.1:{port}").timeout == DEFAULT_CONNECT_TIMEOUT
+    # the wait itself, with a short timeout (the default's 10 s would only be waited out): the
+    # error comes after about that long, not after distributed's own retries
     start = time.perf_counter()
     with pytest.raises(
-        MlrtInputError, match=r"`--scheduler` must be the address of a running Dask scheduler"
+        MlrtInputError, match=r"`--scheduler` must be the address of a running Dask scheduler.*within 1 s"
     ):
-        make_executor(scheduler=f"tcp://127.0.0.1:{port}").open()
-    assert time.perf_counter() - start < 15
+        make_executor(scheduler=f"tcp://127.0.0.1:{port}", timeout=1.0).open()
+    assert time.perf_counter() - start < 6
 
 
 def test_executor_choice_and_its_errors(monkeypatch):
