@@ -57,3 +57,10 @@ def failing_task(plan, sample):
 def pid_task(plan, sample):
     """The worker's process id and the plan's tag: which process ran a sample, for which study."""
     return {"pid": os.getpid(), "tag": plan["tag"]}
+
+
+def modules_task(plan, sample):
+    """Whether module `plan["module"]` was imported in the worker before this sample ran."""
+    import sys
+
+    return {"loaded": plan["module"] in sys.modules}

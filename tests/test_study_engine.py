@@ -18,7 +18,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from _study_tasks import crash_once_task, failing_task, pid_task, toy_task  # noqa: E402  (tests/ is on sys.path)
+from _study_tasks import crash_once_task, failing_task, modules_task, pid_task, toy_task  # noqa: E402  (tests/ is on sys.path)
 from scipy import stats
 
 from mlrt_design.errors import MlrtInputError
@@ -109,6 +109,18 @@ def test_an_open_local_pool_runs_its_studies_on_the_same_workers(tmp_path):
     # closed: the workers are gone, and the next study (its own `with`) starts new ones
     third = run_study(study("c"), tmp_path / "c", executor=executor)
     assert not pids(third) & pids(first)
+
+
+def test_an_open_local_pool_has_started_its_workers_with_the_preloaded_modules(tmp_path):
+    # `wave` (the standard library's WAV files): a module nothing else here imports
+    study = Study(modules_task, {"module": "wave"}, n=4, seed=SEED, chunk_size=1)
+    with LocalExecutor(2, preload=("wave",)) as executor:
+        loaded = run_study(study, tmp_path / "preloaded", executor=executor).table().column("loaded")
+    assert loaded.to_pylist() == [True] * 4
+    plain = run_study(study, tmp_path / "plain", executor=LocalExecutor(2)).table().column("loaded")
+    assert plain.to_pylist() == [False] * 4
+    with pytest.raises(MlrtInputError, match="`preload` must be a tuple of module names"):
+        LocalExecutor(2, preload="wave")
 
 
 def test_dask_cluster_gives_the_in_process_table(tmp_path, reference, cluster):

@@ -80,21 +80,32 @@ def _write_csv(result) -> None:
     write_bytes_atomically(result.out / "rows.csv", result.to_pandas().to_csv().encode("utf-8"))
 
 
+#: the module of the study's task, which local workers import as they start
+TASK_MODULE = "mlrt_design.robustness.montecarlo"
+
+
 def run(args: argparse.Namespace) -> int:
     import sys
 
     from mlrt_design import _validate as v
     from mlrt_design.cli._progress import Progress
     from mlrt_design.config import load_config
-    from mlrt_design.robustness import resume_montecarlo, run_montecarlo
     from mlrt_design.study import make_executor
 
     v.in_range("--min-yield", args.min_yield, 0.0, 1.0)
-    executor = make_executor(workers=args.workers, scheduler=args.scheduler, timeout=args.connect_timeout)
+    executor = make_executor(
+        workers=args.workers,
+        scheduler=args.scheduler,
+        timeout=args.connect_timeout,
+        preload=(TASK_MODULE,),
+    )
     progress = None if args.quiet else Progress()
     # opened here, before the nominal model is built, so an unreachable scheduler is reported at
-    # once (the engine's own `with` inside does not open it again)
+    # once (the engine's own `with` inside does not open it again), and local workers start and
+    # import the task's module while this process imports it and builds the nominal model
     with executor:
+        from mlrt_design.robustness import resume_montecarlo, run_montecarlo
+
         if args.resume:
             result = resume_montecarlo(args.resume, executor=executor, progress=progress)
         else:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import collections
 import concurrent.futures as cf
 import hashlib
+import importlib
 import multiprocessing
 import os
 import pickle
@@ -117,9 +118,16 @@ class SerialExecutor(Executor):
 _WORKER: dict[str, Any] = {}
 
 
-def _init_worker() -> None:
+def _init_worker(preload: tuple[str, ...] = ()) -> None:
     # Ctrl-C is the driver's to handle (it stops the pool); a worker would only die noisily
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for name in preload:  # the task's modules, imported while the driver prepares the study
+        importlib.import_module(name)
+
+
+def _started() -> int:
+    """A no-op task: its result says that a worker is up (its initializer has run)."""
+    return os.getpid()
 
 
 def _stop(pool: cf.ProcessPoolExecutor, *, kill: bool) -> None:
@@ -158,24 +166,47 @@ class LocalExecutor(Executor):
     that dies breaks the whole pool in the standard library: the pool is then restarted and the
     chunks in flight are resubmitted, up to `retries` times. Workers ignore Ctrl-C; a study
     stopped early (an error, Ctrl-C) kills them rather than waiting for their chunks, which
-    would be lost anyway.
+    would be lost anyway. `open` starts the processes at once; each imports the modules named
+    in `preload` (the task's) before its first chunk, while the caller is still building the
+    study.
     """
 
     name = "local pool"
 
-    def __init__(self, workers: int | None = None, *, retries: int = 2, start_method: str = "spawn"):
+    def __init__(
+        self,
+        workers: int | None = None,
+        *,
+        retries: int = 2,
+        start_method: str = "spawn",
+        preload: tuple[str, ...] = (),
+    ):
         self.workers = (os.cpu_count() or 1) if workers is None else workers
         positive_int("workers", self.workers)
         positive_int("retries", retries, minimum=0)
         if start_method not in multiprocessing.get_all_start_methods():
             fail("start_method", "one of " + ", ".join(multiprocessing.get_all_start_methods()), start_method)
-        self.retries, self.start_method = retries, start_method
+        if isinstance(preload, str) or not all(isinstance(name, str) for name in preload):
+            fail("preload", "a tuple of module names", preload)
+        self.retries, self.start_method, self.preload = retries, start_method, tuple(preload)
         self._live: cf.ProcessPoolExecutor | None = None
 
     def _pool(self) -> cf.ProcessPoolExecutor:
         return cf.ProcessPoolExecutor(
-            self.workers, mp_context=multiprocessing.get_context(self.start_method), initializer=_init_worker
+            self.workers,
+            mp_context=multiprocessing.get_context(self.start_method),
+            initializer=_init_worker,
+            initargs=(self.preload,),
         )
+
+    def open(self) -> None:
+        """Start the worker processes now, without waiting for them: they import `preload`
+        while the caller builds its study (a Monte-Carlo plan, say), so that the first chunk
+        does not wait for a process start and the package's import (~2–3 s per worker)."""
+        if self._live is None:
+            self._live = self._pool()
+            for _ in range(self.workers):  # the standard pool starts a process per submitted task
+                self._live.submit(_started)
 
     def close(self) -> None:
         if self._live is not None:
@@ -481,6 +512,7 @@ def make_executor(
     *,
     timeout: float | None = None,
     retries: int = 2,
+    preload: tuple[str, ...] = (),
 ) -> Executor:
     """The executor the command line asks for.
 
@@ -496,6 +528,8 @@ def make_executor(
         `DEFAULT_CONNECT_TIMEOUT`.
     retries : int
         Re-runs of a chunk whose worker died (local) or whose task raised (Dask).
+    preload : tuple[str, ...]
+        Modules a local worker imports as it starts (the study's task module: `LocalExecutor.open`).
 
     Returns
     -------
@@ -520,4 +554,4 @@ def make_executor(
         positive_int("workers", workers)
     if workers == 1:
         return SerialExecutor()
-    return LocalExecutor(workers, retries=retries)
+    return LocalExecutor(workers, retries=retries, preload=preload)
