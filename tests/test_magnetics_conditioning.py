@@ -183,7 +183,10 @@ def _unchecked_config(pole_pairs: int, n_segments: int) -> Config:
     return config
 
 
-@pytest.mark.parametrize(("p", "segments"), [(8, 32), (12, 48)])
+# one ring per rank-deficient residue, p mod 8 = 0 and 4, each with 4 segments per pole pair as
+# the default ring; p = 4 rather than 12 for the second: the same residue, and its Magpylib kernel
+# costs a third (16 segments, not 48)
+@pytest.mark.parametrize(("p", "segments"), [(8, 32), (4, 16)])
 def test_rank_deficient_pole_count_on_the_magnetic_model(magnetics, p, segments):
     config = _unchecked_config(p, segments)
     fn = magnetics.wrench_matrix_function(config)
