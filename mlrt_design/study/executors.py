@@ -125,9 +125,8 @@ def _init_worker(preload: tuple[str, ...] = ()) -> None:
         importlib.import_module(name)
 
 
-def _started() -> int:
-    """A no-op task: its result says that a worker is up (its initializer has run)."""
-    return os.getpid()
+def _started() -> None:
+    """A no-op task: one submitted per worker makes the standard pool start its processes now."""
 
 
 def _stop(pool: cf.ProcessPoolExecutor, *, kill: bool) -> None:
