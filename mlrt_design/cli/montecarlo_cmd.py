@@ -80,6 +80,23 @@ def _write_csv(result) -> None:
     write_bytes_atomically(result.out / "rows.csv", result.to_pandas().to_csv().encode("utf-8"))
 
 
+def _check_request(args: argparse.Namespace) -> None:
+    """The checks `robustness.montecarlo_study` makes of the sample count and the names, made
+    here against the registries (cheap to import) before any worker process starts."""
+    from mlrt_design import _validate as v
+    from mlrt_design.config.controllers import CONTROLLER_NAMES
+    from mlrt_design.config.experiments import experiment_names
+
+    v.positive_int("n", args.samples)
+    experiments, controllers = _names(args.experiments), _names(args.controllers)
+    for name in experiments:
+        v.one_of("experiments", name, experiment_names())
+    for name in controllers:
+        v.one_of("controllers", name, CONTROLLER_NAMES)
+    if not controllers and experiments:
+        v.fail("controllers", "at least one controller when experiments are asked for", controllers)
+
+
 #: the module of the study's task, which local workers import as they start
 TASK_MODULE = "mlrt_design.robustness.montecarlo"
 
@@ -93,6 +110,8 @@ def run(args: argparse.Namespace) -> int:
     from mlrt_design.study import make_executor
 
     v.in_range("--min-yield", args.min_yield, 0.0, 1.0)
+    if not args.resume:
+        _check_request(args)
     executor = make_executor(
         workers=args.workers,
         scheduler=args.scheduler,

@@ -21,6 +21,7 @@ import numpy as np
 
 from mlrt_design._validate import one_of
 from mlrt_design.config import Config
+from mlrt_design.config.controllers import CONTROLLER_NAMES, CONTROLLERS, ControllerSpec
 from mlrt_design.errors import MlrtInputError
 
 __all__ = [
@@ -32,26 +33,6 @@ __all__ = [
     "get_controller",
     "axis_controller",
 ]
-
-
-@dataclass(frozen=True)
-class ControllerSpec:
-    """Which terms of LPIDDC are on: the PID always, the DC (observer) and the ILC optionally."""
-
-    name: str
-    label: str
-    dc: bool
-    ilc: bool
-
-
-#: The publication's four controllers (same parameters, switched terms).
-CONTROLLERS: dict[str, ControllerSpec] = {
-    "M1": ControllerSpec("M1", "PID", dc=False, ilc=False),
-    "M2": ControllerSpec("M2", "PIDDC", dc=True, ilc=False),
-    "M3": ControllerSpec("M3", "LPID", dc=False, ilc=True),
-    "M4": ControllerSpec("M4", "LPIDDC", dc=True, ilc=True),
-}
-CONTROLLER_NAMES: tuple[str, ...] = tuple(CONTROLLERS)
 
 
 def get_controller(name: str) -> ControllerSpec:
