@@ -59,6 +59,7 @@ from mlrt_design.dynamics.equilibrium import (
     weight_wrench,
 )
 from mlrt_design.dynamics.rigid_body import RotationModel, _state_derivative, resolve_wrench_matrix
+from mlrt_design.magnetics.shipped import gamma_geometry_digest
 
 __all__ = [
     "SchemeCoupling",
@@ -315,22 +316,31 @@ class CouplingResult:
         }
 
 
-def _gamma_and_jacobian(gamma_fn: ca.Function) -> ca.Function:
+def _gamma_and_jacobian(gamma_fn: ca.Function, own_config: Config | None = None) -> ca.Function:
     """ "gamma_and_jacobian": pose → (Γ 6×8, ∂vec(Γ)/∂p 48×6), as compiled C when a compiler works.
 
     Γ is the expensive part of the analysis (a quadrature over every coil); compiling it with
     its Jacobian once (cached on disk by `mlrt_design._codegen`) makes the grid affordable.
+    `own_config`: `gamma_fn` is that configuration's magnetic model, so the compiled object is
+    found by its geometry (`magnetics.shipped.gamma_geometry_digest`) without generating its C
+    again (about a second per analysis); another Γ is found by its generated source.
     """
-    pose = ca.MX.sym("pose", 6)
-    gamma = gamma_fn(pose)
-    fn = ca.Function(
-        "gamma_and_jacobian",
-        [pose],
-        [gamma, ca.jacobian(ca.vec(gamma), pose)],
-        ["pose"],
-        ["gamma", "dgamma"],
-    )
-    return _codegen.compiled(fn)[0]
+
+    def build() -> ca.Function:
+        pose = ca.MX.sym("pose", 6)
+        gamma = gamma_fn(pose)
+        return ca.Function(
+            "gamma_and_jacobian",
+            [pose],
+            [gamma, ca.jacobian(ca.vec(gamma), pose)],
+            ["pose"],
+            ["gamma", "dgamma"],
+        )
+
+    if own_config is not None:
+        key = gamma_geometry_digest(own_config)
+        return _codegen.compiled_by_key("gamma_and_jacobian", key, build)[0]
+    return _codegen.compiled(build())[0]
 
 
 def _local_functions(config: Config, scheme: str, torque_frame: str, rotation: str) -> ca.Function:
@@ -470,8 +480,12 @@ def coupling_analysis(
 
     # Γ and its pose Jacobian where they are needed: the plant at the grid poses, the
     # allocation at p₀ (fixed) and at p ± δ (tracking); everything else is cheap SX.
-    plant_eval = _gamma_and_jacobian(plant_gamma)
-    alloc_eval = plant_eval if alloc_gamma is plant_gamma else _gamma_and_jacobian(alloc_gamma)
+    own = wrench_matrix is None
+    alloc_eval = _gamma_and_jacobian(alloc_gamma, config if own else None)
+    if alloc_gamma is plant_gamma:
+        plant_eval = alloc_eval
+    else:
+        plant_eval = _gamma_and_jacobian(plant_gamma, config if true_wrench_matrix is None else None)
     g_plant = _batched(plant_eval, n, poses)
     g_alloc = {
         0.0: [np.broadcast_to(g, (n,) + g.shape[1:]) for g in _batched(alloc_eval, 1, p_nom[None])],
