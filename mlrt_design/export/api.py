@@ -3,7 +3,8 @@
 With ``fmu=True`` the folder also gets mlrt_controller.fmu (`fmu.write_fmu`, FMI 2.0 co-simulation).
 
 The folder is built in a temporary sibling (sources written, compiled once with the strict flags
-of `csource.CFLAGS` as a check, the check's library removed), then renamed onto `out`; a previous
+of `csource.CFLAGS` as a check, the check's library removed; with ``fmu=True`` the FMU's build,
+which compiles the same sources with the same flags, is that check), then renamed onto `out`; a previous
 export there is replaced, any other non-empty folder refused. `export.json` beside the sources
 states what was exported (sizes, signals and units, the law).
 """
@@ -141,13 +142,15 @@ def export_controller(
             "it extrapolates outside",
         }
         files = write_sources(ctrl, tmp, precision, meta)
-        with tempfile.TemporaryDirectory() as build:
-            build_shared(tmp, Path(build) / "libmlrt_controller.so")
         if fmu:
             from mlrt_design.export.fmu import MODEL_IDENTIFIER, write_fmu
 
+            # its shared library is the sources (and the FMI wrapper) compiled with CFLAGS: the check
             write_fmu(ctrl, tmp, tmp / f"{MODEL_IDENTIFIER}.fmu", meta)
             files.append(f"{MODEL_IDENTIFIER}.fmu")
+        else:
+            with tempfile.TemporaryDirectory() as build:
+                build_shared(tmp, Path(build) / "libmlrt_controller.so")
         info = describe(ctrl, precision, config, [*files, MARKER], meta.get("learning_data"))
         (tmp / MARKER).write_text(json.dumps(info, indent=2) + "\n")
         old = None
