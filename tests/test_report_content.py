@@ -11,6 +11,7 @@ import html
 import importlib
 import re
 
+import numpy as np
 import pytest
 
 from mlrt_design.config import Config
@@ -151,6 +152,35 @@ def test_field_model_accuracy_is_the_measured_one(default_data):
     # the generated prose (the embedded TOML, written by config/, left out) cites no internal spec
     prose = re.sub(r"```.*?```", "", text, flags=re.S)
     assert "≈1e-4" not in prose and "BRIEF" not in prose
+
+
+def test_exact_ring_field_is_magpylibs_ring_and_a_cached_copy_of_it(tmp_path, monkeypatch):
+    """The accuracy's reference field: Magpylib's CylinderSegment per segment, summed (the field
+    is additive), computed on a cold cache and read back, unchanged, on a warm one."""
+    import magpylib
+
+    from mlrt_design.magnetics import magnet_segments
+    from mlrt_design.report.accuracy import exact_ring_field
+
+    monkeypatch.setenv("MLRT_DESIGN_CACHE", str(tmp_path))
+    config = Config()
+    points = np.array([[0.06, 0.0, -0.002], [0.0, 0.07, -0.004], [-0.05, -0.02, -0.003]])
+    direct = sum(
+        magpylib.magnet.CylinderSegment(
+            polarization=s.polarization,
+            dimension=(s.r_inner, s.r_outer, s.height, np.degrees(s.phi_start), np.degrees(s.phi_end)),
+            position=(0.0, 0.0, s.z_bottom + 0.5 * s.height),
+        ).getB(points)
+        for s in magnet_segments(config)
+    )
+    cold = exact_ring_field(config, points)
+    assert len(list(tmp_path.glob("exact_ring_field_*.npy"))) == 1
+    # a sum in another order: the same field to rounding (max |B| is ~0.5 T)
+    assert np.max(np.abs(cold - direct)) < 1e-12
+    assert np.array_equal(exact_ring_field(config, points), cold)
+    # another point set is another entry
+    exact_ring_field(config, points[:2])
+    assert len(list(tmp_path.glob("exact_ring_field_*.npy"))) == 2
 
 
 def test_rendering_runs_no_design_analysis_or_simulation(collect_with, monkeypatch, tmp_path):

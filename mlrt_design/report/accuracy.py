@@ -4,18 +4,25 @@ measured where the force is integrated: at the coils' quadrature nodes at the no
 The reference is the full ring summed segment by segment with Magpylib's `CylinderSegment`
 (exact closed form), an independent route: the model itself samples one reference segment and
 assembles the ring by FFT convolution. The report states these measured figures instead of a
-remembered one.
+remembered one. Magpylib's field at the sampled nodes (19 200 segment evaluations, seconds) is a
+function of the ring and the points alone, so it is kept in the disk cache
+(`mlrt_design._codegen.cache_dir`) under a key of both and of Magpylib's version, as the field
+model's kernel is; the model's field is evaluated every time.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 from dataclasses import dataclass
 
 import numpy as np
 
+from mlrt_design._atomic import write_atomically
+from mlrt_design._codegen import cache_dir
 from mlrt_design.config import Config
 
-__all__ = ["FieldAccuracy", "field_accuracy"]
+__all__ = ["FieldAccuracy", "field_accuracy", "exact_ring_field"]
 
 #: nodes sampled (fixed seed): the relative RMS over 400 nodes is stable to a few % of itself
 _SAMPLES = 400
@@ -73,27 +80,15 @@ def field_accuracy(config: Config, pose) -> FieldAccuracy:
     -------
     FieldAccuracy
     """
-    import magpylib
-
-    from mlrt_design.magnetics import coil_nodes, field_model, flux_density, magnet_segments
+    from mlrt_design.magnetics import coil_nodes, field_model, flux_density
     from mlrt_design.magnetics.geometry import rotation_matrix
 
     pose = np.asarray(pose, dtype=float)
     nodes = coil_nodes(config).positions
     pick = np.random.default_rng(0).choice(len(nodes), size=min(_SAMPLES, len(nodes)), replace=False)
     points = nodes[np.sort(pick)]
-    ring = magpylib.Collection(
-        [
-            magpylib.magnet.CylinderSegment(
-                polarization=s.polarization,
-                dimension=(s.r_inner, s.r_outer, s.height, np.degrees(s.phi_start), np.degrees(s.phi_end)),
-                position=(0.0, 0.0, s.z_bottom + 0.5 * s.height),
-            )
-            for s in magnet_segments(config)
-        ]
-    )
     rot = rotation_matrix(*pose[3:])
-    exact = ring.getB((points - pose[:3]) @ rot) @ rot.T
+    exact = exact_ring_field(config, (points - pose[:3]) @ rot) @ rot.T
     model = flux_density(points, pose, config)
     err = model - exact
     fitted = field_model(config)
@@ -105,3 +100,43 @@ def field_accuracy(config: Config, pose) -> FieldAccuracy:
         harmonics=len(fitted.harmonics),
         coefficients=fitted.n_coefficients,
     )
+
+
+def exact_ring_field(config: Config, points: np.ndarray) -> np.ndarray:
+    """B (N, 3) [T] of the ideal ring of `config` at `points` (N, 3) [m] in the mover frame, by
+    Magpylib's `CylinderSegment` summed over the segments (Eq. 1's field), disk-cached (module
+    docstring)."""
+    import magpylib
+
+    from mlrt_design.magnetics import magnet_segments
+
+    points = np.ascontiguousarray(points, dtype=float)
+    segments = [
+        (
+            list(map(float, s.polarization)),
+            [s.r_inner, s.r_outer, s.height, float(np.degrees(s.phi_start)), float(np.degrees(s.phi_end))],
+            s.z_bottom + 0.5 * s.height,
+        )
+        for s in magnet_segments(config)
+    ]
+    blob = json.dumps([magpylib.__version__, segments]).encode() + points.tobytes()
+    path = cache_dir() / f"exact_ring_field_{hashlib.sha256(blob).hexdigest()[:24]}.npy"
+    try:
+        return np.load(path)
+    except (OSError, ValueError):
+        pass
+    ring = magpylib.Collection(
+        [
+            magpylib.magnet.CylinderSegment(
+                polarization=tuple(pol), dimension=tuple(dim), position=(0.0, 0.0, z_mid)
+            )
+            for pol, dim, z_mid in segments
+        ]
+    )
+    b = np.asarray(ring.getB(points), dtype=float)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomically(path, lambda handle: np.save(handle, b))
+    except OSError:
+        pass  # no writable cache: the field is still returned
+    return b
