@@ -28,7 +28,7 @@ import casadi as ca
 
 from mlrt_design._atomic import write_path_atomically
 
-__all__ = ["compiled", "compiled_by_key", "cache_dir", "compiler", "source_digest"]
+__all__ = ["compiled", "compiled_by_key", "cache_dir", "compiler", "one_builder", "source_digest"]
 
 #: -Og: the generated C of a large expression graph (the quadrature Γ: 4 MB of straight-line code)
 #: compiles in a fifth of the time it takes at -O1 (2.9 vs 13.0 s; register allocation dominates
@@ -82,7 +82,7 @@ def _compile_source(cc: str, source: Path, target: Path, extra_flags: tuple[str,
 
 
 @contextlib.contextmanager
-def _one_builder(target: Path):
+def one_builder(target: Path):
     """Held while `target` is built: another process that needs the same object (a second test
     worker, a study's pool) waits for it and loads it instead of compiling it again. An advisory
     lock on ``target.lock`` (POSIX); where there is none, both may compile, and the atomic rename
@@ -118,7 +118,7 @@ def compiled_by_key(name: str, key: str, build, extra_flags: tuple[str, ...] = (
     target = cache_dir() / f"{name}_k{digest}.so"
     try:
         if not target.exists():
-            with _one_builder(target):
+            with one_builder(target):
                 if not target.exists():  # not built meanwhile by another process
                     fn = build()
                     if fn.name() != name:
@@ -154,7 +154,7 @@ def compiled(fn: ca.Function, extra_flags: tuple[str, ...] = ()) -> tuple[ca.Fun
             folder = cache_dir()
             target = folder / f"{fn.name()}_{key}.so"
             if not target.exists():
-                with _one_builder(target):
+                with one_builder(target):
                     if not target.exists():  # not compiled meanwhile by another process
                         _compile_source(cc, Path(tmp, source_name), target, extra_flags)
         return ca.external(fn.name(), str(target)), "c"

@@ -52,7 +52,7 @@ def test_the_lock_makes_the_second_builder_wait(cache):
     inside = threading.Event()
 
     def first():
-        with _codegen._one_builder(target):
+        with _codegen.one_builder(target):
             inside.set()
             order.append("first in")
             threading.Event().wait(0.3)
@@ -61,7 +61,7 @@ def test_the_lock_makes_the_second_builder_wait(cache):
 
     def second():
         inside.wait()
-        with _codegen._one_builder(target):
+        with _codegen.one_builder(target):
             order.append("second in: " + ("built" if target.exists() else "missing"))
 
     a, b = threading.Thread(target=first), threading.Thread(target=second)

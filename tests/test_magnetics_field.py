@@ -114,3 +114,35 @@ def test_flux_density_rejects_bad_input(default_config):
         flux_density([[0.0, 0.0, -0.004]], POSES[0], default_config)
     with pytest.raises(MlrtInputError, match="`params`"):
         flux_density(pts, POSES[0], params="default")
+
+
+def test_a_kernel_needed_twice_at_once_is_computed_once(tmp_path, monkeypatch):
+    """Two callers (threads here; test workers or a study's pool in use) that need the same
+    uncached kernel: one computes it, the other waits on the lock and reads the file."""
+    import threading
+
+    from mlrt_design.config import Config
+    from mlrt_design.magnetics import field
+
+    monkeypatch.setenv("MLRT_DESIGN_CACHE", str(tmp_path))
+    calls = []
+
+    def slow_kernel(config, domain):
+        calls.append(1)
+        threading.Event().wait(0.3)  # long enough for the second caller to find the lock held
+        return np.full((3, 3, 2, 2, 2), 1.5 + 0.5j)
+
+    monkeypatch.setattr(field, "_compute_kernel", slow_kernel)
+    config = Config()
+    results = []
+    threads = [
+        threading.Thread(target=lambda: results.append(field._kernel(config, field.field_domain(config))))
+        for _ in range(2)
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=60)
+    assert len(calls) == 1 and len(results) == 2
+    for r in results:
+        np.testing.assert_array_equal(r, np.full((3, 3, 2, 2, 2), 1.5 + 0.5j))

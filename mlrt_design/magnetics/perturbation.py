@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mlrt_design._atomic import write_atomically
-from mlrt_design._codegen import cache_dir
+from mlrt_design._codegen import cache_dir, one_builder
 from mlrt_design.config import COILS_PER_PHASE, N_PHASES, Config
 from mlrt_design.magnetics import field as _field
 from mlrt_design.magnetics.geometry import coil_nodes, ideal_polarization_local, rotation_matrix
@@ -209,6 +209,16 @@ def _basis_key(config: Config, poses: np.ndarray) -> str:
     return hashlib.sha256(blob).hexdigest()[:20]
 
 
+def _build_basis(config: Config, poses: np.ndarray) -> np.ndarray:
+    """(levels, P, 6, coils, n, c, 2): `_coil_wrenches` at the translation levels `_LEVELS`."""
+    coef, domain, scale = _fitted_kernel(config)
+    levels = [
+        _coil_wrenches(config, poses + np.r_[lv * TRANSLATION_STEP, 0, 0, 0], coef, domain, scale)
+        for lv in _LEVELS
+    ]
+    return np.stack(levels)
+
+
 def gamma_basis(config: Config, poses: np.ndarray) -> GammaBasis:
     """The `GammaBasis` of the geometry of `config` at `poses` (N, 6) [m, rad], disk-cached.
 
@@ -236,17 +246,19 @@ def gamma_basis(config: Config, poses: np.ndarray) -> GammaBasis:
     try:
         basis = np.load(path)
     except (OSError, ValueError):
-        coef, domain, scale = _fitted_kernel(config)
-        levels = [
-            _coil_wrenches(config, poses + np.r_[lv * TRANSLATION_STEP, 0, 0, 0], coef, domain, scale)
-            for lv in _LEVELS
-        ]
-        basis = np.stack(levels)
+        basis = None
+    if basis is None:
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            write_atomically(path, lambda handle: np.save(handle, basis))
-        except OSError:
-            pass
+            # one process builds it; another that needs it meanwhile (a pool, a test worker) waits
+            with one_builder(path):
+                try:
+                    basis = np.load(path)
+                except (OSError, ValueError):
+                    basis = _build_basis(config, poses)
+                    write_atomically(path, lambda handle: np.save(handle, basis))
+        except OSError:  # no writable cache folder: the basis is still returned
+            if basis is None:
+                basis = _build_basis(config, poses)
     return GammaBasis(poses, basis, phase, float(config.coils.turns), theta, basis.shape[4])
 
 
