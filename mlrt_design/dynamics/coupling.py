@@ -58,7 +58,7 @@ from mlrt_design.dynamics.equilibrium import (
     nominal_pose,
     weight_wrench,
 )
-from mlrt_design.dynamics.rigid_body import RotationModel, _state_derivative, resolve_wrench_matrix
+from mlrt_design.dynamics.rigid_body import RotationModel, resolve_wrench_matrix, state_derivative
 from mlrt_design.magnetics.shipped import gamma_geometry_digest
 
 __all__ = [
@@ -369,7 +369,7 @@ def _local_functions(config: Config, scheme: str, torque_frame: str, rotation: s
         return g_a + ca.reshape(ca.mtimes(dg_a, pose_hat - (p_lin + delta)), 6, N_PHASES)
 
     h, a_alloc, h_alloc = _allocated_wrench_map(config, plant, alloc, scheme, torque_frame, state[0:6], delta)
-    xdot = _state_derivative(config, state, ca.mtimes(h, command), rotation)
+    xdot = state_derivative(config.mass, state, ca.mtimes(h, command), rotation)
     return ca.Function(
         "allocation_loop_local",
         [state, command, delta, p_lin, g_p, dg_p, g_a, dg_a],

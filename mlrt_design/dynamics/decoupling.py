@@ -34,9 +34,9 @@ from mlrt_design.dynamics.rigid_body import (
     STATE_NAMES,
     WRENCH_NAMES,
     RotationModel,
-    _state_derivative,
     resolve_wrench_matrix,
     rotation_matrix,
+    state_derivative,
 )
 
 __all__ = [
@@ -109,7 +109,7 @@ def _decoupled_functions(
     h_x, _, _ = _allocated_wrench_map(
         config, plant_gamma, alloc_gamma, scheme, torque_frame, state[0:6], delta
     )
-    xdot = _state_derivative(config, state, ca.mtimes(h_x, command), rotation)
+    xdot = state_derivative(config.mass, state, ca.mtimes(h_x, command), rotation)
     jac = ca.Function(
         "decoupled_jacobian",
         [state, command, delta],

@@ -44,6 +44,7 @@ __all__ = [
     "resolve_wrench_matrix",
     "rigid_body_function",
     "rigid_body_step",
+    "state_derivative",
 ]
 
 #: The rotational model: the exact rigid body, or the publication's small-angle Eq. 5.
@@ -180,9 +181,11 @@ def resolve_wrench_matrix(config: Config, wrench_matrix: ca.Function | np.ndarra
     return ca.Function("wrench_matrix", [pose], [ca.SX(ca.DM(gamma))], ["pose"], ["gamma"])
 
 
-def _state_derivative(config: Config, state, wrench, rotation: str):
-    """ẋ of the state for a total wrench on the mover (stator frame, about the pose origin)."""
-    mass = config.mass
+def state_derivative(mass, state, wrench, rotation: str):
+    """ẋ (12) of the state (pose, pose rates) for a total wrench (6) on the mover (stator frame,
+    about the pose origin), Eq. 5 ("eq5") or the exact rigid body ("rigid"); `mass` holds mass
+    [kg], gravity [m/s²] and inertia_x, inertia_y, inertia_z [kg·m²] (``config.mass``, numbers
+    or CasADi symbols)."""
     pose_rate = state[6:12]
     force, torque = wrench[0:3], wrench[3:6]
     linear_acc = force / mass.mass - ca.vertcat(0, 0, mass.gravity)
@@ -244,7 +247,7 @@ def rigid_body_function(
     currents = ca.MX.sym("currents", N_PHASES)
     wrench_ext = ca.MX.sym("wrench_ext", 6)
     wrench = ca.mtimes(gamma_fn(state[0:6]), currents) + wrench_ext
-    state_dot = _state_derivative(config, state, wrench, rotation)
+    state_dot = state_derivative(config.mass, state, wrench, rotation)
     fn = ca.Function(
         "rigid_body",
         [state, currents, wrench_ext],
