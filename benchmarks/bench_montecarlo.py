@@ -2,8 +2,10 @@
 1 → 2 worker scaling (local pool and a Dask LocalCluster), and the memory of a worker.
 
 - per sample: the median time of one design-only sample in this process, warm (the nominal
-  model and its Γ basis built; with and without the lifted ILC norms), and of one sample with
-  the 8 experiments of M4;
+  model and its Γ basis built; with and without the lifted ILC norms), and of a sample with
+  the 8 experiments of M4 (after one warm-up sample: the configuration's loops compiled),
+  wall and CPU time, on the fast path (`MonteCarloPlan.fast_experiments`; `--exact` the
+  reference path);
 - scaling: a design-only study of `--samples` samples run on 1 and on 2 workers, in this one
   run: wall (call to last chunk, pool or cluster start included) and steady rate (first to
   last chunk written), and the 2-worker / 1-worker ratios;
@@ -14,7 +16,8 @@ BLAS threads are pinned to 1 so that a worker uses one core. The machine may be 
 "cores got" column (CPU seconds of the workers per wall second, from the OS) says how many
 cores the workers really had.
 
-Run: python benchmarks/bench_montecarlo.py [--samples 40] [--chunk 2] [--experiments 1] [--no-dask]
+Run: python benchmarks/bench_montecarlo.py [--samples 40] [--chunk 2] [--experiments 3] [--exact]
+[--experiments-only] [--no-dask]
 """
 
 from __future__ import annotations
@@ -67,7 +70,13 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=40)
     parser.add_argument("--chunk", type=int, default=2)
-    parser.add_argument("--experiments", type=int, default=1, help="samples with the 8 experiments (0 skips)")
+    parser.add_argument(
+        "--experiments", type=int, default=3, help="samples with the 8 experiments after a warm-up (0 skips)"
+    )
+    parser.add_argument("--exact", action="store_true", help="the experiments on the reference path")
+    parser.add_argument(
+        "--experiments-only", action="store_true", help="only the samples with experiments (no scaling)"
+    )
     parser.add_argument("--no-dask", action="store_true")
     args = parser.parse_args(argv)
 
@@ -76,7 +85,7 @@ def main(argv=None) -> int:
     study = montecarlo_study(config, args.samples, chunk_size=args.chunk)
     print(f"nominal model and Γ basis: {time.perf_counter() - t:.1f} s (basis from the disk cache when warm)")
     plan = study.plan
-    for lifted in (True, False):
+    for lifted in (True, False) if not args.experiments_only else ():
         p = MonteCarloPlan(plan.model, lifted=lifted)
         montecarlo_task(p, Sample(0, 1))  # warm-up
         times = []
@@ -91,16 +100,24 @@ def main(argv=None) -> int:
     if args.experiments:
         from mlrt_design.sim import SCENARIO_NAMES
 
-        p = MonteCarloPlan(plan.model, tuple(SCENARIO_NAMES), ("M4",))
-        times = []
-        for i in range(args.experiments):
-            t = time.perf_counter()
+        p = MonteCarloPlan(plan.model, tuple(SCENARIO_NAMES), ("M4",), fast_experiments=not args.exact)
+        t = time.perf_counter()
+        montecarlo_task(p, Sample(0, 1))  # warm-up: the loops of the configuration
+        print(f"warm-up sample with the 8 experiments: {time.perf_counter() - t:.1f} s")
+        times, cpu = [], []
+        for i in range(1, 1 + args.experiments):
+            t, c = time.perf_counter(), time.process_time()
             montecarlo_task(p, Sample(i, 1))
             times.append(time.perf_counter() - t)
-        med = statistics.median(times)
+            cpu.append(time.process_time() - c)
+        med, med_cpu = statistics.median(times), statistics.median(cpu)
+        path = "reference" if args.exact else "fast"
         print(
-            f"sample with the 8 experiments of M4: {med:.1f} s median of {len(times)} ({1 / med:.3f} samples/s per core)"
+            f"sample with the 8 experiments of M4 ({path} path): {med:.2f} s wall, {med_cpu:.2f} s CPU, "
+            f"median of {len(times)} ({1 / med:.2f} samples/s per core; {1 / med_cpu:.2f} by CPU time)"
         )
+    if args.experiments_only:
+        return 0
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp_name:

@@ -111,6 +111,10 @@ class MonteCarloPlan:
     experiments: tuple[str, ...] = ()
     controllers: tuple[str, ...] = ("M4",)
     lifted: bool = True
+    fast_experiments: bool = True
+    """the experiments' Γ_true tables by `_sample_table` (the configuration's table structure,
+    `magnetics.parametric`); False: `_exact_table` (the reference: adaptive tables of the
+    quadrature Γ of the sample's own field model, ~10× slower)"""
 
     def digest(self) -> str:
         """Fingerprint: the configuration's digest, the poses and the experiments."""
@@ -118,6 +122,8 @@ class MonteCarloPlan:
         h.update(np.ascontiguousarray(self.model.poses).tobytes())
         h.update(b"fast" if self.model.basis is not None else b"exact")
         h.update(repr((self.experiments, self.controllers, self.lifted)).encode())
+        if self.experiments and self.fast_experiments:
+            h.update(b"sample-tables")
         return h.hexdigest()
 
 
@@ -150,6 +156,47 @@ def _vm_gamma(fn):
     return _Gamma()
 
 
+def _exact_table(config: Config, sample: TableSample):
+    """(table, callback): the reference simulated table of `sample`, Γ_true the quadrature Γ of
+    its own field model (`wrench_matrix_function`) evaluated in the VM by the adaptive tables of
+    `sim`; hold the callback while the table is used (CasADi does not keep it alive)."""
+    import casadi as ca
+
+    from mlrt_design.magnetics import wrench, wrench_matrix_function
+    from mlrt_design.sim.truth import SimulatedTable
+
+    true_fn = wrench.wrench_matrix_function.__wrapped__(config, sample.imperfections)
+    callback = _vm_gamma(true_fn)
+    pose = ca.MX.sym("pose", 6)
+    # the true table at the measured pose sits gap_offset higher (the sensors' zero)
+    offset = ca.DM([0.0, 0.0, sample.gap_offset, 0.0, 0.0, 0.0])
+    shifted = ca.Function("wrench_matrix", [pose], [callback(pose + offset)], ["pose"], ["gamma"])
+    mass, inertia = sample.true_mass(config)
+    return SimulatedTable(mass, inertia, wrench_matrix_function(config), shifted, None), callback
+
+
+def _sample_table(config: Config, sample: TableSample):
+    """The simulated table of `sample` with its force-map tables at the configuration's structure
+    (`sim.sample_tables`), Γ_true from `magnetics.parametric` (the reference's Γ to rounding),
+    seen ``gap_offset`` higher than measured."""
+    from mlrt_design.magnetics import wrench_matrix_function
+    from mlrt_design.magnetics.parametric import gamma_at_poses, table_parameters
+    from mlrt_design.sim.sample_tables import SampleForceMaps
+    from mlrt_design.sim.truth import SimulatedTable
+
+    parameters = table_parameters(config, sample.imperfections)
+    offset = np.array([0.0, 0.0, sample.gap_offset, 0.0, 0.0, 0.0])
+
+    def gamma_at(poses):
+        return gamma_at_poses(config, parameters, np.atleast_2d(poses) + offset)
+
+    true_gamma = _vm_gamma(lambda pose: gamma_at(np.asarray(pose, dtype=float).reshape(1, 6))[0])
+    mass, inertia = sample.true_mass(config)
+    return SimulatedTable(
+        mass, inertia, wrench_matrix_function(config), true_gamma, None, SampleForceMaps(gamma_at)
+    )
+
+
 def _experiments(plan: MonteCarloPlan, sample: TableSample) -> dict[str, Any]:
     """e_RMS and e_M [m or rad] of each controller on each experiment, on this table.
 
@@ -157,13 +204,10 @@ def _experiments(plan: MonteCarloPlan, sample: TableSample) -> dict[str, Any]:
     quadrature Γ), seen ``gap_offset`` higher than measured; this table's mass properties; the
     sensor noise times ``noise_factor``. The controller is the nominal one (built from the
     nominal configuration). Not modelled here: the latency (the simulation's delay is whole
-    samples, actuation.computation_delay_samples).
+    samples, actuation.computation_delay_samples). The force-map tables: `_sample_table`
+    (``plan.fast_experiments``) or `_exact_table`.
     """
-    import casadi as ca
-
-    from mlrt_design.magnetics import wrench, wrench_matrix_function
     from mlrt_design.sim import build_plan, run_plan
-    from mlrt_design.sim.truth import SimulatedTable
 
     config = plan.model.config
     noise = config.simulation.noise
@@ -175,14 +219,9 @@ def _experiments(plan: MonteCarloPlan, sample: TableSample) -> dict[str, Any]:
             }
         }
     )
-    true_fn = wrench.wrench_matrix_function.__wrapped__(config, sample.imperfections)
-    callback = _vm_gamma(true_fn)
-    pose = ca.MX.sym("pose", 6)
-    # the true table at the measured pose sits gap_offset higher (the sensors' zero)
-    offset = ca.DM([0.0, 0.0, sample.gap_offset, 0.0, 0.0, 0.0])
-    shifted = ca.Function("wrench_matrix", [pose], [callback(pose + offset)], ["pose"], ["gamma"])
-    mass, inertia = sample.true_mass(config)
-    table = SimulatedTable(mass, inertia, wrench_matrix_function(config), shifted, None)
+    table, _held = (
+        (_sample_table(config, sample), None) if plan.fast_experiments else _exact_table(config, sample)
+    )
     row: dict[str, Any] = {}
     for controller in plan.controllers:
         for scenario in plan.experiments:
@@ -193,9 +232,10 @@ def _experiments(plan: MonteCarloPlan, sample: TableSample) -> dict[str, Any]:
             row[f"m.{key}.e_rms"] = None if result.e_rms is None else float(result.e_rms)
             row[f"m.{key}.e_max"] = None if result.e_max is None else float(result.e_max)
             row[f"pass.{key}.converged"] = not result.diverged
-    from mlrt_design.magnetics import field
+    if not plan.fast_experiments:
+        from mlrt_design.magnetics import field
 
-    field.field_model.cache_clear()
+        field.field_model.cache_clear()  # the sample's field model (`_exact_table`)
     return row
 
 

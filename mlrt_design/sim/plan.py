@@ -322,6 +322,31 @@ def _coupled_loop(
     return (step, *_trial(config, step, n), info)
 
 
+@functools.lru_cache(maxsize=8)
+def _siso_sampled_loop(config: Config, settings: LoopSettings, axis: str, n: int):
+    """`_siso_loop` of a sampled table (`truth.SimulatedTable.force_maps`): the configuration's
+    allocation and structure, the table's numbers the run's `sampled.TABLE_SIGNAL` (built once
+    per configuration, not per sample)."""
+    from mlrt_design.sim.sampled import SampledAxisPlant
+
+    ctrl = axis_controller(config, axis)
+    plant = SampledAxisPlant.build(config, axis, axis_force_map(config, axis, default_table(config)))
+    step = step_function(settings, (ctrl,), plant, observer_input=True)
+    return (step, *_trial(config, step, n, SISO_TRIAL_FLAGS), {})
+
+
+@functools.lru_cache(maxsize=4)
+def _coupled_sampled_loop(config: Config, settings: LoopSettings, moving: tuple[str, ...], n: int):
+    """`_coupled_loop` of a sampled table with Γ as pose tables: the configuration's Γ_model table
+    and structure, Γ_true's numbers and the mass properties the run's `sampled.TABLE_SIGNAL`."""
+    from mlrt_design.sim.sampled import SampledCoupledPlant
+
+    ctrls = tuple(axis_controller(config, a) for a in AXES)
+    plant = SampledCoupledPlant.build_sampled(config, moving)
+    step = step_function(settings, ctrls, plant, observer_input=True)
+    return (step, *_trial(config, step, n))
+
+
 def _trial(
     config: Config, step: StepFunction, n: int, extra_flags: tuple[str, ...] = ()
 ) -> tuple[ca.Function, str]:
@@ -417,17 +442,32 @@ def build_plan(
         "sensor_latency": config.simulation.measurement.latency,
         OBSERVER_SIGNAL: observer_values(controllers)[:, None],
     }
+    # a sampled table (a Monte-Carlo sample's) runs on the configuration's loops, its numbers an input
+    sampled = table.force_maps is not None and force_map in (True, "table")
     if coupled:
         moving = scen.tracked_axes
-        step, trial_fn, backend, info = _coupled_loop(
-            _loop_config(config), settings, moving, force_map, table, n
-        )
+        if sampled:
+            from mlrt_design.sim.sampled import TABLE_SIGNAL, coupled_values
+
+            step, trial_fn, backend = _coupled_sampled_loop(loop_config, settings, moving, n)
+            info = {"force_map": coupled_table_info(loop_config, moving, table)}
+            switches[TABLE_SIGNAL] = coupled_values(loop_config, moving, table)[:, None]
+        else:
+            step, trial_fn, backend, info = _coupled_loop(
+                _loop_config(config), settings, moving, force_map, table, n
+            )
         switches.update(
             on_z=float(scen.axis == "z"),
             on_gamma=float(scen.axis == "gamma"),
             lateral_stiffness=np.array(config.simulation.lateral.matrix)[:, None],
         )
         model = "coupled-6dof"
+    elif sampled:
+        from mlrt_design.sim.sampled import TABLE_SIGNAL, axis_values
+
+        step, trial_fn, backend, info = _siso_sampled_loop(loop_config, settings, scen.axis, n)
+        switches[TABLE_SIGNAL] = axis_values(loop_config, scen.axis, table)[:, None]
+        model = "siso-force-map"
     else:
         step, trial_fn, backend, info = _siso_loop(
             _loop_config(config), settings, scen.axis, force_map, table, n

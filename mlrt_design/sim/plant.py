@@ -67,7 +67,10 @@ class AxisForceMap:
 def axis_force_map(config: Config, axis: str, table: SimulatedTable) -> AxisForceMap:
     """Tables of the allocation (`table.model_gamma`) and the realised force (`table.true_gamma`)
     along `axis`, with the other coordinates at the nominal pose of `config` (cached in memory, and
-    on disk when `table.stored_for(config)`: `tables.cached_arrays`); Γ evaluated batched in compiled C."""
+    on disk when `table.stored_for(config)`: `tables.cached_arrays`); Γ evaluated batched in compiled C.
+    A table with ``force_maps`` (a sampled table, `sample_tables.SampleForceMaps`) has its own."""
+    if table.force_maps is not None:
+        return table.force_maps.axis_force_map(config, axis)
     a = AXES.index(axis)
     low, high = coordinate_range(config, axis)
 

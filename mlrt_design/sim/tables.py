@@ -389,7 +389,10 @@ def pose_table(config: Config, which: str, moving: tuple[str, ...], table: Simul
     """`PoseTable` of `table`'s Γ_model (`which` = "model") or Γ_true ("true") with Chebyshev
     coordinates `moving` over `coordinate_range`, the others affine about the nominal pose.
 
-    Stored on disk (`cached_arrays`) only when `table.stored_for(config)` (the configuration's own Γ)."""
+    Stored on disk (`cached_arrays`) only when `table.stored_for(config)` (the configuration's own Γ).
+    A table with ``force_maps`` (a sampled table, `sample_tables.SampleForceMaps`) has its own."""
+    if table.force_maps is not None:
+        return table.force_maps.pose_table(config, which, moving)
     idx = tuple(AXES.index(a) for a in moving)
     ranges = [coordinate_range(config, a) for a in moving]
     nominal = axis_pose(config, "z", config.working_range.nominal_gap)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 
@@ -53,6 +54,10 @@ class SimulatedTable:
         The magnetic part of a configuration (`magnetic_config`) whose Γ_model and Γ_true
         stand in for the Functions not given, built on first use only, so that a run whose
         interpolation tables are on disk never builds the field model.
+    force_maps : object or None
+        A sampled table's own force-map tables (`sample_tables.SampleForceMaps`: the
+        configuration's structure, this table's numbers); `tables.pose_table` and
+        `plant.axis_force_map` take them from it. None: built from the Γs.
     """
 
     mass: float
@@ -60,11 +65,12 @@ class SimulatedTable:
     model_gamma: ca.Function | None = None
     true_gamma: ca.Function | None = None
     magnetics: Config | None = None
+    force_maps: Any = None
 
     @property
     def store(self) -> bool:
         """Whether tables of this table's Γ may be stored on disk under the configuration's key."""
-        return self.model_gamma is None and self.true_gamma is None
+        return self.model_gamma is None and self.true_gamma is None and self.force_maps is None
 
     def stored_for(self, config: Config) -> bool:
         """Whether a run of `config` may read and write this table's force-map tables under
