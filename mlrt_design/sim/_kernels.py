@@ -65,6 +65,25 @@ def chebyshev_table(
     return chebyshev_table_batched(batch, low, high, tol=tol, max_degree=max_degree)
 
 
+def chebyshev_at_degree(
+    func: Callable[[np.ndarray], np.ndarray], low: float, high: float, degree: int
+) -> ChebyshevTable:
+    """The Chebyshev interpolant of degree `degree` on [low, high] of `func` ((n,) → (n, n_outputs),
+    all nodes at once); its error estimate is the largest coefficient of the last quarter relative
+    to the largest value."""
+    k = np.arange(degree + 1)
+    nodes = np.cos(np.pi * (k + 0.5) / (degree + 1))  # Chebyshev points of the first kind
+    values = np.asarray(func(0.5 * (high + low) + 0.5 * (high - low) * nodes), dtype=float)
+    values = values.reshape(degree + 1, -1)
+    # discrete cosine transform: c_j = 2/(n+1) Σ_k f(x_k) T_j(x_k), c_0 halved
+    basis = np.cos(np.outer(np.arange(degree + 1), np.pi * (k + 0.5) / (degree + 1)))
+    coef = 2.0 / (degree + 1) * basis @ values
+    coef[0] *= 0.5
+    scale = max(float(np.max(np.abs(values))), 1e-300)
+    tail = float(np.max(np.abs(coef[-(degree + 1) // 4 :]))) / scale
+    return ChebyshevTable(float(low), float(high), coef, tail)
+
+
 def chebyshev_table_batched(
     func: Callable[[np.ndarray], np.ndarray],
     low: float,
@@ -76,18 +95,10 @@ def chebyshev_table_batched(
     """As `chebyshev_table`, with `func` evaluating all nodes at once: (n,) → (n, n_outputs)."""
     degree = 8
     while True:
-        k = np.arange(degree + 1)
-        nodes = np.cos(np.pi * (k + 0.5) / (degree + 1))  # Chebyshev points of the first kind
-        values = np.asarray(func(0.5 * (high + low) + 0.5 * (high - low) * nodes), dtype=float)
-        values = values.reshape(degree + 1, -1)
-        # discrete cosine transform: c_j = 2/(n+1) Σ_k f(x_k) T_j(x_k), c_0 halved
-        basis = np.cos(np.outer(np.arange(degree + 1), np.pi * (k + 0.5) / (degree + 1)))
-        coef = 2.0 / (degree + 1) * basis @ values
-        coef[0] *= 0.5
-        scale = max(float(np.max(np.abs(values))), 1e-300)
-        tail = float(np.max(np.abs(coef[-(degree + 1) // 4 :]))) / scale
+        table = chebyshev_at_degree(func, low, high, degree)
+        tail = table.error_estimate
         if tail < tol:
-            return ChebyshevTable(float(low), float(high), coef, tail)
+            return table
         if degree >= max_degree:
             raise RuntimeError(
                 f"Chebyshev table did not converge to {tol:g} with degree {degree} (tail {tail:.2e})"

@@ -26,7 +26,7 @@ import numpy as np
 
 from mlrt_design.config import Config
 from mlrt_design.dynamics import AXES
-from mlrt_design.sim._kernels import ChebyshevTable
+from mlrt_design.sim._kernels import chebyshev_at_degree
 from mlrt_design.sim.plant import AxisForceMap, axis_force_map
 from mlrt_design.sim.tables import (
     REGULATED_HALF_WIDTH,
@@ -38,26 +38,10 @@ from mlrt_design.sim.tables import (
 )
 from mlrt_design.sim.truth import default_table
 
-__all__ = ["SampleForceMaps", "chebyshev_at_degree", "pose_table_at"]
+__all__ = ["SampleForceMaps", "pose_table_at"]
 
 #: random poses of the a-posteriori check of a pose table (as `tables._build_pose_table`)
 N_CHECK = 24
-
-
-def chebyshev_at_degree(values_at, low: float, high: float, degree: int) -> ChebyshevTable:
-    """Chebyshev interpolant of degree `degree` on [low, high] of `values_at` ((n,) → (n, k)):
-    the DCT of the values at the first-kind points (as `_kernels.chebyshev_table_batched`), its
-    error estimate the max |coefficient| of the last quarter relative to the largest value."""
-    k = np.arange(degree + 1)
-    nodes = np.cos(np.pi * (k + 0.5) / (degree + 1))
-    values = np.asarray(values_at(0.5 * (high + low) + 0.5 * (high - low) * nodes), dtype=float)
-    values = values.reshape(degree + 1, -1)
-    basis = np.cos(np.outer(np.arange(degree + 1), np.pi * (k + 0.5) / (degree + 1)))
-    coef = 2.0 / (degree + 1) * basis @ values
-    coef[0] *= 0.5
-    scale = max(float(np.max(np.abs(values))), 1e-300)
-    tail = float(np.max(np.abs(coef[-(degree + 1) // 4 :]))) / scale
-    return ChebyshevTable(float(low), float(high), coef, tail)
 
 
 def _grid(nominal: PoseTable, degree: int) -> np.ndarray:
