@@ -24,9 +24,39 @@ _METHOD_COLOURS = {
 }
 
 
-def _new(fig: Figure | None, rows: int, cols: int, size: tuple[float, float], **kw):
-    fig = fig if fig is not None else Figure(figsize=size, layout="constrained")
-    return fig, fig.subplots(rows, cols, squeeze=False, **kw)
+#: margins of a new figure [inch]: left of the axes (tick labels and the y label), right, below
+#: (tick labels and the x label), above (a title; `_SUPTITLE` more for a figure title), between
+#: axes side by side (the right one's tick labels and y label) and one above the other (tick
+#: labels and an x label, or only a little when the x axis is shared)
+_MARGINS = {"left": 0.9, "right": 0.2, "bottom": 0.55, "top": 0.35, "beside": 0.95, "below": 0.6}
+_SHARED_BELOW, _SUPTITLE = 0.12, 0.1
+
+
+def _new(fig: Figure | None, rows: int, cols: int, size: tuple[float, float], *, suptitle=False, **kw):
+    """`fig` (or a new Figure of `size` [inch]) with rows × cols axes (`kw` to `Figure.subplots`).
+
+    A new figure gets fixed margins (`_MARGINS`) instead of a layout engine: constrained layout
+    measures every tick label of the log axes before drawing, which took about 45 % of the design
+    figures' time (0.69 → 0.38 s for the observer figure, 2.5 → 1.4 s for one axis's six).
+    """
+    if fig is not None:
+        return fig, fig.subplots(rows, cols, squeeze=False, **kw)
+    fig = Figure(figsize=size)
+    axes = fig.subplots(rows, cols, squeeze=False, **kw)
+    m, (width, height) = _MARGINS, size
+    top = m["top"] + (_SUPTITLE if suptitle else 0.0)
+    below = _SHARED_BELOW if kw.get("sharex") else m["below"]
+    axis_width = (width - m["left"] - m["right"] - (cols - 1) * m["beside"]) / cols
+    axis_height = (height - m["bottom"] - top - (rows - 1) * below) / rows
+    fig.subplots_adjust(
+        left=m["left"] / width,
+        right=1.0 - m["right"] / width,
+        bottom=m["bottom"] / height,
+        top=1.0 - top / height,
+        wspace=m["beside"] / axis_width,
+        hspace=below / axis_height,
+    )
+    return fig, axes
 
 
 def _phase_deg(resp):
@@ -242,7 +272,7 @@ def plot_observer_tradeoff(tradeoff, fig: Figure | None = None, *, marks=()) -> 
     """Rejection at 2 Hz against the worst Ms over the family and against the noise gain, σ along
     the curve (`design.observer_synthesis.ObserverTradeoff`); `marks`: (label, metrics dict) points
     (keys rejection_2hz, ms_family, noise_gain), e.g. the publication's and the tuned design."""
-    fig, axes = _new(fig, 1, 2, (10.0, 4.2))
+    fig, axes = _new(fig, 1, 2, (10.0, 4.2), suptitle=True)
     ok = np.isfinite(tradeoff.ms_family)
     for ax, key, bound, name in (
         (axes[0, 0], "ms_family", tradeoff.max_sensitivity, "Ms, worst over the family"),
