@@ -49,6 +49,13 @@ from mlrt_design.sim.loop import (
 )
 from mlrt_design.sim.metrics import contour_error
 from mlrt_design.sim.plant import axis_force_map, sensor_noise
+from mlrt_design.sim.sampled import (
+    TABLE_SIGNAL,
+    SampledAxisPlant,
+    SampledCoupledPlant,
+    axis_values,
+    coupled_values,
+)
 from mlrt_design.sim.scenarios import (
     Scenario,
     disturbance_weights,
@@ -327,8 +334,6 @@ def _siso_sampled_loop(config: Config, settings: LoopSettings, axis: str, n: int
     """`_siso_loop` of a sampled table (`truth.SimulatedTable.force_maps`): the configuration's
     allocation and structure, the table's numbers the run's `sampled.TABLE_SIGNAL` (built once
     per configuration, not per sample)."""
-    from mlrt_design.sim.sampled import SampledAxisPlant
-
     ctrl = axis_controller(config, axis)
     plant = SampledAxisPlant.build(config, axis, axis_force_map(config, axis, default_table(config)))
     step = step_function(settings, (ctrl,), plant, observer_input=True)
@@ -339,8 +344,6 @@ def _siso_sampled_loop(config: Config, settings: LoopSettings, axis: str, n: int
 def _coupled_sampled_loop(config: Config, settings: LoopSettings, moving: tuple[str, ...], n: int):
     """`_coupled_loop` of a sampled table with Γ as pose tables: the configuration's Γ_model table
     and structure, Γ_true's numbers and the mass properties the run's `sampled.TABLE_SIGNAL`."""
-    from mlrt_design.sim.sampled import SampledCoupledPlant
-
     ctrls = tuple(axis_controller(config, a) for a in AXES)
     plant = SampledCoupledPlant.build_sampled(config, moving)
     step = step_function(settings, ctrls, plant, observer_input=True)
@@ -447,8 +450,6 @@ def build_plan(
     if coupled:
         moving = scen.tracked_axes
         if sampled:
-            from mlrt_design.sim.sampled import TABLE_SIGNAL, coupled_values
-
             step, trial_fn, backend = _coupled_sampled_loop(loop_config, settings, moving, n)
             info = {"force_map": coupled_table_info(loop_config, moving, table)}
             switches[TABLE_SIGNAL] = coupled_values(loop_config, moving, table)[:, None]
@@ -463,8 +464,6 @@ def build_plan(
         )
         model = "coupled-6dof"
     elif sampled:
-        from mlrt_design.sim.sampled import TABLE_SIGNAL, axis_values
-
         step, trial_fn, backend, info = _siso_sampled_loop(loop_config, settings, scen.axis, n)
         switches[TABLE_SIGNAL] = axis_values(loop_config, scen.axis, table)[:, None]
         model = "siso-force-map"
