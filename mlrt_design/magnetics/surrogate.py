@@ -238,11 +238,20 @@ def _cache_key(config: Config, imperfections: Imperfections | None, settings: Su
 def _fit(config, imperfections, settings, lo, hi) -> np.ndarray:
     from scipy.stats import qmc
 
-    kernel = BufferedFunction(*compile_function(wrench_matrix_function(config, imperfections)))
     u = qmc.Sobol(6, scramble=True, seed=settings.seed).random(settings.samples)
     s = -np.cos(np.pi * u)  # Chebyshev (arcsine) density on [-1, 1]
     poses = 0.5 * (lo + hi) + 0.5 * (hi - lo) * s
-    values = np.stack([kernel(p)[0].ravel(order="F") for p in poses])
+    if imperfections is None:
+        kernel = BufferedFunction(*compile_function(wrench_matrix_function(config)))
+        values = np.stack([kernel(p)[0].ravel(order="F") for p in poses])
+    else:
+        # an imperfect table's Γ without building and compiling its own graph (seconds per table):
+        # `parametric` evaluates the same field model and quadrature, equal to
+        # wrench_matrix_function(config, imperfections) to ~1e-9 of max|Γ|
+        from mlrt_design.magnetics.parametric import gamma_at_poses, table_parameters
+
+        gamma = gamma_at_poses(config, table_parameters(config, imperfections), poses)
+        values = gamma.transpose(0, 2, 1).reshape(len(poses), -1)  # vec(Γ), column-major
     basis = _basis_numpy(s, settings.indices)
     coef, *_ = np.linalg.lstsq(basis, values, rcond=None)
     return coef.T.copy()
