@@ -59,6 +59,8 @@ __all__ = [
     "SHIPPED_FIELD",
     "FieldModel",
     "fit_field_model",
+    "field_model_by",
+    "fit_grid",
     "shipped_field_model",
     "write_shipped_field_model",
     "field_domain",
@@ -320,8 +322,35 @@ def field_model(params: Config | None = None, imperfections: Imperfections | Non
 def fit_field_model(config: Config, imperfections: Imperfections | None = None) -> FieldModel:
     """The field of the ring of `config` with `imperfections`, fitted from the Magpylib kernel
     (disk-cached) by steps 2–3 of the module docstring."""
-    domain = field_domain(config)
+    return field_model_by(
+        config, imperfections, lambda n, design, rhs, sets, weight: _least_squares(design, rhs)
+    )
+
+
+def fit_grid(domain) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(r (GRID_R,), z (GRID_Z,) [m], V (GRID_R·GRID_Z, (DEGREE_R+1)(DEGREE_Z+1))): the kernel's
+    Chebyshev grid on `domain` and the tensor Chebyshev basis T_k(ξ(r))·T_l(η(z)) at its points,
+    rows r-major, columns k-major (the fit's design before its factor e^{nz/r})."""
     r_lo, r_hi, z_lo, z_hi = domain
+    rs, zs = _cheb_points(GRID_R, r_lo, r_hi), _cheb_points(GRID_Z, z_lo, z_hi)
+    xi = (2 * rs - (r_lo + r_hi)) / (r_hi - r_lo)
+    eta = (2 * zs - (z_lo + z_hi)) / (z_hi - z_lo)
+    v_rz = np.einsum(
+        "ik,jl->ijkl",
+        np.polynomial.chebyshev.chebvander(xi, DEGREE_R),
+        np.polynomial.chebyshev.chebvander(eta, DEGREE_Z),
+    ).reshape(GRID_R * GRID_Z, -1)
+    return rs, zs, v_rz
+
+
+def field_model_by(config: Config, imperfections: Imperfections | None, solve) -> FieldModel:
+    """Steps 2–3 of the module docstring for the ring of `config` with `imperfections`, the least
+    squares of step 3 done by `solve(n, design, rhs, sets, weight)` → coefficients (n_coef,
+    len(sets)): harmonic n, its design e^{nz/r}·T_k·T_l (grid points, n_coef), the field data
+    (grid points, len(sets)) of its (component, cos/sin) `sets`, and its weights scale·W[n, c]
+    (3,). `fit_field_model` solves by least squares; `magnetics.parametric` by linearity. The
+    term selection and the pruning are this function's, whichever solves."""
+    domain = field_domain(config)
     kernel = _kernel(config, domain)
     mr = config.magnets
     local = ideal_polarization_local(config)
@@ -337,17 +366,10 @@ def fit_field_model(config: Config, imperfections: Imperfections | None = None) 
     scale = np.where((ns == 0) | (ns == m // 2), 1.0, 2.0)
     a = scale[None, :, None, None] * spec.real
     b = -scale[None, :, None, None] * spec.imag
-    rs, zs = _cheb_points(GRID_R, r_lo, r_hi), _cheb_points(GRID_Z, z_lo, z_hi)
+    rs, zs, v_rz = fit_grid(domain)
     # max|B| over the grid, from the synthesised field at φ = 0
     b_max = float(np.max(np.abs(a.sum(axis=1))))
     tol = TOLERANCE * b_max
-    xi = (2 * rs - (r_lo + r_hi)) / (r_hi - r_lo)
-    eta = (2 * zs - (z_lo + z_hi)) / (z_hi - z_lo)
-    v_rz = np.einsum(
-        "ik,jl->ijkl",
-        np.polynomial.chebyshev.chebvander(xi, DEGREE_R),
-        np.polynomial.chebyshev.chebvander(eta, DEGREE_Z),
-    ).reshape(GRID_R * GRID_Z, -1)
     terms = {}
     # the harmonics near n_segments·AZIMUTHS/2 alias: fit only n below half of it
     for n in range(n_harm // 2):
@@ -364,7 +386,7 @@ def fit_field_model(config: Config, imperfections: Imperfections | None = None) 
         # least squares in the absolute field error: where e^{nz/r} is tiny the data barely constrain
         # the fit, so round-off there is not amplified (as an interpolation of a·e^{−nz/r} would)
         rhs = np.stack([(a, b)[trig][comp, n].reshape(-1) for comp, trig in sets], axis=1)
-        coef_all = _least_squares(design, rhs)
+        coef_all = solve(n, design, rhs, sets, scale[n] * weights[n])
         reach = np.max(np.abs(design), axis=0)  # largest |e^{nz/r} T_k T_l| on the grid
         for (comp, trig), coef in zip(sets, coef_all.T, strict=True):
             coef = _prune(coef * reach, tol) / np.where(reach > 0, reach, 1.0)

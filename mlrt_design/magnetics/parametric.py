@@ -43,7 +43,6 @@ from mlrt_design.magnetics.geometry import (
     _rz,
     coil_azimuth,
     coil_nodes,
-    ideal_polarization_local,
     rotation_matrix,
 )
 from mlrt_design.magnetics.imperfections import Imperfections
@@ -91,65 +90,28 @@ def _phase_order(config: Config) -> tuple[np.ndarray, np.ndarray]:
 
 
 @functools.lru_cache(maxsize=2)
-def _fit_operator(config: Config):
-    """Per geometry: the kernel (c, q, n, i_r, i_z), the fitted kernel K̂ (n_fit, c, q, k, l),
-    the harmonic factors (n,) and each harmonic's column reach max|e^{nz/r}·T_k·T_l| on the grid."""
+def _fitted_reference(config: Config) -> np.ndarray:
+    """K̂ (n_fit, c, q, k, l): the reference segment's kernel fitted per harmonic, once per
+    geometry and process (`perturbation._fitted_kernel`)."""
     from mlrt_design.magnetics.perturbation import _fitted_kernel
 
-    domain = _field.field_domain(config)
-    r_lo, r_hi, z_lo, z_hi = domain
-    kernel = _field._kernel(config, domain)
-    fitted, _, _ = _fitted_kernel(config)
-    rs = _field._cheb_points(_field.GRID_R, r_lo, r_hi)
-    zs = _field._cheb_points(_field.GRID_Z, z_lo, z_hi)
-    xi = (2 * rs - (r_lo + r_hi)) / (r_hi - r_lo)
-    eta = (2 * zs - (z_lo + z_hi)) / (z_hi - z_lo)
-    v_rz = np.einsum(
-        "ik,jl->ijkl",
-        np.polynomial.chebyshev.chebvander(xi, _field.DEGREE_R),
-        np.polynomial.chebyshev.chebvander(eta, _field.DEGREE_Z),
-    ).reshape(rs.size * zs.size, -1)
-    reach = np.stack(
-        [
-            np.max(np.abs(np.exp(n * zs[None, :] / rs[:, None]).reshape(-1)[:, None] * v_rz), axis=0)
-            for n in range(fitted.shape[0])
-        ]
-    )
-    return domain, kernel, fitted, reach
+    return _fitted_kernel(config)[0]
 
 
 def imperfect_field_model(config: Config, imperfections: Imperfections | None) -> _field.FieldModel:
     """The field model of the ring with `imperfections`: `field.fit_field_model`'s, with its least
-    squares replaced by the fitted kernel (module docstring); the same terms and pruning."""
-    domain, kernel, fitted, reach = _fit_operator(config)
-    mr = config.magnets
-    local = ideal_polarization_local(config)
-    if imperfections is not None:
-        local = imperfections.apply_to_polarization(local)
-    m = _field.AZIMUTHS_PER_SEGMENT * mr.n_segments
-    n_harm = m // 2 + 1
-    theta = 2 * np.pi * np.arange(mr.n_segments) / mr.n_segments
-    ns = np.arange(n_harm)
-    weights = np.exp(-1j * np.outer(ns, theta)) @ local  # (n, c)
-    spec = np.einsum("nc,cqnij->qnij", weights, kernel)
-    scale = np.where((ns == 0) | (ns == m // 2), 1.0, 2.0)
-    a = scale[None, :, None, None] * spec.real
-    b = -scale[None, :, None, None] * spec.imag
-    b_max = float(np.max(np.abs(a.sum(axis=1))))
-    tol = _field.TOLERANCE * b_max
-    shape = (_field.DEGREE_R + 1, _field.DEGREE_Z + 1)
-    terms = {}
-    for n in range(n_harm // 2):
-        fit_n = scale[n] * np.einsum("c,cqkl->qkl", weights[n], fitted[n])  # (q, k, l) complex
-        for comp in range(3):
-            for trig in range(2):
-                if np.max(np.abs((a, b)[trig][comp, n])) < tol:
-                    continue
-                coef = (fit_n[comp].real if trig == 0 else -fit_n[comp].imag).reshape(-1)
-                coef = _field._prune(coef * reach[n], tol) / np.where(reach[n] > 0, reach[n], 1.0)
-                if np.any(coef):
-                    terms[(n, comp, trig)] = coef.reshape(shape)
-    return _field.FieldModel(domain, terms, b_max)
+    squares replaced by the fitted kernel (module docstring); the same terms and pruning
+    (`field.field_model_by`)."""
+    fitted = _fitted_reference(config)
+
+    def by_linearity(n, design, rhs, sets, weight):
+        fit_n = np.einsum("c,cqkl->qkl", weight, fitted[n])  # (q, k, l) complex
+        return np.stack(
+            [(fit_n[comp].real if trig == 0 else -fit_n[comp].imag).reshape(-1) for comp, trig in sets],
+            axis=1,
+        )
+
+    return _field.field_model_by(config, imperfections, by_linearity)
 
 
 def table_parameters(config: Config, imperfections: Imperfections | None) -> GammaParameters:

@@ -54,19 +54,12 @@ def _fitted_kernel(config: Config) -> tuple[np.ndarray, tuple, np.ndarray]:
     """(coef (n, c, q, k, l) complex, domain, scale (n,)): the reference segment's kernel fitted
     per harmonic as e^{nz/r}·Chebyshev series, as `field.fit_field_model` fits a ring (unpruned)."""
     domain = _field.field_domain(config)
-    r_lo, r_hi, z_lo, z_hi = domain
     kernel = _field._kernel(config, domain)  # (c, q, n, i_r, i_z)
     m = _field.AZIMUTHS_PER_SEGMENT * config.magnets.n_segments
     n_harm = m // 2 + 1
     n_fit = n_harm // 2  # as fit_field_model: the harmonics near m/2 alias
-    rs = _field._cheb_points(_field.GRID_R, r_lo, r_hi)
-    zs = _field._cheb_points(_field.GRID_Z, z_lo, z_hi)
-    xi = (2 * rs - (r_lo + r_hi)) / (r_hi - r_lo)
-    eta = (2 * zs - (z_lo + z_hi)) / (z_hi - z_lo)
+    rs, zs, v_rz = _field.fit_grid(domain)
     dr, dz = _field.DEGREE_R, _field.DEGREE_Z
-    v_rz = np.einsum(
-        "ik,jl->ijkl", np.polynomial.chebyshev.chebvander(xi, dr), np.polynomial.chebyshev.chebvander(eta, dz)
-    ).reshape(rs.size * zs.size, -1)
     coef = np.empty((n_fit, 3, 3, dr + 1, dz + 1), dtype=complex)
     for n in range(n_fit):
         design = np.exp(n * zs[None, :] / rs[:, None]).reshape(-1)[:, None] * v_rz
