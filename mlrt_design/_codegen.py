@@ -25,10 +25,19 @@ import tempfile
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
-from mlrt_design._atomic import write_path_atomically
+from mlrt_design._atomic import write_atomically, write_path_atomically
 
-__all__ = ["compiled", "compiled_by_key", "cache_dir", "compiler", "one_builder", "source_digest"]
+__all__ = [
+    "compiled",
+    "compiled_by_key",
+    "cache_dir",
+    "cached_array",
+    "compiler",
+    "one_builder",
+    "source_digest",
+]
 
 #: -Og: the generated C of a large expression graph (the quadrature Γ: 4 MB of straight-line code)
 #: compiles in a fifth of the time it takes at -O1 (2.9 vs 13.0 s; register allocation dominates
@@ -99,6 +108,30 @@ def one_builder(target: Path):
             yield
         finally:
             fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def cached_array(path: Path, build) -> np.ndarray:
+    """The array in the .npy file `path` (in `cache_dir()`), else `build()`, stored there whole
+    (`_atomic.write_atomically`). A process that needs it while another builds it waits for that
+    one (`one_builder`) and reads the file; without a writable folder `build()` is returned
+    without being stored."""
+    try:
+        return np.load(path)
+    except (OSError, ValueError):
+        pass
+    value = None
+    try:
+        with one_builder(path):
+            try:
+                return np.load(path)  # built meanwhile by another process
+            except (OSError, ValueError):
+                pass
+            value = build()
+            write_atomically(path, lambda handle: np.save(handle, value))
+    except OSError:  # no writable cache folder
+        if value is None:
+            value = build()
+    return value
 
 
 def compiled_by_key(name: str, key: str, build, extra_flags: tuple[str, ...] = ()) -> tuple[ca.Function, str]:

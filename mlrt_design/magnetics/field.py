@@ -47,8 +47,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from mlrt_design._atomic import write_atomically
-from mlrt_design._codegen import cache_dir, one_builder
+from mlrt_design._codegen import cache_dir, cached_array
 from mlrt_design.config import Config
 from mlrt_design.errors import MlrtInputError
 from mlrt_design.magnetics import shipped
@@ -177,27 +176,10 @@ def _compute_kernel(config: Config, domain) -> np.ndarray:
 
 
 def _kernel(config: Config, domain) -> np.ndarray:
-    """`_compute_kernel`, disk-cached; a process that needs a kernel another one is computing
-    (a second test worker, a study's pool) waits for it and reads it (`_codegen.one_builder`)."""
-    key = _kernel_key(config, domain)
-    path = cache_dir() / f"field_kernel_{key}.npy"
-    try:
-        return np.load(path)
-    except (OSError, ValueError):
-        pass
-    spectra = None
-    try:
-        with one_builder(path):
-            try:
-                return np.load(path)  # computed meanwhile by another process
-            except (OSError, ValueError):
-                pass
-            spectra = _compute_kernel(config, domain)
-            write_atomically(path, lambda handle: np.save(handle, spectra))
-    except OSError:  # no writable cache folder: the kernel is still returned
-        if spectra is None:
-            spectra = _compute_kernel(config, domain)
-    return spectra
+    """`_compute_kernel`, disk-cached (`_codegen.cached_array`: a process that needs a kernel
+    another one is computing, a second test worker or a study's pool, waits and reads it)."""
+    path = cache_dir() / f"field_kernel_{_kernel_key(config, domain)}.npy"
+    return cached_array(path, lambda: _compute_kernel(config, domain))
 
 
 @dataclass(frozen=True)

@@ -33,8 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mlrt_design._atomic import write_atomically
-from mlrt_design._codegen import cache_dir, one_builder
+from mlrt_design._codegen import cache_dir, cached_array
 from mlrt_design.config import COILS_PER_PHASE, N_PHASES, Config
 from mlrt_design.magnetics import field as _field
 from mlrt_design.magnetics.geometry import coil_nodes, ideal_polarization_local, rotation_matrix
@@ -236,22 +235,8 @@ def gamma_basis(config: Config, poses: np.ndarray) -> GammaBasis:
     phase = np.array([nodes.phase[np.flatnonzero(nodes.coil == j)[0]] for j in range(_N_COILS)])
     theta = 2 * np.pi * np.arange(config.magnets.n_segments) / config.magnets.n_segments
     path = cache_dir() / f"gamma_basis_{_basis_key(config, poses)}.npy"
-    try:
-        basis = np.load(path)
-    except (OSError, ValueError):
-        basis = None
-    if basis is None:
-        try:
-            # one process builds it; another that needs it meanwhile (a pool, a test worker) waits
-            with one_builder(path):
-                try:
-                    basis = np.load(path)
-                except (OSError, ValueError):
-                    basis = _build_basis(config, poses)
-                    write_atomically(path, lambda handle: np.save(handle, basis))
-        except OSError:  # no writable cache folder: the basis is still returned
-            if basis is None:
-                basis = _build_basis(config, poses)
+    # one process builds it; another that needs it meanwhile (a pool, a test worker) waits
+    basis = cached_array(path, lambda: _build_basis(config, poses))
     return GammaBasis(poses, basis, phase, float(config.coils.turns), theta, basis.shape[4])
 
 

@@ -18,8 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mlrt_design._atomic import write_atomically
-from mlrt_design._codegen import cache_dir
+from mlrt_design._codegen import cache_dir, cached_array
 from mlrt_design.config import Config
 
 __all__ = ["FieldAccuracy", "field_accuracy", "exact_ring_field"]
@@ -121,22 +120,16 @@ def exact_ring_field(config: Config, points: np.ndarray) -> np.ndarray:
     ]
     blob = json.dumps([magpylib.__version__, segments]).encode() + points.tobytes()
     path = cache_dir() / f"exact_ring_field_{hashlib.sha256(blob).hexdigest()[:24]}.npy"
-    try:
-        return np.load(path)
-    except (OSError, ValueError):
-        pass
-    ring = magpylib.Collection(
-        [
-            magpylib.magnet.CylinderSegment(
-                polarization=tuple(pol), dimension=tuple(dim), position=(0.0, 0.0, z_mid)
-            )
-            for pol, dim, z_mid in segments
-        ]
-    )
-    b = np.asarray(ring.getB(points), dtype=float)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        write_atomically(path, lambda handle: np.save(handle, b))
-    except OSError:
-        pass  # no writable cache: the field is still returned
-    return b
+
+    def summed() -> np.ndarray:
+        ring = magpylib.Collection(
+            [
+                magpylib.magnet.CylinderSegment(
+                    polarization=tuple(pol), dimension=tuple(dim), position=(0.0, 0.0, z_mid)
+                )
+                for pol, dim, z_mid in segments
+            ]
+        )
+        return np.asarray(ring.getB(points), dtype=float)
+
+    return cached_array(path, summed)
