@@ -82,19 +82,12 @@ def _write_csv(result) -> None:
 
 def _check_request(args: argparse.Namespace) -> None:
     """The checks `robustness.montecarlo_study` makes of the sample count and the names, made
-    here against the registries (cheap to import) before any worker process starts."""
+    here (the registries are cheap to import) before any worker process starts."""
     from mlrt_design import _validate as v
-    from mlrt_design.config.controllers import CONTROLLER_NAMES
-    from mlrt_design.config.experiments import experiment_names
+    from mlrt_design.config.controllers import check_runs
 
     v.positive_int("n", args.samples)
-    experiments, controllers = _names(args.experiments), _names(args.controllers)
-    for name in experiments:
-        v.one_of("experiments", name, experiment_names())
-    for name in controllers:
-        v.one_of("controllers", name, CONTROLLER_NAMES)
-    if not controllers and experiments:
-        v.fail("controllers", "at least one controller when experiments are asked for", controllers)
+    check_runs(_names(args.experiments), _names(args.controllers))
 
 
 #: the module of the study's task, which local workers import as they start

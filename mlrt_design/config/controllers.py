@@ -7,9 +7,13 @@ validates a controller's name against without importing either.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
-__all__ = ["CONTROLLERS", "CONTROLLER_NAMES", "ControllerSpec"]
+from mlrt_design._validate import fail, one_of
+from mlrt_design.config.experiments import experiment_names
+
+__all__ = ["CONTROLLERS", "CONTROLLER_NAMES", "ControllerSpec", "check_runs"]
 
 
 @dataclass(frozen=True)
@@ -30,3 +34,16 @@ CONTROLLERS: dict[str, ControllerSpec] = {
     "M4": ControllerSpec("M4", "LPIDDC", dc=True, ilc=True),
 }
 CONTROLLER_NAMES: tuple[str, ...] = tuple(CONTROLLERS)
+
+
+def check_runs(experiments: Sequence[str], controllers: Sequence[str]) -> None:
+    """The experiments and the controllers that run them, as a study asks for them: each a
+    registered name (`config.experiments.experiment_names`, `CONTROLLER_NAMES`), and at least one
+    controller when there are experiments; `MlrtInputError` naming `experiments` or
+    `controllers` otherwise."""
+    for name in experiments:
+        one_of("experiments", name, experiment_names())
+    for name in controllers:
+        one_of("controllers", name, CONTROLLER_NAMES)
+    if not controllers and experiments:
+        fail("controllers", "at least one controller when experiments are asked for", list(controllers))

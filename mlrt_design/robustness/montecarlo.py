@@ -378,18 +378,13 @@ def montecarlo_study(
     lifted: bool = True,
 ):
     """The `study.Study` of a Monte-Carlo run (arguments as `run_montecarlo`), not yet run."""
-    from mlrt_design.sim import CONTROLLER_NAMES, SCENARIO_NAMES
+    from mlrt_design.config.controllers import check_runs
     from mlrt_design.study import Study
 
     if not isinstance(config, Config):
         v.fail("config", "a mlrt_design.config.Config", type(config).__name__)
     v.positive_int("n", n)
-    for name in experiments:
-        v.one_of("experiments", name, tuple(SCENARIO_NAMES))
-    for name in controllers:
-        v.one_of("controllers", name, tuple(CONTROLLER_NAMES))
-    if not controllers and experiments:
-        v.fail("controllers", "at least one controller when experiments are asked for", list(controllers))
+    check_runs(experiments, controllers)
     seed = config.simulation.seed if seed is None else seed
     plan = MonteCarloPlan(nominal_model(config), tuple(experiments), tuple(controllers), bool(lifted))
     definition = {
