@@ -454,9 +454,7 @@ def build_plan(
             info = {"force_map": coupled_table_info(loop_config, moving, table)}
             switches[TABLE_SIGNAL] = coupled_values(loop_config, moving, table)[:, None]
         else:
-            step, trial_fn, backend, info = _coupled_loop(
-                _loop_config(config), settings, moving, force_map, table, n
-            )
+            step, trial_fn, backend, info = _coupled_loop(loop_config, settings, moving, force_map, table, n)
         switches.update(
             on_z=float(scen.axis == "z"),
             on_gamma=float(scen.axis == "gamma"),
@@ -468,9 +466,7 @@ def build_plan(
         switches[TABLE_SIGNAL] = axis_values(loop_config, scen.axis, table)[:, None]
         model = "siso-force-map"
     else:
-        step, trial_fn, backend, info = _siso_loop(
-            _loop_config(config), settings, scen.axis, force_map, table, n
-        )
+        step, trial_fn, backend, info = _siso_loop(loop_config, settings, scen.axis, force_map, table, n)
         model = "siso-force-map" if force_map else "siso-design-model"
     div = config.simulation.divergence
     return RunPlan(
