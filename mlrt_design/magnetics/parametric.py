@@ -46,6 +46,7 @@ from mlrt_design.magnetics.geometry import (
     rotation_matrix,
 )
 from mlrt_design.magnetics.imperfections import Imperfections
+from mlrt_design.magnetics.perturbation import _fitted_kernel
 
 __all__ = ["GammaParameters", "table_parameters", "imperfect_field_model", "gamma_at_poses", "POSE_BATCH"]
 
@@ -93,8 +94,6 @@ def _phase_order(config: Config) -> tuple[np.ndarray, np.ndarray]:
 def _fitted_reference(config: Config) -> np.ndarray:
     """K̂ (n_fit, c, q, k, l): the reference segment's kernel fitted per harmonic, once per
     geometry and process (`perturbation._fitted_kernel`)."""
-    from mlrt_design.magnetics.perturbation import _fitted_kernel
-
     return _fitted_kernel(config)[0]
 
 
@@ -125,22 +124,11 @@ def table_parameters(config: Config, imperfections: Imperfections | None) -> Gam
     ref = nodes.positions[:n_ref] @ _rz(-coil_azimuth(0, 0)).T
     boxes = _wrench._local_boxes(config, ref)
     ideal = _field.field_model(config)
-    ideal_keys = sorted(ideal.terms)
-    model = ideal if imperfections is None else imperfect_field_model(config, imperfections)
-    blocks = {}
-    size_l = (_wrench.LOCAL_DEGREE[0] + 1) * (_wrench.LOCAL_DEGREE[1] + 1)
-    size_p = (_wrench.PERTURBATION_DEGREE[0] + 1) * (_wrench.PERTURBATION_DEGREE[1] + 1)
-    local = _wrench._local_fit(model, ideal_keys, _wrench.LOCAL_DEGREE, *boxes).reshape(-1, size_l, n_ref)
-    blocks.update(zip(ideal_keys, local, strict=True))
-    extra = [k for k in sorted(model.terms) if k not in ideal.terms]
-    if imperfections is not None and extra:
-        r_c, z_c, h_r, h_z = boxes
-        c_extra = _wrench._local_fit(model, extra, _wrench.PERTURBATION_DEGREE, *boxes)
-        c_extra = c_extra.reshape(len(extra), size_p, n_ref)
-        for (n, q, t), blk in zip(extra, c_extra, strict=True):
-            reach = np.max(np.sum(np.abs(blk), axis=0) * np.exp(n * (z_c + h_z) / (r_c + h_r)))
-            if reach >= _wrench.PERTURBATION_TOLERANCE * ideal.b_max:
-                blocks[(n, q, t)] = blk
+    model = None if imperfections is None else imperfect_field_model(config, imperfections)
+    kept, kept_degrees, local = _wrench.local_coefficients(ideal, model, boxes, n_ref)
+    blocks, start = {}, 0
+    for key, (dr, dz) in zip(kept, kept_degrees, strict=True):
+        blocks[key], start = local[start : start + (dr + 1) * (dz + 1)], start + (dr + 1) * (dz + 1)
     coef = np.concatenate(
         [
             blocks.get(k, np.zeros(((d[0] + 1) * (d[1] + 1), n_ref)))

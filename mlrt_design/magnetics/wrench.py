@@ -135,6 +135,36 @@ def _node_field_function(keys, degrees, n_copies: int) -> ca.Function:
     return ca.Function("node_field", [q, coef, box], [ca.horzcat(*out)], ["q", "coef", "box"], ["b"])
 
 
+def local_coefficients(ideal, model, boxes, n_ref: int) -> tuple[list, list, np.ndarray]:
+    """(keys, degrees, coef (n_coef, n_ref)): the node-local fits over each reference node's box
+    (`_local_boxes`: r_c, z_c, h_r, h_z) of the ring's field model `model` (None: the ideal one,
+    `ideal`), as `wrench_matrix_function` evaluates them: every term of the ideal ring at
+    `LOCAL_DEGREE` (its value in `model`: the ideal terms take the imperfections' difference at
+    the full local degree), then the terms only the imperfections excite at
+    `PERTURBATION_DEGREE`, those whose bound over the boxes, Σ|c|·max e^{nz/r} (|T| ≤ 1), reaches
+    `PERTURBATION_TOLERANCE` of the ideal ring's max|B|."""
+    r_c, z_c, h_r, h_z = boxes
+    keys = sorted(ideal.terms)
+    degrees = [LOCAL_DEGREE] * len(keys)
+    coef = [_local_fit(ideal if model is None else model, keys, LOCAL_DEGREE, r_c, z_c, h_r, h_z)]
+    extra = [] if model is None else [k for k in sorted(model.terms) if k not in ideal.terms]
+    if extra:
+        c_extra = _local_fit(model, extra, PERTURBATION_DEGREE, r_c, z_c, h_r, h_z)
+        size = (PERTURBATION_DEGREE[0] + 1) * (PERTURBATION_DEGREE[1] + 1)
+        blocks = c_extra.reshape(len(extra), size, n_ref)
+        reach = np.array(
+            [
+                np.max(np.sum(np.abs(b), axis=0) * np.exp(n * (z_c + h_z) / (r_c + h_r)))
+                for (n, _, _), b in zip(extra, blocks, strict=True)
+            ]
+        )
+        keep = reach >= PERTURBATION_TOLERANCE * ideal.b_max
+        keys += [k for k, kp in zip(extra, keep, strict=True) if kp]
+        degrees += [PERTURBATION_DEGREE] * int(keep.sum())
+        coef.append(blocks[keep].reshape(-1, n_ref))
+    return keys, degrees, np.concatenate(coef, axis=0)
+
+
 @functools.lru_cache(maxsize=16)
 def wrench_matrix_function(
     config: Config | None = None, imperfections: Imperfections | None = None
@@ -161,31 +191,8 @@ def wrench_matrix_function(
     r_c, z_c, h_r, h_z = _local_boxes(config, ref)
 
     ideal = field_model(config)
-    keys = sorted(ideal.terms)
-    degrees = [LOCAL_DEGREE] * len(keys)
-    coef = [_local_fit(ideal, keys, LOCAL_DEGREE, r_c, z_c, h_r, h_z)]
-    if imperfections is not None:
-        model = field_model(config, imperfections)
-        # the imperfect ring's terms minus the ideal ones: the ideal terms take the difference at
-        # the full local degree, the others (imperfection-only) a low degree if large enough
-        coef = [_local_fit(model, keys, LOCAL_DEGREE, r_c, z_c, h_r, h_z)]
-        extra = [k for k in sorted(model.terms) if k not in ideal.terms]
-        if extra:
-            c_extra = _local_fit(model, extra, PERTURBATION_DEGREE, r_c, z_c, h_r, h_z)
-            size = (PERTURBATION_DEGREE[0] + 1) * (PERTURBATION_DEGREE[1] + 1)
-            blocks = c_extra.reshape(len(extra), size, n_ref)
-            # bound of the term over the boxes: Σ|c|·max e^{nz/r} (|T| ≤ 1)
-            reach = np.array(
-                [
-                    np.max(np.sum(np.abs(b), axis=0) * np.exp(n * (z_c + h_z) / (r_c + h_r)))
-                    for (n, _, _), b in zip(extra, blocks, strict=True)
-                ]
-            )
-            keep = reach >= PERTURBATION_TOLERANCE * ideal.b_max
-            keys += [k for k, kp in zip(extra, keep, strict=True) if kp]
-            degrees += [PERTURBATION_DEGREE] * int(keep.sum())
-            coef.append(blocks[keep].reshape(-1, n_ref))
-    coef = np.concatenate(coef, axis=0)
+    model = None if imperfections is None else field_model(config, imperfections)
+    keys, degrees, coef = local_coefficients(ideal, model, (r_c, z_c, h_r, h_z), n_ref)
     node_field = _node_field_function(tuple(keys), tuple(degrees), n_coils).map(n_ref)
 
     pose = ca.MX.sym("pose", 6)
