@@ -20,6 +20,7 @@ The allocation's tables (Γ_model, the nominal design model) are the configurati
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 import numpy as np
@@ -31,38 +32,15 @@ from mlrt_design.sim.plant import AxisForceMap, axis_force_map
 from mlrt_design.sim.tables import (
     REGULATED_HALF_WIDTH,
     PoseTable,
-    _cheb_nodes,
-    _cheb_transform,
     axis_pose,
+    chebyshev_series,
+    error_estimate,
+    grid_poses,
     pose_table,
 )
 from mlrt_design.sim.truth import default_table
 
 __all__ = ["SampleForceMaps", "pose_table_at"]
-
-#: random poses of the a-posteriori check of a pose table (as `tables._build_pose_table`)
-N_CHECK = 24
-
-
-def _grid(nominal: PoseTable, degree: int) -> np.ndarray:
-    """Poses (n, 6) of the tensor Chebyshev grid of `degree` in the moving coordinates, the others
-    at the nominal pose (row-major over the moving axes, as the series' basis)."""
-    nodes = [
-        0.5 * (h + lo) + 0.5 * (h - lo) * _cheb_nodes(degree)
-        for lo, h in zip(nominal.low, nominal.high, strict=True)
-    ]
-    grid = np.stack(np.meshgrid(*nodes, indexing="ij"), axis=-1).reshape(-1, len(nominal.moving))
-    base = np.tile(nominal.nominal, (grid.shape[0], 1))
-    base[:, list(nominal.moving)] = grid
-    return base
-
-
-def _series(values: np.ndarray, n_moving: int, degree: int) -> np.ndarray:
-    """Chebyshev coefficients over the moving axes of grid values (n_grid, ...) → (n_grid, ...)."""
-    coef = values.reshape(*(degree + 1,) * n_moving, *values.shape[1:])
-    for ax in range(n_moving):
-        coef = _cheb_transform(coef, ax)
-    return coef.reshape(values.shape)
 
 
 def pose_table_at(
@@ -76,8 +54,8 @@ def pose_table_at(
     def vec(poses):
         return gamma_at(poses).transpose(0, 2, 1).reshape(-1, 48)  # column-major vec(Γ)
 
-    base = _grid(nominal, nominal.degree)
-    low = _grid(nominal, nominal.affine_degree)
+    base = grid_poses(moving, nominal.low, nominal.high, nominal.nominal, nominal.degree)
+    low = grid_poses(moving, nominal.low, nominal.high, nominal.nominal, nominal.affine_degree)
     shifted = []
     for k in regulated:
         for sign in (1.0, -1.0):
@@ -86,13 +64,13 @@ def pose_table_at(
             shifted.append(p)
     values = vec(np.concatenate([base, *shifted]))
     n_base, n_low = len(base), len(low)
-    coefficients = _series(values[:n_base], m, nominal.degree)
+    coefficients = chebyshev_series(values[:n_base], m, nominal.degree)
     diffs = values[n_base:].reshape(len(regulated), 2, n_low, 48)
     slopes = np.stack(
         [(diffs[j, 0] - diffs[j, 1]) / (2.0 * REGULATED_HALF_WIDTH[k]) for j, k in enumerate(regulated)],
         axis=1,
     )  # (n_low, n_regulated, 48)
-    affine = _series(slopes, m, nominal.affine_degree)
+    affine = chebyshev_series(slopes, m, nominal.affine_degree)
     table = PoseTable(
         moving=moving,
         low=nominal.low,
@@ -104,16 +82,8 @@ def pose_table_at(
         affine_degree=nominal.affine_degree,
         error_estimate=float("nan"),
     )
-    # a-posteriori check against Γ at random poses of the box (as `tables._build_pose_table`)
-    check = np.tile(nominal.nominal, (N_CHECK, 1))
-    for j, i in enumerate(moving):
-        check[:, i] = rng.uniform(nominal.low[j], nominal.high[j], N_CHECK)
-    for k in regulated:
-        check[:, k] += rng.uniform(-1.0, 1.0, N_CHECK) * REGULATED_HALF_WIDTH[k]
-    exact = gamma_at(check)
-    err = np.max(np.abs(np.stack([table(p) for p in check]) - exact), axis=(0, 2))
-    row_scale = np.max(np.abs(exact), axis=(0, 2))
-    return PoseTable(**{**table.__dict__, "error_estimate": float(np.max(err / row_scale))})
+    # a-posteriori check against Γ at random poses of the box, as the configuration's tables have
+    return dataclasses.replace(table, error_estimate=error_estimate(table, gamma_at, rng))
 
 
 class SampleForceMaps:

@@ -301,17 +301,50 @@ class PoseTable:
         }
 
 
+#: random poses of a pose table's a-posteriori check
+N_CHECK = 24
+
+
+def grid_poses(moving, low, high, nominal, degree: int) -> np.ndarray:
+    """Poses (n, 6) of the tensor Chebyshev grid of `degree` in the coordinates `moving` over
+    [low, high], the others at `nominal` (row-major over the moving axes, as a series' basis)."""
+    nodes = [0.5 * (h + lo) + 0.5 * (h - lo) * _cheb_nodes(degree) for lo, h in zip(low, high, strict=True)]
+    grid = np.stack(np.meshgrid(*nodes, indexing="ij"), axis=-1).reshape(-1, len(moving))
+    base = np.tile(nominal, (grid.shape[0], 1))
+    base[:, list(moving)] = grid
+    return base
+
+
+def chebyshev_series(values: np.ndarray, n_moving: int, degree: int) -> np.ndarray:
+    """Chebyshev coefficients over the moving axes of values on `grid_poses` (n_grid, ...) →
+    (n_grid, ...), the coefficient index in the grid's (row-major) order."""
+    coef = values.reshape(*(degree + 1,) * n_moving, *values.shape[1:])
+    for ax in range(n_moving):
+        coef = _cheb_transform(coef, ax)
+    return coef.reshape(values.shape)
+
+
+def error_estimate(table: PoseTable, exact_at, rng: np.random.Generator) -> float:
+    """A-posteriori check of `table` against Γ (`exact_at`: poses (n, 6) → (n, 6, 8)) at `N_CHECK`
+    random poses of its box (the regulated coordinates within ±`REGULATED_HALF_WIDTH`): the
+    largest deviation relative to the largest |Γ| of each row."""
+    check = np.tile(table.nominal, (N_CHECK, 1))
+    for j, i in enumerate(table.moving):
+        check[:, i] = rng.uniform(table.low[j], table.high[j], N_CHECK)
+    for k in table.regulated:
+        check[:, k] += rng.uniform(-1.0, 1.0, N_CHECK) * REGULATED_HALF_WIDTH[k]
+    exact = exact_at(check)
+    err = np.max(np.abs(np.stack([table(p) for p in check]) - exact), axis=(0, 2))
+    row_scale = np.max(np.abs(exact), axis=(0, 2))
+    return float(np.max(err / row_scale))
+
+
 def _build_pose_table(gamma: ca.Function, moving, low, high, nominal, rng, max_degree=64) -> dict:
     regulated = [i for i in range(6) if i not in moving]
     n_aff = 1 + len(regulated)
     degree = 8
     while True:
-        nodes = [
-            0.5 * (h + lo) + 0.5 * (h - lo) * _cheb_nodes(degree) for lo, h in zip(low, high, strict=True)
-        ]
-        grid = np.stack(np.meshgrid(*nodes, indexing="ij"), axis=-1).reshape(-1, len(moving))
-        base = np.tile(nominal, (grid.shape[0], 1))
-        base[:, list(moving)] = grid
+        base = grid_poses(moving, low, high, nominal, degree)
         poses = [base]
         for k in regulated:
             for sign in (1.0, -1.0):
@@ -319,14 +352,12 @@ def _build_pose_table(gamma: ca.Function, moving, low, high, nominal, rng, max_d
                 p[:, k] += sign * REGULATED_HALF_WIDTH[k]
                 poses.append(p)
         values = gamma_batch(gamma, np.concatenate(poses)).transpose(0, 2, 1).reshape(-1, 48)
-        values = values.reshape(1 + 2 * len(regulated), grid.shape[0], 48)
+        values = values.reshape(1 + 2 * len(regulated), base.shape[0], 48)
         parts = [values[0]]
         for j, k in enumerate(regulated):
             parts.append((values[1 + 2 * j] - values[2 + 2 * j]) / (2.0 * REGULATED_HALF_WIDTH[k]))
         shape = (degree + 1,) * len(moving)
-        coef = np.stack(parts, axis=1).reshape(*shape, n_aff, 48)
-        for ax in range(len(moving)):
-            coef = _cheb_transform(coef, ax)
+        coef = chebyshev_series(np.stack(parts, axis=1), len(moving), degree).reshape(*shape, n_aff, 48)
         scale = max(float(np.max(np.abs(values[0]))), 1e-300)
         tail = 0.0
         q = -(degree + 1) // 4
@@ -355,18 +386,9 @@ def _build_pose_table(gamma: ca.Function, moving, low, high, nominal, rng, max_d
         "affine_degree": np.array(aff_degree),
         "tail": np.array(tail),
     }
-    # a-posteriori check against Γ at random poses of the box
-    n_check = 24
-    check = np.tile(nominal, (n_check, 1))
-    for j, i in enumerate(moving):
-        check[:, i] = rng.uniform(low[j], high[j], n_check)
-    for k in regulated:
-        check[:, k] += rng.uniform(-1.0, 1.0, n_check) * REGULATED_HALF_WIDTH[k]
-    exact = gamma_batch(gamma, check)
-    approx = _from_arrays(table)
-    err = np.max(np.abs(np.stack([approx(p) for p in check]) - exact), axis=(0, 2))
-    row_scale = np.max(np.abs(exact), axis=(0, 2))
-    table["error_estimate"] = np.array(float(np.max(err / row_scale)))
+    table["error_estimate"] = np.array(
+        error_estimate(_from_arrays(table), lambda p: gamma_batch(gamma, p), rng)
+    )
     return table
 
 
