@@ -39,7 +39,6 @@ __all__ = [
     "SampledCoupledPlant",
     "axis_values",
     "coupled_values",
-    "pose_table_function",
 ]
 
 #: the signal (a column held over the run) with a sampled table's numbers (module docstring)
@@ -103,19 +102,6 @@ def axis_values(config: Config, axis: str, table: SimulatedTable) -> np.ndarray:
     return np.concatenate([coef.reshape(-1, order="F"), [plant.theta, plant.weight]])
 
 
-def pose_table_function(table: PoseTable, name: str = "gamma_true_values") -> ca.Function:
-    """SX Function ("pose" (6), "values") → "gamma" (6×8): `PoseTable.function` of `table`'s
-    structure with its coefficients and affine part the input "values" (row by row)."""
-    pose = ca.SX.sym("pose", 6)
-    n_full, n_affine = table.coefficients.size, table.affine.size
-    values = ca.SX.sym("values", n_full + n_affine)
-    full, affine = table._basis(pose)
-    coef = ca.reshape(values[:n_full], 48, n_full // 48)  # column b: coefficients[b, :]
-    aff = ca.reshape(values[n_full:], 48, n_affine // 48)
-    vec = ca.mtimes(coef, ca.vertcat(*full)) + ca.mtimes(aff, ca.vertcat(*affine))
-    return ca.Function(name, [pose, values], [ca.reshape(vec, 6, 8)], ["pose", "values"], ["gamma"])
-
-
 @dataclasses.dataclass(frozen=True, eq=False)
 class SampledCoupledPlant(CoupledPlant):
     """`coupled.CoupledPlant` whose Γ_true table and mass properties are `TABLE_SIGNAL`
@@ -144,7 +130,7 @@ class SampledCoupledPlant(CoupledPlant):
     def _body(self) -> ca.Function:
         """`dynamics.rigid_body_function` (exact rigid body, Eq. 5) with Γ_true's table numbers and
         m, I_x, I_y, I_z an input ("values")."""
-        gamma = pose_table_function(self.true_table)
+        gamma = self.true_table.values_function("gamma_true_values")
         n_table = self.n_values - 4
         state = ca.MX.sym("state", 12)
         currents = ca.MX.sym("currents", 8)

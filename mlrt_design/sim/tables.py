@@ -275,14 +275,30 @@ class PoseTable:
         affine = [b * (pose[k] - float(self.nominal[k])) for b in low_basis for k in self.regulated]
         return tensor(self.degree), affine
 
+    def _gamma(self, pose, coefficients, affine):
+        """Γ (6×8) at the SX `pose` with this table's structure and the (48, n_basis) `coefficients`
+        and (48, n_affine_basis·n_regulated) `affine` (numbers or symbols)."""
+        full, affine_basis = self._basis(pose)
+        vec = ca.mtimes(coefficients, ca.vertcat(*full)) + ca.mtimes(affine, ca.vertcat(*affine_basis))
+        return ca.reshape(vec, 6, 8)
+
     def function(self, name: str = "gamma_table") -> ca.Function:
         """SX casadi.Function "pose" (6) → "gamma" (6×8) (call it, do not inline it: ~5k operations)."""
         pose = ca.SX.sym("pose", 6)
-        full, affine = self._basis(pose)
-        vec = ca.mtimes(ca.DM(self.coefficients.T), ca.vertcat(*full)) + ca.mtimes(
-            ca.DM(self.affine.reshape(-1, 48).T), ca.vertcat(*affine)
-        )
-        return ca.Function(name, [pose], [ca.reshape(vec, 6, 8)], ["pose"], ["gamma"])
+        gamma = self._gamma(pose, ca.DM(self.coefficients.T), ca.DM(self.affine.reshape(-1, 48).T))
+        return ca.Function(name, [pose], [gamma], ["pose"], ["gamma"])
+
+    def values_function(self, name: str = "gamma_table_values") -> ca.Function:
+        """`function` with the coefficients and the affine part an input: ("pose" (6), "values"
+        (coefficients then affine, row by row)) → "gamma" (6×8); the table's structure (moving
+        axes, ranges, degrees) stays compiled in."""
+        pose = ca.SX.sym("pose", 6)
+        n_full, n_affine = self.coefficients.size, self.affine.size
+        values = ca.SX.sym("values", n_full + n_affine)
+        coefficients = ca.reshape(values[:n_full], 48, n_full // 48)  # column b: coefficients[b, :]
+        affine = ca.reshape(values[n_full:], 48, n_affine // 48)
+        gamma = self._gamma(pose, coefficients, affine)
+        return ca.Function(name, [pose, values], [gamma], ["pose", "values"], ["gamma"])
 
     def __call__(self, pose) -> np.ndarray:
         """Γ (6, 8) at a numpy pose."""
